@@ -1,0 +1,38 @@
+cmake_minimum_required(VERSION 3.22)
+project(planepose VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(PLANEPOSE_WERROR "Treat warnings as errors" ON)
+set(PLANEPOSE_SANITIZE "" CACHE STRING "Sanitizers: '', 'address;undefined' or 'thread'")
+option(PLANEPOSE_BUILD_TESTS "Build the test suite" ON)
+
+add_compile_options(-Wall -Wextra)
+if(PLANEPOSE_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(PLANEPOSE_SANITIZE)
+  string(REPLACE ";" "," _san "${PLANEPOSE_SANITIZE}")
+  add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${_san})
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
+
+add_subdirectory(lcm_types)
+add_subdirectory(src)
+add_subdirectory(apps)
+
+if(PLANEPOSE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,48 @@
+// Command-line parsing shared by the subcommands: long options only, each listed in --help.
+#pragma once
+
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace planepose::app {
+
+// Bad usage: the message names the option and what was expected; main turns it into exit 2.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Exit codes of DESIGN §4.
+constexpr int kExitOk = 0;
+constexpr int kExitUsage = 2;
+constexpr int kExitRuntime = 3;
+
+class ArgParser {
+ public:
+  ArgParser(std::string command, std::string usage, std::string summary);
+  // An option that takes a value ("--name VALUE" or "--name=VALUE").
+  void option(const std::string& name, const std::string& value_name, const std::string& help,
+              const std::string& default_value = "");
+  void flag(const std::string& name, const std::string& help);
+  // Parses argv[first..]; throws UsageError. Returns false when --help was asked (printed).
+  bool parse(int argc, char** argv, int first);
+
+  bool has(const std::string& name) const;
+  std::string get(const std::string& name) const;  // value or default
+  double get_double(const std::string& name) const;
+  long long get_int(const std::string& name) const;
+  std::string help() const;
+
+ private:
+  struct Spec {
+    std::string name, value_name, help, default_value;
+    bool takes_value = false;
+  };
+  const Spec& spec(const std::string& name) const;
+  std::string command_, usage_, summary_;
+  std::vector<Spec> specs_;
+  std::map<std::string, std::string> values_;
+};
+
+}  // namespace planepose::app

@@ -1,0 +1,140 @@
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "cli.hpp"
+#include "commands.hpp"
+#include "planepose/config.hpp"
+#include "planepose/study.hpp"
+
+namespace planepose::app {
+
+namespace {
+
+std::string json_number(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+std::string json_errors(const ErrorVector& e) {
+  std::ostringstream o;
+  o << "{";
+  for (int k = 0; k < kNumErrorKeys; ++k)
+    o << (k ? "," : "") << "\"" << kErrorKeyNames[k] << "\":" << json_number(e[k]);
+  o << "}";
+  return o.str();
+}
+
+void print_json(const MonteCarloResult& r) {
+  const MonteCarloOptions& o = r.options;
+  std::cout << "{\"trials\":" << o.trials << ",\"instants_per_trial\":" << r.instants
+            << ",\"trajectory\":\"" << to_string(o.trajectory) << "\""
+            << ",\"seed\":" << o.seed << ",\"noise_3d_mm\":" << json_number(o.noise_3d_mm)
+            << ",\"noise_px\":" << json_number(o.noise_px)
+            << ",\"extrinsic_deg\":" << json_number(o.extrinsic_deg)
+            << ",\"extrinsic_mm\":" << json_number(o.extrinsic_mm)
+            << ",\"straightness_deg\":" << json_number(o.straightness_deg)
+            << ",\"tm_noise_mm\":" << json_number(r.tm_noise_mm) << ",\"methods\":{";
+  bool first = true;
+  for (const MethodResult& m : r.methods) {
+    std::cout << (first ? "" : ",") << "\"" << m.name << "\":{\"max\":" << json_errors(m.errors.max)
+              << ",\"rms\":" << json_errors(m.errors.rms)
+              << ",\"mean\":" << json_errors(m.errors.mean)
+              << ",\"std\":" << json_errors(m.errors.std);
+    if (m.has_prediction) std::cout << ",\"predicted_rms\":" << json_errors(m.predicted_rms);
+    std::cout << ",\"samples\":" << m.errors.samples << ",\"failures\":" << m.errors.failures
+              << "}";
+    first = false;
+  }
+  std::cout << "}}\n";
+}
+
+void print_row(const char* method, const char* what, const ErrorVector& e) {
+  std::printf("%-7s %-10s", method, what);
+  for (int k = 0; k < kNumErrorKeys; ++k) std::printf(" %10.4f", e[k]);
+  std::printf("\n");
+}
+
+void print_table(const std::string& config_path, const MonteCarloResult& r) {
+  const MonteCarloOptions& o = r.options;
+  std::printf("planepose montecarlo: %s, %d trials x %lld poses (%s motion, %.0f Hz, %.1f s), seed %llu\n",
+              config_path.c_str(), o.trials, static_cast<long long>(r.instants),
+              to_string(o.trajectory), o.rate_hz, o.duration_s,
+              static_cast<unsigned long long>(o.seed));
+  std::printf("perturbations: spot 3D noise %.3g mm per in-wall axis, image noise %.3g px, "
+              "extrinsic %.3g deg / %.3g mm, straightness %.3g deg; TM points %.3g mm per axis\n\n",
+              o.noise_3d_mm, o.noise_px, o.extrinsic_deg, o.extrinsic_mm, o.straightness_deg,
+              r.tm_noise_mm);
+  std::printf("%-7s %-10s", "method", "");
+  for (const char* k : kErrorKeyNames) std::printf(" %10s", k);
+  std::printf("\n");
+  for (const MethodResult& m : r.methods) {
+    print_row(m.name.c_str(), "max", m.errors.max);
+    print_row("", "rms", m.errors.rms);
+    if (m.has_prediction) print_row("", "pred. rms", m.predicted_rms);
+    if (m.errors.failures > 0)
+      std::printf("%-7s %lld of %lld poses INVALID\n", "",
+                  static_cast<long long>(m.errors.failures),
+                  static_cast<long long>(m.errors.failures + m.errors.samples));
+  }
+  std::printf("\npaper Table 2 (max, 2 mm 3D noise):\n");
+  print_row("TM", "max", {0.321, 0.262, 0.272, 1.615, 1.833, 1.677});
+  print_row("PM", "max", {0.112, 0.133, 0.072, 1.653, 2.095, 1.756});
+  std::printf("PM = eq. 26-27 centre (1/d weights), PM-LS = least-squares centre, "
+              "TM = stereo feature points (Horn)\n");
+}
+
+}  // namespace
+
+int cmd_montecarlo(int argc, char** argv) {
+  ArgParser args("montecarlo", "planepose montecarlo --config FILE [--trials N] [--json] [...]",
+                 "The paper's simulation study (section 5.1, Table 2): the vehicle follows the\n"
+                 "trajectory at the given rate; each trial perturbs the measurement, and PM (the\n"
+                 "paper's method, eq. 26 weights), PM-LS (least-squares disk centre) and TM (the\n"
+                 "stereo feature-point baseline) estimate every pose. Reports max, RMS, mean and\n"
+                 "std of the errors in pitch alpha, yaw beta, roll gamma (deg) and x, y, z (mm),\n"
+                 "and the RMS predicted by first-order propagation through the same pipeline.");
+  args.option("config", "FILE", "rig configuration (YAML)");
+  args.option("trials", "N", "Monte Carlo trials", "20");
+  args.option("seed", "S", "random seed", "1");
+  args.option("trajectory", "NAME",
+              "paper-5.1, paper-5.2, static, single-axis-{pitch,yaw,roll}", "paper-5.1");
+  args.option("rate", "HZ", "pose rate", "100");
+  args.option("duration", "S", "length of a trial", "10");
+  args.option("noise-3d-mm", "MM", "spot 3D noise per in-wall axis (default: config simulation.noise_3d_mm)");
+  args.option("noise-px", "PX", "spot image-coordinate noise per axis, through the cameras", "0");
+  args.option("extrinsic-deg", "DEG", "camera_from_wall rotation error per axis, per trial", "0");
+  args.option("extrinsic-mm", "MM", "camera_from_wall translation error per axis, per trial", "0");
+  args.option("straightness-deg", "DEG", "beam direction error, in and out of the fan plane", "0");
+  args.flag("no-predict", "skip the first-order error propagation");
+  args.flag("json", "print one JSON object on stdout instead of the table");
+  if (!args.parse(argc, argv, 1)) return kExitOk;
+  if (!args.has("config")) throw UsageError("montecarlo: --config FILE is required");
+  const Config config = load_config(args.get("config"));
+
+  MonteCarloOptions o;
+  o.trials = static_cast<int>(args.get_int("trials"));
+  o.seed = static_cast<uint64_t>(args.get_int("seed"));
+  const auto traj = parse_trajectory(args.get("trajectory"));
+  if (!traj) throw UsageError("montecarlo: --trajectory: unknown trajectory '" + args.get("trajectory") + "'");
+  o.trajectory = *traj;
+  o.rate_hz = args.get_double("rate");
+  o.duration_s = args.get_double("duration");
+  o.noise_3d_mm = args.has("noise-3d-mm") ? args.get_double("noise-3d-mm") : config.simulation.noise_3d_mm;
+  o.noise_px = args.get_double("noise-px");
+  o.extrinsic_deg = args.get_double("extrinsic-deg");
+  o.extrinsic_mm = args.get_double("extrinsic-mm");
+  o.straightness_deg = args.get_double("straightness-deg");
+  o.predict = !args.has("no-predict");
+  if (const std::string err = o.check(); !err.empty()) throw UsageError("montecarlo: " + err);
+  if ((o.noise_px > 0 || o.extrinsic_deg > 0 || o.extrinsic_mm > 0) && config.rig.cameras.empty())
+    throw UsageError("montecarlo: image noise and extrinsic errors need cameras in " + args.get("config"));
+
+  const MonteCarloResult r = run_montecarlo(config.rig, config.solver, o);
+  if (args.has("json")) print_json(r);
+  else print_table(args.get("config"), r);
+  return kExitOk;
+}
+
+}  // namespace planepose::app

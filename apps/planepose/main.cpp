@@ -1,0 +1,63 @@
+// planepose: one binary, subcommands (DESIGN §4).
+#include <cstring>
+#include <exception>
+#include <iostream>
+#include <string>
+
+#include "cli.hpp"
+#include "commands.hpp"
+#include "planepose/config.hpp"
+
+namespace {
+
+struct Command {
+  const char* name;
+  int (*fn)(int, char**);
+  const char* summary;
+};
+
+constexpr Command kCommands[] = {
+    {"run", planepose::app::cmd_run,
+     "the measurement daemon; in this build: --check-config validates a rig configuration"},
+    {"montecarlo", planepose::app::cmd_montecarlo,
+     "the paper's simulation study (Table 2): PM vs PM-LS vs TM, with predicted spread"},
+};
+
+void print_help() {
+  std::cout << "usage: planepose COMMAND [OPTIONS]   (planepose COMMAND --help for its options)\n\n"
+               "Pose of a test vehicle from two laser disks' spots on two walls "
+               "(intersected-planes method).\n\ncommands:\n";
+  for (const Command& c : kCommands) {
+    std::string name = c.name;
+    name.resize(14, ' ');
+    std::cout << "  " << name << c.summary << "\n";
+  }
+  std::cout << "\nexit codes: 0 success, 2 bad usage or bad config/input, 3 runtime failure\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0 ||
+      std::strcmp(argv[1], "help") == 0) {
+    print_help();
+    return argc < 2 ? planepose::app::kExitUsage : planepose::app::kExitOk;
+  }
+  for (const Command& c : kCommands) {
+    if (std::strcmp(argv[1], c.name) != 0) continue;
+    try {
+      return c.fn(argc - 1, argv + 1);
+    } catch (const planepose::app::UsageError& e) {
+      std::cerr << "planepose " << e.what() << "\n";
+      return planepose::app::kExitUsage;
+    } catch (const planepose::ConfigError& e) {
+      std::cerr << "planepose: config error: " << e.what() << "\n";
+      return planepose::app::kExitUsage;
+    } catch (const std::exception& e) {
+      std::cerr << "planepose " << argv[1] << ": " << e.what() << "\n";
+      return planepose::app::kExitRuntime;
+    }
+  }
+  std::cerr << "planepose: unknown command '" << argv[1] << "' (see planepose --help)\n";
+  return planepose::app::kExitUsage;
+}

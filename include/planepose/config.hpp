@@ -1,0 +1,85 @@
+// The one YAML loader of planepose: reads a rig configuration, rejects what is wrong at start-up
+// with a message naming the file, line and key, and prints the effective configuration.
+#pragma once
+
+#include "planepose/rig.hpp"
+#include "planepose/solver.hpp"
+
+#include <stdexcept>
+#include <string>
+
+namespace planepose {
+
+// Spot detector settings (the detector itself grows with issue 4; its options live here from
+// the start so that configs written now stay valid).
+struct DetectorOptions {
+  double spot_sigma_px = 1.5;      // expected Gaussian footprint
+  double threshold_sigma = 5.0;    // detection threshold above local background, in noise sigmas
+  int min_area_px = 3;
+  int max_area_px = 400;
+  int window_radius_px = 6;        // centroid window half-size
+  std::string check() const;
+};
+
+// Pairing of the cameras' frames into one measurement instant.
+struct PairingOptions {
+  double tolerance_us = 500.0;  // frames further apart than this never pair
+  std::string check() const;
+};
+
+struct LcmOptions {
+  std::string url = "udpm://239.255.76.67:7667?ttl=0";
+  std::string pose_channel = "PLANEPOSE_POSE";
+  std::string spots_channel = "PLANEPOSE_SPOTS";
+  std::string health_channel = "PLANEPOSE_HEALTH";
+  std::string truth_channel = "PLANEPOSE_TRUTH";
+  std::string check() const;
+};
+
+// What the simulated rig renders and what the Monte Carlo study perturbs by default.
+struct SimulationOptions {
+  double spot_sigma_px = 1.5;
+  double spot_peak_dn = 200.0;
+  double background_dn = 10.0;
+  double read_noise_dn = 3.0;
+  double noise_3d_mm = 2.0;       // montecarlo default 3D spot noise (per in-wall axis)
+  double noise_px = 0.0;          // montecarlo default image-coordinate noise
+  double frame_rate_hz = 100.0;   // common time grid of the simulated cameras
+  double duration_s = 10.0;
+  std::string check() const;
+};
+
+struct Config {
+  std::string source;  // file it came from
+  Rig rig;
+  SolverOptions solver;
+  DetectorOptions detector;
+  PairingOptions pairing;
+  LcmOptions lcm;
+  SimulationOptions simulation;
+  // Tolerances of the target checks, kept for the effective-config print.
+  double coplanarity_tolerance_deg = 0.01;
+  double min_disk_angle_deg = 10.0;
+};
+
+// Thrown at start-up only. what() is the full message: "FILE:LINE: key 'a.b': what was expected".
+class ConfigError : public std::runtime_error {
+ public:
+  ConfigError(std::string file, int line, std::string key, const std::string& message);
+  const std::string& file() const { return file_; }
+  int line() const { return line_; }  // 1-based; 0 when not tied to a line
+  const std::string& key() const { return key_; }
+
+ private:
+  std::string file_;
+  int line_;
+  std::string key_;
+};
+
+Config load_config(const std::string& path);
+// Parses YAML text; `name` stands for the file in messages.
+Config parse_config(const std::string& yaml_text, const std::string& name);
+// The configuration as loaded, defaults filled in, as YAML that load_config accepts again.
+std::string effective_config_yaml(const Config& config);
+
+}  // namespace planepose

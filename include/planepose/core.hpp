@@ -1,0 +1,83 @@
+// Core math of planepose: rigid transforms, rotations, quaternions and the Euler convention of
+// DESIGN §2. Pure value types and functions; no I/O, no threads.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cstdint>
+#include <string>
+
+namespace planepose {
+
+using Vec2 = Eigen::Vector2d;
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+using Quat = Eigen::Quaterniond;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDegPerRad = 180.0 / kPi;
+constexpr double kRadPerDeg = kPi / 180.0;
+
+inline double deg_to_rad(double deg) { return deg * kRadPerDeg; }
+inline double rad_to_deg(double rad) { return rad * kDegPerRad; }
+
+// A rigid transform named by what it maps: p_target = target_from_source * p_source.
+// Rotation kept as a matrix (exact composition, cheap application); quaternion on request.
+struct Rigid3 {
+  Mat3 rotation = Mat3::Identity();
+  Vec3 translation = Vec3::Zero();
+
+  static Rigid3 identity() { return {}; }
+  Vec3 operator*(const Vec3& p) const { return rotation * p + translation; }
+  Rigid3 operator*(const Rigid3& other) const {
+    return {rotation * other.rotation, rotation * other.translation + translation};
+  }
+  Rigid3 inverse() const {
+    const Mat3 rt = rotation.transpose();
+    return {rt, -rt * translation};
+  }
+  Quat quaternion() const;  // unit, w >= 0
+};
+
+// Closest rotation to m in the Frobenius norm (SVD, det forced to +1): the "project onto SO(3)"
+// step the paper's D_w D_m^-1 needs under noise.
+Mat3 project_to_so3(const Mat3& m);
+
+// Deviation of m from a rotation: max(|m^T m - I|_max, |det m - 1|).
+double orthonormality_error(const Mat3& m);
+
+// Rotation matrices about the axes (right-handed, angle in rad).
+Mat3 rot_x(double angle);
+Mat3 rot_y(double angle);
+Mat3 rot_z(double angle);
+
+// The paper's (section 5.1) Euler angles: pitch alpha about Z, yaw beta about Y, roll gamma
+// about X, R = Rz(alpha) * Ry(beta) * Rx(gamma). Angles in rad.
+struct Euler {
+  double pitch = 0.0;  // alpha
+  double yaw = 0.0;    // beta
+  double roll = 0.0;   // gamma
+  // True when |yaw| is within kEulerSingularTolerance of 90 deg: pitch and roll are then not
+  // separable (only their sum or difference is); the quaternion stays valid.
+  bool singular = false;
+};
+constexpr double kEulerSingularTolerance = 1e-6;  // rad, on cos(yaw)
+
+Mat3 rotation_from_euler(const Euler& e);
+Euler euler_from_rotation(const Mat3& r);
+
+// Wraps an angle difference into (-pi, pi].
+double wrap_angle(double a);
+
+// Small-angle rotation vector (axis * angle, rad) and back.
+Vec3 log_so3(const Mat3& r);
+Mat3 exp_so3(const Vec3& w);
+
+Mat3 skew(const Vec3& v);
+
+// Status of a measured pose (DESIGN §4; the values also go into pose_t).
+enum class PoseStatus : int8_t { kOk = 0, kDegraded = 1, kInvalid = 2 };
+const char* to_string(PoseStatus s);
+
+}  // namespace planepose

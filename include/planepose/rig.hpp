@@ -1,0 +1,121 @@
+// The rig model: walls, cameras, the laser-disk target and the ground frame, plus the pure
+// forward model (body pose -> beam lines -> spots on walls -> pixels). Nothing here assumes the
+// default rig's numbers: counts and geometry all come from the model.
+#pragma once
+
+#include "planepose/core.hpp"
+#include "planepose/geometry.hpp"
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace planepose {
+
+struct Wall {
+  std::string id;
+  Rigid3 world_from_wall;     // the wall surface is z_wall = 0
+  double x_min_mm = 0, x_max_mm = 0;  // usable rectangle on the wall, wall frame
+  double y_min_mm = 0, y_max_mm = 0;
+  bool contains(const Vec3& point_in_wall) const {
+    return point_in_wall.x() >= x_min_mm && point_in_wall.x() <= x_max_mm &&
+           point_in_wall.y() >= y_min_mm && point_in_wall.y() <= y_max_mm;
+  }
+  Plane plane_in_world() const;
+};
+
+enum class PixelFormat { kMono8, kMono16 };
+enum class TriggerMode { kFreeRun, kLine0, kSoftware };
+const char* to_string(PixelFormat f);
+const char* to_string(TriggerMode t);
+int bytes_per_pixel(PixelFormat f);
+
+struct Camera {
+  std::string id;
+  int wall = -1;               // index into Rig::walls
+  CameraModel model;
+  // Acquisition settings (used by the daemon and the simulated cameras).
+  std::string address;         // IPv4 of the camera (or of the simulated one)
+  std::string serial;
+  std::string user_id;
+  PixelFormat pixel_format = PixelFormat::kMono8;
+  double rate_hz = 100.0;
+  double exposure_us = 5000.0;
+  double gain_db = 0.0;
+  TriggerMode trigger = TriggerMode::kFreeRun;
+  double link_speed_mbps = 1000.0;
+  int packet_size = 1500;      // bytes, GVSP
+  int buffers = 64;            // Aravis buffer pool
+  // Payload rate the acquisition needs, in MB/s (1e6 bytes per second).
+  double payload_mb_per_s() const {
+    return static_cast<double>(model.width) * model.height * bytes_per_pixel(pixel_format) *
+           rate_hz / 1e6;
+  }
+};
+
+// One laser disk: coplanar beams through its centre; each beam is a full line and so may leave
+// a spot at either end (+ along its direction, - against it).
+struct Disk {
+  std::string id;
+  Vec3 center_in_body = Vec3::Zero();
+  std::vector<Vec3> beam_directions_in_body;  // unit vectors
+  // Unit normal of the fan plane in body frame, fixed in sign by the config (the handedness
+  // that orients the fitted world normal: n . (d_i x d_j) keeps its sign for every beam pair).
+  Vec3 normal_in_body = Vec3::UnitY();
+};
+
+struct Target {
+  std::vector<Disk> disks;
+  // Body-fixed feature points observed in 3D by the TM (stereo) baseline of the paper.
+  std::vector<Vec3> tm_points_in_body;
+};
+
+struct Rig {
+  std::vector<Wall> walls;
+  std::vector<Camera> cameras;
+  Target target;
+  Rigid3 world_from_ground;  // the body frame at the zero instant (paper section 3.1)
+  int spots_expected() const;  // beams x 2 ends, for every disk
+};
+
+// Which physical spot: disk, beam, and which end of the beam (+1 along its direction).
+struct SpotLabel {
+  int disk = -1;
+  int beam = -1;
+  int end = +1;
+  bool operator==(const SpotLabel&) const = default;
+};
+
+// A spot that the forward model predicts: its wall, the point there and the beam it belongs to.
+struct PredictedSpot {
+  SpotLabel label;
+  int wall = -1;
+  Vec3 point_in_wall;
+  Vec3 point_in_world;
+};
+
+// World line of a beam for a body pose (body model -> world).
+Line3 beam_in_world(const Disk& disk, int beam, const Rigid3& world_from_body);
+
+// Every spot the target leaves on the walls at a pose: each beam end hits the first wall its
+// ray meets from the front, inside its rectangle; a ray that misses or meets a wall from behind
+// leaves nothing.
+std::vector<PredictedSpot> predict_spots(const Rig& rig, const Rigid3& world_from_body);
+
+// A spot as a camera sees it.
+struct PredictedPixel {
+  PredictedSpot spot;
+  int camera = -1;
+  Vec2 pixel;
+};
+std::vector<PredictedPixel> predict_pixels(const Rig& rig, const Rigid3& world_from_body);
+
+// Pixel of camera `camera_index` -> point on its wall in world frame (plane-constrained 3D,
+// paper eq. 1-4).
+std::optional<Vec3> pixel_to_world(const Rig& rig, int camera_index, const Vec2& pixel);
+
+// ground_from_body of a world_from_body (paper eq. 34) and back.
+Rigid3 ground_from_body(const Rig& rig, const Rigid3& world_from_body);
+Rigid3 world_from_body(const Rig& rig, const Rigid3& ground_from_body);
+
+}  // namespace planepose

@@ -1,0 +1,107 @@
+#include "planepose/core.hpp"
+
+#include <Eigen/SVD>
+
+#include <algorithm>
+#include <cmath>
+
+namespace planepose {
+
+Quat Rigid3::quaternion() const {
+  Quat q(rotation);
+  q.normalize();
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  return q;
+}
+
+Mat3 project_to_so3(const Mat3& m) {
+  Eigen::JacobiSVD<Mat3> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Mat3 u = svd.matrixU();
+  const Mat3 v = svd.matrixV();
+  Mat3 d = Mat3::Identity();
+  d(2, 2) = (u * v.transpose()).determinant() < 0 ? -1.0 : 1.0;
+  return u * d * v.transpose();
+}
+
+double orthonormality_error(const Mat3& m) {
+  const double ortho = (m.transpose() * m - Mat3::Identity()).cwiseAbs().maxCoeff();
+  return std::max(ortho, std::abs(m.determinant() - 1.0));
+}
+
+Mat3 rot_x(double a) {
+  const double c = std::cos(a), s = std::sin(a);
+  Mat3 r;
+  r << 1, 0, 0, 0, c, -s, 0, s, c;
+  return r;
+}
+
+Mat3 rot_y(double a) {
+  const double c = std::cos(a), s = std::sin(a);
+  Mat3 r;
+  r << c, 0, s, 0, 1, 0, -s, 0, c;
+  return r;
+}
+
+Mat3 rot_z(double a) {
+  const double c = std::cos(a), s = std::sin(a);
+  Mat3 r;
+  r << c, -s, 0, s, c, 0, 0, 0, 1;
+  return r;
+}
+
+Mat3 rotation_from_euler(const Euler& e) { return rot_z(e.pitch) * rot_y(e.yaw) * rot_x(e.roll); }
+
+Euler euler_from_rotation(const Mat3& r) {
+  // R = Rz(a) Ry(b) Rx(g):  R20 = -sin b, R21 = cos b sin g, R22 = cos b cos g,
+  //                          R10 = sin a cos b, R00 = cos a cos b.
+  Euler e;
+  const double cb = std::hypot(r(0, 0), r(1, 0));
+  e.yaw = std::atan2(-r(2, 0), cb);
+  if (cb > kEulerSingularTolerance) {
+    e.pitch = std::atan2(r(1, 0), r(0, 0));
+    e.roll = std::atan2(r(2, 1), r(2, 2));
+  } else {
+    // Gimbal lock: only pitch -/+ roll is observable; report it all as pitch, roll = 0.
+    e.singular = true;
+    e.roll = 0.0;
+    e.pitch = std::atan2(-r(0, 1), r(1, 1));
+  }
+  return e;
+}
+
+double wrap_angle(double a) {
+  a = std::fmod(a + kPi, 2.0 * kPi);
+  if (a <= 0) a += 2.0 * kPi;
+  return a - kPi;
+}
+
+Vec3 log_so3(const Mat3& r) {
+  const Eigen::AngleAxisd aa(r);
+  return aa.axis() * aa.angle();
+}
+
+Mat3 exp_so3(const Vec3& w) {
+  const double angle = w.norm();
+  if (angle < 1e-300) return Mat3::Identity();
+  return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
+}
+
+Mat3 skew(const Vec3& v) {
+  Mat3 s;
+  s << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return s;
+}
+
+const char* to_string(PoseStatus s) {
+  switch (s) {
+    case PoseStatus::kOk:
+      return "OK";
+    case PoseStatus::kDegraded:
+      return "DEGRADED";
+    case PoseStatus::kInvalid:
+      return "INVALID";
+  }
+  return "?";
+}
+
+}  // namespace planepose

@@ -1,0 +1,21 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# planepose_test(NAME SOURCES a.cpp b.cpp DEPS planepose::x ...)
+function(planepose_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE PLANEPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             PLANEPOSE_BINARY="$<TARGET_FILE:planepose>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+add_subdirectory(core)
+add_subdirectory(geometry)
+add_subdirectory(rig)
+add_subdirectory(solver)
+add_subdirectory(config)
+add_subdirectory(study)
+add_subdirectory(apps)
+add_subdirectory(lcm)

@@ -1,0 +1,2 @@
+planepose_test(test_study SOURCES test_montecarlo.cpp DEPS planepose::study planepose::config)
+target_include_directories(test_study PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
