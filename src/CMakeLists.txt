@@ -1,5 +1,5 @@
 # One library per concern; dependencies run one way:
-# core -> geometry -> rig -> solver -> study; config (YAML I/O) sits beside them for the apps.
+# core -> geometry -> rig -> solver -> study (with trajectory); config (YAML I/O) sits beside them for the apps.
 function(planepose_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_library(planepose_${name} ${ARG_SOURCES})
@@ -13,4 +13,5 @@ planepose_library(geometry SOURCES geometry/camera.cpp geometry/fit.cpp DEPS pla
 planepose_library(rig SOURCES rig/rig.cpp DEPS planepose::geometry)
 planepose_library(solver SOURCES solver/pm.cpp solver/tm.cpp DEPS planepose::rig)
 planepose_library(config SOURCES config/config.cpp DEPS planepose::solver yaml-cpp)
-planepose_library(study SOURCES study/trajectory.cpp study/montecarlo.cpp DEPS planepose::solver)
+planepose_library(trajectory SOURCES trajectory/trajectory.cpp DEPS planepose::core)
+planepose_library(study SOURCES study/montecarlo.cpp DEPS planepose::solver planepose::trajectory)

@@ -98,13 +98,45 @@ std::string ArgParser::help() const {
   o << "usage: " << usage_ << "\n\n" << summary_ << "\n\noptions:\n";
   for (const Spec& s : specs_) {
     std::string left = "  --" + s.name + (s.takes_value ? " " + s.value_name : "");
-    if (left.size() < 30) left.resize(30, ' ');
-    else left += "\n" + std::string(30, ' ');
+    if (left.size() < 30)
+      left.resize(30, ' ');
+    else
+      left += "\n" + std::string(30, ' ');
     o << left << s.help;
     if (!s.default_value.empty()) o << " (default " << s.default_value << ")";
     o << "\n";
   }
   return o.str();
+}
+
+}  // namespace planepose::app
+
+#include <cstring>
+#include <fstream>
+
+namespace planepose::app {
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw UsageError(path + ": cannot open (" + std::strerror(errno) + ")");
+  std::ostringstream o;
+  o << in.rdbuf();
+  if (in.bad()) throw UsageError(path + ": read error");
+  return o.str();
+}
+
+Trajectory trajectory_from_arg(const std::string& arg) {
+  if (auto t = Trajectory::named(arg)) return *t;
+  std::ifstream probe(arg);
+  if (!probe)
+    throw UsageError("--trajectory: '" + arg +
+                     "' is neither paper-5.1, paper-5.2, static, single-axis-{pitch,yaw,roll} "
+                     "nor a readable CSV file");
+  try {
+    return Trajectory::from_csv(read_file(arg), arg);
+  } catch (const TrajectoryError& e) {
+    throw UsageError(std::string("--trajectory: ") + e.what());
+  }
 }
 
 }  // namespace planepose::app

@@ -46,3 +46,14 @@ class ArgParser {
 };
 
 }  // namespace planepose::app
+
+#include "planepose/trajectory.hpp"
+
+namespace planepose::app {
+
+// Whole file as text; UsageError naming the file when it cannot be read.
+std::string read_file(const std::string& path);
+// --trajectory NAME|FILE: a named motion, else a trajectory CSV (errors name file and line).
+Trajectory trajectory_from_arg(const std::string& arg);
+
+}  // namespace planepose::app

@@ -29,7 +29,7 @@ std::string json_errors(const ErrorVector& e) {
 void print_json(const MonteCarloResult& r) {
   const MonteCarloOptions& o = r.options;
   std::cout << "{\"trials\":" << o.trials << ",\"instants_per_trial\":" << r.instants
-            << ",\"trajectory\":\"" << to_string(o.trajectory) << "\""
+            << ",\"trajectory\":\"" << o.trajectory.name() << "\""
             << ",\"seed\":" << o.seed << ",\"noise_3d_mm\":" << json_number(o.noise_3d_mm)
             << ",\"noise_px\":" << json_number(o.noise_px)
             << ",\"extrinsic_deg\":" << json_number(o.extrinsic_deg)
@@ -58,14 +58,16 @@ void print_row(const char* method, const char* what, const ErrorVector& e) {
 
 void print_table(const std::string& config_path, const MonteCarloResult& r) {
   const MonteCarloOptions& o = r.options;
-  std::printf("planepose montecarlo: %s, %d trials x %lld poses (%s motion, %.0f Hz, %.1f s), seed %llu\n",
-              config_path.c_str(), o.trials, static_cast<long long>(r.instants),
-              to_string(o.trajectory), o.rate_hz, o.duration_s,
-              static_cast<unsigned long long>(o.seed));
-  std::printf("perturbations: spot 3D noise %.3g mm per in-wall axis, image noise %.3g px, "
-              "extrinsic %.3g deg / %.3g mm, straightness %.3g deg; TM points %.3g mm per axis\n\n",
-              o.noise_3d_mm, o.noise_px, o.extrinsic_deg, o.extrinsic_mm, o.straightness_deg,
-              r.tm_noise_mm);
+  std::printf(
+      "planepose montecarlo: %s, %d trials x %lld poses (%s motion, %.0f Hz, %.1f s), seed %llu\n",
+      config_path.c_str(), o.trials, static_cast<long long>(r.instants),
+      o.trajectory.name().c_str(), o.rate_hz, o.duration_s,
+      static_cast<unsigned long long>(o.seed));
+  std::printf(
+      "perturbations: spot 3D noise %.3g mm per in-wall axis, image noise %.3g px, "
+      "extrinsic %.3g deg / %.3g mm, straightness %.3g deg; TM points %.3g mm per axis\n\n",
+      o.noise_3d_mm, o.noise_px, o.extrinsic_deg, o.extrinsic_mm, o.straightness_deg,
+      r.tm_noise_mm);
   std::printf("%-7s %-10s", "method", "");
   for (const char* k : kErrorKeyNames) std::printf(" %10s", k);
   std::printf("\n");
@@ -81,8 +83,9 @@ void print_table(const std::string& config_path, const MonteCarloResult& r) {
   std::printf("\npaper Table 2 (max, 2 mm 3D noise):\n");
   print_row("TM", "max", {0.321, 0.262, 0.272, 1.615, 1.833, 1.677});
   print_row("PM", "max", {0.112, 0.133, 0.072, 1.653, 2.095, 1.756});
-  std::printf("PM = eq. 26-27 centre (1/d weights), PM-LS = least-squares centre, "
-              "TM = stereo feature points (Horn)\n");
+  std::printf(
+      "PM = eq. 26-27 centre (1/d weights), PM-LS = least-squares centre, "
+      "TM = stereo feature points (Horn)\n");
 }
 
 }  // namespace
@@ -99,10 +102,12 @@ int cmd_montecarlo(int argc, char** argv) {
   args.option("trials", "N", "Monte Carlo trials", "20");
   args.option("seed", "S", "random seed", "1");
   args.option("trajectory", "NAME",
-              "paper-5.1, paper-5.2, static, single-axis-{pitch,yaw,roll}", "paper-5.1");
+              "paper-5.1, paper-5.2, static, single-axis-{pitch,yaw,roll}, or a CSV file",
+              "paper-5.1");
   args.option("rate", "HZ", "pose rate", "100");
   args.option("duration", "S", "length of a trial", "10");
-  args.option("noise-3d-mm", "MM", "spot 3D noise per in-wall axis (default: config simulation.noise_3d_mm)");
+  args.option("noise-3d-mm", "MM",
+              "spot 3D noise per in-wall axis (default: config simulation.noise_3d_mm)");
   args.option("noise-px", "PX", "spot image-coordinate noise per axis, through the cameras", "0");
   args.option("extrinsic-deg", "DEG", "camera_from_wall rotation error per axis, per trial", "0");
   args.option("extrinsic-mm", "MM", "camera_from_wall translation error per axis, per trial", "0");
@@ -116,12 +121,11 @@ int cmd_montecarlo(int argc, char** argv) {
   MonteCarloOptions o;
   o.trials = static_cast<int>(args.get_int("trials"));
   o.seed = static_cast<uint64_t>(args.get_int("seed"));
-  const auto traj = parse_trajectory(args.get("trajectory"));
-  if (!traj) throw UsageError("montecarlo: --trajectory: unknown trajectory '" + args.get("trajectory") + "'");
-  o.trajectory = *traj;
+  o.trajectory = trajectory_from_arg(args.get("trajectory"));
   o.rate_hz = args.get_double("rate");
   o.duration_s = args.get_double("duration");
-  o.noise_3d_mm = args.has("noise-3d-mm") ? args.get_double("noise-3d-mm") : config.simulation.noise_3d_mm;
+  o.noise_3d_mm =
+      args.has("noise-3d-mm") ? args.get_double("noise-3d-mm") : config.simulation.noise_3d_mm;
   o.noise_px = args.get_double("noise-px");
   o.extrinsic_deg = args.get_double("extrinsic-deg");
   o.extrinsic_mm = args.get_double("extrinsic-mm");
@@ -129,11 +133,14 @@ int cmd_montecarlo(int argc, char** argv) {
   o.predict = !args.has("no-predict");
   if (const std::string err = o.check(); !err.empty()) throw UsageError("montecarlo: " + err);
   if ((o.noise_px > 0 || o.extrinsic_deg > 0 || o.extrinsic_mm > 0) && config.rig.cameras.empty())
-    throw UsageError("montecarlo: image noise and extrinsic errors need cameras in " + args.get("config"));
+    throw UsageError("montecarlo: image noise and extrinsic errors need cameras in " +
+                     args.get("config"));
 
   const MonteCarloResult r = run_montecarlo(config.rig, config.solver, o);
-  if (args.has("json")) print_json(r);
-  else print_table(args.get("config"), r);
+  if (args.has("json"))
+    print_json(r);
+  else
+    print_table(args.get("config"), r);
   return kExitOk;
 }
 

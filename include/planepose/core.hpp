@@ -19,8 +19,12 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kDegPerRad = 180.0 / kPi;
 constexpr double kRadPerDeg = kPi / 180.0;
 
-inline double deg_to_rad(double deg) { return deg * kRadPerDeg; }
-inline double rad_to_deg(double rad) { return rad * kDegPerRad; }
+inline double deg_to_rad(double deg) {
+  return deg * kRadPerDeg;
+}
+inline double rad_to_deg(double rad) {
+  return rad * kDegPerRad;
+}
 
 // A rigid transform named by what it maps: p_target = target_from_source * p_source.
 // Rotation kept as a matrix (exact composition, cheap application); quaternion on request.

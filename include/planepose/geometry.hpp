@@ -56,8 +56,8 @@ struct Plane {
 struct PlaneFit {
   Plane plane;
   Vec3 centroid = Vec3::Zero();
-  double rms_residual = 0.0;    // orthogonal distances
-  double conditioning = 0.0;    // sigma_2 / sigma_1 of the centred points: 0 = collinear
+  double rms_residual = 0.0;  // orthogonal distances
+  double conditioning = 0.0;  // sigma_2 / sigma_1 of the centred points: 0 = collinear
 };
 
 // Total least squares by SVD of the centred points (eq. 18-24 in a form valid for any plane
@@ -86,7 +86,8 @@ struct SkewLinesResult {
   double sin_angle = 0.0;  // |da x db|
 };
 // Closest points of two lines; nullopt when they are (near-)parallel (sin angle < min_sin).
-std::optional<SkewLinesResult> closest_points(const Line3& a, const Line3& b, double min_sin = 1e-9);
+std::optional<SkewLinesResult> closest_points(const Line3& a, const Line3& b,
+                                              double min_sin = 1e-9);
 
 // Intersection of a line with a plane; nullopt when (near-)parallel.
 std::optional<Vec3> intersect(const Line3& line, const Plane& plane, double min_cos = 1e-12);

@@ -14,7 +14,7 @@ namespace planepose {
 
 struct Wall {
   std::string id;
-  Rigid3 world_from_wall;     // the wall surface is z_wall = 0
+  Rigid3 world_from_wall;             // the wall surface is z_wall = 0
   double x_min_mm = 0, x_max_mm = 0;  // usable rectangle on the wall, wall frame
   double y_min_mm = 0, y_max_mm = 0;
   bool contains(const Vec3& point_in_wall) const {
@@ -32,10 +32,10 @@ int bytes_per_pixel(PixelFormat f);
 
 struct Camera {
   std::string id;
-  int wall = -1;               // index into Rig::walls
+  int wall = -1;  // index into Rig::walls
   CameraModel model;
   // Acquisition settings (used by the daemon and the simulated cameras).
-  std::string address;         // IPv4 of the camera (or of the simulated one)
+  std::string address;  // IPv4 of the camera (or of the simulated one)
   std::string serial;
   std::string user_id;
   PixelFormat pixel_format = PixelFormat::kMono8;
@@ -44,8 +44,8 @@ struct Camera {
   double gain_db = 0.0;
   TriggerMode trigger = TriggerMode::kFreeRun;
   double link_speed_mbps = 1000.0;
-  int packet_size = 1500;      // bytes, GVSP
-  int buffers = 64;            // Aravis buffer pool
+  int packet_size = 1500;  // bytes, GVSP
+  int buffers = 64;        // Aravis buffer pool
   // Payload rate the acquisition needs, in MB/s (1e6 bytes per second).
   double payload_mb_per_s() const {
     return static_cast<double>(model.width) * model.height * bytes_per_pixel(pixel_format) *
@@ -74,7 +74,7 @@ struct Rig {
   std::vector<Wall> walls;
   std::vector<Camera> cameras;
   Target target;
-  Rigid3 world_from_ground;  // the body frame at the zero instant (paper section 3.1)
+  Rigid3 world_from_ground;    // the body frame at the zero instant (paper section 3.1)
   int spots_expected() const;  // beams x 2 ends, for every disk
 };
 

@@ -18,7 +18,7 @@ const char* to_string(SolverMethod m);
 struct SolverOptions {
   SolverMethod method = SolverMethod::kPm;
   CenterMethod center = CenterMethod::kLeastSquares;
-  int min_spots_per_disk = 3;          // on its plane; fewer -> that disk gives no normal
+  int min_spots_per_disk = 3;            // on its plane; fewer -> that disk gives no normal
   double min_plane_conditioning = 1e-3;  // sigma2/sigma1 of a disk's spots; below: collinear
   double min_normals_angle_deg = 10.0;   // fitted disk normals closer than this: no attitude
   double max_plane_rms_mm = 50.0;        // a disk whose spots scatter more is not a plane
@@ -36,13 +36,13 @@ struct WorldSpot {
 // Why a pose is not OK (reported with DEGRADED and INVALID).
 enum class SolveReason : int8_t {
   kNone = 0,
-  kTooFewSpots = 1,        // a disk has fewer spots than min_spots_per_disk
-  kDegeneratePlane = 2,    // a disk's spots are (nearly) collinear or not on a plane
-  kNoCenter = 3,           // a disk has fewer than two complete beams: no centre
-  kParallelNormals = 4,    // the fitted normals are too close to parallel
-  kBadLabel = 5,           // a spot names a disk or beam the target does not have
-  kSingleCenter = 6,       // DEGRADED: position from one disk centre, not the intersection
-  kNoOrientation = 7,      // a normal's sign could not be resolved (no full beam pair, no prior)
+  kTooFewSpots = 1,      // a disk has fewer spots than min_spots_per_disk
+  kDegeneratePlane = 2,  // a disk's spots are (nearly) collinear or not on a plane
+  kNoCenter = 3,         // a disk has fewer than two complete beams: no centre
+  kParallelNormals = 4,  // the fitted normals are too close to parallel
+  kBadLabel = 5,         // a spot names a disk or beam the target does not have
+  kSingleCenter = 6,     // DEGRADED: position from one disk centre, not the intersection
+  kNoOrientation = 7,    // a normal's sign could not be resolved (no full beam pair, no prior)
 };
 const char* to_string(SolveReason r);
 
@@ -81,8 +81,8 @@ class PmSolver {
   SolveReason estimate_disk(int d, const Rigid3* prior, DiskEstimate& out);
   const Target& target_;
   SolverOptions options_;
-  std::vector<std::vector<Vec3>> points_;      // per disk
-  std::vector<std::vector<Vec3>> plus_end_;    // per disk, per beam (NaN = not seen)
+  std::vector<std::vector<Vec3>> points_;    // per disk
+  std::vector<std::vector<Vec3>> plus_end_;  // per disk, per beam (NaN = not seen)
   std::vector<std::vector<Vec3>> minus_end_;
   std::vector<Line3> lines_;
   std::vector<int> line_beams_;

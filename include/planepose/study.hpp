@@ -7,6 +7,7 @@
 #include "planepose/core.hpp"
 #include "planepose/rig.hpp"
 #include "planepose/solver.hpp"
+#include "planepose/trajectory.hpp"
 
 #include <array>
 #include <cstdint>
@@ -16,20 +17,6 @@
 
 namespace planepose {
 
-// Named vehicle motions (ground_from_body against time), DESIGN §3.
-enum class TrajectoryKind {
-  kPaper51,      // alpha = 10 sin(0.2 pi t), beta = 20 cos(0.2 pi t), gamma = 10 cos(0.2 pi t) deg
-  kPaper52,      // alpha = 10 sin(0.2 pi t), beta = 20 cos(0.2 pi t), gamma = 0.5 t deg
-  kStatic,       // the zero pose
-  kPitchOnly,    // alpha = 10 sin(0.2 pi t)
-  kYawOnly,      // beta = 20 cos(0.2 pi t)
-  kRollOnly,     // gamma = 0.5 t
-};
-std::optional<TrajectoryKind> parse_trajectory(const std::string& name);
-const char* to_string(TrajectoryKind k);
-// Attitude only: the paper's motions keep the body origin where it was at the zero instant.
-Rigid3 trajectory_ground_from_body(TrajectoryKind kind, double t_s);
-
 // The six error components every study reports, in this order.
 enum ErrorKey : int { kAlphaDeg = 0, kBetaDeg, kGammaDeg, kXmm, kYmm, kZmm, kNumErrorKeys };
 constexpr std::array<const char*, kNumErrorKeys> kErrorKeyNames = {
@@ -38,12 +25,13 @@ using ErrorVector = std::array<double, kNumErrorKeys>;
 
 // Estimated minus true ground_from_body: Euler angle differences (wrapped, deg) and position
 // differences (mm).
-ErrorVector pose_error(const Rigid3& estimate_ground_from_body, const Rigid3& truth_ground_from_body);
+ErrorVector pose_error(const Rigid3& estimate_ground_from_body,
+                       const Rigid3& truth_ground_from_body);
 
 struct MonteCarloOptions {
   int trials = 20;
   uint64_t seed = 1;
-  TrajectoryKind trajectory = TrajectoryKind::kPaper51;
+  Trajectory trajectory{TrajectoryKind::kPaper51};
   double rate_hz = 100.0;
   double duration_s = 10.0;
   double noise_3d_mm = 2.0;       // per in-wall axis of each spot (plane-constrained points)

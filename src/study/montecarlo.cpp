@@ -20,6 +20,18 @@ double MonteCarloOptions::tm_noise_mm(double mm_per_px) const {
   return std::hypot(noise_3d_mm, noise_px * mm_per_px);
 }
 
+ErrorVector pose_error(const Rigid3& est, const Rigid3& truth) {
+  const Euler a = euler_from_rotation(est.rotation);
+  const Euler b = euler_from_rotation(truth.rotation);
+  const Vec3 dp = est.translation - truth.translation;
+  return {rad_to_deg(wrap_angle(a.pitch - b.pitch)),
+          rad_to_deg(wrap_angle(a.yaw - b.yaw)),
+          rad_to_deg(wrap_angle(a.roll - b.roll)),
+          dp.x(),
+          dp.y(),
+          dp.z()};
+}
+
 double mean_mm_per_px(const Rig& rig) {
   double sum = 0.0;
   int n = 0;
@@ -160,9 +172,10 @@ struct Accumulator {
       s.mean[k] = sum[k] / static_cast<double>(n);
       s.rms[k] = std::sqrt(sumsq[k] / static_cast<double>(n));
       const double var = sumsq[k] / static_cast<double>(n) - s.mean[k] * s.mean[k];
-      s.std[k] = n > 1 ? std::sqrt(std::max(0.0, var) * static_cast<double>(n) /
-                                   static_cast<double>(n - 1))
-                       : 0.0;
+      s.std[k] =
+          n > 1
+              ? std::sqrt(std::max(0.0, var) * static_cast<double>(n) / static_cast<double>(n - 1))
+              : 0.0;
     }
     return s;
   }
@@ -243,31 +256,37 @@ MonteCarloResult run_montecarlo(const Rig& rig, const SolverOptions& solver,
   std::normal_distribution<double> gauss(0.0, 1.0);
 
   auto truth_at = [&](int64_t i) {
-    return trajectory_ground_from_body(opt.trajectory, static_cast<double>(i) / opt.rate_hz);
+    return opt.trajectory.ground_from_body(static_cast<double>(i) / opt.rate_hz);
   };
 
   for (int trial = 0; trial < opt.trials; ++trial) {
     // One stream per trial, so a trial's numbers do not depend on how many came before.
     std::mt19937_64 rng(opt.seed * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(trial));
     for (int j = 0; j < model.size(); ++j)
-      if (model.is_per_trial(j)) xi[static_cast<size_t>(j)] = sigma[static_cast<size_t>(j)] * gauss(rng);
+      if (model.is_per_trial(j))
+        xi[static_cast<size_t>(j)] = sigma[static_cast<size_t>(j)] * gauss(rng);
     model.update_truth(xi);
     for (int64_t i = 0; i < instants; ++i) {
       for (int j = 0; j < model.size(); ++j)
-        if (!model.is_per_trial(j)) xi[static_cast<size_t>(j)] = sigma[static_cast<size_t>(j)] * gauss(rng);
+        if (!model.is_per_trial(j))
+          xi[static_cast<size_t>(j)] = sigma[static_cast<size_t>(j)] * gauss(rng);
       const Rigid3 truth = truth_at(i);
       const Rigid3 w = world_from_body(rig, truth);
       model.observe(w, xi, spots);
       for (auto [method, acc] : {std::pair{&pm, &acc_pm}, std::pair{&pmls, &acc_ls}}) {
         const auto e = method->error(rig, spots, truth);
-        if (e) acc->add(*e);
-        else ++acc->failures;
+        if (e)
+          acc->add(*e);
+        else
+          ++acc->failures;
       }
       if (has_tm) {
         for (size_t j = 0; j < xi_tm.size(); ++j) xi_tm[j] = tm_sigma[j] * gauss(rng);
         const auto e = tm_error(rig, w, xi_tm, tm_points, truth);
-        if (e) acc_tm.add(*e);
-        else ++acc_tm.failures;
+        if (e)
+          acc_tm.add(*e);
+        else
+          ++acc_tm.failures;
       }
     }
   }
@@ -292,7 +311,8 @@ MonteCarloResult run_montecarlo(const Rig& rig, const SolverOptions& solver,
       }
       if (has_tm) {
         accumulate_prediction(
-            tm_sigma, [&](const std::vector<double>& x) { return tm_error(rig, w, x, tm_points, truth); },
+            tm_sigma,
+            [&](const std::vector<double>& x) { return tm_error(rig, w, x, tm_points, truth); },
             var_tm, n_tm);
       }
     }

@@ -67,7 +67,8 @@ TEST_F(PaperSimulation, ErrorsAreUnbiased) {
   // Means far below the spread: no systematic error in the pipeline.
   for (const MethodResult& m : result_->methods)
     for (int k = 0; k < kNumErrorKeys; ++k)
-      EXPECT_LT(std::abs(m.errors.mean[k]), 0.1 * m.errors.std[k] + 1e-9) << m.name << " " << kErrorKeyNames[k];
+      EXPECT_LT(std::abs(m.errors.mean[k]), 0.1 * m.errors.std[k] + 1e-9)
+          << m.name << " " << kErrorKeyNames[k];
 }
 
 TEST(MonteCarlo, DeterministicForASeed) {
