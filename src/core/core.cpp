@@ -49,7 +49,9 @@ Mat3 rot_z(double a) {
   return r;
 }
 
-Mat3 rotation_from_euler(const Euler& e) { return rot_z(e.pitch) * rot_y(e.yaw) * rot_x(e.roll); }
+Mat3 rotation_from_euler(const Euler& e) {
+  return rot_z(e.pitch) * rot_y(e.yaw) * rot_x(e.roll);
+}
 
 Euler euler_from_rotation(const Mat3& r) {
   // R = Rz(a) Ry(b) Rx(g):  R20 = -sin b, R21 = cos b sin g, R22 = cos b cos g,

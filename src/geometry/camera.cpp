@@ -58,7 +58,8 @@ bool in_image(const CameraModel& cam, const Vec2& px) {
 
 std::optional<Vec3> backproject_to_wall(const CameraModel& cam, const Vec2& pixel) {
   const Intrinsics& k = cam.intrinsics;
-  const auto xn = undistort(cam.distortion, Vec2((pixel.x() - k.cx) / k.fx, (pixel.y() - k.cy) / k.fy));
+  const auto xn =
+      undistort(cam.distortion, Vec2((pixel.x() - k.cx) / k.fx, (pixel.y() - k.cy) / k.fy));
   if (!xn) return std::nullopt;
   // Ray in wall frame: origin = camera centre, direction = R^T * (x, y, 1).
   const Rigid3 wall_from_camera = cam.camera_from_wall.inverse();

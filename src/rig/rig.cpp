@@ -12,7 +12,9 @@ Plane Wall::plane_in_world() const {
   return p;
 }
 
-const char* to_string(PixelFormat f) { return f == PixelFormat::kMono8 ? "Mono8" : "Mono16"; }
+const char* to_string(PixelFormat f) {
+  return f == PixelFormat::kMono8 ? "Mono8" : "Mono16";
+}
 
 const char* to_string(TriggerMode t) {
   switch (t) {
@@ -26,7 +28,9 @@ const char* to_string(TriggerMode t) {
   return "?";
 }
 
-int bytes_per_pixel(PixelFormat f) { return f == PixelFormat::kMono8 ? 1 : 2; }
+int bytes_per_pixel(PixelFormat f) {
+  return f == PixelFormat::kMono8 ? 1 : 2;
+}
 
 int Rig::spots_expected() const {
   int n = 0;

@@ -7,10 +7,14 @@ namespace planepose {
 
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-bool seen(const Vec3& p) { return !std::isnan(p.x()); }
+bool seen(const Vec3& p) {
+  return !std::isnan(p.x());
+}
 }  // namespace
 
-const char* to_string(SolverMethod m) { return m == SolverMethod::kPm ? "pm" : "ml"; }
+const char* to_string(SolverMethod m) {
+  return m == SolverMethod::kPm ? "pm" : "ml";
+}
 
 const char* to_string(SolveReason r) {
   switch (r) {
@@ -50,7 +54,8 @@ std::string SolverOptions::check() const {
 
 std::optional<Vec3> normals_intersection(const Vec3& center_a, const Vec3& normal_a,
                                          const Vec3& center_b, const Vec3& normal_b) {
-  const auto r = closest_points({center_a, normal_a.normalized()}, {center_b, normal_b.normalized()});
+  const auto r =
+      closest_points({center_a, normal_a.normalized()}, {center_b, normal_b.normalized()});
   if (!r) return std::nullopt;
   return r->midpoint;
 }
@@ -128,8 +133,8 @@ SolveReason PmSolver::estimate_disk(int d, const Rigid3* prior, DiskEstimate& ou
         if (c.norm() <= best) continue;
         best = c.norm();
         sign_w = n.dot(c);
-        sign_m = disk.normal_in_body.dot(
-            disk.beam_directions_in_body[static_cast<size_t>(bi)].cross(
+        sign_m =
+            disk.normal_in_body.dot(disk.beam_directions_in_body[static_cast<size_t>(bi)].cross(
                 end * disk.beam_directions_in_body[b]));
       }
     }
@@ -197,7 +202,8 @@ PoseSolution PmSolver::solve(std::span<const WorldSpot> spots, const Rigid3* pri
     if (!sol.disks[a].has_normal) continue;
     for (size_t b = a + 1; b < ndisks; ++b) {
       if (!sol.disks[b].has_normal) continue;
-      const double s = target_.disks[a].normal_in_body.cross(target_.disks[b].normal_in_body).norm();
+      const double s =
+          target_.disks[a].normal_in_body.cross(target_.disks[b].normal_in_body).norm();
       if (s > best) {
         best = s;
         sol.disk_a = static_cast<int>(a);

@@ -13,8 +13,8 @@ CameraModel test_camera() {
   cam.height = 1024;
   cam.intrinsics = {960.0, 962.0, 639.5, 511.5};
   cam.distortion = {-0.08, 0.02, 0.0004, -0.0003, 0.001};
-  cam.camera_from_wall.rotation =
-      rot_z(deg_to_rad(1.0)) * rot_y(deg_to_rad(-2.0)) * Vec3(-1, -1, 1).asDiagonal().toDenseMatrix();
+  cam.camera_from_wall.rotation = rot_z(deg_to_rad(1.0)) * rot_y(deg_to_rad(-2.0)) *
+                                  Vec3(-1, -1, 1).asDiagonal().toDenseMatrix();
   cam.camera_from_wall.translation = -(cam.camera_from_wall.rotation * Vec3(3000, 2000, -4500));
   return cam;
 }

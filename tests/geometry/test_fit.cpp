@@ -34,7 +34,8 @@ TEST(PlaneFit, ExactOnNoiseFreePointsOfAnyOrientation) {
 
 TEST(PlaneFit, VerticalPlaneThatDefeatsThePapersParametrisation) {
   // A fan plane containing the z axis (x = 0): z = ax + by + c cannot describe it.
-  const std::vector<Vec3> pts = {{0, -100, -4000}, {0, 100, -4000}, {0, -300, 4000}, {0, 300, 4000}};
+  const std::vector<Vec3> pts = {
+      {0, -100, -4000}, {0, 100, -4000}, {0, -300, 4000}, {0, 300, 4000}};
   EXPECT_FALSE(fit_plane_paper_abc(pts));
   const auto fit = fit_plane_tls(pts);
   ASSERT_TRUE(fit);
@@ -111,8 +112,8 @@ TEST(DiskCenter, BothMethodsExactForIntersectingBeams) {
 TEST(DiskCenter, PaperWeightsFollowEquation27) {
   // Three beams: two meet at the origin, the third passes 2 mm from both: its intersections
   // get weight 1/2, the coplanar pair weight 1 (eq. 26's d = 0 rule).
-  std::vector<Line3> beams = {{{0, 0, 0}, {1, 0, 0}}, {{0, 0, 0}, {0, 1, 0}},
-                              {{0, 0, 2}, Vec3(1, 1, 0).normalized()}};
+  std::vector<Line3> beams = {
+      {{0, 0, 0}, {1, 0, 0}}, {{0, 0, 0}, {0, 1, 0}}, {{0, 0, 2}, Vec3(1, 1, 0).normalized()}};
   const auto got = disk_center(beams, CenterMethod::kPaper);
   ASSERT_TRUE(got);
   Vec3 expected = Vec3::Zero() * 1.0;

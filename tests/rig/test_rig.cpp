@@ -17,7 +17,8 @@ TEST(ForwardModel, EveryBeamEndLandsOnTheFacingWall) {
     // Body z points at wall 2 at the zero pose, so + ends hit wall 2 and - ends wall 1.
     EXPECT_EQ(s.wall, s.label.end > 0 ? 1 : 0);
     EXPECT_NEAR(s.point_in_wall.z(), 0.0, 1e-12);
-    const Line3 beam = beam_in_world(rig.target.disks[static_cast<size_t>(s.label.disk)], s.label.beam, w);
+    const Line3 beam =
+        beam_in_world(rig.target.disks[static_cast<size_t>(s.label.disk)], s.label.beam, w);
     // The spot lies on its beam.
     const Vec3 off = (s.point_in_world - beam.point) -
                      (s.point_in_world - beam.point).dot(beam.direction) * beam.direction;

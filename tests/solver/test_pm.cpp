@@ -82,13 +82,13 @@ RigSpec offset_disks() {
 
 INSTANTIATE_TEST_SUITE_P(
     Rigs, NoiseFree,
-    ::testing::Values(RigCase{"default", RigSpec{}},
-                      RigCase{"three_beams", with_beams({-6, 0, 6}, {-5, 1, 7})},
-                      RigCase{"eight_beams", with_beams({-14, -10, -6, -2, 2, 6, 10, 14},
-                                                        {-14, -10, -6, -2, 2, 6, 10, 14})},
-                      RigCase{"unequal_angles", with_beams({-9.1, -2.2, 3.7, 11.0}, {-12, -1, 2.5, 5})},
-                      RigCase{"non_parallel_walls", tilted_walls()},
-                      RigCase{"offset_disk_centres", offset_disks()}),
+    ::testing::Values(
+        RigCase{"default", RigSpec{}}, RigCase{"three_beams", with_beams({-6, 0, 6}, {-5, 1, 7})},
+        RigCase{"eight_beams",
+                with_beams({-14, -10, -6, -2, 2, 6, 10, 14}, {-14, -10, -6, -2, 2, 6, 10, 14})},
+        RigCase{"unequal_angles", with_beams({-9.1, -2.2, 3.7, 11.0}, {-12, -1, 2.5, 5})},
+        RigCase{"non_parallel_walls", tilted_walls()},
+        RigCase{"offset_disk_centres", offset_disks()}),
     [](const auto& info) { return std::string(info.param.name); });
 
 TEST(Pm, ThroughTheCamerasWithDistortion) {
@@ -209,7 +209,8 @@ TEST(Pm, RejectsBadLabelsAndCollinearSpots) {
   std::vector<WorldSpot> collinear;
   for (const WorldSpot& s : spots)
     if (s.label.disk == 0 || (s.label.beam == 0)) collinear.push_back(s);
-  const Vec3 mid = 0.5 * (collinear.back().point_in_world + collinear[collinear.size() - 2].point_in_world);
+  const Vec3 mid =
+      0.5 * (collinear.back().point_in_world + collinear[collinear.size() - 2].point_in_world);
   collinear.push_back({{1, 1, +1}, 1, mid});
   const PoseSolution sol = pm.solve(collinear);
   EXPECT_EQ(sol.status, PoseStatus::kInvalid);

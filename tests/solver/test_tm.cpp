@@ -13,7 +13,8 @@ TEST(Tm, RecoversThePoseFromNoiseFreeFeaturePoints) {
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> a(-0.5, 0.5), t(-300, 300);
   for (int i = 0; i < 100; ++i) {
-    const Rigid3 w{rotation_from_euler({a(rng), a(rng), a(rng), false}), Vec3(t(rng), t(rng), t(rng))};
+    const Rigid3 w{rotation_from_euler({a(rng), a(rng), a(rng), false}),
+                   Vec3(t(rng), t(rng), t(rng))};
     std::vector<Vec3> pts;
     for (const Vec3& p : rig.target.tm_points_in_body) pts.push_back(w * p);
     const auto got = solve_tm(rig.target, pts);

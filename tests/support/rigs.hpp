@@ -10,12 +10,12 @@ namespace planepose::testing {
 
 struct RigSpec {
   double wall_distance_mm = 8000.0;
-  double wall2_tilt_deg = 0.0;       // rotation of wall 2 about world y: non-parallel walls
+  double wall2_tilt_deg = 0.0;  // rotation of wall 2 about world y: non-parallel walls
   std::vector<double> angles_a_deg = {-7.5, -2.5, 2.5, 7.5};
   std::vector<double> angles_b_deg = {-7.5, -2.5, 2.5, 7.5};
   Vec3 center_a = {0, 0, 100};
   Vec3 center_b = {0, 0, -100};
-  double half_width_mm = 1e5;        // wall rectangles (large: every spot lands)
+  double half_width_mm = 1e5;  // wall rectangles (large: every spot lands)
   bool cameras = true;
 };
 
@@ -28,13 +28,14 @@ inline Disk make_fan(const char* id, const Vec3& center, const Vec3& normal, con
   const Vec3 side = d.normal_in_body.cross(axis.normalized());
   for (double a : angles_deg)
     d.beam_directions_in_body.push_back(
-        (std::cos(deg_to_rad(a)) * axis.normalized() + std::sin(deg_to_rad(a)) * side).normalized());
+        (std::cos(deg_to_rad(a)) * axis.normalized() + std::sin(deg_to_rad(a)) * side)
+            .normalized());
   return d;
 }
 
 // A camera behind the wall at `distance` looking at wall point (cx, cy), image x = -wall x.
-inline Camera make_camera(const char* id, int wall, bool looks_along_plus_z, double cx_mm, double cy_mm,
-                          double distance_mm, double f_px, int w, int h) {
+inline Camera make_camera(const char* id, int wall, bool looks_along_plus_z, double cx_mm,
+                          double cy_mm, double distance_mm, double f_px, int w, int h) {
   Camera c;
   c.id = id;
   c.wall = wall;
@@ -44,7 +45,8 @@ inline Camera make_camera(const char* id, int wall, bool looks_along_plus_z, dou
   c.model.distortion = {-0.05, 0.01, 0.0002, -0.0001, 0.0};
   const Mat3 base = looks_along_plus_z ? Vec3(-1, -1, 1).asDiagonal().toDenseMatrix()
                                        : Vec3(1, -1, -1).asDiagonal().toDenseMatrix();
-  const Mat3 tilt = rotation_from_euler({deg_to_rad(1.0), deg_to_rad(-1.5), deg_to_rad(0.5), false});
+  const Mat3 tilt =
+      rotation_from_euler({deg_to_rad(1.0), deg_to_rad(-1.5), deg_to_rad(0.5), false});
   c.model.camera_from_wall.rotation = tilt * base;
   const Vec3 centre_in_wall(cx_mm, cy_mm, looks_along_plus_z ? -distance_mm : distance_mm);
   c.model.camera_from_wall.translation = -(c.model.camera_from_wall.rotation * centre_in_wall);
