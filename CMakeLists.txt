@@ -19,7 +19,8 @@ if(PLANEPOSE_WERROR)
 endif()
 if(PLANEPOSE_SANITIZE)
   string(REPLACE ";" "," _san "${PLANEPOSE_SANITIZE}")
-  add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # -O1: Eigen at -O0 runs the Monte Carlo tests tens of times slower; -O1 keeps stacks exact.
+  add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -fno-sanitize-recover=all -O1)
   add_link_options(-fsanitize=${_san})
 endif()
 

@@ -16,56 +16,47 @@ const MethodResult& method(const MonteCarloResult& r, const std::string& name) {
   throw std::runtime_error("no method " + name);
 }
 
-class PaperSimulation : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    const Config config = load_config(std::string(PLANEPOSE_SOURCE_DIR) + "/config/paper-sim.yaml");
-    MonteCarloOptions opt;  // 20 trials, paper-5.1 motion at 100 Hz for 10 s, 2 mm 3D noise
-    result_ = new MonteCarloResult(run_montecarlo(config.rig, config.solver, opt));
-  }
-  static void TearDownTestSuite() { delete result_; }
-  static MonteCarloResult* result_;
-};
-MonteCarloResult* PaperSimulation::result_ = nullptr;
+// One test, one study: ctest runs each test in its own process, so splitting the checks would
+// repeat the 20 x 1000-pose study for each of them.
+TEST(PaperSimulation, Table2StudyMeetsTheAcceptanceFigures) {
+  const Config config = load_config(std::string(PLANEPOSE_SOURCE_DIR) + "/config/paper-sim.yaml");
+  MonteCarloOptions opt;  // 20 trials, paper-5.1 motion at 100 Hz for 10 s, 2 mm 3D noise
+  const MonteCarloResult result = run_montecarlo(config.rig, config.solver, opt);
 
-TEST_F(PaperSimulation, EveryPoseIsSolved) {
-  for (const MethodResult& m : result_->methods) {
+  // Every pose is solved.
+  for (const MethodResult& m : result.methods) {
     EXPECT_EQ(m.errors.failures, 0) << m.name;
     EXPECT_EQ(m.errors.samples, 20 * 1000) << m.name;
   }
-}
 
-TEST_F(PaperSimulation, PmAttitudeWithinThePapersTable2) {
-  const MethodResult& pm = method(*result_, "PM");
+  // PM attitude within the paper's Table 2 PM figures.
+  const MethodResult& pm = method(result, "PM");
   EXPECT_LE(pm.errors.max[kAlphaDeg], 0.112);
   EXPECT_LE(pm.errors.max[kBetaDeg], 0.133);
   EXPECT_LE(pm.errors.max[kGammaDeg], 0.072);
-}
 
-TEST_F(PaperSimulation, TmAttitudeAtLeastOneAndAHalfTimesWorse) {
+  // TM's largest attitude error at least 1.5 x PM's largest.
   const auto largest = [](const MethodResult& m) {
     return std::max({m.errors.max[kAlphaDeg], m.errors.max[kBetaDeg], m.errors.max[kGammaDeg]});
   };
-  EXPECT_GE(largest(method(*result_, "TM")), 1.5 * largest(method(*result_, "PM")));
-}
+  EXPECT_GE(largest(method(result, "TM")), 1.5 * largest(pm));
 
-TEST_F(PaperSimulation, FirstOrderPredictionMatchesTheTrials) {
-  const MethodResult& ls = method(*result_, "PM-LS");
+  // First-order prediction within 20% of the trials: every key of PM-LS and TM, PM's attitude.
+  const MethodResult& ls = method(result, "PM-LS");
   ASSERT_TRUE(ls.has_prediction);
-  for (int k = 0; k < kNumErrorKeys; ++k) {
+  for (int k = 0; k < kNumErrorKeys; ++k)
     EXPECT_NEAR(ls.errors.rms[k] / ls.predicted_rms[k], 1.0, 0.2) << "PM-LS " << kErrorKeyNames[k];
-  }
-  const MethodResult& pm = method(*result_, "PM");
   for (int k : {kAlphaDeg, kBetaDeg, kGammaDeg})
     EXPECT_NEAR(pm.errors.rms[k] / pm.predicted_rms[k], 1.0, 0.2) << "PM " << kErrorKeyNames[k];
-  const MethodResult& tm = method(*result_, "TM");
+  const MethodResult& tm = method(result, "TM");
   for (int k = 0; k < kNumErrorKeys; ++k)
     EXPECT_NEAR(tm.errors.rms[k] / tm.predicted_rms[k], 1.0, 0.2) << "TM " << kErrorKeyNames[k];
-}
 
-TEST_F(PaperSimulation, ErrorsAreUnbiased) {
-  // Means far below the spread: no systematic error in the pipeline.
-  for (const MethodResult& m : result_->methods)
+  // The least-squares centre beats the paper's 1/d weights in position (about 1.5x here).
+  for (int k : {kXmm, kYmm, kZmm}) EXPECT_GT(pm.errors.rms[k], 1.2 * ls.errors.rms[k]);
+
+  // Unbiased: means far below the spread.
+  for (const MethodResult& m : result.methods)
     for (int k = 0; k < kNumErrorKeys; ++k)
       EXPECT_LT(std::abs(m.errors.mean[k]), 0.1 * m.errors.std[k] + 1e-9)
           << m.name << " " << kErrorKeyNames[k];
