@@ -22,6 +22,12 @@ if(PLANEPOSE_SANITIZE)
   # -O1: Eigen at -O0 runs the Monte Carlo tests tens of times slower; -O1 keeps stacks exact.
   add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -fno-sanitize-recover=all -O1)
   add_link_options(-fsanitize=${_san})
+  if("undefined" IN_LIST PLANEPOSE_SANITIZE)
+    # GCC 12 miscompiles calls through pointers to member functions under -fsanitize=vptr
+    # (this == nullptr), which is how lcm::LCM::subscribe dispatches to a handler object.
+    add_compile_options(-fno-sanitize=vptr)
+    add_link_options(-fno-sanitize=vptr)
+  endif()
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

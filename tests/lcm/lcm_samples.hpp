@@ -1,0 +1,125 @@
+// Sample messages for the LCM type tests: every field set to a distinct, recognisable value,
+// every fixed-size array filled to its capacity, strings at their documented maximum length.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "planepose/health_t.hpp"
+#include "planepose/pose_t.hpp"
+#include "planepose/spots_t.hpp"
+#include "planepose/truth_t.hpp"
+
+namespace planepose::lcm_samples {
+
+// Longest strings the publishers may send (documented in lcm_types/*.lcm).
+inline constexpr std::size_t kMaxIdChars = 64;
+inline constexpr std::size_t kMaxMessageChars = 1024;
+
+// Recognisable utime shared by all samples (2021-01-01T00:00:00Z plus a fraction).
+inline constexpr int64_t kUtime = 1609459200123456;
+
+inline std::string filled(char first, std::size_t n) {
+  std::string s(n, ' ');
+  for (std::size_t i = 0; i < n; ++i) s[i] = static_cast<char>(first + static_cast<char>(i % 26));
+  return s;
+}
+
+inline pose_t make_pose() {
+  pose_t m{};
+  m.utime = kUtime;
+  m.seq = 123456789012LL;
+  m.status = pose_t::DEGRADED;
+  m.reason = pose_t::SINGLE_CENTER;
+  for (int i = 0; i < 3; ++i) m.position_mm[i] = 3000.25 + 1000.5 * i;
+  m.orientation[0] = 0.5;
+  m.orientation[1] = -0.5;
+  m.orientation[2] = 0.5;
+  m.orientation[3] = -0.5;
+  for (int i = 0; i < 3; ++i) m.euler_deg[i] = -10.125 + 7.0 * i;
+  m.euler_singular = 1;
+  for (int i = 0; i < 36; ++i) m.covariance[i] = 1e-6 * (i + 1) * ((i % 7 == 0) ? 1.0 : -0.25);
+  m.rms_px = 0.0625;
+  m.spots_used = 15;
+  m.spots_expected = 16;
+  m.latency_us = 1850;
+  m.host_received_utime = kUtime + 1200;
+  m.published_utime = kUtime + 1850;
+  m.solver = pose_t::ML;
+  return m;
+}
+
+inline spots_t make_spots() {
+  spots_t m{};
+  m.utime = kUtime;
+  m.seq = 987654321LL;
+  m.camera_id = filled('a', kMaxIdChars);
+  m.frame_timestamp_ns = kUtime * 1000 + 789;
+  m.num_spots = spots_t::MAX_SPOTS;
+  for (int i = 0; i < spots_t::MAX_SPOTS; ++i) {
+    m.u[i] = 12.5 + 19.75 * i;
+    m.v[i] = 1000.0 - 15.125 * i;
+    m.sigma_u[i] = 0.01f * static_cast<float>(i + 1);
+    m.sigma_v[i] = 0.02f * static_cast<float>(i + 1);
+    m.flux[i] = 2000.0f + static_cast<float>(i);
+    m.peak[i] = 200.0f - static_cast<float>(i);
+    m.saturated[i] = static_cast<int8_t>(i % 2);
+    m.disk[i] = static_cast<int8_t>(i % 3 - 1);
+    m.beam[i] = static_cast<int8_t>(i % 5 - 1);
+    m.end[i] = static_cast<int8_t>(i % 2 == 0 ? -1 : 1);
+  }
+  m.num_rejected = 7;
+  return m;
+}
+
+inline health_t make_health() {
+  health_t m{};
+  m.utime = kUtime;
+  m.num_cameras = health_t::MAX_CAMERAS;
+  for (int i = 0; i < health_t::MAX_CAMERAS; ++i) {
+    m.camera_id[i] = filled(static_cast<char>('A' + i), kMaxIdChars);
+    m.frames[i] = 1000000LL + i;
+    m.drops[i] = 100LL + i;
+    m.incomplete[i] = 10LL + i;
+    m.timeout[i] = 20LL + i;
+    m.missing_packets[i] = 3000LL + i;
+    m.resend_requests[i] = 4000LL + i;
+    m.underruns[i] = 50LL + i;
+    m.reconnects[i] = 2 + i;
+    m.connected[i] = static_cast<int8_t>(i % 2 == 0);
+  }
+  m.num_stages = health_t::MAX_STAGES;
+  for (int i = 0; i < health_t::MAX_STAGES; ++i) {
+    m.stage_name[i] = filled(static_cast<char>('a' + i), kMaxIdChars);
+    m.queue_depth[i] = 30 + i;
+    m.stage_drops[i] = 600LL + i;
+  }
+  m.latency_p50_ms = 1.5f;
+  m.latency_p99_ms = 4.25f;
+  m.latency_max_ms = 9.75f;
+  m.cpu_percent = 87.5f;
+  m.recording = 1;
+  m.recording_bytes = 5000000000LL;
+  m.recording_dropped_frames = 3;
+  m.state = health_t::DEGRADED;
+  m.message = filled('m', kMaxMessageChars);
+  return m;
+}
+
+inline truth_t make_truth() {
+  truth_t m{};
+  m.utime = kUtime;
+  m.seq = 42;
+  m.timestamp_ns = kUtime * 1000 + 500;
+  for (int i = 0; i < 3; ++i) m.position_mm[i] = -1.5 + 2500.0 * i;
+  m.orientation[0] = 0.9238795325112867;
+  m.orientation[1] = 0.0;
+  m.orientation[2] = 0.3826834323650898;
+  m.orientation[3] = 0.0;
+  m.euler_deg[0] = 0.0;
+  m.euler_deg[1] = 45.0;
+  m.euler_deg[2] = 0.0;
+  return m;
+}
+
+}  // namespace planepose::lcm_samples
