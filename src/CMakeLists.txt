@@ -12,6 +12,16 @@ planepose_library(core SOURCES core/core.cpp DEPS Eigen3::Eigen)
 planepose_library(geometry SOURCES geometry/camera.cpp geometry/fit.cpp DEPS planepose::core)
 planepose_library(rig SOURCES rig/rig.cpp DEPS planepose::geometry)
 planepose_library(solver SOURCES solver/pm.cpp solver/tm.cpp DEPS planepose::rig)
-planepose_library(config SOURCES config/config.cpp DEPS planepose::solver yaml-cpp)
+planepose_library(config SOURCES config/config.cpp DEPS planepose::solver planepose::render yaml-cpp)
 planepose_library(trajectory SOURCES trajectory/trajectory.cpp DEPS planepose::core)
 planepose_library(study SOURCES study/montecarlo.cpp DEPS planepose::solver planepose::trajectory)
+planepose_library(render SOURCES render/options.cpp render/renderer.cpp
+                  DEPS planepose::rig planepose::trajectory)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc)
+planepose_library(imageio SOURCES imageio/image.cpp imageio/folder.cpp
+                  DEPS planepose::render opencv_core opencv_imgcodecs)
+# Simulated GigE Vision cameras (planepose sim): threads and sockets, above the pure renderer.
+find_package(Threads REQUIRED)
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+planepose_library(simcam SOURCES simcam/options.cpp simcam/simulator.cpp
+                  DEPS planepose::render PkgConfig::ARAVIS Threads::Threads)

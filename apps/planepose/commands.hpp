@@ -5,5 +5,8 @@ namespace planepose::app {
 
 int cmd_run(int argc, char** argv);         // argv[0] = "run"
 int cmd_montecarlo(int argc, char** argv);  // argv[0] = "montecarlo"
+int cmd_render(int argc, char** argv);      // argv[0] = "render"
+int cmd_sim(int argc, char** argv);         // argv[0] = "sim"
+int cmd_bench(int argc, char** argv);       // argv[0] = "bench"
 
 }  // namespace planepose::app

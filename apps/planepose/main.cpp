@@ -21,6 +21,12 @@ constexpr Command kCommands[] = {
      "the measurement daemon; in this build: --check-config validates a rig configuration"},
     {"montecarlo", planepose::app::cmd_montecarlo,
      "the paper's simulation study (Table 2): PM vs PM-LS vs TM, with predicted spread"},
+    {"render", planepose::app::cmd_render,
+     "renders the simulated rig's frames to an image folder with truth (PNG, CSV)"},
+    {"sim", planepose::app::cmd_sim,
+     "serves the rig's cameras as simulated GigE Vision cameras; ground truth on LCM"},
+    {"bench", planepose::app::cmd_bench,
+     "stage benchmarks beside their baselines (solver, renderer); --json for DESIGN §4 output"},
 };
 
 void print_help() {

@@ -2,6 +2,7 @@
 // with a message naming the file, line and key, and prints the effective configuration.
 #pragma once
 
+#include "planepose/render.hpp"
 #include "planepose/rig.hpp"
 #include "planepose/solver.hpp"
 
@@ -46,7 +47,20 @@ struct SimulationOptions {
   double noise_px = 0.0;          // montecarlo default image-coordinate noise
   double frame_rate_hz = 100.0;   // common time grid of the simulated cameras
   double duration_s = 10.0;
+  // Sensor model and distractors of the renderer (render.hpp; levels on the 8-bit scale).
+  double gain_dn_per_e = 0.05;  // shot noise: variance = gain * signal
+  double gradient_x_dn = 4.0;   // background change across the image width (key gradient_dn)
+  double gradient_y_dn = 2.0;   // ... and height
+  double hot_pixel_fraction = 0.0;
+  double hot_pixel_dn = 100.0;
+  double drop_probability = 0.0;  // laser flicker, per spot and frame
+  PlumeOptions plumes;
+  GlintOptions glints;
+  ReflectionOptions reflections;
+  std::vector<WallOcclusion> occlusions;
   std::string check() const;
+  // The renderer's options for this section (accuracy settings at their defaults).
+  RenderOptions render_options() const;
 };
 
 struct Config {

@@ -34,3 +34,8 @@ set_tests_properties(app_montecarlo_json PROPERTIES PASS_REGULAR_EXPRESSION
 add_test(NAME app_montecarlo_table
          COMMAND ${PP} montecarlo --config ${SRC}/config/paper-sim.yaml --trials 1 --duration 1)
 set_tests_properties(app_montecarlo_table PROPERTIES PASS_REGULAR_EXPRESSION "PM-LS.*TM.*paper Table 2")
+
+# bench: the JSON of DESIGN §4 with a baseline beside every figure (values are not asserted).
+add_test(NAME app_bench_json COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --json --min-time 0.01)
+set_tests_properties(app_bench_json PROPERTIES PASS_REGULAR_EXPRESSION
+  "^\\{\"results\":\\[\\{\"name\":\"solve_pm_us\",\"value\":[0-9.e+-]+,\"unit\":\"us\",\"baseline\":\"[a-z_]+\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"render_frames_per_s\".*\\]\\}\n$")

@@ -1,0 +1,303 @@
+// planepose render: the simulated rig's frames written to an image folder (DESIGN §4), with the
+// truth of every pose, spot and distractor.
+#include <cctype>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <limits>
+#include <sstream>
+
+#include "cli.hpp"
+#include "commands.hpp"
+#include "planepose/config.hpp"
+#include "planepose/imageio.hpp"
+#include "planepose/render.hpp"
+
+namespace planepose::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+// A camera id as a folder name: ids are free text in the config.
+std::string path_safe(const std::string& id) {
+  std::string out;
+  for (const char c : id)
+    out +=
+        (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.') ? c : '_';
+  return out.empty() || out == "." || out == ".." ? "camera" : out;
+}
+
+// The picture a person looks at: spots by label, distractors by kind.
+void annotate(const std::string& out, const std::string& dir, const char* name, const Rig& rig,
+              const std::string& camera, int64_t trigger_ns, const FrameTruth& truth,
+              Image& image) {
+  std::vector<ImageMark> marks;
+  for (const SpotTruth& s : truth.spots) {
+    if (s.state != SpotState::kVisible) continue;
+    marks.push_back({s.pixel, 3 * std::max(1.0, s.sigma_major_px),
+                     rig.target.disks[static_cast<size_t>(s.label.disk)].id +
+                         std::to_string(s.label.beam) + (s.label.end > 0 ? "+" : "-"),
+                     ImageMark::Kind::kSpot});
+  }
+  for (const DistractorTruth& d : truth.distractors)
+    marks.push_back(
+        {d.pixel, std::max(4.0, d.size_px), to_string(d.kind), ImageMark::Kind::kDistractor});
+  const fs::path dir_path = fs::path(out) / "annotated" / dir;
+  std::error_code ec;
+  fs::create_directories(dir_path, ec);
+  write_annotated_png((dir_path / (std::string(name) + ".png")).string(), image.view(), marks,
+                      camera + "  trigger " + std::to_string(trigger_ns) +
+                          " ns  (truth: green = spot DISK BEAM END, orange = distractor)");
+}
+
+// --occlude WALL:XMIN:XMAX:YMIN:YMAX (wall by id; the numbers are the last four fields).
+WallOcclusion parse_occlusion(const std::string& arg, const Rig& rig) {
+  const std::string usage =
+      "render: --occlude expects WALL:XMIN:XMAX:YMIN:YMAX (mm, wall coordinates), got '" + arg +
+      "'";
+  std::vector<std::string> parts;
+  std::string rest = arg;
+  for (int i = 0; i < 4; ++i) {
+    const auto colon = rest.rfind(':');
+    if (colon == std::string::npos) throw UsageError(usage);
+    parts.insert(parts.begin(), rest.substr(colon + 1));
+    rest = rest.substr(0, colon);
+  }
+  WallOcclusion o;
+  for (size_t w = 0; w < rig.walls.size(); ++w)
+    if (rig.walls[w].id == rest) o.wall = static_cast<int>(w);
+  if (o.wall < 0) {
+    std::string ids;
+    for (const Wall& w : rig.walls) ids.append(ids.empty() ? "" : ", ").append(w.id);
+    throw UsageError("render: --occlude: no wall has id '" + rest + "'; walls: " + ids);
+  }
+  double v[4];
+  for (int i = 0; i < 4; ++i) {
+    char* end = nullptr;
+    v[i] = std::strtod(parts[static_cast<size_t>(i)].c_str(), &end);
+    if (parts[static_cast<size_t>(i)].empty() || *end != '\0' || !std::isfinite(v[i]))
+      throw UsageError(usage);
+  }
+  o.x_min_mm = v[0];
+  o.x_max_mm = v[1];
+  o.y_min_mm = v[2];
+  o.y_max_mm = v[3];
+  if (!(o.x_min_mm < o.x_max_mm && o.y_min_mm < o.y_max_mm))
+    throw UsageError(usage + ": needs XMIN < XMAX and YMIN < YMAX");
+  return o;
+}
+
+// Creates (or, with --overwrite, reuses) the output folder. A path that cannot be a folder is a
+// usage error (exit 2); a folder that cannot be created or written is a runtime failure (exit 3,
+// from the ImageIoError the writer throws).
+void check_out_dir(const std::string& dir, bool overwrite) {
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) return;
+  if (!fs::is_directory(dir, ec))
+    throw UsageError("render: --out " + dir + " exists and is not a folder");
+  if (!overwrite && !fs::is_empty(dir, ec))
+    throw UsageError("render: --out " + dir +
+                     " is not empty; choose a new folder or pass --overwrite");
+}
+
+}  // namespace
+
+int cmd_render(int argc, char** argv) {
+  ArgParser args(
+      "render",
+      "planepose render --config FILE --out DIR [--trajectory NAME|CSV] [--frames N] [--seed S] "
+      "[...]",
+      "Renders the rig's cameras for a vehicle motion into an image folder (DESIGN §4): a PNG\n"
+      "per camera and frame (8 or 16 bit as the camera's pixel format) under DIR/CAMERA/,\n"
+      "frames.csv (seq,camera,timestamp_ns,file; timestamp = trigger instant), truth.csv (the\n"
+      "pose ground_from_body at mid-exposure = trigger + exposure / 2), spots.csv (every spot\n"
+      "of every frame: label, state, mid-exposure pixel, rendered centroid, flux, footprint)\n"
+      "and distractors.csv (plumes, glints, reflections). Frame k is triggered at\n"
+      "time-origin + start + k / rate (the cameras' common rate). The same seed and instant\n"
+      "give the same bytes as the simulated cameras of `planepose sim`. Sensor model and\n"
+      "distractors come from the config's simulation section; the switches below override it.");
+  args.option("config", "FILE", "rig configuration (YAML)");
+  args.option("out", "DIR", "output folder (created; must be new or empty unless --overwrite)");
+  args.option("trajectory", "NAME",
+              "paper-5.1, paper-5.2, static, single-axis-{pitch,yaw,roll}, or a trajectory CSV "
+              "(truth.csv layout)",
+              "paper-5.2");
+  args.option("frames", "N", "frames per camera", "100");
+  args.option("seed", "S", "random seed of noise and distractors (integer >= 0)", "1");
+  args.option("start", "S", "trajectory time of the first frame, seconds", "0");
+  args.option("time-origin", "NS",
+              "timestamp of trajectory time 0, ns (e.g. the Unix time of a sim run)", "0");
+  args.option("format", "png|tiff", "image file format", "png");
+  args.flag("noise-free", "no read noise, shot noise or hot pixels (background and spots stay)");
+  args.option("plumes", "N", "flame / hot-gas plumes per camera (config simulation.plumes.count)");
+  args.option("glints", "N", "glint sites per camera (config simulation.glints.count)");
+  args.option("reflections", "FRACTION",
+              "share of spots with a weak reflection (config simulation.reflections.fraction)");
+  args.option("occlude", "WALL:XMIN:XMAX:YMIN:YMAX",
+              "hide a wall rectangle (mm) from the beams, in addition to the config's");
+  args.option("drop-spots", "P", "probability that a spot flickers off in a frame");
+  args.option("hot-pixels", "FRACTION", "share of fixed-pattern hot pixels");
+  args.flag("overwrite", "write into an existing, non-empty --out folder");
+  args.flag("annotate",
+            "also write annotated/CAMERA/NNNNNN.png: the frame for a person, spots circled and "
+            "labelled DISK BEAM END, distractors marked");
+  args.flag("timing", "print the render throughput (render only, one core) and write time");
+  if (!args.parse(argc, argv, 1)) return kExitOk;
+  if (!args.has("config")) throw UsageError("render: --config FILE is required");
+  if (!args.has("out")) throw UsageError("render: --out DIR is required");
+  const Config config = load_config(args.get("config"));
+  const Rig& rig = config.rig;
+  const Trajectory trajectory = trajectory_from_arg(args.get("trajectory"));
+
+  const long long frames = args.get_int("frames");
+  if (frames < 1 || frames > 10'000'000)
+    throw UsageError("render: --frames expects a whole number in [1, 10000000], got " +
+                     args.get("frames"));
+  const long long seed = args.get_int("seed");
+  if (seed < 0)
+    throw UsageError("render: --seed expects a whole number >= 0, got " + args.get("seed"));
+  const double start_s = args.get_double("start");
+  if (std::abs(start_s) > 1e9) throw UsageError("render: --start is out of range");
+  const long long origin_ns = args.get_int("time-origin");
+  const std::string format = args.get("format");
+  if (format != "png" && format != "tiff")
+    throw UsageError("render: --format expects png or tiff, got '" + format + "'");
+
+  RenderOptions ro = config.simulation.render_options();
+  if (args.has("noise-free")) {
+    ro.read_noise_dn = 0;
+    ro.gain_dn_per_e = 0;
+    ro.hot_pixel_fraction = 0;
+  }
+  auto count_arg = [&](const char* name) {
+    const long long n = args.get_int(name);
+    if (n < 0 || n > std::numeric_limits<int>::max())
+      throw UsageError(std::string("render: --") + name + " expects a whole number >= 0");
+    return static_cast<int>(n);
+  };
+  if (args.has("plumes")) ro.plumes.count = count_arg("plumes");
+  if (args.has("glints")) ro.glints.count = count_arg("glints");
+  if (args.has("reflections")) ro.reflections.fraction = args.get_double("reflections");
+  if (args.has("drop-spots")) ro.drop_probability = args.get_double("drop-spots");
+  if (args.has("hot-pixels")) ro.hot_pixel_fraction = args.get_double("hot-pixels");
+  if (args.has("occlude")) ro.occlusions.push_back(parse_occlusion(args.get("occlude"), rig));
+  if (const std::string e = ro.check(rig); !e.empty())
+    throw UsageError("render: " + e + " (from the switches or the config's simulation section)");
+
+  // One grid for all cameras (DESIGN §3: the simulated cameras free-run on a common grid).
+  const double rate = rig.cameras.front().rate_hz;
+  for (const Camera& c : rig.cameras)
+    if (c.rate_hz != rate)
+      throw UsageError("render: the cameras must share one rate for a common frame grid; '" +
+                       rig.cameras.front().id + "' runs at " + num(rate) + " Hz, '" + c.id +
+                       "' at " + num(c.rate_hz) + " Hz");
+  const int64_t period = frame_period_ns(rate);
+  const int64_t first = origin_ns + static_cast<int64_t>(std::llround(start_s * 1e9));
+
+  const std::string out = args.get("out");
+  check_out_dir(out, args.has("overwrite"));
+  Renderer renderer(rig, ro, static_cast<uint64_t>(seed));
+  ImageFolderWriter folder(out);
+  const int spots_table = folder.add_table(
+      "spots.csv",
+      "seq,camera,timestamp_ns,disk,beam,end,wall,state,u_px,v_px,centroid_u_px,centroid_v_px,"
+      "flux_dn,peak_dn,sigma_major_px,sigma_minor_px,major_angle_deg,blur_px,visible_fraction,"
+      "wall_x_mm,wall_y_mm,has_reflection");
+  const int distractor_table = folder.add_table(
+      "distractors.csv",
+      "seq,camera,timestamp_ns,kind,u_px,v_px,peak_dn,size_px,source_disk,source_beam,"
+      "source_end");
+
+  const PoseFunction pose = [&](int64_t t) {
+    return world_from_body(rig,
+                           trajectory.ground_from_body(static_cast<double>(t - origin_ns) * 1e-9));
+  };
+  std::vector<Image> images;
+  std::vector<std::string> dirs;
+  for (const Camera& c : rig.cameras) {
+    images.emplace_back(c.model.width, c.model.height, c.pixel_format);
+    dirs.push_back(path_safe(c.id));
+  }
+  for (size_t i = 0; i < dirs.size(); ++i)
+    for (size_t j = 0; j < i; ++j)
+      if (dirs[i] == dirs[j]) dirs[i].append("_").append(std::to_string(i));
+  const std::string ext = format == "png" ? ".png" : ".tif";
+  FrameTruth truth;
+  using Clock = std::chrono::steady_clock;
+  Clock::duration render_time{}, write_time{};
+  char name[32];
+  for (long long k = 0; k < frames; ++k) {
+    const int64_t trigger = first + k * period;
+    // The pose at the first camera's mid-exposure (the cameras share it when their exposures
+    // agree, as in the default rig).
+    const int64_t mid =
+        trigger + static_cast<int64_t>(std::llround(rig.cameras.front().exposure_us * 1e3)) / 2;
+    folder.add_truth(k, mid, ground_from_body(rig, pose(mid)));
+    for (size_t c = 0; c < rig.cameras.size(); ++c) {
+      const Clock::time_point t0 = Clock::now();
+      const RenderStatus st =
+          renderer.render(static_cast<int>(c), trigger, pose, images[c].view(), &truth);
+      const Clock::time_point t1 = Clock::now();
+      render_time += t1 - t0;
+      if (st != RenderStatus::kOk)
+        throw std::runtime_error(std::string("render failed: ") + to_string(st));
+      std::snprintf(name, sizeof name, "%06lld", k);
+      const std::string& cam = rig.cameras[c].id;
+      folder.add_frame(k, cam, trigger, dirs[c] + "/" + name + ext, images[c].view());
+      if (args.has("annotate")) annotate(out, dirs[c], name, rig, cam, trigger, truth, images[c]);
+      const std::string key = std::to_string(k) + "," + cam + "," + std::to_string(trigger) + ",";
+      for (const SpotTruth& s : truth.spots) {
+        std::ostringstream row;
+        row << key << rig.target.disks[static_cast<size_t>(s.label.disk)].id << "," << s.label.beam
+            << "," << s.label.end << "," << rig.walls[static_cast<size_t>(s.wall)].id << ","
+            << to_string(s.state) << "," << num(s.pixel.x()) << "," << num(s.pixel.y()) << ","
+            << (s.flux_dn > 0 ? num(s.centroid.x()) : "") << ","
+            << (s.flux_dn > 0 ? num(s.centroid.y()) : "") << "," << num(s.flux_dn) << ","
+            << num(s.peak_dn) << "," << num(s.sigma_major_px) << "," << num(s.sigma_minor_px) << ","
+            << num(rad_to_deg(s.major_angle_rad)) << "," << num(s.blur_px) << ","
+            << num(s.visible_fraction) << "," << num(s.point_in_wall.x()) << ","
+            << num(s.point_in_wall.y()) << "," << (s.has_reflection ? 1 : 0);
+        folder.row(spots_table, row.str());
+      }
+      for (const DistractorTruth& d : truth.distractors) {
+        std::ostringstream row;
+        row << key << to_string(d.kind) << "," << num(d.pixel.x()) << "," << num(d.pixel.y()) << ","
+            << num(d.peak_dn) << "," << num(d.size_px) << ",";
+        if (d.kind == DistractorKind::kReflection)
+          row << rig.target.disks[static_cast<size_t>(d.source.disk)].id << "," << d.source.beam
+              << "," << d.source.end;
+        else
+          row << ",,";
+        folder.row(distractor_table, row.str());
+      }
+      write_time += Clock::now() - t1;
+    }
+  }
+  folder.close();
+
+  const long long images_written = frames * static_cast<long long>(rig.cameras.size());
+  std::cout << "planepose render: " << frames << " frames x " << rig.cameras.size() << " cameras ("
+            << trajectory.name() << ", seed " << seed << ") -> " << out
+            << "/ (frames.csv, truth.csv, spots.csv, distractors.csv)\n";
+  if (args.has("timing")) {
+    const double r_ms = std::chrono::duration<double, std::milli>(render_time).count();
+    const double w_ms = std::chrono::duration<double, std::milli>(write_time).count();
+    std::printf(
+        "timing: render %.3f ms per image = %.0f images/s on one core (%dx%d first camera); "
+        "writing %.2f ms per image\n",
+        r_ms / images_written, 1e3 * images_written / r_ms, rig.cameras.front().model.width,
+        rig.cameras.front().model.height, w_ms / images_written);
+  }
+  return kExitOk;
+}
+
+}  // namespace planepose::app

@@ -1,0 +1,288 @@
+// planepose sim: the rig's cameras as simulated GigE Vision cameras, plus the ground truth on LCM.
+#include <pthread.h>
+#include <signal.h>
+#include <time.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <lcm/lcm-cpp.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "cli.hpp"
+#include "commands.hpp"
+#include "planepose/config.hpp"
+#include "planepose/simcam.hpp"
+#include "planepose/truth_t.hpp"
+
+namespace planepose::app {
+
+namespace {
+
+// --pause and --freeze may be given many times, which ArgParser refuses: take them out of argv
+// first (with the values of the other options skipped, so a value is never read as a flag).
+struct SplitArgs {
+  std::vector<char*> rest;
+  std::vector<std::string> pauses, freezes;
+};
+
+SplitArgs split_repeated(int argc, char** argv, const std::vector<std::string>& valued) {
+  SplitArgs out;
+  out.rest.push_back(argv[0]);
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    bool taken = false;
+    for (const char* name : {"pause", "freeze"}) {
+      const std::string flag = std::string("--") + name;
+      std::vector<std::string>& list = std::string(name) == "pause" ? out.pauses : out.freezes;
+      if (arg == flag) {
+        if (i + 1 >= argc) throw UsageError("sim: " + flag + " expects CAMERA:START:LENGTH");
+        list.push_back(argv[++i]);
+        taken = true;
+      } else if (arg.rfind(flag + "=", 0) == 0) {
+        list.push_back(arg.substr(flag.size() + 1));
+        taken = true;
+      }
+    }
+    if (taken) continue;
+    out.rest.push_back(argv[i]);
+    for (const std::string& v : valued)
+      if (arg == "--" + v && i + 1 < argc) out.rest.push_back(argv[++i]);
+  }
+  return out;
+}
+
+int64_t realtime_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+void print_status(double t_s, const std::vector<SimCameraStats>& now,
+                  const std::vector<SimCameraStats>& before, int64_t truth_now,
+                  int64_t truth_before, double dt_s, int64_t publish_failures) {
+  std::fprintf(stderr, "sim %6.1f s:", t_s);
+  for (size_t c = 0; c < now.size(); ++c) {
+    const SimCameraStats& a = now[c];
+    const SimCameraStats& b = before[c];
+    const int64_t frames = a.frames - b.frames;
+    const double render_ms = frames > 0 ? static_cast<double>(a.render_ns - b.render_ns) / 1e6 /
+                                              static_cast<double>(frames)
+                                        : 0.0;
+    std::fprintf(stderr, " %s %5.1f fps render %.2f ms (max %.2f)", a.id.c_str(),
+                 static_cast<double>(frames) / dt_s, render_ms,
+                 static_cast<double>(a.render_max_ns) / 1e6);
+    if (a.paused) std::fprintf(stderr, " PAUSED");
+    if (a.frozen > b.frozen) std::fprintf(stderr, " FROZEN");
+    if (a.skipped > 0) std::fprintf(stderr, " skipped %lld", static_cast<long long>(a.skipped));
+    if (a.bad_geometry > 0)
+      std::fprintf(stderr, " wrong-size %lld", static_cast<long long>(a.bad_geometry));
+    std::fprintf(stderr, " |");
+  }
+  std::fprintf(stderr, " truth %.0f/s", static_cast<double>(truth_now - truth_before) / dt_s);
+  if (publish_failures > 0)
+    std::fprintf(stderr, " (%lld LCM publish failures)", static_cast<long long>(publish_failures));
+  std::fprintf(stderr, "\n");
+}
+
+}  // namespace
+
+int cmd_sim(int argc, char** argv) {
+  // Signals are taken synchronously by this thread (sigtimedwait below): block them before any
+  // thread exists so that every thread started later inherits the mask.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+
+  ArgParser args(
+      "sim",
+      "planepose sim --config FILE [--trajectory NAME|CSV] [--duration S] [--seed S] "
+      "[--truth-csv FILE] [--lost-packets PERMIL] [--pause CAMERA:START:LENGTH]... "
+      "[--freeze CAMERA:START:LENGTH]...",
+      "Serves the rig's cameras as simulated GigE Vision cameras (one Aravis fake camera per\n"
+      "camera, on its configured address, with its resolution, pixel format, rate and packet\n"
+      "size) whose frames are rendered for the vehicle moving along the trajectory. The cameras\n"
+      "free-run on a common grid (whole multiples of the period since the Unix epoch); the\n"
+      "frames of one instant carry that instant as their timestamp. Ground truth (truth_t, the\n"
+      "pose at mid-exposure) goes out on the config's lcm.truth_channel for every instant.\n"
+      "Prints one line on stdout once serving:\n"
+      "  sim origin_ns=T0 period_ns=P exposure_ns=E seed=S trajectory=NAME\n"
+      "(trajectory time 0 = T0; instant k triggers at T0 + k P), then a status line per second\n"
+      "on stderr. Runs until --duration or SIGINT/SIGTERM. Faults, in seconds from T0: --pause\n"
+      "unplugs a camera (no GVCP/GVSP, sockets closed; it comes back powered up afresh, so a\n"
+      "client reconnects), --freeze repeats one image with fresh timestamps.\n"
+      "Two cameras need two addresses: run inside a private network namespace (DESIGN.md 6).");
+  args.option("config", "FILE", "rig configuration (YAML)");
+  args.option("trajectory", "NAME",
+              "paper-5.1, paper-5.2, static, single-axis-{pitch,yaw,roll}, or a CSV file",
+              "paper-5.2");
+  args.option("duration", "S", "seconds to run from T0 (default: until SIGINT/SIGTERM)");
+  args.option("seed", "S", "render seed (noise, distractors)", "1");
+  args.option("truth-csv", "FILE", "also write the truth to FILE (truth.csv layout)");
+  args.option("lost-packets", "PERMIL",
+              "drop each GVSP packet with probability PERMIL/1000 (fractions allowed; the fake "
+              "camera does not resend, so a lost packet loses its frame)",
+              "0");
+  args.option("pause", "CAMERA:START:LENGTH",
+              "unplug camera CAMERA (id or index) from START for LENGTH seconds; repeatable");
+  args.option("freeze", "CAMERA:START:LENGTH",
+              "camera CAMERA repeats one image from START for LENGTH seconds; repeatable");
+  SplitArgs split = split_repeated(
+      argc, argv, {"config", "trajectory", "duration", "seed", "truth-csv", "lost-packets"});
+  if (!args.parse(static_cast<int>(split.rest.size()), split.rest.data(), 1)) return kExitOk;
+  if (!args.has("config")) throw UsageError("sim: --config FILE is required");
+  const Config config = load_config(args.get("config"));
+
+  SimOptions o;
+  o.trajectory = trajectory_from_arg(args.get("trajectory"));
+  const long long seed = args.get_int("seed");
+  if (seed < 0)
+    throw UsageError("sim: --seed expects a whole number >= 0, got " + args.get("seed"));
+  o.seed = static_cast<uint64_t>(seed);
+  if (args.has("duration")) {
+    o.duration_s = args.get_double("duration");
+    if (!(o.duration_s > 0.0))
+      throw UsageError("sim: --duration expects a number of seconds > 0, got " +
+                       args.get("duration"));
+  }
+  try {
+    o.lost_packets_permil = parse_lost_packets(args.get("lost-packets"));
+    for (const std::string& v : split.pauses)
+      o.pauses.push_back(parse_fault_window("pause", v, config.rig));
+    for (const std::string& v : split.freezes)
+      o.freezes.push_back(parse_fault_window("freeze", v, config.rig));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("sim: ") + e.what());
+  }
+  if (const std::string e = o.check(config.rig); !e.empty())
+    throw UsageError("sim: " + args.get("config") + ": " + e);
+  const RenderOptions render = config.simulation.render_options();
+  if (const std::string e = render.check(config.rig); !e.empty())
+    throw UsageError("sim: " + args.get("config") + ": simulation." + e);
+
+  std::ofstream csv;
+  const std::string csv_path = args.get("truth-csv");
+  if (!csv_path.empty()) {
+    csv.open(csv_path, std::ios::out | std::ios::trunc);
+    if (!csv)
+      throw UsageError("sim: --truth-csv " + csv_path + ": cannot open for writing (" +
+                       std::strerror(errno) + ")");
+    csv << "seq,timestamp_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz\n";
+  }
+
+  lcm::LCM lcm(config.lcm.url);
+  if (!lcm.good())
+    throw std::runtime_error("LCM: cannot open '" + config.lcm.url +
+                             "' (udpm needs a multicast route, e.g. ip route add 224.0.0.0/4 dev "
+                             "lo; see DESIGN.md section 6)");
+  const std::string channel = config.lcm.truth_channel;
+  std::atomic<int64_t> publish_failures{0};  // counted by the control thread
+  auto sink = [&](const TruthSample& s) {
+    planepose::truth_t m;
+    m.utime = s.mid_exposure_ns / 1000;
+    m.seq = s.seq;
+    m.timestamp_ns = s.mid_exposure_ns;
+    const Vec3& p = s.ground_from_body.translation;
+    const Quat q = s.ground_from_body.quaternion();
+    const Euler e = euler_from_rotation(s.ground_from_body.rotation);
+    for (int i = 0; i < 3; ++i) m.position_mm[i] = p[i];
+    m.orientation[0] = q.w();
+    m.orientation[1] = q.x();
+    m.orientation[2] = q.y();
+    m.orientation[3] = q.z();
+    m.euler_deg[0] = rad_to_deg(e.pitch);
+    m.euler_deg[1] = rad_to_deg(e.yaw);
+    m.euler_deg[2] = rad_to_deg(e.roll);
+    if (lcm.publish(channel, &m) != 0) publish_failures.fetch_add(1);
+    if (csv.is_open()) {
+      char line[512];
+      std::snprintf(line, sizeof line, "%lld,%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
+                    static_cast<long long>(s.seq), static_cast<long long>(s.mid_exposure_ns), p.x(),
+                    p.y(), p.z(), q.w(), q.x(), q.y(), q.z());
+      csv << line;
+      if (!csv)
+        throw std::runtime_error(csv_path + ": write failed (" + std::strerror(errno) + ")");
+    }
+  };
+
+  Simulator sim(config.rig, render, o);
+  sim.start(sink);
+  const int64_t origin = sim.origin_ns();
+  std::printf("sim origin_ns=%lld period_ns=%lld exposure_ns=%lld seed=%llu trajectory=%s\n",
+              static_cast<long long>(origin), static_cast<long long>(sim.period_ns()),
+              static_cast<long long>(sim.exposure_ns()), static_cast<unsigned long long>(o.seed),
+              o.trajectory.name().c_str());
+  std::fflush(stdout);
+  for (const Camera& c : config.rig.cameras)
+    std::fprintf(stderr, "planepose sim: %s (%s) at %s: %dx%d %s, %.9g Hz, packet size %d\n",
+                 c.id.c_str(), c.serial.empty() ? c.id.c_str() : c.serial.c_str(),
+                 c.address.c_str(), c.model.width, c.model.height, to_string(c.pixel_format),
+                 c.rate_hz, c.packet_size);
+
+  std::vector<SimCameraStats> last = sim.stats();
+  int64_t last_truth = 0;
+  int64_t last_status = origin;
+  const int64_t end = o.duration_s > 0.0 ? origin + std::llround(o.duration_s * 1e9) : INT64_MAX;
+  std::string stopped_by = "--duration";
+  for (;;) {
+    const int64_t now = realtime_ns();
+    if (now >= end && sim.finished()) break;
+    const int64_t next = std::min(last_status + 1'000'000'000, end);
+    int64_t wait = std::max<int64_t>(next - now, 1'000'000);
+    timespec ts{static_cast<time_t>(wait / 1'000'000'000), static_cast<long>(wait % 1'000'000'000)};
+    siginfo_t info{};
+    const int sig = sigtimedwait(&stop_signals, &info, &ts);
+    if (sig == SIGINT || sig == SIGTERM) {
+      stopped_by = sig == SIGINT ? "SIGINT" : "SIGTERM";
+      break;
+    }
+    const int64_t t = realtime_ns();
+    if (t >= last_status + 1'000'000'000) {
+      const std::vector<SimCameraStats> st = sim.stats();
+      for (size_t c = 0; c < st.size(); ++c)
+        if (st[c].priority >= 0 && st[c].priority != last[c].priority)
+          std::fprintf(stderr, "planepose sim: %s's thread runs at %s%s\n", st[c].id.c_str(),
+                       to_string(static_cast<ThreadPriority>(st[c].priority)),
+                       st[c].priority == static_cast<int>(ThreadPriority::kNormal)
+                           ? " (no CAP_SYS_NICE: frames may come late on a busy machine)"
+                           : "");
+      const int64_t truth = sim.truth_count();
+      const double dt = static_cast<double>(t - last_status) / 1e9;
+      print_status(static_cast<double>(t - origin) / 1e9, st, last, truth, last_truth, dt,
+                   publish_failures.load());
+      last = st;
+      last_truth = truth;
+      last_status = t;
+    }
+  }
+  sim.stop();
+
+  const std::vector<SimCameraStats> st = sim.stats();
+  std::fprintf(stderr, "planepose sim: stopped by %s after %.1f s; %lld truth instants;",
+               stopped_by.c_str(), static_cast<double>(realtime_ns() - origin) / 1e9,
+               static_cast<long long>(sim.truth_count()));
+  for (const SimCameraStats& s : st)
+    std::fprintf(stderr, " %s %lld frames (%lld frozen, %lld restarts)", s.id.c_str(),
+                 static_cast<long long>(s.frames), static_cast<long long>(s.frozen),
+                 static_cast<long long>(s.restarts));
+  std::fprintf(stderr, "\n");
+  if (csv.is_open()) {
+    csv.close();
+    if (!csv) throw std::runtime_error(csv_path + ": write failed (" + std::strerror(errno) + ")");
+  }
+  if (const std::string e = sim.error(); !e.empty()) {
+    std::fprintf(stderr, "planepose sim: %s\n", e.c_str());
+    return kExitRuntime;
+  }
+  return kExitOk;
+}
+
+}  // namespace planepose::app

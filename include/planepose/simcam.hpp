@@ -1,0 +1,140 @@
+// The simulated cameras of `planepose sim` (issue 3): one Aravis ArvGvFakeCamera per camera of
+// the rig, each serving the Renderer's frames over real GigE Vision (GVCP/GVSP) on the camera's
+// configured address, plus the ground truth of every frame instant and the faults of the
+// reliability tests (lost packets, a camera that is unplugged for a while, a frozen image).
+//
+// This is an I/O and threads layer above the pure renderer: each fake camera runs its own Aravis
+// thread, which renders in its fill-pattern callback; one control thread hands out the truth and
+// drives the fault schedule. LCM and CSV stay with the caller (a TruthSink).
+//
+// Time grid: free-running fake cameras fire at whole multiples of their frame period since the
+// Unix epoch, so all of them fire together. Every frame is snapped to that grid (the instant at
+// or before its real firing time; the first frame after AcquisitionStart fires off the grid and
+// is snapped the same way), rendered for that trigger instant and stamped with it, so the frames
+// of all cameras for one instant carry the same timestamp. Trajectory time 0 is the origin, the
+// first grid instant at or after start(); instant k triggers at origin + k * period, and its
+// frames carry GVSP frame id k % 65535 + 1.
+//
+// The camera's own registers: Width, Height, PixelFormat, the frame period (AcquisitionFrameRate)
+// and ExposureTime start from the config and the GVSP packet size from its packet_size. A client
+// that changes ExposureTime gets frames exposed that long (the truth keeps the configured
+// exposure's mid-instant); one that changes the size or format gets black frames (counted); the
+// grid stays the configured rate's. Gain is the config's gain_db, whatever GainRaw says.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "planepose/core.hpp"
+#include "planepose/render.hpp"
+#include "planepose/rig.hpp"
+#include "planepose/trajectory.hpp"
+
+namespace planepose {
+
+// One camera's fault window, in seconds from the origin: [start_s, start_s + length_s).
+struct FaultWindow {
+  int camera = -1;  // index into Rig::cameras
+  double start_s = 0.0;
+  double length_s = 0.0;
+};
+
+// Parses CAMERA:START:LENGTH, CAMERA a camera id of the rig or its 0-based index, START >= 0
+// and LENGTH > 0 in seconds. Throws std::invalid_argument whose message starts with "--FLAG"
+// and says what was expected.
+FaultWindow parse_fault_window(const std::string& flag, const std::string& value, const Rig& rig);
+
+// Parses a lost-packet rate in permil (per thousand packets, fractional allowed, 0..1000).
+// Throws std::invalid_argument whose message starts with "--lost-packets".
+double parse_lost_packets(const std::string& value);
+
+struct SimOptions {
+  Trajectory trajectory{TrajectoryKind::kPaper52};
+  uint64_t seed = 1;
+  // 0 = unbounded; else the truth covers the instants triggered before origin + duration.
+  double duration_s = 0.0;
+  // Every GVSP packet of every camera is dropped with probability permil / 1000 (the fake
+  // camera does not answer resend requests, so each lost packet loses its frame).
+  double lost_packets_permil = 0.0;
+  std::vector<FaultWindow> pauses;   // the camera is unplugged: no GVCP, no GVSP, no sockets
+  std::vector<FaultWindow> freezes;  // frames keep coming with fresh timestamps, same image
+
+  // Empty when fine, else what is wrong, naming the option as the command line spells it
+  // ("--pause cam1:...: ..."). Also checks what the fake camera can serve of the rig.
+  std::string check(const Rig& rig) const;
+};
+
+// The truth of one frame instant.
+struct TruthSample {
+  int64_t seq = 0;              // instant index k since the origin
+  int64_t trigger_ns = 0;       // origin + k * period: the timestamp of the instant's frames
+  int64_t mid_exposure_ns = 0;  // trigger + exposure / 2, the instant the pose refers to
+  Rigid3 ground_from_body;      // at mid-exposure
+};
+
+// Called from the control thread once per instant, in order, as soon as the instant has
+// triggered; it must not block for long. An exception stops the truth and is reported by
+// Simulator::error().
+using TruthSink = std::function<void(const TruthSample&)>;
+
+// Scheduling of a fake camera's thread (see SimCameraStats::priority).
+enum class ThreadPriority : int { kNormal = 0, kHigh = 1, kRealtime = 2 };
+const char* to_string(ThreadPriority p);  // "normal", "nice -10", "SCHED_RR 20"
+
+struct SimCameraStats {
+  std::string id;
+  int64_t frames = 0;         // fill-pattern callbacks (frames handed to the GVSP sender)
+  int64_t frozen = 0;         // of these, repeated images of a freeze
+  int64_t skipped = 0;        // grid instants passed over between two frames while streaming
+  int64_t bad_geometry = 0;   // frames a client asked in another size/format: sent black
+  int64_t render_ns = 0;      // total render time
+  int64_t render_max_ns = 0;  // slowest render
+  bool paused = false;        // unplugged now
+  int64_t restarts = 0;       // times it came back after a pause
+  int priority = -1;          // ThreadPriority its thread got; -1 before its first frame
+};
+
+class Simulator {
+ public:
+  // Builds the renderer (its warm-up takes a fraction of a second). Throws std::invalid_argument
+  // when options.check(rig) or the render options fail.
+  Simulator(const Rig& rig, const RenderOptions& render, SimOptions options);
+  ~Simulator();  // stop()
+  Simulator(const Simulator&) = delete;
+  Simulator& operator=(const Simulator&) = delete;
+
+  // Fixes the origin, creates the fake cameras and starts the control thread. Throws
+  // std::runtime_error naming the camera and address when one cannot be served (no interface
+  // with that address, GVCP port taken).
+  void start(TruthSink sink = {});
+  // Destroys the fake cameras (joining their threads, closing their sockets) and joins the
+  // control thread. Idempotent; safe to call at any time after construction.
+  void stop();
+
+  // After start(): the grid and the time origin.
+  int64_t origin_ns() const;
+  int64_t period_ns() const;
+  int64_t exposure_ns() const;  // of camera 0, the exposure the truth's mid-instant refers to
+  // True once the truth of every instant of a bounded run has been handed out.
+  bool finished() const;
+  int64_t truth_count() const;  // instants handed to the sink so far
+  std::string error() const;    // first failure of the sink or of a camera restart; empty if none
+
+  std::vector<SimCameraStats> stats() const;
+  const Renderer& renderer() const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+// Frame period of the simulated rig: the cameras' common rate as the fake camera runs it (a
+// whole number of microseconds). Throws std::invalid_argument when the rig has no cameras, their
+// rates differ or 1e6 / rate is not a whole number of microseconds.
+int64_t sim_period_ns(const Rig& rig);
+
+}  // namespace planepose

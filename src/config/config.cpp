@@ -1,0 +1,1141 @@
+// The YAML loader of planepose (DESIGN §5): one pass over the document that converts every key
+// into the rig model, rejects whatever it does not know, and says where a mistake is. The
+// effective-config writer at the end emits the same schema back with every default filled in.
+#include "planepose/config.hpp"
+
+#include <arpa/inet.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <optional>
+#include <sstream>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace planepose {
+
+namespace {
+
+std::string compose_message(const std::string& file, int line, const std::string& key,
+                            const std::string& message) {
+  std::string out = file;
+  if (line > 0) out += ":" + std::to_string(line);
+  out += ": ";
+  if (!key.empty()) out += "key '" + key + "': ";
+  return out + message;
+}
+
+// Shortest text that reads back as the same double: messages stay short and the effective
+// config round-trips exactly.
+// Exponents get a decimal point in the mantissa ("2.0e-04") or are avoided, because YAML 1.1
+// readers (PyYAML) take "2e-04" for a string.
+std::string num(double v) {
+  char buf[400];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  std::string s(buf, r.ptr);
+  const auto e = s.find('e');
+  if (e == std::string::npos) return s;
+  const auto f = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed);
+  if (f.ec == std::errc() && f.ptr - buf <= 24) return std::string(buf, f.ptr);
+  if (s.find('.') == std::string::npos) s.insert(e, ".0");
+  return s;
+}
+
+std::string fixed(double v, int decimals) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  return buf;
+}
+
+std::string join(const std::vector<std::string>& items, const char* sep = ", ") {
+  std::string out;
+  for (size_t i = 0; i < items.size(); ++i) out += (i ? sep : "") + items[i];
+  return out;
+}
+
+bool is_channel_name(const std::string& s) {
+  if (s.empty() || !(s[0] >= 'A' && s[0] <= 'Z')) return false;
+  return std::all_of(s.begin(), s.end(), [](char c) {
+    return (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
+  });
+}
+
+// Checks shared by the options' check() methods: the message names the option first, as
+// "section.key: what was expected", so that the loader can point at the key's line.
+std::string expect_positive(const char* name, double v) {
+  if (v > 0.0 && std::isfinite(v)) return {};
+  return std::string(name) + ": expected a number > 0, found " + num(v);
+}
+std::string expect_non_negative(const char* name, double v) {
+  if (v >= 0.0 && std::isfinite(v)) return {};
+  return std::string(name) + ": expected a number >= 0, found " + num(v);
+}
+
+// --- names of the enumerations as the config spells them (kept here, not in to_string(), so
+// that the parser and the writer cannot drift apart) ---
+
+template <class E>
+struct Choice {
+  const char* name;
+  E value;
+};
+constexpr Choice<PixelFormat> kPixelFormats[] = {{"Mono8", PixelFormat::kMono8},
+                                                 {"Mono16", PixelFormat::kMono16}};
+constexpr Choice<TriggerMode> kTriggers[] = {{"free-run", TriggerMode::kFreeRun},
+                                             {"line0", TriggerMode::kLine0},
+                                             {"software", TriggerMode::kSoftware}};
+constexpr Choice<SolverMethod> kMethods[] = {{"pm", SolverMethod::kPm}, {"ml", SolverMethod::kMl}};
+constexpr Choice<CenterMethod> kCenters[] = {{"paper", CenterMethod::kPaper},
+                                             {"least-squares", CenterMethod::kLeastSquares}};
+
+template <class E, size_t N>
+const char* name_of(const Choice<E> (&choices)[N], E value) {
+  for (const auto& c : choices)
+    if (c.value == value) return c.name;
+  return "?";
+}
+
+// --- reading ---
+
+int line_of(const YAML::Mark& mark) {
+  return mark.is_null() ? 0 : mark.line + 1;
+}
+
+// A node with its dotted path and the line to blame: a map value is blamed on its key's line
+// (yaml-cpp marks an empty value on the line after its key), a list item on its own line.
+struct Item {
+  YAML::Node node;
+  std::string key;
+  int line = 0;
+};
+
+std::string describe(const YAML::Node& n) {
+  switch (n.Type()) {
+    case YAML::NodeType::Null:
+      return "an empty value";
+    case YAML::NodeType::Scalar: {
+      std::string s = n.Scalar();
+      if (s.size() > 40) s = s.substr(0, 37) + "...";
+      // yaml-cpp tags a quoted scalar "!" and a plain one "?".
+      return n.Tag() == "!" ? "the quoted string \"" + s + "\"" : "'" + s + "'";
+    }
+    case YAML::NodeType::Sequence:
+      return "a list of " + std::to_string(n.size()) + (n.size() == 1 ? " item" : " items");
+    case YAML::NodeType::Map:
+      return "a map";
+    case YAML::NodeType::Undefined:
+      break;
+  }
+  return "nothing";
+}
+
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void fail(int line, const std::string& key, const std::string& what) const {
+    throw ConfigError(file_, line, key, what);
+  }
+  [[noreturn]] void fail(const Item& at, const std::string& what) const {
+    fail(at.line, at.key, what);
+  }
+
+  double number(const Item& it) const {
+    const auto v = parse_number(it.node);
+    if (!v) fail(it, "expected a number, found " + describe(it.node));
+    return *v;
+  }
+  double positive(const Item& it) const {
+    const double v = number(it);
+    if (!(v > 0.0)) fail(it, "expected a number > 0, found " + num(v));
+    return v;
+  }
+  double non_negative(const Item& it) const {
+    const double v = number(it);
+    if (!(v >= 0.0)) fail(it, "expected a number >= 0, found " + num(v));
+    return v;
+  }
+
+  int integer(const Item& it) const {
+    if (it.node.IsScalar() && it.node.Tag() == "?") {
+      std::string_view s = it.node.Scalar();
+      if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+      long long v = 0;
+      const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+      if (r.ec == std::errc() && r.ptr == s.data() + s.size() && !s.empty()) {
+        if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max())
+          fail(it, "integer " + std::string(s) + " is out of range");
+        return static_cast<int>(v);
+      }
+    }
+    fail(it, "expected an integer, found " + describe(it.node));
+  }
+  int integer_in(const Item& it, int lo, int hi) const {
+    const int v = integer(it);
+    if (v < lo || v > hi)
+      fail(it, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                   "], found " + std::to_string(v));
+    return v;
+  }
+
+  std::string string(const Item& it) const {
+    if (!it.node.IsScalar()) fail(it, "expected a string, found " + describe(it.node));
+    return it.node.Scalar();
+  }
+  std::string name(const Item& it) const {
+    std::string s = string(it);
+    if (s.empty()) fail(it, "expected a non-empty name");
+    return s;
+  }
+
+  template <class E, size_t N>
+  E choice(const Item& it, const Choice<E> (&choices)[N]) const {
+    std::vector<std::string> names;
+    for (const auto& c : choices) names.emplace_back(c.name);
+    if (it.node.IsScalar())
+      for (const auto& c : choices)
+        if (it.node.Scalar() == c.name) return c.value;
+    fail(it, "expected one of " + join(names) + ", found " + describe(it.node));
+  }
+
+  // A list; an empty value reads as an error, since every list in the schema means something.
+  std::vector<Item> list(const Item& it, const std::string& expected) const {
+    if (!it.node.IsSequence()) fail(it, "expected " + expected + ", found " + describe(it.node));
+    std::vector<Item> out;
+    for (size_t i = 0; i < it.node.size(); ++i) {
+      const YAML::Node e = it.node[i];
+      const int line = line_of(e.Mark());
+      out.push_back({e, it.key + "[" + std::to_string(i) + "]", line > 0 ? line : it.line});
+    }
+    return out;
+  }
+
+  std::vector<double> numbers(const Item& it, size_t count, const std::string& expected) const {
+    if (!it.node.IsSequence() || it.node.size() != count)
+      fail(it, "expected " + expected + ", found " + describe(it.node));
+    std::vector<double> out;
+    for (const Item& e : list(it, expected)) out.push_back(number(e));
+    return out;
+  }
+
+  Vec3 vec3(const Item& it) const {
+    const auto v = numbers(it, 3, "[x, y, z] (3 numbers)");
+    return {v[0], v[1], v[2]};
+  }
+  Vec3 direction(const Item& it) const {
+    const Vec3 v = vec3(it);
+    if (!(v.norm() > 0.0)) fail(it, "expected a non-zero direction, found [0, 0, 0]");
+    return v.normalized();
+  }
+
+  // [min, max] with min < max.
+  std::pair<double, double> range(const Item& it) const {
+    const auto v = numbers(it, 2, "[min, max] (2 numbers)");
+    if (!(v[0] < v[1]))
+      fail(it, "expected [min, max] with min < max, found [" + num(v[0]) + ", " + num(v[1]) + "]");
+    return {v[0], v[1]};
+  }
+
+ private:
+  static std::optional<double> parse_number(const YAML::Node& n) {
+    // Quoted scalars are strings: "5" where a number belongs is a mistake worth reporting.
+    if (!n.IsScalar() || n.Tag() != "?") return std::nullopt;
+    std::string_view s = n.Scalar();
+    if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+    if (s.empty()) return std::nullopt;
+    double v = 0.0;
+    const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (r.ec != std::errc() || r.ptr != s.data() + s.size() || !std::isfinite(v))
+      return std::nullopt;
+    return v;
+  }
+
+  std::string file_;
+};
+
+// The keys of one YAML map, checked against the schema when it is read: unknown and duplicate
+// keys fail at once, with the line of the offending key.
+class Map {
+ public:
+  Map(const Reader& reader, const Item& item, std::vector<std::string> allowed)
+      : reader_(reader), item_(item) {
+    // An empty value stands for an empty map, so that `solver:` with every line commented out
+    // means "all defaults" rather than a type error.
+    if (item.node.IsNull()) return;
+    if (!item.node.IsMap())
+      reader.fail(item,
+                  "expected a map with keys " + join(allowed) + ", found " + describe(item.node));
+    for (auto it = item.node.begin(); it != item.node.end(); ++it) {
+      const YAML::Node k = it->first;
+      const int line = line_of(k.Mark());
+      if (!k.IsScalar()) reader.fail(line, item.key, "expected a key name, found " + describe(k));
+      const std::string name = k.Scalar();
+      const std::string path = child(name);
+      if (std::find(allowed.begin(), allowed.end(), name) == allowed.end())
+        reader.fail(line, path, "unknown key; expected one of " + join(allowed));
+      for (const auto& e : entries_)
+        if (e.first == name)
+          reader.fail(line, path,
+                      "duplicate key (first given at line " + std::to_string(e.second.line) + ")");
+      entries_.push_back({name, Item{it->second, path, line}});
+    }
+  }
+
+  std::optional<Item> get(const std::string& name) const {
+    for (const auto& e : entries_)
+      if (e.first == name) return e.second;
+    return std::nullopt;
+  }
+  Item need(const std::string& name, const std::string& expected) const {
+    if (auto v = get(name)) return *v;
+    reader_.fail(item_.line, child(name), "required key is missing; expected " + expected);
+  }
+  const Item& self() const { return item_; }
+  std::string child(const std::string& name) const {
+    return item_.key.empty() ? name : item_.key + "." + name;
+  }
+
+ private:
+  const Reader& reader_;
+  Item item_;
+  std::vector<std::pair<std::string, Item>> entries_;
+};
+
+// Turns the message of an options check() ("section.key: what") into a ConfigError at that
+// key's line when the key is in the file, else at the section.
+[[noreturn]] void fail_check(const Reader& r, const Map& section, const std::string& message) {
+  std::string text = message;
+  const std::string prefix = section.self().key + ".";
+  if (text.rfind(prefix, 0) == 0) text = text.substr(prefix.size());
+  const auto colon = text.find(": ");
+  if (colon != std::string::npos) {
+    const std::string field = text.substr(0, colon);
+    const bool identifier = !field.empty() && std::all_of(field.begin(), field.end(), [](char c) {
+      return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+    });
+    if (identifier) {
+      const auto it = section.get(field);
+      const int line = it ? it->line : section.self().line;
+      r.fail(line, section.child(field), text.substr(colon + 2));
+    }
+  }
+  r.fail(section.self(), message);
+}
+
+const std::vector<std::string> kTransformKeys = {"translation_mm", "rotation", "euler_deg"};
+
+Rigid3 read_transform(const Reader& r, const Item& item) {
+  const Map m(r, item, kTransformKeys);
+  Rigid3 t;
+  t.translation = r.vec3(m.need("translation_mm", "[x, y, z] in mm"));
+  const auto rot = m.get("rotation");
+  const auto euler = m.get("euler_deg");
+  if (rot && euler) r.fail(item, "has both 'rotation' and 'euler_deg'; give exactly one of them");
+  if (!rot && !euler)
+    r.fail(item, "needs a rotation: 'rotation' (3x3, row-major) or 'euler_deg' [pitch, yaw, roll]");
+  if (euler) {
+    const Vec3 e = r.vec3(*euler);
+    t.rotation = rotation_from_euler({deg_to_rad(e[0]), deg_to_rad(e[1]), deg_to_rad(e[2])});
+    return t;
+  }
+  const std::string expected = "a 3x3 matrix as 3 rows of 3 numbers";
+  const auto rows = r.list(*rot, expected);
+  if (rows.size() != 3) r.fail(*rot, "expected " + expected + ", found " + describe(rot->node));
+  Mat3 m3;
+  for (int i = 0; i < 3; ++i) {
+    const auto row = r.numbers(rows[i], 3, "a row of 3 numbers");
+    for (int j = 0; j < 3; ++j) m3(i, j) = row[j];
+  }
+  const double det = m3.determinant();
+  if (det < 0.0)
+    r.fail(*rot, "expected a rotation, found a matrix with determinant " + fixed(det, 6) +
+                     " (a reflection: an axis is flipped)");
+  const double err = orthonormality_error(m3);
+  if (err > 1e-6) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.2g", err);
+    r.fail(*rot, std::string("expected an orthonormal matrix with determinant +1 (within 1e-6), "
+                             "found a deviation of ") +
+                     buf + "; write the entries to at least 8 significant digits");
+  }
+  // Nine digits make a rotation only to ~1e-9; projecting keeps every composition rigid.
+  t.rotation = project_to_so3(m3);
+  return t;
+}
+
+std::vector<Wall> read_walls(const Reader& r, const Item& item) {
+  std::vector<Wall> walls;
+  const auto items = r.list(item, "a list of walls");
+  if (items.empty()) r.fail(item, "expected at least 1 wall, found an empty list");
+  std::vector<int> id_lines;
+  for (const Item& wi : items) {
+    const Map m(r, wi, {"id", "world_from_wall", "x_range_mm", "y_range_mm"});
+    Wall w;
+    const Item id = m.need("id", "a wall name");
+    w.id = r.name(id);
+    for (size_t k = 0; k < walls.size(); ++k)
+      if (walls[k].id == w.id)
+        r.fail(id, "duplicate wall id '" + w.id + "' (first at line " +
+                       std::to_string(id_lines[k]) + ")");
+    id_lines.push_back(id.line);
+    w.world_from_wall = read_transform(r, m.need("world_from_wall", "a transform"));
+    std::tie(w.x_min_mm, w.x_max_mm) = r.range(m.need("x_range_mm", "[min, max] in mm"));
+    std::tie(w.y_min_mm, w.y_max_mm) = r.range(m.need("y_range_mm", "[min, max] in mm"));
+    walls.push_back(w);
+  }
+  return walls;
+}
+
+// Share of a GigE link's bit rate left for image payload after GVSP/UDP/IP/Ethernet headers
+// and inter-frame gaps: 1 GbE carries about 115 MB/s of pixels.
+constexpr double kLinkPayloadShare = 0.92;
+
+Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& walls,
+                   const std::vector<Camera>& others) {
+  const Map m(r, item,
+              {"id", "wall", "address", "serial", "user_id", "resolution", "pixel_format",
+               "rate_hz", "exposure_us", "gain_db", "trigger", "link_speed_mbps", "packet_size",
+               "buffers", "intrinsics", "distortion", "camera_from_wall"});
+  Camera c;
+  const Item id = m.need("id", "a camera name");
+  c.id = r.name(id);
+  for (const Camera& o : others)
+    if (o.id == c.id) r.fail(id, "duplicate camera id '" + c.id + "'");
+  const Item wall = m.need("wall", "the id of the wall this camera images");
+  const std::string wall_id = r.name(wall);
+  std::vector<std::string> wall_ids;
+  for (size_t k = 0; k < walls.size(); ++k) {
+    wall_ids.push_back(walls[k].id);
+    if (walls[k].id == wall_id) c.wall = static_cast<int>(k);
+  }
+  if (c.wall < 0) r.fail(wall, "no wall has id '" + wall_id + "'; walls: " + join(wall_ids));
+  if (const auto a = m.get("address")) {
+    c.address = r.string(*a);
+    in_addr parsed{};
+    if (!c.address.empty() && inet_pton(AF_INET, c.address.c_str(), &parsed) != 1)
+      r.fail(*a, "expected an IPv4 address like 192.168.1.10, found '" + c.address + "'");
+    // Two entries for one physical camera would fight over it at start-up.
+    for (const Camera& o : others)
+      if (!c.address.empty() && o.address == c.address)
+        r.fail(*a, "camera '" + o.id + "' already has address " + c.address);
+  }
+  if (const auto s = m.get("serial")) {
+    c.serial = r.string(*s);
+    for (const Camera& o : others)
+      if (!c.serial.empty() && o.serial == c.serial)
+        r.fail(*s, "camera '" + o.id + "' already has serial '" + c.serial + "'");
+  }
+  if (const auto u = m.get("user_id")) c.user_id = r.string(*u);
+  if (c.address.empty() && c.serial.empty() && c.user_id.empty())
+    r.fail(item, "needs 'address', 'serial' or 'user_id' to find the camera");
+
+  const Item res = m.need("resolution", "[width, height] in px");
+  const auto res_items = r.list(res, "[width, height] (2 integers)");
+  if (res_items.size() != 2)
+    r.fail(res, "expected [width, height] (2 integers), found " + describe(res.node));
+  c.model.width = r.integer_in(res_items[0], 1, 1 << 16);
+  c.model.height = r.integer_in(res_items[1], 1, 1 << 16);
+  c.pixel_format = r.choice(m.need("pixel_format", "Mono8 or Mono16"), kPixelFormats);
+  c.rate_hz = r.positive(m.need("rate_hz", "the frame rate in Hz"));
+  const Item exposure = m.need("exposure_us", "the exposure time in us");
+  c.exposure_us = r.positive(exposure);
+  const double period_us = 1e6 / c.rate_hz;
+  if (!(c.exposure_us < period_us))
+    r.fail(exposure, "expected an exposure shorter than the frame period " + num(period_us) +
+                         " us at " + num(c.rate_hz) + " Hz, found " + num(c.exposure_us) + " us");
+  if (const auto g = m.get("gain_db")) c.gain_db = r.non_negative(*g);
+  c.trigger = r.choice(m.need("trigger", "free-run, line0 or software"), kTriggers);
+  c.link_speed_mbps = r.positive(m.need("link_speed_mbps", "the link speed in Mb/s"));
+  if (const auto p = m.get("packet_size")) c.packet_size = r.integer_in(*p, 576, 16384);
+  if (const auto b = m.get("buffers")) c.buffers = r.integer_in(*b, 4, 1 << 16);
+
+  const Map k(r, m.need("intrinsics", "{fx, fy, cx, cy} in px"), {"fx", "fy", "cx", "cy"});
+  c.model.intrinsics.fx = r.positive(k.need("fx", "the focal length in px"));
+  c.model.intrinsics.fy = r.positive(k.need("fy", "the focal length in px"));
+  c.model.intrinsics.cx = r.number(k.need("cx", "the principal point in px"));
+  c.model.intrinsics.cy = r.number(k.need("cy", "the principal point in px"));
+  const auto d = r.numbers(m.need("distortion", "[k1, k2, p1, p2, k3]"), 5,
+                           "5 coefficients [k1, k2, p1, p2, k3] (OpenCV order)");
+  c.model.distortion = {d[0], d[1], d[2], d[3], d[4]};
+  c.model.camera_from_wall = read_transform(r, m.need("camera_from_wall", "a transform"));
+
+  // DESIGN §6: a camera whose payload exceeds its link loses frames silently; say so here.
+  const double payload = c.payload_mb_per_s();
+  const double capacity = c.link_speed_mbps / 8.0 * kLinkPayloadShare;
+  if (payload > capacity)
+    r.fail(item, "payload " + fixed(payload, 1) + " MB/s (" + std::to_string(c.model.width) +
+                     " x " + std::to_string(c.model.height) + " " +
+                     name_of(kPixelFormats, c.pixel_format) + " at " + num(c.rate_hz) +
+                     " Hz) exceeds the " + fixed(capacity, 1) + " MB/s a " +
+                     num(c.link_speed_mbps) +
+                     " Mb/s link carries; use a faster link (2.5/5/10 GigE), a sensor ROI or "
+                     "binning, or a lower rate");
+  return c;
+}
+
+std::vector<Camera> read_cameras(const Reader& r, const Item& item,
+                                 const std::vector<Wall>& walls) {
+  std::vector<Camera> cams;
+  const auto items = r.list(item, "a list of cameras");
+  if (items.empty()) r.fail(item, "expected at least 1 camera, found an empty list");
+  for (const Item& ci : items) cams.push_back(read_camera(r, ci, walls, cams));
+  return cams;
+}
+
+// Angle in degrees between a unit direction and the plane with unit normal n.
+double angle_to_plane_deg(const Vec3& n, const Vec3& d) {
+  return rad_to_deg(std::asin(std::min(1.0, std::abs(n.dot(d)))));
+}
+
+std::string vec_text(const Vec3& v) {
+  return "[" + fixed(v.x(), 6) + ", " + fixed(v.y(), 6) + ", " + fixed(v.z(), 6) + "]";
+}
+
+// Below this |d_i x d_j| two beams count as parallel (DESIGN: they would give no plane).
+constexpr double kParallelSin = 1e-6;
+
+Disk read_disk(const Reader& r, const Item& item, double tol_deg, const std::vector<Disk>& others) {
+  const Map m(r, item, {"id", "center_mm", "beams", "normal", "fan"});
+  Disk d;
+  const Item id = m.need("id", "a disk name");
+  d.id = r.name(id);
+  for (const Disk& o : others)
+    if (o.id == d.id) r.fail(id, "duplicate disk id '" + d.id + "'");
+  d.center_in_body = r.vec3(m.need("center_mm", "[x, y, z] in body frame, mm"));
+  const auto beams = m.get("beams");
+  const auto fan = m.get("fan");
+  const auto normal = m.get("normal");
+  if (beams && fan) r.fail(item, "has both 'beams' and 'fan'; give exactly one of them");
+  if (!beams && !fan)
+    r.fail(item,
+           "needs its beams: 'beams' (a list of body directions) or 'fan' {normal, axis, "
+           "angles_deg}");
+
+  Item list_item;                // the list the beams came from, to blame a count
+  std::vector<Item> beam_items;  // to blame one beam
+  if (fan) {
+    if (normal) r.fail(*normal, "a fan disk takes its normal inside 'fan', not beside it");
+    const Map f(r, *fan, {"normal", "axis", "angles_deg"});
+    const Vec3 n = r.direction(f.need("normal", "[x, y, z], the fan's normal in body frame"));
+    const Item axis_item = f.need("axis", "[x, y, z], the direction of angle 0 in body frame");
+    Vec3 a = r.direction(axis_item);
+    const double off = angle_to_plane_deg(n, a);
+    if (off > tol_deg)
+      r.fail(axis_item, "expected an axis perpendicular to the fan normal (within " + num(tol_deg) +
+                            " deg), found it " + fixed(off, 4) + " deg out of the fan plane");
+    // Remove the tolerated residue so that the generated beams lie in the plane exactly.
+    a = (a - a.dot(n) * n).normalized();
+    const Vec3 b = n.cross(a);
+    list_item = f.need("angles_deg", "a list of beam angles in degrees from the axis");
+    beam_items = r.list(list_item, "a list of beam angles in degrees");
+    for (const Item& e : beam_items) {
+      const double phi = deg_to_rad(r.number(e));
+      d.beam_directions_in_body.push_back(std::cos(phi) * a + std::sin(phi) * b);
+    }
+    d.normal_in_body = n;
+  } else {
+    list_item = *beams;
+    beam_items = r.list(list_item, "a list of beam directions [x, y, z]");
+    for (const Item& e : beam_items) d.beam_directions_in_body.push_back(r.direction(e));
+  }
+  const auto& dirs = d.beam_directions_in_body;
+  if (dirs.size() < 2)
+    r.fail(list_item, "expected at least 2 beams (a plane needs two directions), found " +
+                          std::to_string(dirs.size()));
+  for (size_t j = 1; j < dirs.size(); ++j)
+    for (size_t i = 0; i < j; ++i)
+      if (dirs[i].cross(dirs[j]).norm() < kParallelSin)
+        r.fail(beam_items[j], "beam " + std::to_string(j) + " of disk '" + d.id +
+                                  "' is parallel to beam " + std::to_string(i) +
+                                  "; every beam of a disk needs its own direction");
+  if (beams) {
+    if (normal) {
+      d.normal_in_body = r.direction(*normal);
+    } else {
+      for (size_t k = 1; k < dirs.size(); ++k)
+        if (dirs[0].cross(dirs[k]).norm() >= kParallelSin) {
+          d.normal_in_body = dirs[0].cross(dirs[k]).normalized();
+          break;
+        }
+    }
+  }
+  for (size_t k = 0; k < dirs.size(); ++k) {
+    const double off = angle_to_plane_deg(d.normal_in_body, dirs[k]);
+    if (off > tol_deg)
+      r.fail(beam_items[k], "beam " + std::to_string(k) + " of disk '" + d.id + "' is " +
+                                fixed(off, 4) + " deg out of the disk plane (normal " +
+                                vec_text(d.normal_in_body) + "); expected at most " +
+                                "coplanarity_tolerance_deg = " + num(tol_deg));
+  }
+  return d;
+}
+
+// Angle in degrees between two planes given by their normals, folded into [0, 90].
+double plane_angle_deg(const Vec3& a, const Vec3& b) {
+  return rad_to_deg(std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))));
+}
+
+bool collinear(const std::vector<Vec3>& pts) {
+  double scale = 0.0;
+  for (const Vec3& p : pts) scale = std::max(scale, (p - pts[0]).norm());
+  if (scale == 0.0) return true;
+  for (size_t i = 1; i < pts.size(); ++i)
+    for (size_t j = i + 1; j < pts.size(); ++j)
+      if ((pts[i] - pts[0]).cross(pts[j] - pts[0]).norm() > 1e-9 * scale * scale) return false;
+  return true;
+}
+
+Target read_target(const Reader& r, const Item& item, Config& cfg) {
+  const Map m(r, item,
+              {"coplanarity_tolerance_deg", "min_disk_angle_deg", "disks", "tm_points_mm"});
+  if (const auto t = m.get("coplanarity_tolerance_deg")) {
+    cfg.coplanarity_tolerance_deg = r.positive(*t);
+    if (!(cfg.coplanarity_tolerance_deg < 90.0))
+      r.fail(*t, "expected an angle in (0, 90) deg, found " + num(cfg.coplanarity_tolerance_deg));
+  }
+  if (const auto a = m.get("min_disk_angle_deg")) {
+    cfg.min_disk_angle_deg = r.positive(*a);
+    if (!(cfg.min_disk_angle_deg <= 90.0))
+      r.fail(*a, "expected an angle in (0, 90] deg, found " + num(cfg.min_disk_angle_deg));
+  }
+  Target target;
+  const Item disks = m.need("disks", "a list of laser disks");
+  const auto disk_items = r.list(disks, "a list of laser disks");
+  if (disk_items.size() < 2)
+    r.fail(disks, "expected at least 2 disks (the attitude needs two planes), found " +
+                      std::to_string(disk_items.size()));
+  for (const Item& di : disk_items)
+    target.disks.push_back(read_disk(r, di, cfg.coplanarity_tolerance_deg, target.disks));
+  for (size_t j = 1; j < target.disks.size(); ++j)
+    for (size_t i = 0; i < j; ++i) {
+      const Disk& a = target.disks[i];
+      const Disk& b = target.disks[j];
+      const double angle = plane_angle_deg(a.normal_in_body, b.normal_in_body);
+      if (angle < cfg.min_disk_angle_deg)
+        r.fail(disk_items[j], "the planes of disks '" + a.id + "' and '" + b.id +
+                                  "' are nearly parallel: " + fixed(angle, 3) +
+                                  " deg apart, expected at least min_disk_angle_deg = " +
+                                  num(cfg.min_disk_angle_deg));
+    }
+  if (const auto tm = m.get("tm_points_mm")) {
+    for (const Item& p : r.list(*tm, "a list of [x, y, z] body points in mm"))
+      target.tm_points_in_body.push_back(r.vec3(p));
+    if (target.tm_points_in_body.size() < 3)
+      r.fail(*tm, "expected at least 3 points (a rigid pose needs 3), found " +
+                      std::to_string(target.tm_points_in_body.size()));
+    if (collinear(target.tm_points_in_body))
+      r.fail(*tm, "expected points that are not all on one line (they fix no roll about it)");
+  } else {
+    // The paper's TM baseline: feature points spread over about 1 m (DESIGN §3).
+    for (int i = 0; i < 8; ++i)
+      target.tm_points_in_body.emplace_back(i & 1 ? 500.0 : -500.0, i & 2 ? 500.0 : -500.0,
+                                            i & 4 ? 500.0 : -500.0);
+  }
+  return target;
+}
+
+// The item of `name` in a section, or the section itself standing in for a key left at its
+// default (so that an error about a default still names the key).
+Item key_or_section(const Map& m, const std::string& name) {
+  if (auto v = m.get(name)) return *v;
+  return {YAML::Node(), m.child(name), m.self().line};
+}
+
+void read_solver(const Reader& r, const Map& m, Config& cfg) {
+  SolverOptions& s = cfg.solver;
+  if (const auto v = m.get("method")) s.method = r.choice(*v, kMethods);
+  if (const auto v = m.get("center")) s.center = r.choice(*v, kCenters);
+  if (const auto v = m.get("min_spots_per_disk")) s.min_spots_per_disk = r.integer(*v);
+  if (const auto v = m.get("min_plane_conditioning")) s.min_plane_conditioning = r.number(*v);
+  if (const auto v = m.get("min_normals_angle_deg")) s.min_normals_angle_deg = r.number(*v);
+  if (const auto v = m.get("max_plane_rms_mm")) s.max_plane_rms_mm = r.number(*v);
+  if (const std::string e = s.check(); !e.empty()) fail_check(r, m, e);
+
+  // Settings the target can never satisfy would leave every frame without a pose.
+  for (const Disk& d : cfg.rig.target.disks) {
+    const int spots = 2 * static_cast<int>(d.beam_directions_in_body.size());
+    if (spots < s.min_spots_per_disk)
+      r.fail(key_or_section(m, "min_spots_per_disk"),
+             "expected at most " + std::to_string(spots) + " (disk '" + d.id + "' has " +
+                 std::to_string(spots / 2) + " beams, so at most " + std::to_string(spots) +
+                 " spots), found " + std::to_string(s.min_spots_per_disk));
+  }
+  double best = 0.0;
+  const auto& disks = cfg.rig.target.disks;
+  for (size_t j = 1; j < disks.size(); ++j)
+    for (size_t i = 0; i < j; ++i)
+      best = std::max(best, plane_angle_deg(disks[i].normal_in_body, disks[j].normal_in_body));
+  if (best < s.min_normals_angle_deg)
+    r.fail(key_or_section(m, "min_normals_angle_deg"),
+           "expected at most " + fixed(best, 3) +
+               " deg (the largest angle between two disk planes of the target), found " +
+               num(s.min_normals_angle_deg));
+}
+
+void read_detector(const Reader& r, const Map& m, DetectorOptions& o) {
+  if (const auto v = m.get("spot_sigma_px")) o.spot_sigma_px = r.number(*v);
+  if (const auto v = m.get("threshold_sigma")) o.threshold_sigma = r.number(*v);
+  if (const auto v = m.get("min_area_px")) o.min_area_px = r.integer(*v);
+  if (const auto v = m.get("max_area_px")) o.max_area_px = r.integer(*v);
+  if (const auto v = m.get("window_radius_px")) o.window_radius_px = r.integer(*v);
+  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
+}
+
+void read_pairing(const Reader& r, const Map& m, const std::vector<Camera>& cams,
+                  PairingOptions& o) {
+  if (const auto v = m.get("tolerance_us")) o.tolerance_us = r.number(*v);
+  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
+  // Beyond half a frame period a frame could pair with its neighbour's partner as well.
+  const Camera* fastest = nullptr;
+  for (const Camera& c : cams)
+    if (!fastest || c.rate_hz > fastest->rate_hz) fastest = &c;
+  if (!fastest) return;
+  const double half_period_us = 0.5e6 / fastest->rate_hz;
+  if (!(o.tolerance_us < half_period_us))
+    r.fail(key_or_section(m, "tolerance_us"),
+           "expected less than half the frame period of camera '" + fastest->id + "' (" +
+               num(half_period_us) + " us at " + num(fastest->rate_hz) + " Hz), found " +
+               num(o.tolerance_us) + " us");
+}
+
+void read_lcm(const Reader& r, const Map& m, LcmOptions& o) {
+  if (const auto v = m.get("url")) o.url = r.string(*v);
+  if (const auto v = m.get("pose_channel")) o.pose_channel = r.string(*v);
+  if (const auto v = m.get("spots_channel")) o.spots_channel = r.string(*v);
+  if (const auto v = m.get("health_channel")) o.health_channel = r.string(*v);
+  if (const auto v = m.get("truth_channel")) o.truth_channel = r.string(*v);
+  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
+}
+
+// A distractor's sub-map of simulation: its keys, then its own check at its own lines.
+template <class Options, class Fill>
+void read_distractor(const Reader& r, const Map& m, const std::string& name,
+                     std::vector<std::string> keys, Options& o, Fill&& fill) {
+  const auto v = m.get(name);
+  if (!v) return;
+  const Map sub(r, *v, std::move(keys));
+  fill(sub);
+  if (const std::string e = o.check(); !e.empty()) fail_check(r, sub, "simulation." + e);
+}
+
+std::vector<WallOcclusion> read_occlusions(const Reader& r, const Item& item,
+                                           const std::vector<Wall>& walls) {
+  std::vector<WallOcclusion> out;
+  for (const Item& oi : r.list(item, "a list of {wall, x_range_mm, y_range_mm}")) {
+    const Map m(r, oi, {"wall", "x_range_mm", "y_range_mm"});
+    WallOcclusion o;
+    const Item wall = m.need("wall", "the id of the wall the region is on");
+    const std::string id = r.name(wall);
+    std::vector<std::string> ids;
+    for (size_t k = 0; k < walls.size(); ++k) {
+      ids.push_back(walls[k].id);
+      if (walls[k].id == id) o.wall = static_cast<int>(k);
+    }
+    if (o.wall < 0) r.fail(wall, "no wall has id '" + id + "'; walls: " + join(ids));
+    std::tie(o.x_min_mm, o.x_max_mm) = r.range(m.need("x_range_mm", "[min, max] in mm"));
+    std::tie(o.y_min_mm, o.y_max_mm) = r.range(m.need("y_range_mm", "[min, max] in mm"));
+    out.push_back(o);
+  }
+  return out;
+}
+
+void read_simulation(const Reader& r, const Map& m, const std::vector<Wall>& walls,
+                     SimulationOptions& o) {
+  if (const auto v = m.get("spot_sigma_px")) o.spot_sigma_px = r.number(*v);
+  if (const auto v = m.get("spot_peak_dn")) o.spot_peak_dn = r.number(*v);
+  if (const auto v = m.get("background_dn")) o.background_dn = r.number(*v);
+  if (const auto v = m.get("read_noise_dn")) o.read_noise_dn = r.number(*v);
+  if (const auto v = m.get("noise_3d_mm")) o.noise_3d_mm = r.number(*v);
+  if (const auto v = m.get("noise_px")) o.noise_px = r.number(*v);
+  if (const auto v = m.get("frame_rate_hz")) o.frame_rate_hz = r.number(*v);
+  if (const auto v = m.get("duration_s")) o.duration_s = r.number(*v);
+  if (const auto v = m.get("gain_dn_per_e")) o.gain_dn_per_e = r.number(*v);
+  if (const auto v = m.get("gradient_dn")) {
+    const auto g = r.numbers(*v, 2, "[x, y] in DN (2 numbers)");
+    o.gradient_x_dn = g[0];
+    o.gradient_y_dn = g[1];
+  }
+  if (const auto v = m.get("hot_pixel_fraction")) o.hot_pixel_fraction = r.number(*v);
+  if (const auto v = m.get("hot_pixel_dn")) o.hot_pixel_dn = r.number(*v);
+  if (const auto v = m.get("drop_probability")) o.drop_probability = r.number(*v);
+  read_distractor(r, m, "plumes",
+                  {"count", "radius_px", "peak_dn", "flicker", "flicker_hz", "speed_px_per_s"},
+                  o.plumes, [&](const Map& p) {
+                    if (const auto v = p.get("count")) o.plumes.count = r.integer(*v);
+                    if (const auto v = p.get("radius_px")) o.plumes.radius_px = r.number(*v);
+                    if (const auto v = p.get("peak_dn")) o.plumes.peak_dn = r.number(*v);
+                    if (const auto v = p.get("flicker")) o.plumes.flicker = r.number(*v);
+                    if (const auto v = p.get("flicker_hz")) o.plumes.flicker_hz = r.number(*v);
+                    if (const auto v = p.get("speed_px_per_s"))
+                      o.plumes.speed_px_per_s = r.number(*v);
+                  });
+  read_distractor(r, m, "glints", {"count", "sigma_px", "peak_dn", "probability"}, o.glints,
+                  [&](const Map& g) {
+                    if (const auto v = g.get("count")) o.glints.count = r.integer(*v);
+                    if (const auto v = g.get("sigma_px")) o.glints.sigma_px = r.number(*v);
+                    if (const auto v = g.get("peak_dn")) o.glints.peak_dn = r.number(*v);
+                    if (const auto v = g.get("probability")) o.glints.probability = r.number(*v);
+                  });
+  read_distractor(r, m, "reflections", {"fraction", "gain", "offset_mm", "widen"}, o.reflections,
+                  [&](const Map& f) {
+                    if (const auto v = f.get("fraction")) o.reflections.fraction = r.number(*v);
+                    if (const auto v = f.get("gain")) o.reflections.gain = r.number(*v);
+                    if (const auto v = f.get("offset_mm")) o.reflections.offset_mm = r.number(*v);
+                    if (const auto v = f.get("widen")) o.reflections.widen = r.number(*v);
+                  });
+  if (const auto v = m.get("occlusions")) o.occlusions = read_occlusions(r, *v, walls);
+  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
+}
+
+const std::vector<std::string> kTopKeys = {"walls",    "cameras", "target", "frames",    "solver",
+                                           "detector", "pairing", "lcm",    "simulation"};
+
+// A section that may be left out reads as an empty map at the line of its key (0 if absent).
+Item section(const Map& root, const std::string& name) {
+  if (auto v = root.get(name)) return *v;
+  return {YAML::Node(), name, 0};
+}
+
+// --- writing ---
+
+std::string quote(const std::string& s) {
+  std::string out = "\"";
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (c < 0x20 || c == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      out += buf;
+    } else {
+      out += ch;
+    }
+  }
+  return out + "\"";
+}
+
+std::string list_text(const Vec3& v) {
+  return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]";
+}
+
+class Writer {
+ public:
+  void put(int indent, const std::string& text) {
+    out_.append(static_cast<size_t>(indent), ' ');
+    out_ += text;
+    out_ += '\n';
+  }
+  void transform(int indent, const std::string& key, const Rigid3& t) {
+    put(indent, key + ":");
+    put(indent + 2, "translation_mm: " + list_text(t.translation));
+    put(indent + 2, "rotation:");
+    for (int i = 0; i < 3; ++i) put(indent + 4, "- " + list_text(t.rotation.row(i).transpose()));
+  }
+  const std::string& str() const { return out_; }
+
+ private:
+  std::string out_;
+};
+
+}  // namespace
+
+ConfigError::ConfigError(std::string file, int line, std::string key, const std::string& message)
+    : std::runtime_error(compose_message(file, line, key, message)),
+      file_(std::move(file)),
+      line_(line),
+      key_(std::move(key)) {}
+
+std::string DetectorOptions::check() const {
+  if (auto e = expect_positive("detector.spot_sigma_px", spot_sigma_px); !e.empty()) return e;
+  if (auto e = expect_positive("detector.threshold_sigma", threshold_sigma); !e.empty()) return e;
+  if (min_area_px < 1)
+    return "detector.min_area_px: expected an integer >= 1, found " + std::to_string(min_area_px);
+  if (max_area_px < min_area_px)
+    return "detector.max_area_px: expected at least min_area_px = " + std::to_string(min_area_px) +
+           ", found " + std::to_string(max_area_px);
+  if (window_radius_px < 1)
+    return "detector.window_radius_px: expected an integer >= 1, found " +
+           std::to_string(window_radius_px);
+  return {};
+}
+
+std::string PairingOptions::check() const {
+  return expect_positive("pairing.tolerance_us", tolerance_us);
+}
+
+std::string LcmOptions::check() const {
+  // LCM URLs are provider://network?options (udpm://, file://, memq://).
+  if (url.find("://") == std::string::npos)
+    return "lcm.url: expected an LCM URL like udpm://239.255.76.67:7667?ttl=0, found '" + url + "'";
+  const std::pair<const char*, const std::string*> channels[] = {
+      {"lcm.pose_channel", &pose_channel},
+      {"lcm.spots_channel", &spots_channel},
+      {"lcm.health_channel", &health_channel},
+      {"lcm.truth_channel", &truth_channel}};
+  for (size_t i = 0; i < 4; ++i) {
+    const std::string& c = *channels[i].second;
+    if (!is_channel_name(c))
+      return std::string(channels[i].first) +
+             ": expected an upper-case channel name (A-Z, 0-9, _; starting with a letter), "
+             "found '" +
+             c + "'";
+    for (size_t j = 0; j < i; ++j)
+      if (*channels[j].second == c)
+        return std::string(channels[i].first) + ": expected a channel of its own, found '" + c +
+               "', which " + channels[j].first + " uses already";
+  }
+  return {};
+}
+
+std::string SimulationOptions::check() const {
+  const std::pair<const char*, double> positive[] = {{"simulation.spot_sigma_px", spot_sigma_px},
+                                                     {"simulation.spot_peak_dn", spot_peak_dn},
+                                                     {"simulation.frame_rate_hz", frame_rate_hz},
+                                                     {"simulation.duration_s", duration_s}};
+  for (const auto& [name, v] : positive)
+    if (auto e = expect_positive(name, v); !e.empty()) return e;
+  const std::pair<const char*, double> non_negative[] = {
+      {"simulation.background_dn", background_dn}, {"simulation.read_noise_dn", read_noise_dn},
+      {"simulation.noise_3d_mm", noise_3d_mm},     {"simulation.noise_px", noise_px},
+      {"simulation.gain_dn_per_e", gain_dn_per_e}, {"simulation.hot_pixel_dn", hot_pixel_dn}};
+  for (const auto& [name, v] : non_negative)
+    if (auto e = expect_non_negative(name, v); !e.empty()) return e;
+  if (!std::isfinite(gradient_x_dn) || !std::isfinite(gradient_y_dn))
+    return "simulation.gradient_dn: expected 2 finite numbers";
+  const std::pair<const char*, double> fractions[] = {
+      {"simulation.hot_pixel_fraction", hot_pixel_fraction},
+      {"simulation.drop_probability", drop_probability}};
+  for (const auto& [name, v] : fractions)
+    if (!(v >= 0.0 && v <= 1.0))
+      return std::string(name) + ": expected a number in [0, 1], found " + num(v);
+  for (const std::string& e : {plumes.check(), glints.check(), reflections.check()})
+    if (!e.empty()) return "simulation." + e;
+  for (size_t i = 0; i < occlusions.size(); ++i)
+    if (!(occlusions[i].x_min_mm < occlusions[i].x_max_mm &&
+          occlusions[i].y_min_mm < occlusions[i].y_max_mm))
+      return "simulation.occlusions[" + std::to_string(i) +
+             "]: expected ranges [min, max] with min < max";
+  return {};
+}
+
+RenderOptions SimulationOptions::render_options() const {
+  RenderOptions o;
+  o.spot_sigma_px = spot_sigma_px;
+  o.spot_peak_dn = spot_peak_dn;
+  o.drop_probability = drop_probability;
+  o.background_dn = background_dn;
+  o.gradient_x_dn = gradient_x_dn;
+  o.gradient_y_dn = gradient_y_dn;
+  o.read_noise_dn = read_noise_dn;
+  o.gain_dn_per_e = gain_dn_per_e;
+  o.hot_pixel_fraction = hot_pixel_fraction;
+  o.hot_pixel_dn = hot_pixel_dn;
+  o.plumes = plumes;
+  o.glints = glints;
+  o.reflections = reflections;
+  o.occlusions = occlusions;
+  return o;
+}
+
+Config parse_config(const std::string& yaml_text, const std::string& name) {
+  const Reader r(name);
+  std::vector<YAML::Node> docs;
+  try {
+    docs = YAML::LoadAll(yaml_text);
+  } catch (const YAML::Exception& e) {
+    r.fail(line_of(e.mark), "", "invalid YAML: " + e.msg);
+  }
+  if (docs.size() > 1)
+    r.fail(line_of(docs[1].Mark()), "",
+           "expected one YAML document, found " + std::to_string(docs.size()));
+  const YAML::Node root = docs.empty() ? YAML::Node() : docs[0];
+  if (root.IsNull())
+    r.fail(0, "",
+           "the configuration is empty; expected a map with the keys walls, cameras, target, "
+           "frames");
+  if (!root.IsMap())
+    r.fail(
+        line_of(root.Mark()), "",
+        "expected a map with the top-level keys " + join(kTopKeys) + ", found " + describe(root));
+  const Map top(r, Item{root, "", line_of(root.Mark())}, kTopKeys);
+
+  Config cfg;
+  cfg.source = name;
+  Rig& rig = cfg.rig;
+  rig.walls = read_walls(r, top.need("walls", "a list of walls"));
+  rig.cameras = read_cameras(r, top.need("cameras", "a list of cameras"), rig.walls);
+  rig.target = read_target(r, top.need("target", "the laser-disk target"), cfg);
+  const Map frames(r, top.need("frames", "a map with world_from_ground"), {"world_from_ground"});
+  rig.world_from_ground =
+      read_transform(r, frames.need("world_from_ground", "the vehicle's zero pose in world"));
+
+  read_solver(r,
+              Map(r, section(top, "solver"),
+                  {"method", "center", "min_spots_per_disk", "min_plane_conditioning",
+                   "min_normals_angle_deg", "max_plane_rms_mm"}),
+              cfg);
+  read_detector(
+      r,
+      Map(r, section(top, "detector"),
+          {"spot_sigma_px", "threshold_sigma", "min_area_px", "max_area_px", "window_radius_px"}),
+      cfg.detector);
+  read_pairing(r, Map(r, section(top, "pairing"), {"tolerance_us"}), rig.cameras, cfg.pairing);
+  read_lcm(r,
+           Map(r, section(top, "lcm"),
+               {"url", "pose_channel", "spots_channel", "health_channel", "truth_channel"}),
+           cfg.lcm);
+  read_simulation(r,
+                  Map(r, section(top, "simulation"),
+                      {"spot_sigma_px", "spot_peak_dn", "background_dn", "read_noise_dn",
+                       "noise_3d_mm", "noise_px", "frame_rate_hz", "duration_s", "gain_dn_per_e",
+                       "gradient_dn", "hot_pixel_fraction", "hot_pixel_dn", "drop_probability",
+                       "plumes", "glints", "reflections", "occlusions"}),
+                  rig.walls, cfg.simulation);
+  return cfg;
+}
+
+Config load_config(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec))
+    throw ConfigError(path, 0, "", "cannot open the configuration file: no such file");
+  if (std::filesystem::is_directory(path, ec))
+    throw ConfigError(path, 0, "", "cannot open the configuration file: it is a directory");
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    throw ConfigError(path, 0, "",
+                      std::string("cannot open the configuration file: ") + std::strerror(errno));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ConfigError(path, 0, "", "cannot read the configuration file");
+  return parse_config(text.str(), path);
+}
+
+std::string effective_config_yaml(const Config& c) {
+  Writer w;
+  w.put(0, "# planepose effective configuration: every key, defaults filled in. Lengths in mm,");
+  w.put(0, "# angles in degrees, rotations as row-major target_from_source matrices.");
+  if (!c.source.empty()) w.put(0, "# Loaded from " + c.source);
+  const Rig& rig = c.rig;
+
+  w.put(0, "walls:");
+  for (const Wall& wall : rig.walls) {
+    w.put(2, "- id: " + quote(wall.id));
+    w.transform(4, "world_from_wall", wall.world_from_wall);
+    w.put(4, "x_range_mm: [" + num(wall.x_min_mm) + ", " + num(wall.x_max_mm) + "]");
+    w.put(4, "y_range_mm: [" + num(wall.y_min_mm) + ", " + num(wall.y_max_mm) + "]");
+  }
+
+  w.put(0, "cameras:");
+  for (const Camera& cam : rig.cameras) {
+    const CameraModel& m = cam.model;
+    w.put(2, "- id: " + quote(cam.id));
+    w.put(4, "wall: " + quote(rig.walls.at(static_cast<size_t>(cam.wall)).id));
+    w.put(4, "address: " + quote(cam.address));
+    w.put(4, "serial: " + quote(cam.serial));
+    w.put(4, "user_id: " + quote(cam.user_id));
+    w.put(4, "resolution: [" + std::to_string(m.width) + ", " + std::to_string(m.height) + "]");
+    w.put(4, std::string("pixel_format: ") + name_of(kPixelFormats, cam.pixel_format));
+    w.put(4, "rate_hz: " + num(cam.rate_hz));
+    w.put(4, "exposure_us: " + num(cam.exposure_us));
+    w.put(4, "gain_db: " + num(cam.gain_db));
+    w.put(4, std::string("trigger: ") + name_of(kTriggers, cam.trigger));
+    w.put(4, "link_speed_mbps: " + num(cam.link_speed_mbps));
+    w.put(4, "packet_size: " + std::to_string(cam.packet_size));
+    w.put(4, "buffers: " + std::to_string(cam.buffers));
+    w.put(4, "intrinsics: {fx: " + num(m.intrinsics.fx) + ", fy: " + num(m.intrinsics.fy) +
+                 ", cx: " + num(m.intrinsics.cx) + ", cy: " + num(m.intrinsics.cy) + "}");
+    const Distortion& d = m.distortion;
+    w.put(4, "distortion: [" + num(d.k1) + ", " + num(d.k2) + ", " + num(d.p1) + ", " + num(d.p2) +
+                 ", " + num(d.k3) + "]");
+    w.transform(4, "camera_from_wall", m.camera_from_wall);
+  }
+
+  w.put(0, "target:");
+  w.put(2, "coplanarity_tolerance_deg: " + num(c.coplanarity_tolerance_deg));
+  w.put(2, "min_disk_angle_deg: " + num(c.min_disk_angle_deg));
+  w.put(2, "disks:");
+  for (const Disk& disk : rig.target.disks) {
+    w.put(4, "- id: " + quote(disk.id));
+    w.put(6, "center_mm: " + list_text(disk.center_in_body));
+    w.put(6, "beams:");
+    for (const Vec3& b : disk.beam_directions_in_body) w.put(8, "- " + list_text(b));
+    w.put(6, "normal: " + list_text(disk.normal_in_body));
+  }
+  w.put(2, "tm_points_mm:");
+  for (const Vec3& p : rig.target.tm_points_in_body) w.put(4, "- " + list_text(p));
+
+  w.put(0, "frames:");
+  w.transform(2, "world_from_ground", rig.world_from_ground);
+
+  const SolverOptions& s = c.solver;
+  w.put(0, "solver:");
+  w.put(2, std::string("method: ") + name_of(kMethods, s.method));
+  w.put(2, std::string("center: ") + name_of(kCenters, s.center));
+  w.put(2, "min_spots_per_disk: " + std::to_string(s.min_spots_per_disk));
+  w.put(2, "min_plane_conditioning: " + num(s.min_plane_conditioning));
+  w.put(2, "min_normals_angle_deg: " + num(s.min_normals_angle_deg));
+  w.put(2, "max_plane_rms_mm: " + num(s.max_plane_rms_mm));
+
+  const DetectorOptions& det = c.detector;
+  w.put(0, "detector:");
+  w.put(2, "spot_sigma_px: " + num(det.spot_sigma_px));
+  w.put(2, "threshold_sigma: " + num(det.threshold_sigma));
+  w.put(2, "min_area_px: " + std::to_string(det.min_area_px));
+  w.put(2, "max_area_px: " + std::to_string(det.max_area_px));
+  w.put(2, "window_radius_px: " + std::to_string(det.window_radius_px));
+
+  w.put(0, "pairing:");
+  w.put(2, "tolerance_us: " + num(c.pairing.tolerance_us));
+
+  w.put(0, "lcm:");
+  w.put(2, "url: " + quote(c.lcm.url));
+  w.put(2, "pose_channel: " + quote(c.lcm.pose_channel));
+  w.put(2, "spots_channel: " + quote(c.lcm.spots_channel));
+  w.put(2, "health_channel: " + quote(c.lcm.health_channel));
+  w.put(2, "truth_channel: " + quote(c.lcm.truth_channel));
+
+  const SimulationOptions& sim = c.simulation;
+  w.put(0, "simulation:");
+  w.put(2, "spot_sigma_px: " + num(sim.spot_sigma_px));
+  w.put(2, "spot_peak_dn: " + num(sim.spot_peak_dn));
+  w.put(2, "background_dn: " + num(sim.background_dn));
+  w.put(2, "read_noise_dn: " + num(sim.read_noise_dn));
+  w.put(2, "noise_3d_mm: " + num(sim.noise_3d_mm));
+  w.put(2, "noise_px: " + num(sim.noise_px));
+  w.put(2, "frame_rate_hz: " + num(sim.frame_rate_hz));
+  w.put(2, "duration_s: " + num(sim.duration_s));
+  w.put(2, "gain_dn_per_e: " + num(sim.gain_dn_per_e));
+  w.put(2, "gradient_dn: [" + num(sim.gradient_x_dn) + ", " + num(sim.gradient_y_dn) + "]");
+  w.put(2, "hot_pixel_fraction: " + num(sim.hot_pixel_fraction));
+  w.put(2, "hot_pixel_dn: " + num(sim.hot_pixel_dn));
+  w.put(2, "drop_probability: " + num(sim.drop_probability));
+  const PlumeOptions& pl = sim.plumes;
+  w.put(2, "plumes: {count: " + std::to_string(pl.count) + ", radius_px: " + num(pl.radius_px) +
+               ", peak_dn: " + num(pl.peak_dn) + ", flicker: " + num(pl.flicker) +
+               ", flicker_hz: " + num(pl.flicker_hz) +
+               ", speed_px_per_s: " + num(pl.speed_px_per_s) + "}");
+  const GlintOptions& gl = sim.glints;
+  w.put(2, "glints: {count: " + std::to_string(gl.count) + ", sigma_px: " + num(gl.sigma_px) +
+               ", peak_dn: " + num(gl.peak_dn) + ", probability: " + num(gl.probability) + "}");
+  const ReflectionOptions& rf = sim.reflections;
+  w.put(2, "reflections: {fraction: " + num(rf.fraction) + ", gain: " + num(rf.gain) +
+               ", offset_mm: " + num(rf.offset_mm) + ", widen: " + num(rf.widen) + "}");
+  w.put(2, sim.occlusions.empty() ? "occlusions: []" : "occlusions:");
+  for (const WallOcclusion& o : sim.occlusions)
+    w.put(4, "- {wall: " + quote(rig.walls.at(static_cast<size_t>(o.wall)).id) + ", x_range_mm: [" +
+                 num(o.x_min_mm) + ", " + num(o.x_max_mm) + "], y_range_mm: [" + num(o.y_min_mm) +
+                 ", " + num(o.y_max_mm) + "]}");
+  return w.str();
+}
+
+}  // namespace planepose

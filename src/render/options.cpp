@@ -1,0 +1,156 @@
+// Checks of the render options and names of the truth enumerations. Messages name the option
+// as the config's simulation section spells it, so that the loader can point at its line.
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "planepose/render.hpp"
+
+namespace planepose {
+
+namespace {
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+std::string expect_positive(const std::string& key, double v) {
+  if (v > 0.0 && std::isfinite(v)) return {};
+  return key + ": expected a number > 0, found " + num(v);
+}
+
+std::string expect_non_negative(const std::string& key, double v) {
+  if (v >= 0.0 && std::isfinite(v)) return {};
+  return key + ": expected a number >= 0, found " + num(v);
+}
+
+std::string expect_finite(const std::string& key, double v) {
+  if (std::isfinite(v)) return {};
+  return key + ": expected a finite number, found " + num(v);
+}
+
+std::string expect_fraction(const std::string& key, double v) {
+  if (v >= 0.0 && v <= 1.0) return {};
+  return key + ": expected a number in [0, 1], found " + num(v);
+}
+
+std::string expect_count(const std::string& key, int v, int max) {
+  if (v >= 0 && v <= max) return {};
+  return key + ": expected an integer in [0, " + std::to_string(max) + "], found " +
+         std::to_string(v);
+}
+
+template <class... S>
+std::string first_error(const S&... errors) {
+  std::string out;
+  ((out.empty() ? (void)(out = errors) : (void)0), ...);
+  return out;
+}
+
+}  // namespace
+
+std::string PlumeOptions::check() const {
+  return first_error(expect_count("plumes.count", count, 64),
+                     expect_positive("plumes.radius_px", radius_px),
+                     expect_non_negative("plumes.peak_dn", peak_dn),
+                     expect_non_negative("plumes.flicker", flicker),
+                     expect_positive("plumes.flicker_hz", flicker_hz),
+                     expect_non_negative("plumes.speed_px_per_s", speed_px_per_s));
+}
+
+std::string GlintOptions::check() const {
+  return first_error(expect_count("glints.count", count, 4096),
+                     expect_positive("glints.sigma_px", sigma_px),
+                     expect_non_negative("glints.peak_dn", peak_dn),
+                     expect_fraction("glints.probability", probability));
+}
+
+std::string ReflectionOptions::check() const {
+  return first_error(expect_fraction("reflections.fraction", fraction),
+                     expect_non_negative("reflections.gain", gain),
+                     expect_non_negative("reflections.offset_mm", offset_mm),
+                     expect_positive("reflections.widen", widen));
+}
+
+std::string RenderOptions::check(const Rig& rig) const {
+  std::string e = first_error(expect_positive("spot_sigma_px", spot_sigma_px),
+                              expect_non_negative("spot_peak_dn", spot_peak_dn),
+                              expect_fraction("drop_probability", drop_probability),
+                              expect_non_negative("background_dn", background_dn),
+                              expect_finite("gradient_dn", gradient_x_dn),
+                              expect_finite("gradient_dn", gradient_y_dn),
+                              expect_non_negative("read_noise_dn", read_noise_dn),
+                              expect_non_negative("gain_dn_per_e", gain_dn_per_e),
+                              expect_fraction("hot_pixel_fraction", hot_pixel_fraction),
+                              expect_non_negative("hot_pixel_dn", hot_pixel_dn), plumes.check(),
+                              glints.check(), reflections.check());
+  if (!e.empty()) return e;
+  for (size_t i = 0; i < occlusions.size(); ++i) {
+    const WallOcclusion& o = occlusions[i];
+    const std::string key = "occlusions[" + std::to_string(i) + "]";
+    if (o.wall < 0 || o.wall >= static_cast<int>(rig.walls.size()))
+      return key + ".wall: expected the index of a wall of the rig, found " +
+             std::to_string(o.wall);
+    if (!(o.x_min_mm < o.x_max_mm))
+      return key + ".x_range_mm: expected [min, max] with min < max, found [" + num(o.x_min_mm) +
+             ", " + num(o.x_max_mm) + "]";
+    if (!(o.y_min_mm < o.y_max_mm))
+      return key + ".y_range_mm: expected [min, max] with min < max, found [" + num(o.y_min_mm) +
+             ", " + num(o.y_max_mm) + "]";
+  }
+  e = first_error(expect_positive("window_sigmas", window_sigmas),
+                  expect_positive("blur_step_sigmas", blur_step_sigmas),
+                  expect_count("max_subsamples", max_subsamples, 4096),
+                  expect_count("noise_bank_log2", noise_bank_log2, 28));
+  if (!e.empty()) return e;
+  if (max_subsamples < 1) return "max_subsamples: expected at least 1, found 0";
+  if (noise_bank_log2 < 12)
+    return "noise_bank_log2: expected at least 12, found " + std::to_string(noise_bank_log2);
+  return {};
+}
+
+const char* to_string(SpotState s) {
+  switch (s) {
+    case SpotState::kVisible:
+      return "visible";
+    case SpotState::kDropped:
+      return "dropped";
+    case SpotState::kOccluded:
+      return "occluded";
+    case SpotState::kOutsideImage:
+      return "outside-image";
+  }
+  return "?";
+}
+
+const char* to_string(DistractorKind k) {
+  switch (k) {
+    case DistractorKind::kPlume:
+      return "plume";
+    case DistractorKind::kGlint:
+      return "glint";
+    case DistractorKind::kReflection:
+      return "reflection";
+  }
+  return "?";
+}
+
+const char* to_string(RenderStatus s) {
+  switch (s) {
+    case RenderStatus::kOk:
+      return "ok";
+    case RenderStatus::kBadCamera:
+      return "no such camera";
+    case RenderStatus::kBadImage:
+      return "image does not match the camera's size and pixel format";
+  }
+  return "?";
+}
+
+int64_t frame_period_ns(double rate_hz) {
+  return static_cast<int64_t>(std::llround(1e9 / rate_hz));
+}
+
+}  // namespace planepose

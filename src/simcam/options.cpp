@@ -1,0 +1,183 @@
+// Parsing and checks of the simulated cameras' options: pure code, no Aravis.
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
+
+#include "planepose/simcam.hpp"
+
+namespace planepose {
+
+namespace {
+
+// The fake camera's sensor (arvfakecamera.h: ARV_FAKE_CAMERA_SENSOR_WIDTH/HEIGHT) and the
+// room for its serial number in the GigE Vision bootstrap registers (16 bytes with the NUL).
+constexpr int kFakeSensorSize = 2048;
+constexpr size_t kMaxSerialLength = 15;
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+bool parse_number(const std::string& s, double* out) {
+  if (s.empty()) return false;
+  errno = 0;
+  char* end = nullptr;
+  const double d = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size() || errno != 0 || !std::isfinite(d)) return false;
+  *out = d;
+  return true;
+}
+
+std::string camera_list(const Rig& rig) {
+  std::string out;
+  for (const Camera& c : rig.cameras) out += (out.empty() ? "" : ", ") + c.id;
+  return out.empty() ? "none" : out;
+}
+
+std::string window_text(const Rig& rig, const FaultWindow& w) {
+  const std::string cam = w.camera >= 0 && w.camera < static_cast<int>(rig.cameras.size())
+                              ? rig.cameras[static_cast<size_t>(w.camera)].id
+                              : std::to_string(w.camera);
+  return cam + ":" + num(w.start_s) + ":" + num(w.length_s);
+}
+
+std::string check_windows(const std::string& flag, const std::vector<FaultWindow>& windows,
+                          const Rig& rig) {
+  for (size_t i = 0; i < windows.size(); ++i) {
+    const FaultWindow& w = windows[i];
+    const std::string head = "--" + flag + " " + window_text(rig, w) + ": ";
+    if (w.camera < 0 || w.camera >= static_cast<int>(rig.cameras.size()))
+      return head + "no camera with index " + std::to_string(w.camera) +
+             " (cameras: " + camera_list(rig) + ")";
+    if (!(w.start_s >= 0.0) || !std::isfinite(w.start_s))
+      return head + "START must be a number of seconds >= 0";
+    if (!(w.length_s > 0.0) || !std::isfinite(w.length_s))
+      return head + "LENGTH must be a number of seconds > 0";
+    // Overlapping windows of one camera would make "comes back" ambiguous.
+    for (size_t j = 0; j < i; ++j) {
+      const FaultWindow& o = windows[j];
+      if (o.camera == w.camera && w.start_s < o.start_s + o.length_s &&
+          o.start_s < w.start_s + w.length_s)
+        return head + "overlaps --" + flag + " " + window_text(rig, o);
+    }
+  }
+  return {};
+}
+
+}  // namespace
+
+const char* to_string(ThreadPriority p) {
+  switch (p) {
+    case ThreadPriority::kRealtime:
+      return "SCHED_RR 20";
+    case ThreadPriority::kHigh:
+      return "nice -10";
+    case ThreadPriority::kNormal:
+      break;
+  }
+  return "normal priority";
+}
+
+FaultWindow parse_fault_window(const std::string& flag, const std::string& value, const Rig& rig) {
+  const std::string head = "--" + flag + " " + value + ": ";
+  // Split from the right: a camera id may itself contain ':'.
+  const size_t b = value.rfind(':');
+  const size_t a = b == std::string::npos || b == 0 ? std::string::npos : value.rfind(':', b - 1);
+  if (a == std::string::npos)
+    throw std::invalid_argument(head +
+                                "expected CAMERA:START:LENGTH (a camera id or 0-based index, "
+                                "then seconds from the start and a duration in seconds)");
+  const std::string cam = value.substr(0, a);
+  const std::string start = value.substr(a + 1, b - a - 1);
+  const std::string length = value.substr(b + 1);
+
+  FaultWindow w;
+  for (size_t i = 0; i < rig.cameras.size(); ++i)
+    if (rig.cameras[i].id == cam) w.camera = static_cast<int>(i);
+  if (w.camera < 0 && !cam.empty() && cam.find_first_not_of("0123456789") == std::string::npos) {
+    const unsigned long index = std::strtoul(cam.c_str(), nullptr, 10);
+    if (index < rig.cameras.size()) w.camera = static_cast<int>(index);
+  }
+  if (w.camera < 0)
+    throw std::invalid_argument(head + "no camera '" + cam + "' in the config (cameras: " +
+                                camera_list(rig) + ", or their 0-based index)");
+  if (!parse_number(start, &w.start_s) || w.start_s < 0.0)
+    throw std::invalid_argument(head + "START must be a number of seconds >= 0, got '" + start +
+                                "'");
+  if (!parse_number(length, &w.length_s) || w.length_s <= 0.0)
+    throw std::invalid_argument(head + "LENGTH must be a number of seconds > 0, got '" + length +
+                                "'");
+  return w;
+}
+
+double parse_lost_packets(const std::string& value) {
+  double permil = 0.0;
+  if (!parse_number(value, &permil) || permil < 0.0 || permil > 1000.0)
+    throw std::invalid_argument(
+        "--lost-packets: expected packets lost per thousand, a number in "
+        "[0, 1000] (fractions allowed), got '" +
+        value + "'");
+  return permil;
+}
+
+int64_t sim_period_ns(const Rig& rig) {
+  if (rig.cameras.empty()) throw std::invalid_argument("the rig has no cameras to simulate");
+  const double rate = rig.cameras.front().rate_hz;
+  for (const Camera& c : rig.cameras)
+    if (c.rate_hz != rate)
+      throw std::invalid_argument("cameras " + rig.cameras.front().id + " and " + c.id +
+                                  " run at " + num(rate) + " and " + num(c.rate_hz) +
+                                  " Hz; the simulated cameras share one time grid, so their "
+                                  "rate_hz must be equal");
+  // The fake camera holds its frame period in whole microseconds.
+  const double period_us = 1e6 / rate;
+  const double whole = std::round(period_us);
+  if (!(rate > 0.0) || whole < 1.0 || std::abs(period_us - whole) > 1e-6)
+    throw std::invalid_argument("rate_hz " + num(rate) +
+                                ": the fake camera's frame period is a "
+                                "whole number of microseconds, and 1e6 / " +
+                                num(rate) + " = " + num(period_us) + " is not");
+  return static_cast<int64_t>(whole) * 1000;
+}
+
+std::string SimOptions::check(const Rig& rig) const {
+  try {
+    sim_period_ns(rig);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  for (const Camera& c : rig.cameras) {
+    const std::string head = "camera " + c.id + ": ";
+    if (c.address.empty())
+      return head + "a simulated camera needs an 'address' (the fake camera serves on it)";
+    if (c.model.width < 1 || c.model.height < 1 || c.model.width > kFakeSensorSize ||
+        c.model.height > kFakeSensorSize)
+      return head + "resolution " + std::to_string(c.model.width) + "x" +
+             std::to_string(c.model.height) + " does not fit the fake camera's " +
+             std::to_string(kFakeSensorSize) + "x" + std::to_string(kFakeSensorSize) + " sensor";
+    const std::string serial = c.serial.empty() ? c.id : c.serial;
+    if (serial.size() > kMaxSerialLength)
+      return head + "serial '" + serial + "' is longer than the " +
+             std::to_string(kMaxSerialLength) + " characters GigE Vision allows";
+  }
+  for (size_t i = 0; i < rig.cameras.size(); ++i)
+    for (size_t j = 0; j < i; ++j)
+      if (rig.cameras[i].address == rig.cameras[j].address)
+        return "cameras " + rig.cameras[j].id + " and " + rig.cameras[i].id +
+               " share the address " + rig.cameras[i].address +
+               "; each fake camera needs its own (GVCP has one port)";
+  if (!(lost_packets_permil >= 0.0 && lost_packets_permil <= 1000.0))
+    return "--lost-packets: expected a number in [0, 1000], found " + num(lost_packets_permil);
+  if (!(duration_s >= 0.0) || !std::isfinite(duration_s))
+    return "--duration: expected a number of seconds > 0, found " + num(duration_s);
+  if (std::string e = check_windows("pause", pauses, rig); !e.empty()) return e;
+  if (std::string e = check_windows("freeze", freezes, rig); !e.empty()) return e;
+  return {};
+}
+
+}  // namespace planepose

@@ -1,0 +1,488 @@
+// The simulated cameras: Aravis fake GigE Vision cameras whose fill-pattern callback renders the
+// rig's frames on the common time grid (see simcam.hpp for the grid and the threads).
+#include <arpa/inet.h>
+#include <arv.h>
+#include <netinet/in.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <climits>
+#include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "planepose/simcam.hpp"
+
+namespace planepose {
+
+namespace {
+
+// GigE Vision bootstrap register SCPS0 (stream channel 0 packet size, in its low 16 bits): the
+// fake camera sends GVSP packets of this size. Not in Aravis' public headers.
+constexpr guint32 kRegStreamPacketSize = 0x0d04;
+constexpr guint16 kGvcpPort = 3956;
+// A gap between two frames shorter than this is a late frame (instants skipped); a longer one
+// is an acquisition restart (the fake camera's first frame comes ~100 ms after AcquisitionStart).
+constexpr int64_t kRestartGapNs = 100'000'000;
+constexpr int64_t kRestartRetryNs = 1'000'000'000;
+constexpr int kCameraRtPriority = 20;
+
+int64_t realtime_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+int64_t floor_div(int64_t a, int64_t b) {
+  const int64_t q = a / b;
+  return (a % b != 0 && (a < 0) != (b < 0)) ? q - 1 : q;
+}
+
+// GVSP block ids of GigE Vision 1.x are 16 bit and 0 is invalid: derive one from the instant,
+// so that the frames of one instant share it too (pair them by timestamp all the same).
+guint64 frame_id_of(int64_t k) {
+  const int64_t m = ((k % 65535) + 65535) % 65535;
+  return static_cast<guint64>(m + 1);
+}
+
+// The simulated cameras stand in for hardware, which never waits for a CPU: where the process
+// may (root, CAP_SYS_NICE), their threads run SCHED_RR above the priority GigE Vision clients
+// give their stream threads (10, arv-viewer's and arv-camera-test's), so that no client thread
+// can hold a camera back for a round-robin slice (100 ms); else at nice -10, else as they are.
+// Directly, not through arv_make_thread_realtime(), whose rtkit fallback opens a D-Bus
+// connection (and its thread) and lowers the process' RLIMIT_RTTIME.
+ThreadPriority raise_thread_priority() {
+  const pid_t tid = static_cast<pid_t>(syscall(SYS_gettid));
+  sched_param p{};
+  p.sched_priority = kCameraRtPriority;
+  if (sched_setscheduler(tid, SCHED_RR | SCHED_RESET_ON_FORK, &p) == 0)
+    return ThreadPriority::kRealtime;
+  if (setpriority(PRIO_PROCESS, static_cast<id_t>(tid), -10) == 0) return ThreadPriority::kHigh;
+  return ThreadPriority::kNormal;
+}
+
+void atomic_max(std::atomic<int64_t>& a, int64_t v) {
+  int64_t cur = a.load(std::memory_order_relaxed);
+  while (v > cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
+  }
+}
+
+// The fake camera reports no bind failure (arv_gv_fake_camera_is_running() only says that the
+// interface was found), so check beforehand that the GVCP port on the address is free.
+std::string gvcp_port_problem(const std::string& address) {
+  const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return std::string("cannot create a UDP socket: ") + std::strerror(errno);
+  sockaddr_in sa{};
+  sa.sin_family = AF_INET;
+  sa.sin_port = htons(kGvcpPort);
+  inet_pton(AF_INET, address.c_str(), &sa.sin_addr);
+  std::string problem;
+  if (bind(fd, reinterpret_cast<const sockaddr*>(&sa), sizeof sa) != 0)
+    problem = "GVCP port " + std::to_string(kGvcpPort) + " on " + address + " is not free (" +
+              std::strerror(errno) + "; another planepose sim or arv-fake-gv-camera?)";
+  close(fd);
+  return problem;
+}
+
+}  // namespace
+
+struct CameraSlot {
+  Simulator::Impl* sim = nullptr;
+  int index = 0;
+  ArvGvFakeCamera* gv = nullptr;  // start()/stop() and the control thread only
+
+  // The camera's Aravis thread only (the fill-pattern callback).
+  int64_t last_k = INT64_MIN;
+  int64_t stream_frames = 0;          // frames since this acquisition started
+  int freeze_window = -1;             // the window whose first image `frozen_image` holds
+  std::vector<uint8_t> frozen_image;  // sized at start when the camera has freezes
+
+  std::atomic<int64_t> frames{0}, frozen{0}, skipped{0}, bad_geometry{0};
+  std::atomic<int64_t> render_ns{0}, render_max_ns{0}, restarts{0};
+  std::atomic<bool> paused{false};
+  std::atomic<int> priority{-1};  // ThreadPriority of its thread; -1 before its first frame
+};
+
+struct Simulator::Impl {
+  Rig rig;
+  SimOptions options;
+  Renderer renderer;
+  int64_t period = 0;
+  int64_t exposure = 0;
+  int64_t origin = 0;
+  PoseFunction world_from_body_at;  // absolute ns -> world_from_body, time 0 at the origin
+  std::vector<std::unique_ptr<CameraSlot>> slots;
+  // Fault windows in ns from the origin, per camera: [begin, end).
+  std::vector<std::vector<std::pair<int64_t, int64_t>>> freeze_ns;
+
+  TruthSink sink;
+  std::thread control;
+  std::mutex mu;
+  std::condition_variable cv;
+  bool stopping = false;  // guarded by mu
+  bool started = false;
+  std::atomic<bool> finished{false};
+  std::atomic<int64_t> truth_count{0};
+  mutable std::mutex error_mu;
+  std::string error;
+
+  Impl(const Rig& r, const RenderOptions& ro, SimOptions o)
+      : rig(r), options(std::move(o)), renderer(r, ro, options.seed) {}
+
+  void set_error(const std::string& e) {
+    std::lock_guard<std::mutex> lock(error_mu);
+    if (error.empty()) error = e;
+  }
+
+  static void fill_pattern(ArvBuffer* buffer, void* data, guint32 exposure_us, guint32 gain,
+                           ArvPixelFormat format);
+  void fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure_us, ArvPixelFormat format);
+  ArvGvFakeCamera* create_camera(int c);
+  void destroy_camera(int c);
+  void run_control();
+  void emit_truth(int64_t k, bool* sink_ok);
+};
+
+void Simulator::Impl::fill_pattern(ArvBuffer* buffer, void* data, guint32 exposure_us,
+                                   guint32 /*gain: the rig's gain_db is rendered*/,
+                                   ArvPixelFormat format) {
+  auto* slot = static_cast<CameraSlot*>(data);
+  slot->sim->fill(*slot, buffer, exposure_us, format);
+}
+
+void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure_us,
+                           ArvPixelFormat format) {
+  // The Aravis thread is not ours to create; its first frame is the first chance.
+  thread_local bool prioritized = false;
+  if (!prioritized) {
+    prioritized = true;
+    slot.priority.store(static_cast<int>(raise_thread_priority()));
+  }
+  const auto t_begin = std::chrono::steady_clock::now();
+  // The fake camera wakes at (or just after) a whole multiple of its period since the epoch;
+  // the instant at or before now is the one it fires for. The first frame after
+  // AcquisitionStart wakes off the grid and is snapped back to the instant it falls in.
+  int64_t k = floor_div(realtime_ns() - origin, period);
+  if (slot.last_k != INT64_MIN && k <= slot.last_k) k = slot.last_k + 1;  // never stamp twice
+  const int64_t gap = slot.last_k == INT64_MIN ? INT64_MAX / period : k - slot.last_k;
+  if (gap > 1 && gap * period >= kRestartGapNs) {
+    slot.stream_frames = 0;  // a new acquisition
+  } else if (gap > 1 && slot.stream_frames >= 2) {
+    // Late: the thread woke more than a period after its instant. (Not after a stream's
+    // first, off-grid frame, whose send may run past the next instant by design.)
+    slot.skipped.fetch_add(gap - 1, std::memory_order_relaxed);
+  }
+  ++slot.stream_frames;
+  slot.last_k = k;
+  const int64_t trigger = origin + k * period;
+
+  const Camera& cam = rig.cameras[static_cast<size_t>(slot.index)];
+  const int width = arv_buffer_get_image_width(buffer);
+  const int height = arv_buffer_get_image_height(buffer);
+  // arv_buffer_get_data() reports size 0 inside the callback (received_size is set from what
+  // the callback fills); fill_buffer() has checked that the allocation holds width x height.
+  size_t reported = 0;
+  auto* data = static_cast<uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, &reported)));
+  const ArvPixelFormat wanted =
+      cam.pixel_format == PixelFormat::kMono16 ? ARV_PIXEL_FORMAT_MONO_16 : ARV_PIXEL_FORMAT_MONO_8;
+  const int bpp = bytes_per_pixel(cam.pixel_format);
+  const size_t bytes = static_cast<size_t>(width) * static_cast<size_t>(height) *
+                       static_cast<size_t>(ARV_PIXEL_FORMAT_BIT_PER_PIXEL(format) / 8);
+
+  if (data != nullptr && width == cam.model.width && height == cam.model.height &&
+      format == wanted) {
+    const ImageView view{data, width, height, static_cast<std::ptrdiff_t>(width) * bpp,
+                         cam.pixel_format};
+    // A client may change ExposureTime: render what the camera would then expose.
+    const int64_t configured_us = std::llround(cam.exposure_us);
+    auto render = [&] {
+      if (static_cast<int64_t>(exposure_us) == configured_us || exposure_us == 0)
+        renderer.render(slot.index, trigger, world_from_body_at, view);
+      else
+        renderer.render(slot.index, trigger, trigger + static_cast<int64_t>(exposure_us) * 1000,
+                        world_from_body_at, view);
+    };
+    int window = -1;
+    const auto& windows = freeze_ns[static_cast<size_t>(slot.index)];
+    for (size_t w = 0; w < windows.size(); ++w)
+      if (trigger - origin >= windows[w].first && trigger - origin < windows[w].second)
+        window = static_cast<int>(w);
+    if (window < 0) {
+      slot.freeze_window = -1;
+      render();
+    } else if (slot.freeze_window != window) {
+      // First frame of a freeze: the image that then keeps coming.
+      render();
+      std::memcpy(slot.frozen_image.data(), data, slot.frozen_image.size());
+      slot.freeze_window = window;
+    } else {
+      std::memcpy(data, slot.frozen_image.data(), slot.frozen_image.size());
+      slot.frozen.fetch_add(1, std::memory_order_relaxed);
+    }
+  } else {
+    // A client asked for another size or format than the rig's camera has: no rendering fits,
+    // send black rather than garbage, and count it.
+    if (data != nullptr) std::memset(data, 0, bytes);
+    slot.bad_geometry.fetch_add(1, std::memory_order_relaxed);
+  }
+  (void)reported;
+
+  // The leader packet is built after the callback from these.
+  arv_buffer_set_timestamp(buffer, static_cast<guint64>(trigger));
+  arv_buffer_set_frame_id(buffer, frame_id_of(k));
+
+  const int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                         std::chrono::steady_clock::now() - t_begin)
+                         .count();
+  slot.render_ns.fetch_add(ns, std::memory_order_relaxed);
+  atomic_max(slot.render_max_ns, ns);
+  slot.frames.fetch_add(1, std::memory_order_relaxed);
+}
+
+ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
+  const Camera& cam = rig.cameras[static_cast<size_t>(c)];
+  if (const std::string p = gvcp_port_problem(cam.address); !p.empty())
+    throw std::runtime_error("camera " + cam.id + ": " + p);
+  const std::string serial = cam.serial.empty() ? cam.id : cam.serial;
+  // g_object_new rather than arv_gv_fake_camera_new_full(): the lost-packet ratio is a
+  // construct property, so it is in place before the camera's thread starts reading it.
+  auto* gv = ARV_GV_FAKE_CAMERA(g_object_new(
+      ARV_TYPE_GV_FAKE_CAMERA, "interface-name", cam.address.c_str(), "serial-number",
+      serial.c_str(), "gvsp-lost-ratio", options.lost_packets_permil / 1000.0, nullptr));
+  if (gv == nullptr || !arv_gv_fake_camera_is_running(gv)) {
+    if (gv != nullptr) g_object_unref(gv);
+    throw std::runtime_error("camera " + cam.id + ": no network interface has the address " +
+                             cam.address +
+                             " (a second loopback address needs a private network namespace, "
+                             "see DESIGN.md section 6: unshare -rn ... ip addr add " +
+                             cam.address + "/8 dev lo)");
+  }
+  ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(gv);
+  arv_fake_camera_set_fill_pattern(fake, &Impl::fill_pattern, slots[static_cast<size_t>(c)].get());
+  arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_WIDTH,
+                                 static_cast<guint32>(cam.model.width));
+  arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_HEIGHT,
+                                 static_cast<guint32>(cam.model.height));
+  arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT,
+                                 cam.pixel_format == PixelFormat::kMono16
+                                     ? ARV_PIXEL_FORMAT_MONO_16
+                                     : ARV_PIXEL_FORMAT_MONO_8);
+  // Free-running at the rig rate: AcquisitionFrameRate is this period register.
+  arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, 0);
+  arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
+                                 static_cast<guint32>(period / 1000));
+  arv_fake_camera_set_trigger_frequency(fake, cam.rate_hz);
+  arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_EXPOSURE_TIME_US,
+                                 static_cast<guint32>(std::llround(cam.exposure_us)));
+  // Large packets halve the loopback cost (DESIGN section 6); a client may renegotiate.
+  arv_fake_camera_write_register(fake, kRegStreamPacketSize, static_cast<guint32>(cam.packet_size));
+  return gv;
+}
+
+void Simulator::Impl::destroy_camera(int c) {
+  CameraSlot& slot = *slots[static_cast<size_t>(c)];
+  if (slot.gv == nullptr) return;
+  // Finalising joins the camera's thread and closes its sockets.
+  g_object_unref(slot.gv);
+  slot.gv = nullptr;
+}
+
+void Simulator::Impl::emit_truth(int64_t k, bool* sink_ok) {
+  TruthSample s;
+  s.seq = k;
+  s.trigger_ns = origin + k * period;
+  s.mid_exposure_ns = s.trigger_ns + exposure / 2;
+  s.ground_from_body =
+      options.trajectory.ground_from_body(static_cast<double>(s.mid_exposure_ns - origin) * 1e-9);
+  if (sink && *sink_ok) {
+    try {
+      sink(s);
+    } catch (const std::exception& e) {
+      set_error(std::string("truth: ") + e.what());
+      *sink_ok = false;
+    }
+  }
+  truth_count.fetch_add(1, std::memory_order_relaxed);
+}
+
+void Simulator::Impl::run_control() {
+  const int64_t limit =
+      options.duration_s > 0.0
+          ? static_cast<int64_t>(std::ceil(options.duration_s * 1e9 / static_cast<double>(period)))
+          : -1;
+  struct Pause {
+    int camera;
+    int64_t down_ns, up_ns;  // absolute
+    bool down = false, done = false;
+    int64_t retry_ns = 0;
+  };
+  std::vector<Pause> pauses;
+  for (const FaultWindow& w : options.pauses)
+    pauses.push_back({w.camera, origin + std::llround(w.start_s * 1e9),
+                      origin + std::llround((w.start_s + w.length_s) * 1e9)});
+  bool sink_ok = true;
+  int64_t next_k = 0;
+
+  std::unique_lock<std::mutex> lock(mu);
+  while (!stopping) {
+    lock.unlock();
+    const int64_t now = realtime_ns();
+    // Truth: every instant that has triggered, in order, exactly once (a late wake-up catches
+    // up rather than skips).
+    while ((limit < 0 || next_k < limit) && origin + next_k * period <= now)
+      emit_truth(next_k++, &sink_ok);
+    if (limit >= 0 && next_k >= limit) finished.store(true);
+
+    int64_t wake = limit < 0 || next_k < limit ? origin + next_k * period : now + kRestartRetryNs;
+    for (Pause& p : pauses) {
+      CameraSlot& slot = *slots[static_cast<size_t>(p.camera)];
+      if (!p.down && !p.done && now >= p.down_ns) {
+        destroy_camera(p.camera);
+        slot.paused.store(true);
+        p.down = true;
+      }
+      if (p.down && now >= p.up_ns && now >= p.retry_ns) {
+        try {
+          slot.gv = create_camera(p.camera);
+          slot.paused.store(false);
+          slot.restarts.fetch_add(1);
+          p.down = false;
+          p.done = true;
+        } catch (const std::exception& e) {
+          // Keep trying: whoever holds the port or address may let go.
+          set_error(std::string("after --pause: ") + e.what());
+          p.retry_ns = now + kRestartRetryNs;
+        }
+      }
+      if (!p.down && !p.done) wake = std::min(wake, p.down_ns);
+      if (p.down) wake = std::min(wake, std::max(p.up_ns, p.retry_ns));
+    }
+    lock.lock();
+    const int64_t wait = wake - realtime_ns();
+    if (wait > 0) cv.wait_for(lock, std::chrono::nanoseconds(wait), [this] { return stopping; });
+  }
+}
+
+Simulator::Simulator(const Rig& rig, const RenderOptions& render, SimOptions options) {
+  if (const std::string e = options.check(rig); !e.empty()) throw std::invalid_argument(e);
+  impl_ = std::make_unique<Impl>(rig, render, std::move(options));
+  Impl& m = *impl_;
+  m.period = sim_period_ns(m.rig);
+  m.exposure = std::llround(m.rig.cameras.front().exposure_us * 1e3);
+  m.freeze_ns.resize(m.rig.cameras.size());
+  for (const FaultWindow& w : m.options.freezes)
+    m.freeze_ns[static_cast<size_t>(w.camera)].push_back(
+        {std::llround(w.start_s * 1e9), std::llround((w.start_s + w.length_s) * 1e9)});
+  for (size_t c = 0; c < m.rig.cameras.size(); ++c) {
+    auto slot = std::make_unique<CameraSlot>();
+    slot->sim = impl_.get();
+    slot->index = static_cast<int>(c);
+    if (!m.freeze_ns[c].empty()) {
+      const Camera& cam = m.rig.cameras[c];
+      slot->frozen_image.resize(static_cast<size_t>(cam.model.width) *
+                                static_cast<size_t>(cam.model.height) *
+                                static_cast<size_t>(bytes_per_pixel(cam.pixel_format)));
+    }
+    m.slots.push_back(std::move(slot));
+  }
+  Rig* rig_ptr = &m.rig;
+  const Trajectory* trajectory = &m.options.trajectory;
+  const int64_t* origin = &m.origin;
+  m.world_from_body_at = [rig_ptr, trajectory, origin](int64_t t_ns) {
+    return world_from_body(
+        *rig_ptr, trajectory->ground_from_body(static_cast<double>(t_ns - *origin) * 1e-9));
+  };
+}
+
+Simulator::~Simulator() {
+  stop();
+}
+
+void Simulator::start(TruthSink sink) {
+  Impl& m = *impl_;
+  if (m.started) throw std::logic_error("Simulator::start after start() or stop()");
+  m.started = true;
+  m.sink = std::move(sink);
+  // The first grid instant at or after now: no frame can fire before it (the fake camera's
+  // first frame comes ~100 ms after a client's AcquisitionStart).
+  const int64_t now = realtime_ns();
+  m.origin = (floor_div(now, m.period) + (now % m.period != 0 ? 1 : 0)) * m.period;
+  try {
+    for (size_t c = 0; c < m.slots.size(); ++c)
+      m.slots[c]->gv = m.create_camera(static_cast<int>(c));
+  } catch (...) {
+    for (size_t c = 0; c < m.slots.size(); ++c) m.destroy_camera(static_cast<int>(c));
+    throw;
+  }
+  m.control = std::thread([&m] { m.run_control(); });
+}
+
+void Simulator::stop() {
+  if (!impl_) return;
+  Impl& m = *impl_;
+  m.started = true;  // a stopped simulator does not start again
+  {
+    std::lock_guard<std::mutex> lock(m.mu);
+    m.stopping = true;
+  }
+  m.cv.notify_all();
+  if (m.control.joinable()) m.control.join();
+  for (size_t c = 0; c < m.slots.size(); ++c) m.destroy_camera(static_cast<int>(c));
+}
+
+int64_t Simulator::origin_ns() const {
+  return impl_->origin;
+}
+int64_t Simulator::period_ns() const {
+  return impl_->period;
+}
+int64_t Simulator::exposure_ns() const {
+  return impl_->exposure;
+}
+bool Simulator::finished() const {
+  return impl_->finished.load();
+}
+int64_t Simulator::truth_count() const {
+  return impl_->truth_count.load();
+}
+std::string Simulator::error() const {
+  std::lock_guard<std::mutex> lock(impl_->error_mu);
+  return impl_->error;
+}
+const Renderer& Simulator::renderer() const {
+  return impl_->renderer;
+}
+
+std::vector<SimCameraStats> Simulator::stats() const {
+  std::vector<SimCameraStats> out;
+  for (const auto& s : impl_->slots) {
+    SimCameraStats st;
+    st.id = impl_->rig.cameras[static_cast<size_t>(s->index)].id;
+    st.frames = s->frames.load();
+    st.frozen = s->frozen.load();
+    st.skipped = s->skipped.load();
+    st.bad_geometry = s->bad_geometry.load();
+    st.render_ns = s->render_ns.load();
+    st.render_max_ns = s->render_max_ns.load();
+    st.paused = s->paused.load();
+    st.restarts = s->restarts.load();
+    st.priority = s->priority.load();
+    out.push_back(st);
+  }
+  return out;
+}
+
+}  // namespace planepose

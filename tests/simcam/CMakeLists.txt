@@ -1,0 +1,44 @@
+# The simulated cameras (issue 3): fault flags and checks (pure), then the live tests over real
+# GigE Vision inside a private network namespace, then `planepose sim`'s usage errors.
+planepose_test(test_simcam_options SOURCES test_simcam_options.cpp
+               DEPS planepose::simcam planepose::config)
+
+# Its own main(): it enters a private network namespace (DESIGN.md section 6) while still
+# single-threaded, so each test process (gtest_discover_tests runs one per test) gets its own
+# loopback with 127.0.0.1 and 127.0.0.2 and can run beside the others. A test that cannot
+# create the namespace is reported as skipped, with the reason.
+add_executable(test_simcam_live test_simcam_live.cpp grab.cpp netns.cpp)
+# Aravis (for the client in grab.cpp) comes through planepose::simcam.
+target_link_libraries(test_simcam_live PRIVATE planepose::simcam planepose::config
+                                               planepose::imageio planepose_lcmtypes
+                                               GTest::gtest GTest::gmock)
+target_compile_definitions(test_simcam_live PRIVATE PLANEPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                    PLANEPOSE_BINARY="$<TARGET_FILE:planepose>")
+add_dependencies(test_simcam_live planepose)
+# RUN_SERIAL: the simulated rig takes about a core of the 2-core machine; beside other tests
+# the acceptance numbers (99% of the instants) would measure the machine, not the simulator.
+gtest_discover_tests(test_simcam_live DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+
+# Usage errors exit 2 with a message naming the flag, before any camera or renderer exists.
+set(PP $<TARGET_FILE:planepose>)
+set(CFG ${PROJECT_SOURCE_DIR}/config/paper-rig.yaml)
+foreach(case
+    "pause|--pause cam9:1:1|--pause cam9:1:1: no camera"
+    "pause_syntax|--pause cam1-1|--pause cam1-1: expected CAMERA:START:LENGTH"
+    "freeze_length|--freeze cam1:1:0|--freeze cam1:1:0: LENGTH"
+    "freeze_overlap|--freeze cam1:1:2 --freeze cam1:2:2|overlaps --freeze cam1:1:2"
+    "lost_packets|--lost-packets 1001|--lost-packets"
+    "lost_packets_word|--lost-packets many|--lost-packets"
+    "duration|--duration 0|--duration"
+    "seed|--seed -3|--seed")
+  string(REPLACE "|" ";" parts "${case}")
+  list(GET parts 0 name)
+  list(GET parts 1 args)
+  list(GET parts 2 expected)
+  add_test(NAME app_sim_exit2_${name}
+           COMMAND sh -c "out=$(${PP} sim --config ${CFG} ${args} 2>&1); rc=$?; echo \"$out\"; test $rc -eq 2 && echo \"$out\" | grep -qF -- '${expected}'")
+endforeach()
+add_test(NAME app_sim_exit2_no_config COMMAND sh -c "${PP} sim; test $? -eq 2")
+add_test(NAME app_sim_help COMMAND ${PP} sim --help)
+set_tests_properties(app_sim_help PROPERTIES PASS_REGULAR_EXPRESSION "--pause CAMERA:START:LENGTH")

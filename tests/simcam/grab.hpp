@@ -1,0 +1,61 @@
+// A plain Aravis client for the simulated-camera tests: connects to a camera by address, grabs
+// until told to stop, and records each complete frame's timestamp and a 128-bit digest of its
+// bytes (plus full copies of a few), so that the test can compare every frame with a re-render.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace planepose::testing {
+
+struct Digest {
+  uint64_t a = 0, b = 0;
+  bool operator==(const Digest&) const = default;
+};
+// Two independent 64-bit lanes over the bytes; equal digests of two frames mean equal bytes for
+// every purpose of these tests (the data are not adversarial).
+Digest digest(const uint8_t* data, size_t size);
+
+struct GrabbedFrame {
+  int64_t timestamp_ns = 0;
+  uint64_t frame_id = 0;
+  Digest digest;
+  std::vector<uint8_t> bytes;  // full copy for the first GrabOptions::keep frames only
+};
+
+struct GrabOptions {
+  std::string address;
+  bool packet_socket = false;  // false: ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED
+  int packet_size = 8000;
+  int buffers = 64;
+  int keep = 0;         // full copies of the first `keep` frames
+  bool digests = true;  // false: count frames only (the CPU measurement's client)
+};
+
+struct GrabResult {
+  std::string error;                 // empty when the camera could be opened and streamed
+  std::vector<GrabbedFrame> frames;  // ARV_BUFFER_STATUS_SUCCESS only, in arrival order
+  int64_t started_ns = 0;            // CLOCK_REALTIME after AcquisitionStart
+  uint64_t completed = 0, failures = 0, underruns = 0;  // arv_stream_get_statistics
+  uint64_t resent = 0, missing_packets = 0;             // arv_gv_stream_get_statistics
+  int packet_sockets_seen = -1;  // AF_PACKET sockets of this netns while streaming
+};
+
+// Opens the camera, sets `started` when acquisition runs, grabs until CLOCK_REALTIME passes
+// `stop_at_ns` (read while grabbing, so the caller may set it later), then closes everything.
+GrabResult grab(const GrabOptions& options, std::atomic<bool>* started,
+                const std::atomic<int64_t>* stop_at_ns);
+
+// True when a camera answers at the address (opens and closes it through Aravis; Aravis
+// retries for ~2.5 s before it gives up).
+bool camera_answers(const std::string& address, std::string* error);
+
+// True when a GVCP READREG command to address:3956 is acknowledged within timeout_ms: the
+// quick probe of "does anything answer there".
+bool gvcp_answers(const std::string& address, int timeout_ms);
+
+int64_t realtime_ns();
+
+}  // namespace planepose::testing

@@ -1,0 +1,693 @@
+// The simulated cameras over real GigE Vision, inside a private network namespace (DESIGN.md
+// section 6): the acceptance test of issue 3 (`planepose sim` against plain Aravis clients and
+// an LCM subscriber), the clean stop, and the faults.
+#include <dirent.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <lcm/lcm-cpp.hpp>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "grab.hpp"
+#include "netns.hpp"
+#include "planepose/config.hpp"
+#include "planepose/imageio.hpp"
+#include "planepose/render.hpp"
+#include "planepose/simcam.hpp"
+#include "planepose/truth_t.hpp"
+
+extern char** environ;
+
+namespace planepose {
+namespace {
+
+using testing::Digest;
+using testing::GrabbedFrame;
+using testing::GrabOptions;
+using testing::GrabResult;
+using testing::realtime_ns;
+
+#define SKIP_WITHOUT_NETNS()                                                               \
+  do {                                                                                     \
+    if (!testing::netns_problem().empty())                                                 \
+      GTEST_SKIP() << "cannot create the private network namespace the simulated cameras " \
+                      "need (DESIGN.md section 6): "                                       \
+                   << testing::netns_problem();                                            \
+  } while (0)
+
+const std::string kConfig = std::string(PLANEPOSE_SOURCE_DIR) + "/config/paper-rig.yaml";
+
+void sleep_until_realtime(int64_t t_ns) {
+  const int64_t d = t_ns - realtime_ns();
+  if (d > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(d));
+}
+
+int count_tasks() {
+  int n = 0;
+  DIR* d = opendir("/proc/self/task");
+  while (dirent* e = readdir(d))
+    if (e->d_name[0] != '.') ++n;
+  closedir(d);
+  return n;
+}
+
+int count_sockets() {
+  int n = 0;
+  DIR* d = opendir("/proc/self/fd");
+  while (dirent* e = readdir(d)) {
+    if (e->d_name[0] == '.') continue;
+    char target[256];
+    const std::string link = std::string("/proc/self/fd/") + e->d_name;
+    const ssize_t len = readlink(link.c_str(), target, sizeof target - 1);
+    if (len > 0 && std::string(target, static_cast<size_t>(len)).rfind("socket:", 0) == 0) ++n;
+  }
+  closedir(d);
+  return n;
+}
+
+// A child process with its stdout on a pipe; stderr stays the test's (status lines in the log).
+class Child {
+ public:
+  explicit Child(const std::vector<std::string>& args) {
+    int fds[2];
+    if (pipe2(fds, O_CLOEXEC) != 0) return;
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
+    std::vector<char*> argv;
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    if (posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ) != 0) pid_ = -1;
+    posix_spawn_file_actions_destroy(&actions);
+    close(fds[1]);
+    out_ = fds[0];
+  }
+  ~Child() {
+    if (pid_ > 0 && !reaped_) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    if (out_ >= 0) close(out_);
+  }
+  bool ok() const { return pid_ > 0; }
+
+  // One line of the child's stdout, or empty after timeout / EOF.
+  std::string read_line(double timeout_s) {
+    const int64_t until = realtime_ns() + static_cast<int64_t>(timeout_s * 1e9);
+    for (;;) {
+      if (const size_t nl = buffer_.find('\n'); nl != std::string::npos) {
+        std::string line = buffer_.substr(0, nl);
+        buffer_.erase(0, nl + 1);
+        return line;
+      }
+      const int64_t left_ms = (until - realtime_ns()) / 1'000'000;
+      if (left_ms <= 0) return {};
+      pollfd p{out_, POLLIN, 0};
+      if (poll(&p, 1, static_cast<int>(left_ms)) <= 0) continue;
+      char chunk[4096];
+      const ssize_t n = read(out_, chunk, sizeof chunk);
+      if (n <= 0) return {};
+      buffer_.append(chunk, static_cast<size_t>(n));
+    }
+  }
+
+  // Exit status (or -signal), waiting at most timeout_s; INT32_MIN on timeout.
+  int wait(double timeout_s) {
+    const int64_t until = realtime_ns() + static_cast<int64_t>(timeout_s * 1e9);
+    while (realtime_ns() < until) {
+      int status = 0;
+      const pid_t r = waitpid(pid_, &status, WNOHANG);
+      if (r == pid_) {
+        reaped_ = true;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return INT32_MIN;
+  }
+  void signal(int sig) { kill(pid_, sig); }
+
+ private:
+  pid_t pid_ = -1;
+  int out_ = -1;
+  bool reaped_ = false;
+  std::string buffer_;
+};
+
+struct OriginLine {
+  bool ok = false;
+  int64_t origin_ns = 0, period_ns = 0, exposure_ns = 0;
+  uint64_t seed = 0;
+  std::string trajectory;
+};
+
+OriginLine parse_origin_line(const std::string& line) {
+  OriginLine o;
+  std::istringstream in(line);
+  std::string word;
+  in >> word;
+  if (word != "sim") return o;
+  int fields = 0;
+  while (in >> word) {
+    const size_t eq = word.find('=');
+    if (eq == std::string::npos) continue;
+    const std::string key = word.substr(0, eq), value = word.substr(eq + 1);
+    if (key == "origin_ns") o.origin_ns = std::stoll(value), ++fields;
+    if (key == "period_ns") o.period_ns = std::stoll(value), ++fields;
+    if (key == "exposure_ns") o.exposure_ns = std::stoll(value), ++fields;
+    if (key == "seed") o.seed = std::stoull(value), ++fields;
+    if (key == "trajectory") o.trajectory = value, ++fields;
+  }
+  o.ok = fields == 5;
+  return o;
+}
+
+// Subscribes to the truth channel over real multicast and keeps every message.
+class TruthListener {
+ public:
+  TruthListener(const std::string& url, const std::string& channel) : lcm_(url) {
+    if (!lcm_.good()) return;
+    lcm_.subscribe(channel, &TruthListener::on_message, this);
+    thread_ = std::thread([this] {
+      while (!stop_.load()) lcm_.handleTimeout(50);
+    });
+  }
+  ~TruthListener() { stop(); }
+  bool good() { return lcm_.good(); }
+  void stop() {
+    stop_.store(true);
+    if (thread_.joinable()) thread_.join();
+  }
+  std::vector<planepose::truth_t> messages() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return messages_;
+  }
+
+ private:
+  void on_message(const lcm::ReceiveBuffer*, const std::string&, const planepose::truth_t* m) {
+    std::lock_guard<std::mutex> lock(mu_);
+    messages_.push_back(*m);
+  }
+  lcm::LCM lcm_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  std::mutex mu_;
+  std::vector<planepose::truth_t> messages_;
+};
+
+// One grab of every camera of the rig at once, and the instants it is judged on.
+struct GrabRun {
+  bool packet_socket = false;
+  std::vector<GrabResult> cameras;
+  int64_t k0 = 0, k1 = 0;  // instants [k0, k1)
+};
+
+int64_t ceil_div(int64_t a, int64_t b) {
+  return a >= 0 ? (a + b - 1) / b : -((-a) / b);
+}
+
+GrabRun grab_all(const Config& config, bool packet_socket, int64_t origin, int64_t period,
+                 double seconds, int keep) {
+  GrabRun run;
+  run.packet_socket = packet_socket;
+  const size_t n = config.rig.cameras.size();
+  std::vector<std::atomic<bool>> started(n);
+  std::atomic<int64_t> stop_at{INT64_MAX};
+  run.cameras.resize(n);
+  std::vector<std::thread> threads;
+  for (size_t c = 0; c < n; ++c) {
+    GrabOptions o;
+    o.address = config.rig.cameras[c].address;
+    o.packet_socket = packet_socket;
+    o.packet_size = config.rig.cameras[c].packet_size;
+    o.buffers = config.rig.cameras[c].buffers;
+    o.keep = keep;
+    threads.emplace_back([&, c, o] { run.cameras[c] = testing::grab(o, &started[c], &stop_at); });
+  }
+  const int64_t give_up = realtime_ns() + 20'000'000'000;
+  while (realtime_ns() < give_up &&
+         !std::all_of(started.begin(), started.end(), [](auto& s) { return s.load(); }))
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  // Judge whole instants from 0.3 s after the later AcquisitionStart: the first frames of a
+  // stream come ~0.1 s after it, off the grid by design of the fake camera.
+  const int64_t t0 = realtime_ns() + 300'000'000;
+  run.k0 = ceil_div(t0 - origin, period);
+  run.k1 = run.k0 + static_cast<int64_t>(std::llround(seconds * 1e9 / static_cast<double>(period)));
+  stop_at.store(origin + run.k1 * period + 300'000'000);
+  for (std::thread& t : threads) t.join();
+  return run;
+}
+
+// Re-renders every grabbed frame of the run with `renderer` and counts the frames whose bytes
+// differ; the frames with a full copy are compared byte for byte, the others by digest.
+struct RenderCheck {
+  int64_t compared = 0, full = 0, different = 0;
+  std::string first_difference;
+};
+
+RenderCheck check_renders(Renderer& renderer, const Rig& rig, int camera, const GrabResult& g,
+                          const PoseFunction& pose) {
+  RenderCheck r;
+  const Camera& cam = rig.cameras[static_cast<size_t>(camera)];
+  const int bpp = bytes_per_pixel(cam.pixel_format);
+  std::vector<uint8_t> image(static_cast<size_t>(cam.model.width) * cam.model.height * bpp);
+  const ImageView view{image.data(), cam.model.width, cam.model.height,
+                       static_cast<std::ptrdiff_t>(cam.model.width) * bpp, cam.pixel_format};
+  for (const GrabbedFrame& f : g.frames) {
+    renderer.render(camera, f.timestamp_ns, pose, view);
+    ++r.compared;
+    bool same = testing::digest(image.data(), image.size()) == f.digest;
+    if (!f.bytes.empty()) {
+      ++r.full;
+      same = same && f.bytes.size() == image.size() &&
+             std::memcmp(f.bytes.data(), image.data(), image.size()) == 0;
+    }
+    if (!same) {
+      ++r.different;
+      if (r.first_difference.empty())
+        r.first_difference = cam.id + " frame at " + std::to_string(f.timestamp_ns) + " ns";
+    }
+  }
+  return r;
+}
+
+// "cam 0: 120-131 140" style list of the instants of [k0, k1) a camera did not deliver.
+std::string missing_ranges(const std::vector<std::set<int64_t>>& seen, int64_t k0, int64_t k1) {
+  std::ostringstream o;
+  for (size_t c = 0; c < seen.size(); ++c) {
+    o << " camera " << c << ":";
+    for (int64_t k = k0; k < k1; ++k) {
+      if (seen[c].count(k)) continue;
+      int64_t e = k;
+      while (e + 1 < k1 && !seen[c].count(e + 1)) ++e;
+      o << " " << k;
+      if (e > k) o << "-" << e;
+      k = e;
+    }
+  }
+  return o.str();
+}
+
+TEST(SimAcceptance, BothCamerasServeTheRenderedFramesOnOneGridWithTruthPerInstant) {
+  SKIP_WITHOUT_NETNS();
+  const Config config = load_config(kConfig);
+  ASSERT_EQ(config.rig.cameras.size(), 2u);
+  const uint64_t seed = 7;
+  const std::string trajectory_name = "paper-5.2";
+
+  TruthListener truth(config.lcm.url, config.lcm.truth_channel);
+  ASSERT_TRUE(truth.good()) << "LCM " << config.lcm.url << " (multicast route in the namespace?)";
+  // --duration bounds the run should the test die; the test ends it with SIGTERM.
+  const std::string csv_path =
+      ::testing::TempDir() + "simcam_truth_" + std::to_string(getpid()) + ".csv";
+  Child sim({PLANEPOSE_BINARY, "sim", "--config", kConfig, "--duration", "60", "--seed",
+             std::to_string(seed), "--trajectory", trajectory_name, "--truth-csv", csv_path});
+  ASSERT_TRUE(sim.ok());
+  const OriginLine origin = parse_origin_line(sim.read_line(30.0));
+  ASSERT_TRUE(origin.ok) << "planepose sim printed no origin line";
+  EXPECT_EQ(origin.period_ns, 10'000'000);
+  EXPECT_EQ(origin.exposure_ns, 5'000'000);
+  EXPECT_EQ(origin.seed, seed);
+  EXPECT_EQ(origin.trajectory, trajectory_name);
+
+  // DESIGN section 6: test the stream both with plain UDP sockets and with the packet socket.
+  std::vector<GrabRun> runs;
+  const char* modes = std::getenv("EXP_MODES");
+  std::vector<bool> mode_list;
+  for (const char* m = modes ? modes : "up"; *m; ++m) mode_list.push_back(*m == 'p');
+  for (bool packet_socket : mode_list)
+    runs.push_back(grab_all(config, packet_socket, origin.origin_ns, origin.period_ns, 3.0, 12));
+
+  const int64_t t_term = realtime_ns();
+  sim.signal(SIGTERM);
+  const int status = sim.wait(10.0);
+  const double stop_s = static_cast<double>(realtime_ns() - t_term) / 1e9;
+  EXPECT_EQ(status, 0) << "planepose sim exit status after SIGTERM";
+  EXPECT_LT(stop_s, 3.0) << "planepose sim took that long to stop on SIGTERM";
+  truth.stop();
+
+  // Truth: exactly one message per instant, each with the instant's time and pose.
+  const std::vector<planepose::truth_t> messages = truth.messages();
+  std::map<int64_t, int> per_seq;
+  const Trajectory trajectory = *Trajectory::named(trajectory_name);
+  int64_t bad_fields = 0;
+  for (const planepose::truth_t& m : messages) {
+    ++per_seq[m.seq];
+    const int64_t mid = origin.origin_ns + m.seq * origin.period_ns + origin.exposure_ns / 2;
+    const Rigid3 want =
+        trajectory.ground_from_body(static_cast<double>(mid - origin.origin_ns) * 1e-9);
+    const Quat q = want.quaternion();
+    const double err =
+        std::max({std::abs(m.position_mm[0] - want.translation.x()),
+                  std::abs(m.position_mm[1] - want.translation.y()),
+                  std::abs(m.position_mm[2] - want.translation.z()),
+                  std::abs(m.orientation[0] - q.w()), std::abs(m.orientation[1] - q.x()),
+                  std::abs(m.orientation[2] - q.y()), std::abs(m.orientation[3] - q.z())});
+    if (m.timestamp_ns != mid || m.utime != mid / 1000 || err > 1e-9) ++bad_fields;
+  }
+  EXPECT_EQ(bad_fields, 0) << "truth messages whose time or pose is not their instant's";
+  for (const auto& [seq, n] : per_seq)
+    EXPECT_EQ(n, 1) << "truth seq " << seq << " published " << n << " times";
+
+  // The CSV holds the same truth, in the truth.csv layout that --trajectory reads back.
+  {
+    std::ifstream in(csv_path);
+    std::stringstream text;
+    text << in.rdbuf();
+    std::remove(csv_path.c_str());
+    std::istringstream lines(text.str());
+    std::string line;
+    std::getline(lines, line);
+    EXPECT_EQ(line, "seq,timestamp_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz");
+    std::map<int64_t, int64_t> csv_time;
+    while (std::getline(lines, line)) {
+      long long seq = 0, ts = 0;
+      ASSERT_EQ(std::sscanf(line.c_str(), "%lld,%lld,", &seq, &ts), 2) << line;
+      csv_time[seq] = ts;
+    }
+    EXPECT_GE(csv_time.size(), per_seq.size());
+    for (const planepose::truth_t& m : messages) {
+      const auto it = csv_time.find(m.seq);
+      ASSERT_NE(it, csv_time.end()) << "truth seq " << m.seq << " missing from " << csv_path;
+      EXPECT_EQ(it->second, m.timestamp_ns);
+    }
+    EXPECT_NO_THROW(Trajectory::from_csv(text.str(), csv_path));
+  }
+
+  Renderer renderer(config.rig, config.simulation.render_options(), seed);
+  const PoseFunction pose = [&](int64_t t) {
+    return world_from_body(
+        config.rig, trajectory.ground_from_body(static_cast<double>(t - origin.origin_ns) * 1e-9));
+  };
+
+  // And `planepose render` itself, given the sim's time origin and the instant, writes the same
+  // image files: one instant that every camera delivered in full is rendered and compared.
+  {
+    const GrabRun& run = runs.front();
+    std::map<int64_t, std::vector<const GrabbedFrame*>> full;
+    for (const GrabResult& g : run.cameras)
+      for (const GrabbedFrame& f : g.frames)
+        if (!f.bytes.empty()) full[f.timestamp_ns].push_back(&f);
+    const auto it = std::find_if(full.begin(), full.end(), [&](const auto& e) {
+      return e.second.size() == config.rig.cameras.size();
+    });
+    ASSERT_NE(it, full.end()) << "no instant with a full copy from every camera";
+    const std::string dir = ::testing::TempDir() + "simcam_render_" + std::to_string(getpid());
+    std::filesystem::remove_all(dir);
+    char start[64];
+    std::snprintf(start, sizeof start, "%.9f",
+                  static_cast<double>(it->first - origin.origin_ns) * 1e-9);
+    Child render({PLANEPOSE_BINARY, "render", "--config", kConfig, "--out", dir, "--frames", "1",
+                  "--seed", std::to_string(seed), "--trajectory", trajectory_name, "--time-origin",
+                  std::to_string(origin.origin_ns), "--start", start});
+    ASSERT_TRUE(render.ok());
+    ASSERT_EQ(render.wait(60.0), 0) << "planepose render failed";
+    const ImageFolder folder = ImageFolder::open(dir);
+    ASSERT_EQ(folder.frames.size(), config.rig.cameras.size());
+    for (const FrameRecord& rec : folder.frames) {
+      EXPECT_EQ(rec.timestamp_ns, it->first);
+      size_t c = 0;
+      while (c < config.rig.cameras.size() && config.rig.cameras[c].id != rec.camera) ++c;
+      ASSERT_LT(c, config.rig.cameras.size()) << rec.camera;
+      const GrabbedFrame* grabbed = nullptr;
+      for (const GrabbedFrame& f : run.cameras[c].frames)
+        if (f.timestamp_ns == it->first) grabbed = &f;
+      ASSERT_NE(grabbed, nullptr);
+      const Image image = folder.load(rec);
+      EXPECT_TRUE(image.data == grabbed->bytes)
+          << rec.camera << ": planepose render's " << rec.file << " differs from the frame "
+          << it->first << " that planepose sim served";
+    }
+    std::filesystem::remove_all(dir);
+  }
+
+  for (const GrabRun& run : runs) {
+    SCOPED_TRACE(run.packet_socket ? "packet socket" : "UDP sockets (packet socket disabled)");
+    const int64_t instants = run.k1 - run.k0;
+    std::vector<std::set<int64_t>> seen(run.cameras.size());
+    for (size_t c = 0; c < run.cameras.size(); ++c) {
+      const GrabResult& g = run.cameras[c];
+      ASSERT_TRUE(g.error.empty()) << config.rig.cameras[c].id << ": " << g.error;
+      std::printf(
+          "%s %s: %zu frames, completed %llu, failures %llu, underruns %llu, missing "
+          "packets %llu, resent %llu, packet sockets %d\n",
+          run.packet_socket ? "packet-socket" : "udp", config.rig.cameras[c].id.c_str(),
+          g.frames.size(), static_cast<unsigned long long>(g.completed),
+          static_cast<unsigned long long>(g.failures), static_cast<unsigned long long>(g.underruns),
+          static_cast<unsigned long long>(g.missing_packets),
+          static_cast<unsigned long long>(g.resent), g.packet_sockets_seen);
+      if (run.packet_socket)
+        EXPECT_GT(g.packet_sockets_seen, 0) << "the stream did not use a packet socket";
+      else
+        EXPECT_EQ(g.packet_sockets_seen, 0) << "a packet socket was open although disabled";
+      int64_t off_grid = 0, bad_id = 0;
+      for (const GrabbedFrame& f : g.frames) {
+        const int64_t d = f.timestamp_ns - origin.origin_ns;
+        if (d % origin.period_ns != 0) {
+          ++off_grid;
+          continue;
+        }
+        const int64_t k = d / origin.period_ns;
+        if (f.frame_id != static_cast<uint64_t>(k % 65535 + 1)) ++bad_id;
+        EXPECT_TRUE(seen[c].insert(k).second) << "instant " << k << " delivered twice";
+      }
+      EXPECT_EQ(off_grid, 0) << "frames whose timestamp is not on the grid";
+      EXPECT_EQ(bad_id, 0) << "frames whose frame id is not their instant's";
+    }
+    // Both cameras for >= 99% of the instants, with the same timestamp (the grid instant).
+    int64_t both = 0, truth_ok = 0;
+    for (int64_t k = run.k0; k < run.k1; ++k) {
+      bool all = true;
+      for (const auto& s : seen) all = all && s.count(k) > 0;
+      both += all;
+      const auto it = per_seq.find(k);
+      truth_ok += it != per_seq.end() && it->second == 1;
+    }
+    std::printf("instants %lld..%lld: %lld of %lld from every camera, truth for %lld\n",
+                static_cast<long long>(run.k0), static_cast<long long>(run.k1),
+                static_cast<long long>(both), static_cast<long long>(instants),
+                static_cast<long long>(truth_ok));
+    EXPECT_GE(both * 100, instants * 99)
+        << both << " of " << instants
+        << " instants complete; missing: " << missing_ranges(seen, run.k0, run.k1);
+    EXPECT_EQ(truth_ok, instants) << "instants without exactly one truth message";
+
+    // Every frame equals the renderer's output for its instant and the seed, byte for byte.
+    std::vector<RenderCheck> checks(run.cameras.size());
+    std::vector<std::thread> workers;
+    for (size_t c = 0; c < run.cameras.size(); ++c)
+      workers.emplace_back([&, c] {
+        checks[c] = check_renders(renderer, config.rig, static_cast<int>(c), run.cameras[c], pose);
+      });
+    for (std::thread& w : workers) w.join();
+    for (size_t c = 0; c < checks.size(); ++c) {
+      EXPECT_GT(checks[c].full, 0);
+      EXPECT_EQ(checks[c].different, 0)
+          << checks[c].different << " of " << checks[c].compared
+          << " frames differ from the render, first: " << checks[c].first_difference;
+    }
+  }
+}
+
+// A client grabbing in its own process: the child of CleanStop (whose threads and sockets must
+// not count against the simulator's) and the client of tests/simcam/measure-cpu.
+int grab_child(const std::string& address, double seconds) {
+  std::atomic<int64_t> stop_at{realtime_ns() + static_cast<int64_t>(seconds * 1e9)};
+  GrabOptions o;
+  o.address = address;
+  o.digests = false;
+  const GrabResult g = testing::grab(o, nullptr, &stop_at);
+  const double streamed_s = static_cast<double>(stop_at.load() - g.started_ns) / 1e9;
+  std::printf(
+      "grab-child %s: %zu complete frames in %.2f s (%.1f fps), %llu failed, %llu "
+      "underruns, %llu missing packets%s%s\n",
+      address.c_str(), g.frames.size(), streamed_s,
+      static_cast<double>(g.frames.size()) / streamed_s,
+      static_cast<unsigned long long>(g.failures), static_cast<unsigned long long>(g.underruns),
+      static_cast<unsigned long long>(g.missing_packets), g.error.empty() ? "" : "; ",
+      g.error.c_str());
+  std::fflush(stdout);
+  return g.error.empty() && !g.frames.empty() ? 0 : 1;
+}
+
+TEST(SimCleanStop, StopWhileStreamingLeavesNoThreadsOrSockets) {
+  SKIP_WITHOUT_NETNS();
+  const Config config = load_config(kConfig);
+  SimOptions o;
+  o.seed = 2;
+  const int tasks0 = count_tasks(), sockets0 = count_sockets();
+  {
+    Simulator sim(config.rig, config.simulation.render_options(), o);
+    sim.start();
+    // One Aravis thread per camera and the control thread; GVCP, GVSP and discovery sockets.
+    EXPECT_EQ(count_tasks(), tasks0 + static_cast<int>(config.rig.cameras.size()) + 1);
+    EXPECT_GE(count_sockets(), sockets0 + 2 * static_cast<int>(config.rig.cameras.size()));
+
+    Child client({"/proc/self/exe", "--grab-child", config.rig.cameras[0].address, "3"});
+    ASSERT_TRUE(client.ok());
+    const int64_t give_up = realtime_ns() + 15'000'000'000;
+    while (sim.stats()[0].frames < 30 && realtime_ns() < give_up)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ASSERT_GE(sim.stats()[0].frames, 30) << "the client never streamed";
+
+    const auto t0 = std::chrono::steady_clock::now();
+    sim.stop();
+    const double stop_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_LT(stop_s, 1.0) << "stop() took that long while a client was streaming";
+    EXPECT_EQ(count_tasks(), tasks0) << "threads left after stop()";
+    EXPECT_EQ(count_sockets(), sockets0) << "sockets left after stop()";
+    sim.stop();  // idempotent
+    // The client would now spend seconds in GVCP timeouts towards the vanished camera; it has
+    // done its part (the frames counted above).
+  }
+  EXPECT_EQ(count_tasks(), tasks0);
+  EXPECT_EQ(count_sockets(), sockets0);
+}
+
+TEST(SimStart, RefusesAnAddressNoInterfaceHasAndATakenPort) {
+  SKIP_WITHOUT_NETNS();
+  const Config config = load_config(kConfig);
+  Rig rig = config.rig;
+  rig.cameras.resize(1);
+  rig.cameras[0].address = "127.0.0.9";
+  {
+    Simulator sim(rig, config.simulation.render_options(), SimOptions{});
+    try {
+      sim.start();
+      ADD_FAILURE() << "started a camera on 127.0.0.9";
+    } catch (const std::runtime_error& e) {
+      EXPECT_THAT(e.what(), ::testing::HasSubstr("127.0.0.9"));
+    }
+  }
+  rig.cameras[0].address = "127.0.0.1";
+  Simulator a(rig, config.simulation.render_options(), SimOptions{});
+  a.start();
+  Simulator b(rig, config.simulation.render_options(), SimOptions{});
+  try {
+    b.start();
+    ADD_FAILURE() << "two fake cameras on one GVCP port";
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("not free"));
+  }
+}
+
+TEST(SimFaults, FreezeRepeatsOneImageAndPauseUnplugsTheCameraForItsWindow) {
+  SKIP_WITHOUT_NETNS();
+  const Config config = load_config(kConfig);
+  SimOptions o;
+  o.seed = 3;
+  o.freezes.push_back({0, 1.0, 0.6});  // cam1 from 1.0 s to 1.6 s
+  o.pauses.push_back({1, 1.0, 1.5});   // cam2 unplugged from 1.0 s to 2.5 s
+  Simulator sim(config.rig, config.simulation.render_options(), o);
+  sim.start();
+  const int64_t origin = sim.origin_ns(), period = sim.period_ns();
+  const std::string cam2 = config.rig.cameras[1].address;
+
+  std::atomic<int64_t> stop_at{origin + 2'000'000'000};
+  GrabOptions g1;
+  g1.address = config.rig.cameras[0].address;
+  GrabResult cam1;
+  std::thread grabber([&] { cam1 = testing::grab(g1, nullptr, &stop_at); });
+
+  sleep_until_realtime(origin + 500'000'000);
+  EXPECT_TRUE(testing::gvcp_answers(cam2, 300)) << "cam2 silent before its pause";
+  for (const int64_t t : std::vector<int64_t>{1'200'000'000, 1'800'000'000, 2'300'000'000}) {
+    sleep_until_realtime(origin + t);
+    EXPECT_TRUE(sim.stats()[1].paused);
+    EXPECT_FALSE(testing::gvcp_answers(cam2, 150)) << "cam2 answered during its pause";
+  }
+  grabber.join();
+  // Back, powered up afresh: a client reconnects and streams on the grid again.
+  sleep_until_realtime(origin + 2'600'000'000);
+  EXPECT_FALSE(sim.stats()[1].paused);
+  EXPECT_EQ(sim.stats()[1].restarts, 1);
+  EXPECT_TRUE(testing::gvcp_answers(cam2, 300)) << "cam2 silent after its pause";
+  std::atomic<int64_t> stop2{realtime_ns() + 1'000'000'000};
+  GrabOptions g2;
+  g2.address = cam2;
+  const GrabResult after_pause = testing::grab(g2, nullptr, &stop2);
+  EXPECT_TRUE(after_pause.error.empty()) << after_pause.error;
+  EXPECT_GE(after_pause.frames.size(), 30u);
+  for (const GrabbedFrame& f : after_pause.frames) EXPECT_EQ((f.timestamp_ns - origin) % period, 0);
+  EXPECT_TRUE(sim.error().empty()) << sim.error();
+  sim.stop();
+
+  ASSERT_TRUE(cam1.error.empty()) << cam1.error;
+  const int64_t f0 = origin + 1'000'000'000, f1 = origin + 1'600'000'000;
+  std::vector<const GrabbedFrame*> in, before, after;
+  int64_t last_ts = 0;
+  for (const GrabbedFrame& f : cam1.frames) {
+    EXPECT_GT(f.timestamp_ns, last_ts) << "timestamps must keep advancing";
+    EXPECT_EQ((f.timestamp_ns - origin) % period, 0);
+    last_ts = f.timestamp_ns;
+    (f.timestamp_ns < f0 ? before : f.timestamp_ns < f1 ? in : after).push_back(&f);
+  }
+  ASSERT_GE(in.size(), 30u) << "too few frames during the freeze";
+  ASSERT_FALSE(before.empty());
+  ASSERT_FALSE(after.empty());
+  for (const GrabbedFrame* f : in)
+    EXPECT_EQ(f->digest, in.front()->digest) << "a frozen frame changed";
+  EXPECT_NE(before.back()->digest, in.front()->digest);
+  EXPECT_NE(after.front()->digest, in.front()->digest);
+  for (size_t i = 1; i < before.size(); ++i) EXPECT_NE(before[i]->digest, before[i - 1]->digest);
+  EXPECT_GE(sim.stats()[0].frozen, static_cast<int64_t>(in.size()) - 1);
+}
+
+TEST(SimFaults, LostPacketsLoseFrames) {
+  SKIP_WITHOUT_NETNS();
+  const Config config = load_config(kConfig);
+  Rig rig = config.rig;
+  rig.cameras.resize(1);
+  SimOptions o;
+  o.lost_packets_permil = 5;  // 1 - 0.995^166 packets: ~57% of the frames lose one
+  Simulator sim(rig, config.simulation.render_options(), o);
+  sim.start();
+  std::atomic<int64_t> stop_at{sim.origin_ns() + 1'800'000'000};
+  GrabOptions g;
+  g.address = rig.cameras[0].address;
+  const GrabResult r = testing::grab(g, nullptr, &stop_at);
+  sim.stop();
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  std::printf("lost 5 permil: completed %llu, failures %llu, missing packets %llu\n",
+              static_cast<unsigned long long>(r.completed),
+              static_cast<unsigned long long>(r.failures),
+              static_cast<unsigned long long>(r.missing_packets));
+  EXPECT_GE(r.failures, 10u);
+  EXPECT_GE(r.completed, 10u);
+  EXPECT_GT(r.missing_packets, 0u);
+}
+
+}  // namespace
+}  // namespace planepose
+
+int main(int argc, char** argv) {
+  if (argc == 4 && std::strcmp(argv[1], "--grab-child") == 0)
+    return planepose::grab_child(argv[2], std::atof(argv[3]));
+  ::testing::InitGoogleTest(&argc, argv);
+  // Before any thread exists: an unprivileged user namespace needs a single-threaded caller.
+  if (!GTEST_FLAG_GET(list_tests))
+    planepose::testing::set_netns_problem(planepose::testing::enter_private_netns());
+  return RUN_ALL_TESTS();
+}
