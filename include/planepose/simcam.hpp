@@ -5,7 +5,10 @@
 //
 // This is an I/O and threads layer above the pure renderer: each fake camera runs its own Aravis
 // thread, which renders in its fill-pattern callback; one control thread hands out the truth and
-// drives the fault schedule. LCM and CSV stay with the caller (a TruthSink).
+// drives the fault schedule; one waker thread sends every camera a GVCP register read just after
+// each grid instant, which works around an Aravis 0.8.26 fake-camera bug that otherwise stalls a
+// camera for 100 ms now and then (simulator.cpp, run_waker). Camera and waker threads run
+// SCHED_RR where the process may. LCM and CSV stay with the caller (a TruthSink).
 //
 // Time grid: free-running fake cameras fire at whole multiples of their frame period since the
 // Unix epoch, so all of them fire together. Every frame is snapped to that grid (the instant at

@@ -227,8 +227,9 @@ inline void store(const ImageView& out, int x, int y, int32_t v) {
 }
 
 // The flat-field pass is most of a frame's cost. Integer arithmetic gives the same bytes on any
-// instruction set, so an AVX2 clone (chosen at load time) is safe for determinism.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// instruction set, so an AVX2 clone (chosen at load time) is safe for determinism. Not under
+// ThreadSanitizer: the clone's ifunc resolver runs before the TSan runtime starts and crashes.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
 #define PLANEPOSE_FLAT_CLONES __attribute__((target_clones("avx2", "default")))
 #else
 #define PLANEPOSE_FLAT_CLONES

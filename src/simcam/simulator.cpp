@@ -39,6 +39,8 @@ constexpr guint16 kGvcpPort = 3956;
 constexpr int64_t kRestartGapNs = 100'000'000;
 constexpr int64_t kRestartRetryNs = 1'000'000'000;
 constexpr int kCameraRtPriority = 20;
+// The wake-up datagram goes out this long after each grid instant (see run_waker).
+constexpr int64_t kWakeDelayNs = 500'000;
 
 int64_t realtime_ns() {
   timespec ts{};
@@ -130,6 +132,8 @@ struct Simulator::Impl {
 
   TruthSink sink;
   std::thread control;
+  std::thread waker;
+  std::atomic<bool> waker_stop{false};
   std::mutex mu;
   std::condition_variable cv;
   bool stopping = false;  // guarded by mu
@@ -153,6 +157,7 @@ struct Simulator::Impl {
   ArvGvFakeCamera* create_camera(int c);
   void destroy_camera(int c);
   void run_control();
+  void run_waker();
   void emit_truth(int64_t k, bool* sink_ok);
 };
 
@@ -376,6 +381,51 @@ void Simulator::Impl::run_control() {
   }
 }
 
+// Aravis 0.8.26's fake camera thread computes its poll timeout as
+// (guint64 next_timestamp_us - g_get_real_time ()) / 1000. It spins with zero timeouts through
+// the last millisecond before a frame; when the clock passes the frame time between its loop
+// test and that line, the subtraction wraps, the timeout clamps to 100 ms and the camera sends
+// nothing for 100 ms: 10 frames lost, several times a minute on a busy machine. Any datagram on
+// the GVCP socket ends such a poll, so this thread, like a trigger line, sends every camera a
+// GVCP register read (the bootstrap version register: no effect, and no heartbeat refresh)
+// just after each grid instant; a camera that is not stuck merely answers it. A side effect
+// that real cameras share: the fake camera checks its heartbeat timeout on every packet, so a
+// client that vanished without letting go loses control (and its stream) after that timeout
+// instead of being streamed to until some GVCP packet happens to come.
+void Simulator::Impl::run_waker() {
+  raise_thread_priority();
+  const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+  if (fd < 0) {
+    set_error(std::string("waker: cannot create a UDP socket: ") + std::strerror(errno));
+    return;
+  }
+  std::vector<sockaddr_in> targets(rig.cameras.size());
+  for (size_t c = 0; c < targets.size(); ++c) {
+    targets[c].sin_family = AF_INET;
+    targets[c].sin_port = htons(kGvcpPort);
+    inet_pton(AF_INET, rig.cameras[c].address.c_str(), &targets[c].sin_addr);
+  }
+  // GVCP READREG_CMD (key 0x42, ack wanted, command 0x0080, 4 bytes, request id 1), register 0.
+  const uint8_t read_version[12] = {0x42, 0x01, 0x00, 0x80, 0x00, 0x04, 0x00, 0x01, 0, 0, 0, 0};
+  const int64_t delay = std::min(kWakeDelayNs, period / 10);
+  int64_t k = floor_div(realtime_ns() - origin, period) + 1;
+  while (!waker_stop.load()) {
+    const int64_t t = origin + k * period + delay;
+    const timespec at{static_cast<time_t>(t / 1'000'000'000), static_cast<long>(t % 1'000'000'000)};
+    clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &at, nullptr);
+    for (size_t c = 0; c < targets.size(); ++c)
+      if (!slots[c]->paused.load())
+        sendto(fd, read_version, sizeof read_version, 0,
+               reinterpret_cast<const sockaddr*>(&targets[c]), sizeof targets[c]);
+    uint8_t ack[64];
+    while (recv(fd, ack, sizeof ack, 0) > 0) {
+    }
+    // After a late wake, go on from the next instant to come rather than catch up.
+    k = std::max(k + 1, floor_div(realtime_ns() - origin, period) + 1);
+  }
+  close(fd);
+}
+
 Simulator::Simulator(const Rig& rig, const RenderOptions& render, SimOptions options) {
   if (const std::string e = options.check(rig); !e.empty()) throw std::invalid_argument(e);
   impl_ = std::make_unique<Impl>(rig, render, std::move(options));
@@ -428,6 +478,7 @@ void Simulator::start(TruthSink sink) {
     throw;
   }
   m.control = std::thread([&m] { m.run_control(); });
+  m.waker = std::thread([&m] { m.run_waker(); });
 }
 
 void Simulator::stop() {
@@ -440,6 +491,8 @@ void Simulator::stop() {
   }
   m.cv.notify_all();
   if (m.control.joinable()) m.control.join();
+  m.waker_stop.store(true);  // it sleeps at most one period
+  if (m.waker.joinable()) m.waker.join();
   for (size_t c = 0; c < m.slots.size(); ++c) m.destroy_camera(static_cast<int>(c));
 }
 

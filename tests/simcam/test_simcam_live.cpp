@@ -333,10 +333,7 @@ TEST(SimAcceptance, BothCamerasServeTheRenderedFramesOnOneGridWithTruthPerInstan
 
   // DESIGN section 6: test the stream both with plain UDP sockets and with the packet socket.
   std::vector<GrabRun> runs;
-  const char* modes = std::getenv("EXP_MODES");
-  std::vector<bool> mode_list;
-  for (const char* m = modes ? modes : "up"; *m; ++m) mode_list.push_back(*m == 'p');
-  for (bool packet_socket : mode_list)
+  for (bool packet_socket : {false, true})
     runs.push_back(grab_all(config, packet_socket, origin.origin_ns, origin.period_ns, 3.0, 12));
 
   const int64_t t_term = realtime_ns();
@@ -518,13 +515,15 @@ int grab_child(const std::string& address, double seconds) {
   o.address = address;
   o.digests = false;
   const GrabResult g = testing::grab(o, nullptr, &stop_at);
-  const double streamed_s = static_cast<double>(stop_at.load() - g.started_ns) / 1e9;
+  const double span_s =
+      g.frames.size() > 1
+          ? static_cast<double>(g.frames.back().timestamp_ns - g.frames.front().timestamp_ns) / 1e9
+          : 0.0;
   std::printf(
-      "grab-child %s: %zu complete frames in %.2f s (%.1f fps), %llu failed, %llu "
+      "grab-child %s: %zu complete frames, timestamps spanning %.3f s, %llu failed, %llu "
       "underruns, %llu missing packets%s%s\n",
-      address.c_str(), g.frames.size(), streamed_s,
-      static_cast<double>(g.frames.size()) / streamed_s,
-      static_cast<unsigned long long>(g.failures), static_cast<unsigned long long>(g.underruns),
+      address.c_str(), g.frames.size(), span_s, static_cast<unsigned long long>(g.failures),
+      static_cast<unsigned long long>(g.underruns),
       static_cast<unsigned long long>(g.missing_packets), g.error.empty() ? "" : "; ",
       g.error.c_str());
   std::fflush(stdout);
@@ -540,8 +539,9 @@ TEST(SimCleanStop, StopWhileStreamingLeavesNoThreadsOrSockets) {
   {
     Simulator sim(config.rig, config.simulation.render_options(), o);
     sim.start();
-    // One Aravis thread per camera and the control thread; GVCP, GVSP and discovery sockets.
-    EXPECT_EQ(count_tasks(), tasks0 + static_cast<int>(config.rig.cameras.size()) + 1);
+    // One Aravis thread per camera, the control and the waker thread; GVCP, GVSP and discovery
+    // sockets.
+    EXPECT_EQ(count_tasks(), tasks0 + static_cast<int>(config.rig.cameras.size()) + 2);
     EXPECT_GE(count_sockets(), sockets0 + 2 * static_cast<int>(config.rig.cameras.size()));
 
     Child client({"/proc/self/exe", "--grab-child", config.rig.cameras[0].address, "3"});
