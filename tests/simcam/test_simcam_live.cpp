@@ -56,7 +56,39 @@ using testing::realtime_ns;
                    << testing::netns_problem();                                            \
   } while (0)
 
-const std::string kConfig = std::string(PLANEPOSE_SOURCE_DIR) + "/config/paper-rig.yaml";
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+// Sanitized Aravis clients and renderer cost several times the CPU of a release build: at the
+// rig's 100 Hz the 2-core machine, not the simulator, would be measured. Sanitized builds run
+// the same tests and the same acceptance figures on the default rig slowed to kSanitizedRateHz.
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+constexpr int kSanitizedRateHz = 20;
+
+// config/paper-rig.yaml, or a copy of it at kSanitizedRateHz for sanitized builds.
+std::string test_config_path() {
+  const std::string rig = std::string(PLANEPOSE_SOURCE_DIR) + "/config/paper-rig.yaml";
+  if (!kSanitized) return rig;
+  std::ifstream in(rig);
+  std::ostringstream text;
+  text << in.rdbuf();
+  std::string slowed = text.str();
+  // Every "rate_hz: 100" (the cameras' and the simulation's common grid).
+  const std::string from = "rate_hz: 100", to = "rate_hz: " + std::to_string(kSanitizedRateHz);
+  for (size_t at = slowed.find(from); at != std::string::npos; at = slowed.find(from, at))
+    slowed.replace(at, from.size(), to);
+  const std::string path =
+      ::testing::TempDir() + "paper-rig-" + std::to_string(getpid()) + "-slow.yaml";
+  std::ofstream(path) << slowed;
+  return path;
+}
+const std::string kConfig = test_config_path();
+// Frame period of the rig under test, and a frame count for a window of `seconds`.
+constexpr int64_t kPeriodNs = kSanitized ? 1'000'000'000 / kSanitizedRateHz : 10'000'000;
+constexpr size_t frames_in(double seconds) {
+  return static_cast<size_t>(seconds * 1e9 / static_cast<double>(kPeriodNs));
+}
 
 void sleep_until_realtime(int64_t t_ns) {
   const int64_t d = t_ns - realtime_ns();
@@ -326,7 +358,7 @@ TEST(SimAcceptance, BothCamerasServeTheRenderedFramesOnOneGridWithTruthPerInstan
   ASSERT_TRUE(sim.ok());
   const OriginLine origin = parse_origin_line(sim.read_line(30.0));
   ASSERT_TRUE(origin.ok) << "planepose sim printed no origin line";
-  EXPECT_EQ(origin.period_ns, 10'000'000);
+  EXPECT_EQ(origin.period_ns, kPeriodNs);
   EXPECT_EQ(origin.exposure_ns, 5'000'000);
   EXPECT_EQ(origin.seed, seed);
   EXPECT_EQ(origin.trajectory, trajectory_name);
@@ -629,7 +661,7 @@ TEST(SimFaults, FreezeRepeatsOneImageAndPauseUnplugsTheCameraForItsWindow) {
   g2.address = cam2;
   const GrabResult after_pause = testing::grab(g2, nullptr, &stop2);
   EXPECT_TRUE(after_pause.error.empty()) << after_pause.error;
-  EXPECT_GE(after_pause.frames.size(), 30u);
+  EXPECT_GE(after_pause.frames.size(), frames_in(0.3));
   for (const GrabbedFrame& f : after_pause.frames) EXPECT_EQ((f.timestamp_ns - origin) % period, 0);
   EXPECT_TRUE(sim.error().empty()) << sim.error();
   sim.stop();
@@ -644,7 +676,7 @@ TEST(SimFaults, FreezeRepeatsOneImageAndPauseUnplugsTheCameraForItsWindow) {
     last_ts = f.timestamp_ns;
     (f.timestamp_ns < f0 ? before : f.timestamp_ns < f1 ? in : after).push_back(&f);
   }
-  ASSERT_GE(in.size(), 30u) << "too few frames during the freeze";
+  ASSERT_GE(in.size(), frames_in(0.3)) << "too few frames during the freeze";
   ASSERT_FALSE(before.empty());
   ASSERT_FALSE(after.empty());
   for (const GrabbedFrame* f : in)
