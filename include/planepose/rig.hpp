@@ -94,6 +94,17 @@ struct PredictedSpot {
   Vec3 point_in_world;
 };
 
+// Where a ray leaves its spot: the first wall it meets from the room side (the side the zero
+// pose is on), inside that wall's rectangle. nullopt when it meets none, meets one from behind
+// or passes beside it. Allocation-free: the renderer calls it per exposure sub-sample.
+struct WallHit {
+  int wall = -1;
+  Vec3 point_in_wall = Vec3::Zero();
+  Vec3 direction_in_wall = Vec3::Zero();  // the ray's direction in that wall's frame
+};
+std::optional<WallHit> first_wall_hit(const Rig& rig, const Vec3& origin_in_world,
+                                      const Vec3& direction_in_world);
+
 // World line of a beam for a body pose (body model -> world).
 Line3 beam_in_world(const Disk& disk, int beam, const Rigid3& world_from_body);
 

@@ -161,8 +161,6 @@ struct Renderer::Impl {
   uint64_t seed = 0;
   std::vector<int16_t> bank;
   uint32_t bank_span = 0;  // offsets are drawn in [0, bank_span)
-  std::vector<Rigid3> wall_from_world;
-  std::vector<double> room_side;
   std::vector<SpotLabel> labels;
   std::vector<CameraState> cams;
 
@@ -284,10 +282,6 @@ Renderer::Impl::Impl(const Rig& r, const RenderOptions& o, uint64_t s)
     : rig(r), options(o), seed(s) {
   if (const std::string e = options.check(rig); !e.empty())
     throw std::invalid_argument("render options: " + e);
-  for (const Wall& w : rig.walls) {
-    wall_from_world.push_back(w.world_from_wall.inverse());
-    room_side.push_back((wall_from_world.back() * rig.world_from_ground.translation).z());
-  }
   for (size_t d = 0; d < rig.target.disks.size(); ++d)
     for (size_t b = 0; b < rig.target.disks[d].beam_directions_in_body.size(); ++b)
       for (int end : {+1, -1}) labels.push_back({static_cast<int>(d), static_cast<int>(b), end});
@@ -465,32 +459,13 @@ void Renderer::Impl::build_camera(int c) {
   cs.centres.assign(ns, Vec2::Zero());
 }
 
-// The rule of predict_spots() (rig.cpp) without its allocation: the first wall the ray meets
-// from the room side, inside that wall's rectangle. A test checks the two agree.
 bool Renderer::Impl::hit(const Line3& beam, int end, int* wall, Vec3* in_wall,
                          Vec3* dir_in_wall) const {
-  const Vec3 dir = end * beam.direction;
-  double best_t = std::numeric_limits<double>::infinity();
-  int best = -1;
-  Vec3 best_hit = Vec3::Zero(), best_dir = Vec3::Zero();
-  for (size_t w = 0; w < rig.walls.size(); ++w) {
-    const Rigid3& wfw = wall_from_world[w];
-    const Vec3 origin = wfw * beam.point;
-    const Vec3 d = wfw.rotation * dir;
-    if (std::abs(d.z()) < 1e-12) continue;
-    if (origin.z() * room_side[w] <= 0.0) continue;
-    const double t = -origin.z() / d.z();
-    if (t <= 0.0 || t >= best_t) continue;
-    best_t = t;
-    best = static_cast<int>(w);
-    best_hit = origin + t * d;
-    best_hit.z() = 0.0;
-    best_dir = d;
-  }
-  if (best < 0 || !rig.walls[static_cast<size_t>(best)].contains(best_hit)) return false;
-  *wall = best;
-  *in_wall = best_hit;
-  *dir_in_wall = best_dir;
+  const auto h = first_wall_hit(rig, beam.point, end * beam.direction);
+  if (!h) return false;
+  *wall = h->wall;
+  *in_wall = h->point_in_wall;
+  *dir_in_wall = h->direction_in_wall;
   return true;
 }
 

@@ -43,6 +43,30 @@ Line3 beam_in_world(const Disk& disk, int beam, const Rigid3& world_from_body) {
           world_from_body.rotation * disk.beam_directions_in_body[static_cast<size_t>(beam)]};
 }
 
+std::optional<WallHit> first_wall_hit(const Rig& rig, const Vec3& origin_in_world,
+                                      const Vec3& direction_in_world) {
+  WallHit best;
+  double best_t = std::numeric_limits<double>::infinity();
+  for (size_t w = 0; w < rig.walls.size(); ++w) {
+    const Rigid3 wall_from_world = rig.walls[w].world_from_wall.inverse();
+    const Vec3 origin = wall_from_world * origin_in_world;
+    const Vec3 dir = wall_from_world.rotation * direction_in_world;
+    if (std::abs(dir.z()) < 1e-12) continue;
+    const double room_side = (wall_from_world * rig.world_from_ground.translation).z();
+    if (origin.z() * room_side <= 0.0) continue;
+    const double t = -origin.z() / dir.z();
+    if (t <= 0.0 || t >= best_t) continue;
+    best_t = t;
+    best.wall = static_cast<int>(w);
+    best.point_in_wall = origin + t * dir;
+    best.point_in_wall.z() = 0.0;
+    best.direction_in_wall = dir;
+  }
+  if (best.wall < 0 || !rig.walls[static_cast<size_t>(best.wall)].contains(best.point_in_wall))
+    return std::nullopt;
+  return best;
+}
+
 std::vector<PredictedSpot> predict_spots(const Rig& rig, const Rigid3& world_from_body) {
   std::vector<PredictedSpot> out;
   out.reserve(static_cast<size_t>(rig.spots_expected()));
@@ -51,36 +75,14 @@ std::vector<PredictedSpot> predict_spots(const Rig& rig, const Rigid3& world_fro
     for (size_t b = 0; b < disk.beam_directions_in_body.size(); ++b) {
       const Line3 beam = beam_in_world(disk, static_cast<int>(b), world_from_body);
       for (int end : {+1, -1}) {
-        const Vec3 dir = end * beam.direction;
-        // First wall the ray meets; a wall met from its back (the disk on the side away from
-        // the room, which is where the zero pose lies) leaves no spot.
-        double best_t = std::numeric_limits<double>::infinity();
-        int best_wall = -1;
-        Vec3 best_in_wall = Vec3::Zero();
-        for (size_t w = 0; w < rig.walls.size(); ++w) {
-          const Wall& wall = rig.walls[w];
-          const Rigid3 wall_from_world = wall.world_from_wall.inverse();
-          const Vec3 origin_in_wall = wall_from_world * beam.point;
-          const Vec3 dir_in_wall = wall_from_world.rotation * dir;
-          if (std::abs(dir_in_wall.z()) < 1e-12) continue;
-          const double room_side = (wall_from_world * rig.world_from_ground.translation).z();
-          if (origin_in_wall.z() * room_side <= 0.0) continue;
-          const double t = -origin_in_wall.z() / dir_in_wall.z();
-          if (t <= 0.0 || t >= best_t) continue;
-          Vec3 hit = origin_in_wall + t * dir_in_wall;
-          hit.z() = 0.0;
-          best_t = t;
-          best_wall = static_cast<int>(w);
-          best_in_wall = hit;
-        }
-        if (best_wall < 0) continue;
-        const Wall& wall = rig.walls[static_cast<size_t>(best_wall)];
-        if (!wall.contains(best_in_wall)) continue;  // the beam passes beside the wall
+        const auto hit = first_wall_hit(rig, beam.point, end * beam.direction);
+        if (!hit) continue;
+        const Wall& wall = rig.walls[static_cast<size_t>(hit->wall)];
         PredictedSpot s;
         s.label = {static_cast<int>(d), static_cast<int>(b), end};
-        s.wall = best_wall;
-        s.point_in_wall = best_in_wall;
-        s.point_in_world = wall.world_from_wall * best_in_wall;
+        s.wall = hit->wall;
+        s.point_in_wall = hit->point_in_wall;
+        s.point_in_world = wall.world_from_wall * hit->point_in_wall;
         out.push_back(s);
       }
     }
