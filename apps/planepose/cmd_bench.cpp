@@ -33,8 +33,7 @@ class Collector : public benchmark::BenchmarkReporter {
         continue;
       }
       if (r.run_type != Run::RT_Iteration || r.iterations == 0) continue;
-      ns_per_iteration_[name] =
-          r.real_accumulated_time * 1e9 / static_cast<double>(r.iterations);
+      ns_per_iteration_[name] = r.real_accumulated_time * 1e9 / static_cast<double>(r.iterations);
     }
   }
   const std::map<std::string, double>& ns() const { return ns_per_iteration_; }
@@ -192,12 +191,18 @@ int cmd_bench(int argc, char** argv) {
       // ratio > 1 means better than the baseline: baseline/value for times, value/baseline
       // for rates.
       const double ratio = f.is_rate ? v / b : b / v;
-      std::printf(
-          "%s{\"name\":\"%s\",\"value\":%.6g,\"unit\":\"%s\",\"baseline\":\"%s\","
-          "\"baseline_value\":%.6g,\"ratio\":%.4g}",
-          i ? "," : "", f.name.c_str(), v, f.unit.c_str(), f.baseline.c_str(), b, ratio);
+      // A benchmark that failed has no figure: null, never "nan", keeps the JSON valid.
+      const auto number = [](double x) {
+        char buf[32];
+        if (!std::isfinite(x)) return std::string("null");
+        std::snprintf(buf, sizeof buf, "%.6g", x);
+        return std::string(buf);
+      };
+      std::cout << (i ? "," : "") << "{\"name\":\"" << f.name << "\",\"value\":" << number(v)
+                << ",\"unit\":\"" << f.unit << "\",\"baseline\":\"" << f.baseline
+                << "\",\"baseline_value\":" << number(b) << ",\"ratio\":" << number(ratio) << "}";
     }
-    std::printf("]}\n");
+    std::cout << "]}\n";
   } else {
     std::printf("%-22s %12s %-10s %-28s %12s %8s\n", "figure", "value", "unit", "baseline",
                 "baseline", "ratio");
