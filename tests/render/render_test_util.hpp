@@ -58,6 +58,18 @@ inline RenderOptions noise_free_options() {
   return o;
 }
 
+// Every distractor and sensor defect on: every code path of a frame.
+inline RenderOptions all_distractors_options(double drop_probability) {
+  RenderOptions o = test_options();
+  o.plumes.count = 2;
+  o.glints.count = 10;
+  o.reflections.fraction = 0.5;
+  o.drop_probability = drop_probability;
+  o.hot_pixel_fraction = 1e-4;
+  o.occlusions.push_back({1, 3000, 4000, 1500, 2500});
+  return o;
+}
+
 inline PoseFunction fixed_pose(const Rigid3& world_from_body) {
   return [world_from_body](int64_t) { return world_from_body; };
 }

@@ -225,13 +225,7 @@ TEST(Distractors, DroppedSpotsVanishAtTheConfiguredRate) {
 
 TEST(Distractors, EveryDistractorIsDeterministicToo) {
   const Rig rig = make_rig();
-  RenderOptions o = testing::test_options();
-  o.plumes.count = 2;
-  o.glints.count = 10;
-  o.reflections.fraction = 0.5;
-  o.drop_probability = 0.2;
-  o.hot_pixel_fraction = 1e-4;
-  o.occlusions.push_back({1, 3000, 4000, 1500, 2500});
+  const RenderOptions o = testing::all_distractors_options(0.2);
   const Rendered a = render(rig, o, 1, 777'000'000, rig.world_from_ground, 5);
   const Rendered b = render(rig, o, 1, 777'000'000, rig.world_from_ground, 5);
   EXPECT_EQ(a.frame.bytes, b.frame.bytes);

@@ -45,14 +45,7 @@ namespace {
 
 TEST(RenderAllocation, NoAllocationPerFrameAfterWarmUp) {
   const Rig rig = testing::make_rig();
-  RenderOptions o = testing::test_options();
-  // Everything on: every code path of a frame.
-  o.plumes.count = 2;
-  o.glints.count = 10;
-  o.reflections.fraction = 0.5;
-  o.drop_probability = 0.1;
-  o.hot_pixel_fraction = 1e-4;
-  o.occlusions.push_back({1, 3000, 4000, 1500, 2500});
+  const RenderOptions o = testing::all_distractors_options(0.1);
   Renderer r(rig, o, 5);
   testing::Frame f(rig.cameras[0]);
   const Trajectory traj(TrajectoryKind::kPaper52);
