@@ -1,5 +1,5 @@
 # One library per concern; dependencies run one way:
-# core -> geometry -> rig -> solver -> study (with trajectory); config (YAML I/O) sits beside them for the apps.
+# core -> image -> geometry -> rig -> solver -> study (with trajectory); config (YAML I/O) sits beside them for the apps.
 function(planepose_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_library(planepose_${name} ${ARG_SOURCES})
@@ -9,10 +9,16 @@ function(planepose_library name)
 endfunction()
 
 planepose_library(core SOURCES core/core.cpp DEPS Eigen3::Eigen)
+planepose_library(image SOURCES image/image.cpp image/detector.cpp DEPS planepose::core)
 planepose_library(geometry SOURCES geometry/camera.cpp geometry/fit.cpp DEPS planepose::core)
-planepose_library(rig SOURCES rig/rig.cpp DEPS planepose::geometry)
+planepose_library(rig SOURCES rig/rig.cpp DEPS planepose::geometry planepose::image)
 planepose_library(solver SOURCES solver/pm.cpp solver/tm.cpp DEPS planepose::rig)
-planepose_library(config SOURCES config/config.cpp DEPS planepose::solver planepose::render yaml-cpp)
+# Beam association and the per-frame tracking loop (detector + assignment + verified pose).
+planepose_library(associate SOURCES associate/assignment.cpp associate/associator.cpp
+                  associate/reacquire.cpp associate/tracker.cpp
+                  DEPS planepose::solver planepose::image)
+planepose_library(config SOURCES config/config.cpp
+                  DEPS planepose::solver planepose::render planepose::associate yaml-cpp)
 planepose_library(trajectory SOURCES trajectory/trajectory.cpp DEPS planepose::core)
 planepose_library(study SOURCES study/montecarlo.cpp DEPS planepose::solver planepose::trajectory)
 planepose_library(render SOURCES render/options.cpp render/renderer.cpp

@@ -2,6 +2,8 @@
 // with a message naming the file, line and key, and prints the effective configuration.
 #pragma once
 
+#include "planepose/associate.hpp"
+#include "planepose/image.hpp"
 #include "planepose/render.hpp"
 #include "planepose/rig.hpp"
 #include "planepose/solver.hpp"
@@ -10,17 +12,6 @@
 #include <string>
 
 namespace planepose {
-
-// Spot detector settings (the detector itself grows with issue 4; its options live here from
-// the start so that configs written now stay valid).
-struct DetectorOptions {
-  double spot_sigma_px = 1.5;      // expected Gaussian footprint
-  double threshold_sigma = 5.0;    // detection threshold above local background, in noise sigmas
-  int min_area_px = 3;
-  int max_area_px = 400;
-  int window_radius_px = 6;        // centroid window half-size
-  std::string check() const;
-};
 
 // Pairing of the cameras' frames into one measurement instant.
 struct PairingOptions {
@@ -68,6 +59,7 @@ struct Config {
   Rig rig;
   SolverOptions solver;
   DetectorOptions detector;
+  AssociationOptions association;
   PairingOptions pairing;
   LcmOptions lcm;
   SimulationOptions simulation;

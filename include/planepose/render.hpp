@@ -16,19 +16,11 @@
 #include <vector>
 
 #include "planepose/core.hpp"
+#include "planepose/image.hpp"
 #include "planepose/rig.hpp"
 #include "planepose/trajectory.hpp"
 
 namespace planepose {
-
-// A caller-owned image buffer: rows of width pixels, `stride` bytes apart.
-struct ImageView {
-  uint8_t* data = nullptr;
-  int width = 0, height = 0;
-  std::ptrdiff_t stride = 0;  // bytes
-  PixelFormat format = PixelFormat::kMono8;
-  uint8_t* row(int y) const { return data + static_cast<std::ptrdiff_t>(y) * stride; }
-};
 
 // --- options (the config's simulation section maps onto these, see config.hpp) ---
 

@@ -5,6 +5,7 @@
 
 #include "planepose/core.hpp"
 #include "planepose/geometry.hpp"
+#include "planepose/image.hpp"
 
 #include <optional>
 #include <string>
@@ -24,11 +25,8 @@ struct Wall {
   Plane plane_in_world() const;
 };
 
-enum class PixelFormat { kMono8, kMono16 };
 enum class TriggerMode { kFreeRun, kLine0, kSoftware };
-const char* to_string(PixelFormat f);
 const char* to_string(TriggerMode t);
-int bytes_per_pixel(PixelFormat f);
 
 struct Camera {
   std::string id;

@@ -855,20 +855,6 @@ ConfigError::ConfigError(std::string file, int line, std::string key, const std:
       line_(line),
       key_(std::move(key)) {}
 
-std::string DetectorOptions::check() const {
-  if (auto e = expect_positive("detector.spot_sigma_px", spot_sigma_px); !e.empty()) return e;
-  if (auto e = expect_positive("detector.threshold_sigma", threshold_sigma); !e.empty()) return e;
-  if (min_area_px < 1)
-    return "detector.min_area_px: expected an integer >= 1, found " + std::to_string(min_area_px);
-  if (max_area_px < min_area_px)
-    return "detector.max_area_px: expected at least min_area_px = " + std::to_string(min_area_px) +
-           ", found " + std::to_string(max_area_px);
-  if (window_radius_px < 1)
-    return "detector.window_radius_px: expected an integer >= 1, found " +
-           std::to_string(window_radius_px);
-  return {};
-}
-
 std::string PairingOptions::check() const {
   return expect_positive("pairing.tolerance_us", tolerance_us);
 }

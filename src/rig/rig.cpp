@@ -12,10 +12,6 @@ Plane Wall::plane_in_world() const {
   return p;
 }
 
-const char* to_string(PixelFormat f) {
-  return f == PixelFormat::kMono8 ? "Mono8" : "Mono16";
-}
-
 const char* to_string(TriggerMode t) {
   switch (t) {
     case TriggerMode::kFreeRun:
@@ -26,10 +22,6 @@ const char* to_string(TriggerMode t) {
       return "software";
   }
   return "?";
-}
-
-int bytes_per_pixel(PixelFormat f) {
-  return f == PixelFormat::kMono8 ? 1 : 2;
 }
 
 int Rig::spots_expected() const {
