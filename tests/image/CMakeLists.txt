@@ -1,0 +1,2 @@
+# The spot detector (issue 4): centroids against the Cramér-Rao bound, gates, tracking mode.
+planepose_test(test_detector SOURCES test_detector.cpp DEPS planepose::image)
