@@ -63,15 +63,16 @@ struct DetectorOptions {
   int tile_px = 16;
   // Noise model: variance of a pixel = sigma_background^2 + gain * signal (8-bit scale, DN/e-).
   double gain_dn_per_e = 0.05;
-  // Pixels at or above this level are saturated (8-bit scale; the format's full scale when 0).
+  // Pixels at or above this level are saturated (8-bit scale; 0: 255, i.e. 65280 in Mono16).
   double saturation_dn = 0.0;
-  // Shape gates, against the expected footprint (second moments of the background-subtracted
-  // window): the spot's minor sigma may not be below min_sigma_ratio x expected (glints, hot
-  // pixels), its major sigma not above max_sigma_ratio x expected (reflections, plume texture),
-  // and major / minor not above max_elongation (streaks).
+  // Shape gates, against the expected footprint (adaptive second moments of the background-
+  // subtracted window, deconvolved from the window): the spot's minor sigma must lie within
+  // [min_sigma_ratio, max_sigma_ratio] x expected (narrower: glints, hot pixels; wider:
+  // reflections, flame texture; motion blur stretches only the major axis), and major / minor
+  // may not exceed max_elongation (streaks).
   double min_sigma_ratio = 0.6;
-  double max_sigma_ratio = 2.5;
-  double max_elongation = 4.0;
+  double max_sigma_ratio = 1.6;
+  double max_elongation = 3.0;  // a streak over ~15 px no longer fits the default window
   // Peak / flux of a Gaussian is 1 / (2 pi sigma^2); a spot outside [1/k, k] x that is rejected.
   double peak_flux_tolerance = 2.5;
   // Tracking mode: half-size of the search window around each predicted spot.

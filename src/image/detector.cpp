@@ -74,6 +74,16 @@ struct Region {
   int peak_x = 0, peak_y = 0;
   int saturated = 0;
   double peak_excess = 0.0;  // peak above its threshold's background
+  double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;  // pixel coordinate sums, for the shape
+  // Elongation of the above-threshold pixels (sqrt of the moment eigenvalue ratio, each with
+  // the pixel's own 1/12): a streak or edge much longer than a spot can be centred.
+  double elongation() const {
+    const double n = area, mx = sx / n, my = sy / n;
+    const double a = sxx / n - mx * mx + 1.0 / 12, b = syy / n - my * my + 1.0 / 12,
+                 c = sxy / n - mx * my;
+    const double tr = a + b, disc = std::sqrt(std::max(0.25 * (a - b) * (a - b) + c * c, 0.0));
+    return std::sqrt((0.5 * tr + disc) / std::max(0.5 * tr - disc, 1e-9));
+  }
 };
 
 int find_root(std::vector<int>& parent, int i) {
@@ -171,13 +181,16 @@ struct SpotDetector::Impl {
       }
     }
     // Frame noise from differences of pixels two apart on a sample of rows (the background's
-    // slope and flames shift few of them): interquartile range of a histogram, interpolated
+    // slope and flames shift few of them): a central range of their histogram, interpolated
     // within its integer bins. sigma^2 = read^2 + gain * level then gives each tile's sigma.
     const int shift = mono8 ? 0 : 4;
     const int half = (mono8 ? 255 : 65535 >> shift) + 1;
     diff_hist.assign(static_cast<size_t>(2 * half + 1), 0);
     long count = 0;
-    for (int y = tile / 2; y < height; y += 2 * tile) {
+    // Enough rows for about 20 000 differences (all rows of a small image).
+    const int per_row = std::max((width - 1) / 3, 1);
+    const int row_step = std::max(1, height / ((20000 + per_row - 1) / per_row));
+    for (int y = row_step / 2; y < height; y += row_step) {
       const uint8_t* row = im.row(y);
       if (mono8) {
         for (int x = 0; x + 2 < width; x += 3) ++diff_hist[half + row[x + 2] - row[x]];
@@ -198,8 +211,10 @@ struct SpotDetector::Impl {
       }
       return 0.0;
     };
-    const double iqr = (quantile(0.75) - quantile(0.25)) * (1 << shift);
-    const double diff_sigma = iqr / (1.3489795 * std::sqrt(2.0));
+    // The 30 % and 70 % points (z = -/+0.5244): closer in than the quartiles, so that a dense
+    // spot pattern moves them less.
+    const double range = (quantile(0.70) - quantile(0.30)) * (1 << shift);
+    const double diff_sigma = range / (1.0488 * std::sqrt(2.0));
     const double gain = o.gain_dn_per_e * level_scale(im.format);
     std::copy(bg_node.begin(), bg_node.end(), scratch_f.begin());
     auto mid = scratch_f.begin() + static_cast<std::ptrdiff_t>(scratch_f.size() / 2);
@@ -442,7 +457,14 @@ struct SpotDetector::Impl {
       }
       Region& g = regions[region_of[i]];
       const Run& r = runs[first + i];
+      const double len = r.x1 - r.x0 + 1, xm = 0.5 * (r.x0 + r.x1);
       g.area += r.x1 - r.x0 + 1;
+      g.sx += len * xm;
+      g.sy += len * r.y;
+      // sum of x^2 over a run: len * (mean^2 + (len^2 - 1) / 12)
+      g.sxx += len * (xm * xm + (len * len - 1) / 12.0);
+      g.syy += len * r.y * r.y;
+      g.sxy += len * xm * r.y;
       g.x0 = std::min(g.x0, r.x0);
       g.x1 = std::max(g.x1, r.x1);
       g.y0 = std::min(g.y0, r.y);
@@ -849,6 +871,15 @@ struct SpotDetector::Impl {
         rej.area_px = g.area;
         rej.peak_dn = g.peak_excess;
         rej.reason = BlobReason::kTooSmall;
+        out->rejected.push_back(rej);
+        continue;
+      }
+      if (g.area <= o.max_area_px && g.area >= 12 && g.elongation() > o.max_elongation) {
+        RejectedBlob rej;
+        rej.pixel = Vec2(g.sx / g.area, g.sy / g.area);
+        rej.area_px = g.area;
+        rej.peak_dn = g.peak_excess;
+        rej.reason = BlobReason::kElongated;
         out->rejected.push_back(rej);
         continue;
       }

@@ -40,9 +40,9 @@ int DetectorOptions::effective_window_radius() const {
 }
 
 double DetectorOptions::saturation_level(PixelFormat f) const {
-  const double fs = full_scale(f);
-  if (saturation_dn <= 0) return fs;
-  return std::min(fs, saturation_dn * level_scale(f));
+  // A deeper ADC left-aligned in Mono16 tops out at 255 x 256 or a little above.
+  const double level = (saturation_dn > 0 ? saturation_dn : 255.0) * level_scale(f);
+  return std::min<double>(full_scale(f), level);
 }
 
 std::string DetectorOptions::check() const {

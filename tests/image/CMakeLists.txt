@@ -1,2 +1,3 @@
 # The spot detector (issue 4): centroids against the Cramér-Rao bound, gates, tracking mode.
 planepose_test(test_detector SOURCES test_detector.cpp DEPS planepose::image)
+planepose_test(test_detector_gates SOURCES test_detector_gates.cpp DEPS planepose::image)
