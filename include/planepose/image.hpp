@@ -71,7 +71,7 @@ struct DetectorOptions {
   // reflections, flame texture; motion blur stretches only the major axis), and major / minor
   // may not exceed max_elongation (streaks).
   double min_sigma_ratio = 0.6;
-  double max_sigma_ratio = 1.6;
+  double max_sigma_ratio = 1.35;
   double max_elongation = 3.0;  // a streak over ~15 px no longer fits the default window
   // Peak / flux of a Gaussian is 1 / (2 pi sigma^2); a spot outside [1/k, k] x that is rejected.
   double peak_flux_tolerance = 2.5;
@@ -102,6 +102,7 @@ enum class BlobReason : int8_t {
   kNoConvergence,   // the windowed centroid wandered out of its window or did not settle
   kSaturatedNoRim,  // saturated and too few unsaturated pixels around it to fit
   kDuplicate,       // converged onto a spot already reported
+  kFaint,           // below threshold_sigma over its own local background and noise
 };
 const char* to_string(BlobReason r);
 

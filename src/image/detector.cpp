@@ -690,9 +690,17 @@ struct SpotDetector::Impl {
         return den > 0.02 * s2 ? m * s2 / den : 49.0 * s2;
       };
       const double v_major = deconv(m_major), v_minor = deconv(m_minor);
-      spot->sigma_major_px = std::sqrt(v_major);
-      spot->sigma_minor_px = std::sqrt(v_minor);
-      spot->major_angle_rad = 0.5 * std::atan2(2 * Mxy, Mxx - Myy);
+      if (spot->saturated) {
+        // Moments of a clipped core say nothing of its shape: the fitted width does (with the
+        // pixel's own 1/12 px^2, as the moments have it).
+        spot->sigma_major_px = spot->sigma_minor_px =
+            std::sqrt(fit_sigma * fit_sigma + 1.0 / 12.0);
+        spot->major_angle_rad = 0.0;
+      } else {
+        spot->sigma_major_px = std::sqrt(v_major);
+        spot->sigma_minor_px = std::sqrt(v_minor);
+        spot->major_angle_rad = 0.5 * std::atan2(2 * Mxy, Mxx - Myy);
+      }
       rej->sigma_major_px = spot->sigma_major_px;
       rej->sigma_minor_px = spot->sigma_minor_px;
       if (!spot->saturated) {
@@ -708,6 +716,9 @@ struct SpotDetector::Impl {
       // Gates against the expected footprint.
       const double s_exp = std::sqrt(expected_var);
       if (g.area < o.min_area_px) return BlobReason::kTooSmall;
+      // The detection threshold again, over the local background plane and the ring's noise
+      // (the mesh can sit low on a flame's curved flank).
+      if (!spot->saturated && peak < o.threshold_sigma * noise) return BlobReason::kFaint;
       if (spot->sigma_minor_px < o.min_sigma_ratio * s_exp) return BlobReason::kTooSharp;
       if (spot->sigma_minor_px > o.max_sigma_ratio * s_exp) return BlobReason::kTooWide;
       if (spot->sigma_major_px > o.max_elongation * spot->sigma_minor_px)
@@ -799,6 +810,7 @@ struct SpotDetector::Impl {
     spot->sigma_v_px = std::sqrt(std::max(C(2, 2), 0.0));
     spot->cov_uv_px2 = C(1, 2);
     spot->iterations = it;
+    fit_sigma = p[3];
     return BlobReason::kSpot;
   }
 
@@ -902,6 +914,7 @@ struct SpotDetector::Impl {
   }
 
   double frame_background = 0, frame_noise = 0, window_sigma = 0;
+  double fit_sigma = 0;  // width of the last saturated fit
 };
 
 SpotDetector::SpotDetector(const DetectorOptions& options) {

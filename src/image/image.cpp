@@ -99,6 +99,8 @@ const char* to_string(BlobReason r) {
       return "saturated-no-rim";
     case BlobReason::kDuplicate:
       return "duplicate";
+    case BlobReason::kFaint:
+      return "faint";
   }
   return "?";
 }

@@ -1,3 +1,5 @@
 # The spot detector (issue 4): centroids against the Cramér-Rao bound, gates, tracking mode.
 planepose_test(test_detector SOURCES test_detector.cpp DEPS planepose::image)
 planepose_test(test_detector_gates SOURCES test_detector_gates.cpp DEPS planepose::image)
+planepose_test(test_detector_render SOURCES test_detector_render.cpp
+               DEPS planepose::image planepose::render planepose::config planepose::trajectory)
