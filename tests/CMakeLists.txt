@@ -11,10 +11,16 @@ function(planepose_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
+# A private network namespace for the tests that run GigE Vision or LCM multicast (DESIGN §6).
+add_library(planepose_test_netns STATIC support/netns.cpp)
+target_include_directories(planepose_test_netns PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
 add_subdirectory(core)
+add_subdirectory(image)
 add_subdirectory(geometry)
 add_subdirectory(rig)
 add_subdirectory(solver)
+add_subdirectory(associate)
 add_subdirectory(config)
 add_subdirectory(trajectory)
 add_subdirectory(study)

@@ -7,11 +7,11 @@ planepose_test(test_simcam_options SOURCES test_simcam_options.cpp
 # single-threaded, so each test process (gtest_discover_tests runs one per test) gets its own
 # loopback with 127.0.0.1 and 127.0.0.2 and can run beside the others. A test that cannot
 # create the namespace is reported as skipped, with the reason.
-add_executable(test_simcam_live test_simcam_live.cpp grab.cpp netns.cpp)
+add_executable(test_simcam_live test_simcam_live.cpp grab.cpp)
 # Aravis (for the client in grab.cpp) comes through planepose::simcam.
 target_link_libraries(test_simcam_live PRIVATE planepose::simcam planepose::config
                                                planepose::imageio planepose_lcmtypes
-                                               GTest::gtest GTest::gmock)
+                                               planepose_test_netns GTest::gtest GTest::gmock)
 target_compile_definitions(test_simcam_live PRIVATE PLANEPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                     PLANEPOSE_BINARY="$<TARGET_FILE:planepose>")
 add_dependencies(test_simcam_live planepose)

@@ -30,7 +30,7 @@
 #include <vector>
 
 #include "grab.hpp"
-#include "netns.hpp"
+#include "support/netns.hpp"
 #include "planepose/config.hpp"
 #include "planepose/imageio.hpp"
 #include "planepose/render.hpp"

@@ -1,4 +1,4 @@
-#include "netns.hpp"
+#include "support/netns.hpp"
 
 #include <arpa/inet.h>
 #include <ifaddrs.h>

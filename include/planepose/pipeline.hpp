@@ -1,0 +1,300 @@
+// The live measurement pipeline (issue 5): frame sources, bounded lock-free SPSC rings between
+// stages, per-camera detection, timestamp pairing, association + solve, and the outputs. This is
+// the one layer with threads (DESIGN §5). Sources (Aravis cameras, replay, image folders) and
+// sinks (LCM, CSV, tests) plug in through the interfaces below; nothing downstream of a source
+// can tell which kind it is, and nothing here links LCM.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "planepose/associate.hpp"
+#include "planepose/core.hpp"
+#include "planepose/image.hpp"
+#include "planepose/rig.hpp"
+#include "planepose/solver.hpp"
+
+namespace planepose {
+
+// --- lock-free rings ---
+
+// Bounded single-producer single-consumer ring (the shape of rigtorp's SPSCQueue). Its slots
+// are constructed once and reused in place, so that items that own buffers (vectors) keep their
+// capacity and a warmed-up ring allocates nothing. Capacity is rounded up to a power of two.
+template <class T>
+class SpscRing {
+ public:
+  explicit SpscRing(size_t capacity) {
+    size_t n = 2;
+    while (n < capacity) n *= 2;
+    slots_.resize(n);
+    mask_ = n - 1;
+  }
+  SpscRing(const SpscRing&) = delete;
+  SpscRing& operator=(const SpscRing&) = delete;
+
+  // Producer: the slot to fill next, or nullptr when the ring is full; publish() hands it over.
+  T* claim() {
+    const size_t head = head_.load(std::memory_order_relaxed);
+    if (head - tail_cache_ > mask_) {
+      tail_cache_ = tail_.load(std::memory_order_acquire);
+      if (head - tail_cache_ > mask_) return nullptr;
+    }
+    return &slots_[head & mask_];
+  }
+  void publish() { head_.store(head_.load(std::memory_order_relaxed) + 1, std::memory_order_release); }
+  bool try_push(T&& v) {
+    T* s = claim();
+    if (!s) return false;
+    *s = std::move(v);
+    publish();
+    return true;
+  }
+
+  // Consumer: the oldest item or nullptr; release() frees its slot (the object stays alive).
+  T* front() {
+    const size_t tail = tail_.load(std::memory_order_relaxed);
+    if (tail == head_cache_) {
+      head_cache_ = head_.load(std::memory_order_acquire);
+      if (tail == head_cache_) return nullptr;
+    }
+    return &slots_[tail & mask_];
+  }
+  void release() { tail_.store(tail_.load(std::memory_order_relaxed) + 1, std::memory_order_release); }
+
+  // Items in the ring now (exact for either side's own view; approximate for a third thread).
+  size_t size() const {
+    return head_.load(std::memory_order_acquire) - tail_.load(std::memory_order_acquire);
+  }
+  size_t capacity() const { return mask_ + 1; }
+
+ private:
+  static constexpr size_t kLine = 64;
+  std::vector<T> slots_;
+  size_t mask_ = 0;
+  alignas(kLine) std::atomic<size_t> head_{0};  // written by the producer
+  alignas(kLine) size_t tail_cache_ = 0;        // producer's copy of tail_
+  alignas(kLine) std::atomic<size_t> tail_{0};  // written by the consumer
+  alignas(kLine) size_t head_cache_ = 0;        // consumer's copy of head_
+};
+
+// --- frames ---
+
+struct FrameInfo {
+  int camera = -1;                // index into Rig::cameras
+  int64_t timestamp_ns = 0;       // camera timestamp: the trigger instant (exposure start)
+  int64_t exposure_ns = 0;        // the pose refers to timestamp + exposure / 2 (DESIGN §2)
+  int64_t host_complete_ns = 0;   // CLOCK_REALTIME when the frame was complete on the host
+  uint64_t frame_id = 0;          // the camera's counter; never used for pairing
+};
+
+// A frame lent by a source. The pixels stay valid until release() (or destruction), which gives
+// the buffer back to where it came from (the Aravis stream's pool, a replay pool). Move-only.
+class FrameHandle {
+ public:
+  using Releaser = void (*)(void* context, void* token);
+  FrameHandle() = default;
+  FrameHandle(const ImageView& image, const FrameInfo& info, Releaser releaser, void* context,
+              void* token)
+      : image_(image), info_(info), releaser_(releaser), context_(context), token_(token) {}
+  FrameHandle(FrameHandle&& o) noexcept { *this = std::move(o); }
+  FrameHandle& operator=(FrameHandle&& o) noexcept {
+    if (this != &o) {
+      release();
+      image_ = o.image_;
+      info_ = o.info_;
+      releaser_ = o.releaser_;
+      context_ = o.context_;
+      token_ = o.token_;
+      o.releaser_ = nullptr;
+      o.image_ = {};
+    }
+    return *this;
+  }
+  FrameHandle(const FrameHandle&) = delete;
+  FrameHandle& operator=(const FrameHandle&) = delete;
+  ~FrameHandle() { release(); }
+  void release() {
+    if (releaser_) releaser_(context_, token_);
+    releaser_ = nullptr;
+    image_ = {};
+  }
+  explicit operator bool() const { return image_.data != nullptr; }
+  const ImageView& image() const { return image_; }
+  const FrameInfo& info() const { return info_; }
+
+ private:
+  ImageView image_;
+  FrameInfo info_;
+  Releaser releaser_ = nullptr;
+  void* context_ = nullptr;
+  void* token_ = nullptr;
+};
+
+// Per-camera acquisition figures, for health (cumulative since start).
+struct CameraHealth {
+  std::string id;
+  bool connected = false;
+  int64_t frames = 0;           // complete frames delivered
+  int64_t incomplete = 0;       // buffers with missing packets (ARV_BUFFER_STATUS_MISSING_PACKETS)
+  int64_t timeouts = 0;         // ARV_BUFFER_STATUS_TIMEOUT
+  int64_t other_failures = 0;   // every other non-SUCCESS status
+  int64_t underruns = 0;        // no free buffer when a frame arrived
+  int64_t queue_drops = 0;      // complete frames the pipeline could not take (it fell behind)
+  int64_t missing_packets = 0;  // stream statistics
+  int64_t resend_requests = 0;
+  int32_t reconnects = 0;
+  int64_t last_frame_ns = 0;  // host time of the last complete frame
+  int64_t drops() const { return incomplete + timeouts + other_failures + underruns + queue_drops; }
+};
+
+enum class CameraEvent : int8_t { kLost = 0, kReconnected = 1 };
+const char* to_string(CameraEvent e);
+
+// Receives a source's frames and events, on the source's threads. on_frame must not block; it
+// returns false when it could not take the frame (its queue is full): the source counts a
+// queue drop. The handle is consumed either way.
+class FrameSink {
+ public:
+  virtual ~FrameSink() = default;
+  virtual bool on_frame(FrameHandle&& frame) = 0;
+  virtual void on_camera_event(int camera, CameraEvent event) = 0;
+};
+
+// Aravis cameras, a recording, an image folder: the pipeline cannot tell them apart.
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  virtual int camera_count() const = 0;
+  // Starts delivering. Throws at start-up only (a device that cannot be opened or configured,
+  // with a message that names it and what it refused).
+  virtual void start(FrameSink* sink) = 0;
+  // Stops delivering and joins the source's threads; frames lent out stay valid until released.
+  virtual void stop() = 0;
+  // Cumulative figures, one per camera (any thread).
+  virtual void health(std::vector<CameraHealth>* out) const = 0;
+  // A finite source (replay) that has delivered everything.
+  virtual bool finished() const { return false; }
+};
+
+// --- outputs ---
+
+// One camera's detections of a frame instant, labelled by the association.
+struct CameraSpots {
+  FrameInfo info;
+  bool present = false;           // false: no frame of this camera for the instant
+  std::vector<Spot> spots;
+  std::vector<SpotLabel> labels;  // per spot; disk = -1 when unassigned
+  int rejected = 0;               // blobs the detector rejected
+  bool full_frame = false;        // full-frame detection (else tracking windows)
+};
+
+// Reason codes of a pose as pose_t carries them (SolveReason plus the pipeline's own).
+enum class PoseReason : int8_t {
+  kNone = 0,
+  kTooFewSpots = 1,
+  kDegeneratePlane = 2,
+  kNoCenter = 3,
+  kParallelNormals = 4,
+  kBadLabel = 5,
+  kSingleCenter = 6,
+  kNoOrientation = 7,
+  kCameraMissing = 8,  // a camera's frame is missing for the instant
+  kNotVerified = 9,    // no assignment of the spots verified (tracking lost, re-acquiring)
+};
+const char* to_string(PoseReason r);
+PoseReason pose_reason(SolveReason r);
+
+struct PoseOutput {
+  int64_t seq = 0;                // frame-instant sequence number
+  int64_t t_ns = 0;               // mid-exposure instant (DESIGN §2)
+  PoseStatus status = PoseStatus::kInvalid;
+  PoseReason reason = PoseReason::kNone;
+  Rigid3 ground_from_body;
+  std::array<double, 36> covariance{};  // row-major 6x6 (rotation rad, translation mm); 0: none
+  double rms_px = 0.0;
+  int spots_used = 0;
+  int spots_expected = 0;
+  SolverMethod solver = SolverMethod::kPm;
+  AssociationStatus association = AssociationStatus::kLost;
+  int64_t host_received_ns = 0;  // the last frame of the instant complete on the host
+  int64_t solved_ns = 0;         // CLOCK_REALTIME when the pose was ready for the sinks
+  std::vector<CameraSpots> cameras;  // per camera of the rig
+};
+
+enum class HealthState : int8_t { kOk = 0, kDegraded = 1, kError = 2 };
+const char* to_string(HealthState s);
+
+struct StageHealth {
+  std::string name;
+  int queue_depth = 0;
+  int64_t drops = 0;
+};
+
+struct HealthSnapshot {
+  int64_t t_ns = 0;  // CLOCK_REALTIME
+  std::vector<CameraHealth> cameras;
+  std::vector<StageHealth> stages;
+  int64_t poses = 0, ok = 0, degraded = 0, invalid = 0;
+  double latency_p50_ms = 0, latency_p99_ms = 0, latency_max_ms = 0;  // frame complete -> ready
+  double cpu_percent = 0;  // process CPU use, percent of one core, since the last snapshot
+  HealthState state = HealthState::kOk;
+  std::string message;
+  bool final = false;  // the last snapshot, at stop
+};
+
+// Where poses and health go (LCM publisher, CSV writer, a test). Called on the pipeline's output
+// thread only; must not block for long.
+class PoseSink {
+ public:
+  virtual ~PoseSink() = default;
+  virtual void on_pose(const PoseOutput& pose) = 0;
+  virtual void on_health(const HealthSnapshot& health) = 0;
+};
+
+// --- the pipeline ---
+
+struct PipelineOptions {
+  int queue_capacity = 16;   // per ring between stages
+  double tolerance_us = 500;  // frames of one instant differ by less than this (pairing)
+  // How long after a frame completes the pairing waits for the other cameras' frames of its
+  // instant before it solves without them, in frame periods.
+  double max_wait_periods = 1.5;
+  int64_t frame_period_ns = 10'000'000;
+  // A camera silent for this many frame periods is reported lost (DEGRADED health at once).
+  double lost_after_periods = 3.0;
+  bool tracking = true;           // tracking-window detection around the predicted spots
+  double health_period_s = 1.0;
+  std::string check() const;
+};
+
+class Pipeline {
+ public:
+  // Throws std::invalid_argument when an option is inconsistent (start-up only).
+  Pipeline(const Rig& rig, const DetectorOptions& detector, const SolverOptions& solver,
+           const AssociationOptions& association, const PipelineOptions& options,
+           PoseSink* sink);
+  ~Pipeline();  // stop()
+  Pipeline(const Pipeline&) = delete;
+  Pipeline& operator=(const Pipeline&) = delete;
+
+  // Starts the stage threads, then the source.
+  void start(FrameSource* source);
+  // Stops the source, drains what is queued, publishes a final health snapshot, joins.
+  void stop();
+  // For a finite source: true once everything it delivered has been published.
+  bool drained() const;
+  HealthSnapshot health() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace planepose
