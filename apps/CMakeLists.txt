@@ -5,11 +5,15 @@ add_executable(planepose
   planepose/cmd_montecarlo.cpp
   planepose/cmd_render.cpp
   planepose/cmd_run.cpp
-  planepose/cmd_sim.cpp)
+  planepose/cmd_sim.cpp
+  planepose/cmd_spots.cpp)
 # main.cpp dispatches; commands.hpp lists the subcommands.
 find_package(benchmark REQUIRED)
 target_include_directories(planepose PRIVATE planepose)
+# opencv_imgproc: the OpenCV baseline of bench's detect_full_frame_ms (threshold, connected
+# components, moments); the library itself finds OpenCV (src/CMakeLists.txt).
 target_link_libraries(planepose PRIVATE planepose::config planepose::study planepose::trajectory
                                         planepose::render planepose::imageio planepose::simcam
-                                        planepose_lcmtypes benchmark::benchmark)
+                                        planepose::image planepose::associate
+                                        planepose_lcmtypes benchmark::benchmark opencv_imgproc)
 install(TARGETS planepose RUNTIME DESTINATION bin)

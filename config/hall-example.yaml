@@ -101,6 +101,13 @@ solver:
   method: pm
   center: least-squares
 
+# HALL: the detector's noise model and levels are the real cameras' (8-bit scale; a Mono16
+# camera's levels are x 256); left out, the defaults of config/README.md apply.
+# detector:
+#   gain_dn_per_e: 0.05             # DN per electron at the gain used (camera's EMVA 1288 sheet)
+#   saturation_dn: 0                # 0: the format's full scale
+#   spot_sigma_px: 1.5              # measure it: planepose spots --config F --camera ID --image F
+
 pairing:
   tolerance_us: 200                 # a common hardware trigger puts frames within microseconds
 

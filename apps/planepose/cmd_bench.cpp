@@ -2,17 +2,26 @@
 // same run, reported as a table or as the JSON of DESIGN §4.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <iostream>
 #include <map>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <random>
+#include <regex>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "cli.hpp"
 #include "commands.hpp"
 #include "planepose/config.hpp"
+#include "planepose/image.hpp"
+#include "planepose/imageio.hpp"
 #include "planepose/render.hpp"
 #include "planepose/solver.hpp"
 
@@ -96,16 +105,225 @@ void naive_render(const Rig& rig, const RenderOptions& o, int camera, const Rigi
   }
 }
 
+// The detector's bench frame: camera 0 of the rig at the zero pose with the distractors of a
+// ground test switched on (whatever the config's simulation section says about them), so that
+// the figure includes rejecting them.
+struct DetectScene {
+  Image frame;
+  ImageView view;
+  std::vector<TrackingWindow> windows;  // one per spot predicted in camera 0
+  int plumes = 0, glints = 0;
+  double reflections = 0.0;
+};
+
+std::unique_ptr<DetectScene> detect_scene(const Config& config) {
+  const Rig& rig = config.rig;
+  RenderOptions o = config.simulation.render_options();
+  o.plumes.count = 2;
+  o.glints.count = std::max(o.glints.count, 40);
+  o.reflections.fraction = std::max(o.reflections.fraction, 0.5);
+  auto scene = std::make_unique<DetectScene>();
+  scene->plumes = o.plumes.count;
+  scene->glints = o.glints.count;
+  scene->reflections = o.reflections.fraction;
+  const Camera& cam = rig.cameras[0];
+  scene->frame = Image(cam.model.width, cam.model.height, cam.pixel_format);
+  scene->view = scene->frame.view();
+  Renderer renderer(rig, o, 1);
+  const Rigid3 zero = rig.world_from_ground;
+  const RenderStatus st = renderer.render(
+      0, 0, [&](int64_t) { return zero; }, scene->view);
+  if (st != RenderStatus::kOk)
+    throw std::runtime_error(std::string("bench: rendering the detector's frame failed: ") +
+                             to_string(st));
+  for (const PredictedPixel& p : predict_pixels(rig, zero))
+    if (p.camera == 0) scene->windows.push_back({p.pixel, 0});
+  return scene;
+}
+
+// The detector baseline, what one writes with OpenCV in an afternoon: one global threshold
+// (background median + threshold_sigma x noise, both estimated once per camera, not per frame),
+// 8-connected components with their statistics, and the grey-level moments of each component
+// of plausible area over its bounding box for the centroid.
+class OpenCvDetector {
+ public:
+  OpenCvDetector(const ImageView& view, const DetectorOptions& options)
+      : image_(view.height, view.width, view.format == PixelFormat::kMono8 ? CV_8UC1 : CV_16UC1,
+               view.data, static_cast<size_t>(view.stride)),
+        min_area_(options.min_area_px),
+        max_area_(options.max_area_px) {
+    std::vector<int> levels;
+    levels.reserve(static_cast<size_t>(view.width) * view.height);
+    for (int y = 0; y < view.height; ++y)
+      for (int x = 0; x < view.width; ++x) levels.push_back(view.at(x, y));
+    const auto mid = levels.begin() + static_cast<std::ptrdiff_t>(levels.size() / 2);
+    std::nth_element(levels.begin(), mid, levels.end());
+    median_ = *mid;
+    for (int& l : levels) l = std::abs(l - static_cast<int>(median_));
+    std::nth_element(levels.begin(), mid, levels.end());
+    noise_ = std::max(1.4826 * *mid, 0.5 * level_scale(view.format));
+    level_ = median_ + options.threshold_sigma * noise_;
+    centroids_.reserve(4096);
+  }
+  // One frame; returns the number of centroids.
+  size_t detect() {
+    cv::threshold(image_, binary_, level_, image_.depth() == CV_8U ? 255 : 65535,
+                  cv::THRESH_BINARY);
+    const cv::Mat* bin = &binary_;
+    if (binary_.depth() != CV_8U) {
+      binary_.convertTo(binary8_, CV_8U, 1.0 / 257.0);
+      bin = &binary8_;
+    }
+    const int n = cv::connectedComponentsWithStats(*bin, labels_, stats_, cc_centroids_, 8, CV_32S);
+    centroids_.clear();
+    for (int i = 1; i < n; ++i) {
+      const int area = stats_.at<int>(i, cv::CC_STAT_AREA);
+      if (area < min_area_ || area > max_area_) continue;
+      const cv::Rect box(stats_.at<int>(i, cv::CC_STAT_LEFT), stats_.at<int>(i, cv::CC_STAT_TOP),
+                         stats_.at<int>(i, cv::CC_STAT_WIDTH),
+                         stats_.at<int>(i, cv::CC_STAT_HEIGHT));
+      const cv::Moments m = cv::moments(image_(box), false);
+      if (m.m00 > 0) centroids_.emplace_back(box.x + m.m10 / m.m00, box.y + m.m01 / m.m00);
+    }
+    return centroids_.size();
+  }
+  double level() const { return level_; }
+
+ private:
+  cv::Mat image_, binary_, binary8_, labels_, stats_, cc_centroids_;
+  int min_area_, max_area_;
+  double median_ = 0, noise_ = 0, level_ = 0;
+  std::vector<Vec2> centroids_;
+};
+
+// The workloads, built on demand: only the benchmarks of the selected figures pay for their
+// set-up (the renderer's noise bank, the solver inputs). Each returns one iteration's body.
+class Workloads {
+ public:
+  explicit Workloads(const Config& config) : config_(config), rig_(config.rig) {}
+
+  std::function<void()> make(const std::string& bench) {
+    if (bench == "solve_pm" || bench == "solve_pm_fresh") {
+      if (inputs_.empty()) inputs_ = pm_inputs(rig_, 1000);
+      if (bench == "solve_pm") {
+        auto solver = std::make_shared<PmSolver>(rig_.target, config_.solver);
+        return [this, solver, i = size_t{0}]() mutable {
+          benchmark::DoNotOptimize(solver->solve(inputs_[i], &rig_.world_from_ground));
+          i = (i + 1) % inputs_.size();
+        };
+      }
+      return [this, i = size_t{0}]() mutable {
+        PmSolver fresh(rig_.target, config_.solver);
+        benchmark::DoNotOptimize(fresh.solve(inputs_[i], &rig_.world_from_ground));
+        i = (i + 1) % inputs_.size();
+      };
+    }
+    if (bench == "render_frame" || bench == "render_frame_naive") {
+      const RenderOptions render_options = config_.simulation.render_options();
+      const Camera& cam = rig_.cameras[0];
+      const Trajectory traj(TrajectoryKind::kPaper52);
+      if (bench == "render_frame") {
+        auto renderer = std::make_shared<Renderer>(rig_, render_options, 1);
+        auto frame = std::make_shared<Image>(cam.model.width, cam.model.height, cam.pixel_format);
+        const int64_t origin = 1'700'000'000'000'000'000LL;
+        const int64_t period = frame_period_ns(cam.rate_hz);
+        return [renderer, frame, traj, origin, period, k = int64_t{0}]() mutable {
+          benchmark::DoNotOptimize(
+              render_frames(*renderer, traj, 0, origin, origin + k * period, 1, frame->view()));
+          ++k;
+        };
+      }
+      auto naive = std::make_shared<std::vector<uint8_t>>();
+      auto rng = std::make_shared<std::mt19937_64>(1);
+      return [this, render_options, traj, naive, rng, k = int64_t{0}]() mutable {
+        naive_render(rig_, render_options, 0,
+                     world_from_body(rig_, traj.ground_from_body(static_cast<double>(k) * 0.01)),
+                     *rng, *naive);
+        benchmark::DoNotOptimize(naive->data());
+        ++k;
+      };
+    }
+    if (bench == "detect_full_frame" || bench == "detect_tracking" || bench == "detect_opencv") {
+      if (!scene_) scene_ = detect_scene(config_);
+      const DetectScene& scene = *scene_;
+      if (bench == "detect_opencv") {
+        // One core, as our detector runs (OpenCV would otherwise spread its labelling over the
+        // machine's cores).
+        cv::setNumThreads(1);
+        auto cv_detector = std::make_shared<OpenCvDetector>(scene.view, config_.detector);
+        return [cv_detector]() { benchmark::DoNotOptimize(cv_detector->detect()); };
+      }
+      auto detector = std::make_shared<SpotDetector>(config_.detector);
+      auto result = std::make_shared<DetectionResult>();
+      if (bench == "detect_full_frame")
+        return [detector, result, &scene]() {
+          benchmark::DoNotOptimize(detector->detect(scene.view, result.get()));
+          benchmark::DoNotOptimize(result->spots.data());
+        };
+      return [detector, result, &scene]() {
+        benchmark::DoNotOptimize(detector->detect_windows(scene.view, scene.windows, result.get()));
+        benchmark::DoNotOptimize(result->spots.data());
+      };
+    }
+    throw UsageError("bench: no benchmark named '" + bench +
+                     "'; benchmarks: detect_full_frame, detect_opencv, detect_tracking, "
+                     "solve_pm, solve_pm_fresh, render_frame, render_frame_naive");
+  }
+
+  // What the detector finds on its bench frame, for the table's footnote.
+  std::string detect_note() {
+    if (!scene_) return {};
+    SpotDetector detector(config_.detector);
+    DetectionResult full, tracked;
+    detector.detect(scene_->view, &full);
+    detector.detect_windows(scene_->view, scene_->windows, &tracked);
+    OpenCvDetector cv_detector(scene_->view, config_.detector);
+    const size_t cv_count = cv_detector.detect();
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "detect frame: camera %s, zero pose, %d plumes, %d glint sites, reflections "
+                  "%.2f: %zu spots + %zu rejected full frame, %zu spots in %zu tracking "
+                  "windows; the OpenCV baseline (global level %.1f DN) returns %zu centroids",
+                  rig_.cameras[0].id.c_str(), scene_->plumes, scene_->glints, scene_->reflections,
+                  full.spots.size(), full.rejected.size(), tracked.spots.size(),
+                  scene_->windows.size(), cv_detector.level(), cv_count);
+    return buf;
+  }
+
+ private:
+  const Config& config_;
+  const Rig& rig_;
+  std::vector<std::vector<WorldSpot>> inputs_;
+  std::unique_ptr<DetectScene> scene_;
+};
+
 }  // namespace
 
 int cmd_bench(int argc, char** argv) {
-  ArgParser args("bench", "planepose bench [--config FILE] [--json] [--min-time S]",
-                 "Benchmarks of the pipeline's stages on the default rig, each beside a baseline\n"
-                 "run in the same process: solve_pm_us (the paper's method on 16 noisy spots)\n"
-                 "against a solver built afresh per frame, and render_frames_per_s (one camera,\n"
-                 "1280 x 1024, one core) against a simulator that draws fresh noise per pixel.");
+  ArgParser args(
+      "bench",
+      "planepose bench [--config FILE] [--json] [--min-time S] [--filter REGEX] "
+      "[--run BENCH --iterations N]",
+      "Benchmarks of the pipeline's stages on the default rig, each beside a baseline run in\n"
+      "the same process (DESIGN §4):\n"
+      "  detect_full_frame_ms  SpotDetector::detect on camera 0's frame at the zero pose with\n"
+      "                        2 plumes, glints and reflections, against OpenCV: a global\n"
+      "                        threshold, connectedComponentsWithStats and moments per blob\n"
+      "  detect_tracking_ms    detect_windows around the predicted spots (track_radius_px),\n"
+      "                        against the full-frame detect\n"
+      "  solve_pm_us           the paper's method on 16 noisy spots, against a solver built\n"
+      "                        afresh per frame\n"
+      "  render_frames_per_s   one camera, 1280 x 1024, one core, against a simulator that\n"
+      "                        draws fresh noise per pixel\n"
+      "--run BENCH --iterations N runs N iterations of one benchmark's body after its set-up,\n"
+      "untimed (for profilers: scripts/callgrind-detect).");
   args.option("config", "FILE", "rig to benchmark on", "config/paper-rig.yaml");
   args.option("min-time", "S", "minimum measuring time per benchmark", "0.5");
+  args.option("filter", "REGEX", "only the figures whose name matches (with their baselines)");
+  args.option("run", "BENCH",
+              "run one benchmark untimed: detect_full_frame, detect_opencv, detect_tracking, "
+              "solve_pm, solve_pm_fresh, render_frame, render_frame_naive");
+  args.option("iterations", "N", "iterations of --run", "1");
   args.flag("json", "print one JSON object on stdout instead of the table");
   if (!args.parse(argc, argv, 1)) return kExitOk;
   const Config config = load_config(args.get("config"));
@@ -113,55 +331,57 @@ int cmd_bench(int argc, char** argv) {
   const double min_time = args.get_double("min-time");
   if (!(min_time > 0)) throw UsageError("bench: --min-time expects a positive number of seconds");
   if (rig.cameras.empty()) throw UsageError("bench: " + args.get("config") + " has no camera");
+  Workloads workloads(config);
 
-  const auto inputs = pm_inputs(rig, 1000);
-  PmSolver solver(rig.target, config.solver);
-  benchmark::RegisterBenchmark("solve_pm", [&](benchmark::State& st) {
-    size_t i = 0;
-    for (auto _ : st) {
-      benchmark::DoNotOptimize(solver.solve(inputs[i], &rig.world_from_ground));
-      i = (i + 1) % inputs.size();
-    }
-  })->MinTime(min_time);
-  benchmark::RegisterBenchmark("solve_pm_fresh", [&](benchmark::State& st) {
-    size_t i = 0;
-    for (auto _ : st) {
-      PmSolver fresh(rig.target, config.solver);
-      benchmark::DoNotOptimize(fresh.solve(inputs[i], &rig.world_from_ground));
-      i = (i + 1) % inputs.size();
-    }
-  })->MinTime(min_time);
+  if (args.has("run")) {
+    const long long n = args.get_int("iterations");
+    if (n < 0) throw UsageError("bench: --iterations expects a whole number >= 0");
+    std::function<void()> body = workloads.make(args.get("run"));
+    for (long long i = 0; i < n; ++i) body();
+    std::cerr << "bench: ran " << n << " iterations of " << args.get("run") << "\n";
+    return kExitOk;
+  }
+  if (args.has("iterations")) throw UsageError("bench: --iterations goes with --run");
 
-  const RenderOptions render_options = config.simulation.render_options();
-  Renderer renderer(rig, render_options, 1);
-  const Camera& cam = rig.cameras[0];
-  std::vector<uint8_t> frame(static_cast<size_t>(cam.model.width) * cam.model.height *
-                             bytes_per_pixel(cam.pixel_format));
-  const ImageView view{
-      frame.data(), cam.model.width, cam.model.height,
-      static_cast<std::ptrdiff_t>(cam.model.width) * bytes_per_pixel(cam.pixel_format),
-      cam.pixel_format};
-  const Trajectory traj(TrajectoryKind::kPaper52);
-  const int64_t origin = 1'700'000'000'000'000'000LL;
-  benchmark::RegisterBenchmark("render_frame", [&](benchmark::State& st) {
-    int64_t k = 0;
-    for (auto _ : st) {
-      benchmark::DoNotOptimize(render_frames(renderer, traj, 0, origin,
-                                             origin + k * frame_period_ns(cam.rate_hz), 1, view));
-      ++k;
+  const std::vector<Figure> all_figures = {
+      {"detect_full_frame_ms", "ms", "detect_full_frame", "opencv_threshold_ccl_moments",
+       "detect_opencv", false, 1e-6},
+      {"detect_tracking_ms", "ms", "detect_tracking", "full_frame_detect", "detect_full_frame",
+       false, 1e-6},
+      {"solve_pm_us", "us", "solve_pm", "pm_solver_built_per_frame", "solve_pm_fresh", false, 1e-3},
+      {"render_frames_per_s", "frames/s", "render_frame", "fresh_noise_point_sampled",
+       "render_frame_naive", true, 1e9},
+  };
+  std::vector<Figure> figures;
+  if (args.has("filter")) {
+    std::regex re;
+    try {
+      re = std::regex(args.get("filter"));
+    } catch (const std::regex_error& e) {
+      throw UsageError("bench: --filter: '" + args.get("filter") +
+                       "' is not a regular expression (" + e.what() + ")");
     }
-  })->MinTime(min_time);
-  std::vector<uint8_t> naive;
-  std::mt19937_64 rng(1);
-  benchmark::RegisterBenchmark("render_frame_naive", [&](benchmark::State& st) {
-    int64_t k = 0;
-    for (auto _ : st) {
-      naive_render(rig, render_options, 0, world_from_body(rig, traj.ground_from_body(k * 0.01)),
-                   rng, naive);
-      benchmark::DoNotOptimize(naive.data());
-      ++k;
+    for (const Figure& f : all_figures)
+      if (std::regex_search(f.name, re)) figures.push_back(f);
+    if (figures.empty()) {
+      std::string names;
+      for (const Figure& f : all_figures) names.append(names.empty() ? "" : ", ").append(f.name);
+      throw UsageError("bench: --filter '" + args.get("filter") +
+                       "' matches no figure; figures: " + names);
     }
-  })->MinTime(min_time);
+  } else {
+    figures = all_figures;
+  }
+  std::vector<std::string> benches;
+  for (const Figure& f : figures)
+    for (const std::string& b : {f.bench, f.baseline_bench})
+      if (std::find(benches.begin(), benches.end(), b) == benches.end()) benches.push_back(b);
+  for (const std::string& b : benches) {
+    std::function<void()> body = workloads.make(b);
+    benchmark::RegisterBenchmark(b.c_str(), [body](benchmark::State& st) mutable {
+      for (auto _ : st) body();
+    })->MinTime(min_time);
+  }
 
   Collector collector;
   int bargc = 1;
@@ -173,11 +393,6 @@ int cmd_bench(int argc, char** argv) {
   for (const auto& [bench, message] : collector.errors())
     std::cerr << "bench: " << bench << " failed: " << message << "\n";
 
-  const std::vector<Figure> figures = {
-      {"solve_pm_us", "us", "solve_pm", "pm_solver_built_per_frame", "solve_pm_fresh", false, 1e-3},
-      {"render_frames_per_s", "frames/s", "render_frame", "fresh_noise_point_sampled",
-       "render_frame_naive", true, 1e9},
-  };
   const auto value_of = [&](const std::string& bench, const Figure& f) {
     const auto it = collector.ns().find(bench);
     if (it == collector.ns().end()) return std::nan("");
@@ -213,6 +428,8 @@ int cmd_bench(int argc, char** argv) {
     }
     std::printf("(ratio > 1: better than the baseline; one core, %s)\n",
                 args.get("config").c_str());
+    if (const std::string note = workloads.detect_note(); !note.empty())
+      std::printf("%s\n", note.c_str());
   }
   return collector.errors().empty() ? kExitOk : kExitRuntime;
 }

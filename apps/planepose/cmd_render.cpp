@@ -7,10 +7,13 @@
 #include <filesystem>
 #include <iostream>
 #include <limits>
+#include <map>
+#include <optional>
 #include <sstream>
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "planepose/associate.hpp"
 #include "planepose/config.hpp"
 #include "planepose/imageio.hpp"
 #include "planepose/render.hpp"
@@ -36,27 +39,77 @@ std::string path_safe(const std::string& id) {
   return out.empty() || out == "." || out == ".." ? "camera" : out;
 }
 
-// The picture a person looks at: spots by label, distractors by kind.
+// Counts over the annotated frames of one camera, for the closing summary.
+struct AnnotateTotals {
+  int frames = 0, detected = 0, assigned = 0, wrong = 0, missed = 0, rejected = 0;
+  std::map<std::string, int> reasons;
+  std::string last_picture;
+};
+
+std::string label_text(const Rig& rig, const SpotLabel& l) {
+  return rig.target.disks[static_cast<size_t>(l.disk)].id + std::to_string(l.beam) +
+         (l.end > 0 ? "+" : "-");
+}
+
+// The picture a person looks at, from what the measurement pipeline made of the frame: each
+// detected spot labelled by the beam the association gave it (green; "?" when unassigned, "!"
+// after the label when the truth says another beam's spot is there), each rejected blob with
+// its reason (red), and each visible truth spot that no detection found (orange).
 void annotate(const std::string& out, const std::string& dir, const char* name, const Rig& rig,
-              const std::string& camera, int64_t trigger_ns, const FrameTruth& truth,
-              Image& image) {
+              int camera, int64_t trigger_ns, const FrameTruth& truth,
+              const DetectionResult& detection, const AssociationResult& association,
+              const ImageView& image, AnnotateTotals& totals) {
   std::vector<ImageMark> marks;
-  for (const SpotTruth& s : truth.spots) {
-    if (s.state != SpotState::kVisible) continue;
-    marks.push_back({s.pixel, 3 * std::max(1.0, s.sigma_major_px),
-                     rig.target.disks[static_cast<size_t>(s.label.disk)].id +
-                         std::to_string(s.label.beam) + (s.label.end > 0 ? "+" : "-"),
-                     ImageMark::Kind::kSpot});
+  std::vector<const AssignedSpot*> assigned(detection.spots.size(), nullptr);
+  for (const AssignedSpot& a : association.assigned)
+    if (a.camera == camera && a.index >= 0 && static_cast<size_t>(a.index) < assigned.size())
+      assigned[static_cast<size_t>(a.index)] = &a;
+  // A detection matches a truth spot within the footprint plus the motion blur.
+  const auto near = [](const SpotTruth& t, const Vec2& p) {
+    return (t.pixel - p).norm() <= std::max(3.0, t.blur_px + 2.0 * t.sigma_major_px);
+  };
+  for (size_t i = 0; i < detection.spots.size(); ++i) {
+    const Spot& s = detection.spots[i];
+    std::string label = "?";
+    if (const AssignedSpot* a = assigned[i]) {
+      label = label_text(rig, a->label);
+      ++totals.assigned;
+      for (const SpotTruth& t : truth.spots)
+        if (t.label == a->label && t.state == SpotState::kVisible && !near(t, s.pixel)) {
+          label += "!";
+          ++totals.wrong;
+        }
+    }
+    marks.push_back({s.pixel, 3 * std::max(1.0, s.sigma_major_px), label, ImageMark::Kind::kSpot});
   }
-  for (const DistractorTruth& d : truth.distractors)
-    marks.push_back(
-        {d.pixel, std::max(4.0, d.size_px), to_string(d.kind), ImageMark::Kind::kDistractor});
+  for (const RejectedBlob& b : detection.rejected) {
+    // Blobs too small to be a spot (noise, hot pixels, plume texture) are many: a plain small
+    // circle each, so that the reasons of the others stay readable.
+    const bool small = b.reason == BlobReason::kTooSmall;
+    marks.push_back({b.pixel, small ? 3.0 : std::max(4.0, 3 * b.sigma_major_px),
+                     small ? "" : to_string(b.reason), ImageMark::Kind::kRejected});
+    ++totals.reasons[to_string(b.reason)];
+  }
+  for (const SpotTruth& t : truth.spots) {
+    if (t.state != SpotState::kVisible) continue;
+    bool found = false;
+    for (const Spot& s : detection.spots) found = found || near(t, s.pixel);
+    if (found) continue;
+    marks.push_back({t.pixel, 3 * std::max(1.0, t.sigma_major_px),
+                     label_text(rig, t.label) + " missed", ImageMark::Kind::kDistractor});
+    ++totals.missed;
+  }
+  ++totals.frames;
+  totals.detected += static_cast<int>(detection.spots.size());
+  totals.rejected += static_cast<int>(detection.rejected.size());
   const fs::path dir_path = fs::path(out) / "annotated" / dir;
   std::error_code ec;
   fs::create_directories(dir_path, ec);
-  write_annotated_png((dir_path / (std::string(name) + ".png")).string(), image.view(), marks,
-                      camera + "  trigger " + std::to_string(trigger_ns) +
-                          " ns  (truth: green = spot DISK BEAM END, orange = distractor)");
+  totals.last_picture = (dir_path / (std::string(name) + ".png")).string();
+  write_annotated_png(
+      totals.last_picture, image, marks,
+      rig.cameras[static_cast<size_t>(camera)].id + " " + std::to_string(trigger_ns) +
+          " ns: green spot BEAM (? unassigned), red rejected (small: too-small), orange missed");
 }
 
 // --occlude WALL:XMIN:XMAX:YMIN:YMAX (wall by id; the numbers are the last four fields).
@@ -148,8 +201,10 @@ int cmd_render(int argc, char** argv) {
   args.option("hot-pixels", "FRACTION", "share of fixed-pattern hot pixels");
   args.flag("overwrite", "write into an existing, non-empty --out folder");
   args.flag("annotate",
-            "also write annotated/CAMERA/NNNNNN.png: the frame for a person, spots circled and "
-            "labelled DISK BEAM END, distractors marked");
+            "also run the measurement's detector and beam association (FrameTracker, the config's "
+            "detector and association sections) on the frames and write annotated/CAMERA/"
+            "NNNNNN.png: each detected spot labelled DISK BEAM END as associated, rejected blobs "
+            "with their reason, missed truth spots; prints per camera what was found");
   args.flag("timing", "print the render throughput (render only, one core) and write time");
   if (!args.parse(argc, argv, 1)) return kExitOk;
   if (!args.has("config")) throw UsageError("render: --config FILE is required");
@@ -231,7 +286,14 @@ int cmd_render(int argc, char** argv) {
     for (size_t j = 0; j < i; ++j)
       if (dirs[i] == dirs[j]) dirs[i].append("_").append(std::to_string(i));
   const std::string ext = format == "png" ? ".png" : ".tif";
-  FrameTruth truth;
+  std::vector<FrameTruth> truths(rig.cameras.size());
+  const bool annotating = args.has("annotate");
+  std::optional<FrameTracker> tracker;
+  std::vector<ImageView> views;
+  for (Image& im : images) views.push_back(im.view());
+  std::vector<AnnotateTotals> totals(rig.cameras.size());
+  int tracked = 0, reacquired = 0, lost = 0;
+  if (annotating) tracker.emplace(rig, config.detector, config.solver, config.association);
   using Clock = std::chrono::steady_clock;
   Clock::duration render_time{}, write_time{};
   char name[32];
@@ -243,6 +305,7 @@ int cmd_render(int argc, char** argv) {
         trigger + static_cast<int64_t>(std::llround(rig.cameras.front().exposure_us * 1e3)) / 2;
     folder.add_truth(k, mid, ground_from_body(rig, pose(mid)));
     for (size_t c = 0; c < rig.cameras.size(); ++c) {
+      FrameTruth& truth = truths[c];
       const Clock::time_point t0 = Clock::now();
       const RenderStatus st =
           renderer.render(static_cast<int>(c), trigger, pose, images[c].view(), &truth);
@@ -253,7 +316,6 @@ int cmd_render(int argc, char** argv) {
       std::snprintf(name, sizeof name, "%06lld", k);
       const std::string& cam = rig.cameras[c].id;
       folder.add_frame(k, cam, trigger, dirs[c] + "/" + name + ext, images[c].view());
-      if (args.has("annotate")) annotate(out, dirs[c], name, rig, cam, trigger, truth, images[c]);
       const std::string key = std::to_string(k) + "," + cam + "," + std::to_string(trigger) + ",";
       for (const SpotTruth& s : truth.spots) {
         std::ostringstream row;
@@ -281,6 +343,25 @@ int cmd_render(int argc, char** argv) {
       }
       write_time += Clock::now() - t1;
     }
+    if (annotating) {
+      // The frames of all cameras of this instant, as the live pipeline sees them.
+      const TrackResult& r = tracker->process(views, mid);
+      switch (r.association.status) {
+        case AssociationStatus::kTracked:
+          ++tracked;
+          break;
+        case AssociationStatus::kReacquired:
+          ++reacquired;
+          break;
+        case AssociationStatus::kLost:
+          ++lost;
+          break;
+      }
+      std::snprintf(name, sizeof name, "%06lld", k);
+      for (size_t c = 0; c < rig.cameras.size(); ++c)
+        annotate(out, dirs[c], name, rig, static_cast<int>(c), trigger, truths[c],
+                 r.detections.at(c), r.association, views[c], totals[c]);
+    }
   }
   folder.close();
 
@@ -288,6 +369,23 @@ int cmd_render(int argc, char** argv) {
   std::cout << "planepose render: " << frames << " frames x " << rig.cameras.size() << " cameras ("
             << trajectory.name() << ", seed " << seed << ") -> " << out
             << "/ (frames.csv, truth.csv, spots.csv, distractors.csv)\n";
+  if (annotating) {
+    std::cout << "association (detector + FrameTracker): " << tracked << " frames tracked, "
+              << reacquired << " re-acquired, " << lost << " lost of " << frames << "\n";
+    for (size_t c = 0; c < rig.cameras.size(); ++c) {
+      const AnnotateTotals& t = totals[c];
+      std::string reasons;
+      for (const auto& [reason, n] : t.reasons)
+        reasons.append(reasons.empty() ? "" : ", ").append(reason + " " + std::to_string(n));
+      std::cout << "camera " << rig.cameras[c].id << ": " << t.detected << " spots detected, "
+                << t.assigned << " assigned to beams";
+      if (t.wrong > 0) std::cout << " (" << t.wrong << " to the wrong beam)";
+      std::cout << ", " << t.missed << " truth spots missed, " << t.rejected << " blobs rejected"
+                << (reasons.empty() ? "" : " (" + reasons + ")");
+      if (frames > 1) std::cout << " over " << frames << " frames";
+      std::cout << "; picture: " << t.last_picture << "\n";
+    }
+  }
   if (args.has("timing")) {
     const double r_ms = std::chrono::duration<double, std::milli>(render_time).count();
     const double w_ms = std::chrono::duration<double, std::milli>(write_time).count();

@@ -8,5 +8,6 @@ int cmd_montecarlo(int argc, char** argv);  // argv[0] = "montecarlo"
 int cmd_render(int argc, char** argv);      // argv[0] = "render"
 int cmd_sim(int argc, char** argv);         // argv[0] = "sim"
 int cmd_bench(int argc, char** argv);       // argv[0] = "bench"
+int cmd_spots(int argc, char** argv);       // argv[0] = "spots"
 
 }  // namespace planepose::app

@@ -25,8 +25,10 @@ constexpr Command kCommands[] = {
      "renders the simulated rig's frames to an image folder with truth (PNG, CSV)"},
     {"sim", planepose::app::cmd_sim,
      "serves the rig's cameras as simulated GigE Vision cameras; ground truth on LCM"},
+    {"spots", planepose::app::cmd_spots,
+     "detects and centroids the spots of one camera image, with the rejected blobs"},
     {"bench", planepose::app::cmd_bench,
-     "stage benchmarks beside their baselines (solver, renderer); --json for DESIGN §4 output"},
+     "stage benchmarks beside their baselines (detector, solver, renderer); --json: DESIGN §4"},
 };
 
 void print_help() {

@@ -681,12 +681,56 @@ void read_solver(const Reader& r, const Map& m, Config& cfg) {
 }
 
 void read_detector(const Reader& r, const Map& m, DetectorOptions& o) {
-  if (const auto v = m.get("spot_sigma_px")) o.spot_sigma_px = r.number(*v);
-  if (const auto v = m.get("threshold_sigma")) o.threshold_sigma = r.number(*v);
-  if (const auto v = m.get("min_area_px")) o.min_area_px = r.integer(*v);
-  if (const auto v = m.get("max_area_px")) o.max_area_px = r.integer(*v);
-  if (const auto v = m.get("window_radius_px")) o.window_radius_px = r.integer(*v);
+  const auto real = [&](const char* key, double& field) {
+    if (const auto v = m.get(key)) field = r.number(*v);
+  };
+  const auto whole = [&](const char* key, int& field) {
+    if (const auto v = m.get(key)) field = r.integer(*v);
+  };
+  real("spot_sigma_px", o.spot_sigma_px);
+  real("threshold_sigma", o.threshold_sigma);
+  whole("min_area_px", o.min_area_px);
+  whole("max_area_px", o.max_area_px);
+  whole("window_radius_px", o.window_radius_px);
+  whole("tile_px", o.tile_px);
+  real("gain_dn_per_e", o.gain_dn_per_e);
+  real("saturation_dn", o.saturation_dn);
+  real("min_sigma_ratio", o.min_sigma_ratio);
+  real("max_sigma_ratio", o.max_sigma_ratio);
+  real("max_elongation", o.max_elongation);
+  real("peak_flux_tolerance", o.peak_flux_tolerance);
+  whole("track_radius_px", o.track_radius_px);
+  whole("max_spots", o.max_spots);
+  real("tolerance_px", o.tolerance_px);
+  whole("max_iterations", o.max_iterations);
   if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
+}
+
+void read_association(const Reader& r, const Map& m, const Target& target, AssociationOptions& o) {
+  const auto real = [&](const char* key, double& field) {
+    if (const auto v = m.get(key)) field = r.number(*v);
+  };
+  const auto whole = [&](const char* key, int& field) {
+    if (const auto v = m.get(key)) field = r.integer(*v);
+  };
+  real("gate_px", o.gate_px);
+  real("verify_max_px", o.verify_max_px);
+  real("verify_rms_px", o.verify_rms_px);
+  whole("min_spots", o.min_spots);
+  real("fan_tolerance_mm", o.fan_tolerance_mm);
+  real("fan_angle_tolerance_deg", o.fan_angle_tolerance_deg);
+  whole("max_hypotheses", o.max_hypotheses);
+  whole("lost_frames_before_reacquire", o.lost_frames_before_reacquire);
+  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
+  // A pose that needs more spots than the target has beam ends would never be verified.
+  int ends = 0;
+  for (const Disk& d : target.disks) ends += 2 * static_cast<int>(d.beam_directions_in_body.size());
+  if (o.min_spots > ends)
+    r.fail(key_or_section(m, "min_spots"),
+           "expected at most " + std::to_string(ends) + " (the target's " +
+               std::to_string(target.disks.size()) + " disks have " + std::to_string(ends / 2) +
+               " beams, so at most " + std::to_string(ends) + " spots), found " +
+               std::to_string(o.min_spots));
 }
 
 void read_pairing(const Reader& r, const Map& m, const std::vector<Camera>& cams,
@@ -795,8 +839,9 @@ void read_simulation(const Reader& r, const Map& m, const std::vector<Wall>& wal
   if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
 }
 
-const std::vector<std::string> kTopKeys = {"walls",    "cameras", "target", "frames",    "solver",
-                                           "detector", "pairing", "lcm",    "simulation"};
+const std::vector<std::string> kTopKeys = {"walls",  "cameras",   "target",      "frames",
+                                           "solver", "detector",  "association", "pairing",
+                                           "lcm",    "simulation"};
 
 // A section that may be left out reads as an empty map at the line of its key (0 if absent).
 Item section(const Map& root, const std::string& name) {
@@ -970,11 +1015,19 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
                   {"method", "center", "min_spots_per_disk", "min_plane_conditioning",
                    "min_normals_angle_deg", "max_plane_rms_mm"}),
               cfg);
-  read_detector(
+  read_detector(r,
+                Map(r, section(top, "detector"),
+                    {"spot_sigma_px", "threshold_sigma", "min_area_px", "max_area_px",
+                     "window_radius_px", "tile_px", "gain_dn_per_e", "saturation_dn",
+                     "min_sigma_ratio", "max_sigma_ratio", "max_elongation", "peak_flux_tolerance",
+                     "track_radius_px", "max_spots", "tolerance_px", "max_iterations"}),
+                cfg.detector);
+  read_association(
       r,
-      Map(r, section(top, "detector"),
-          {"spot_sigma_px", "threshold_sigma", "min_area_px", "max_area_px", "window_radius_px"}),
-      cfg.detector);
+      Map(r, section(top, "association"),
+          {"gate_px", "verify_max_px", "verify_rms_px", "min_spots", "fan_tolerance_mm",
+           "fan_angle_tolerance_deg", "max_hypotheses", "lost_frames_before_reacquire"}),
+      rig.target, cfg.association);
   read_pairing(r, Map(r, section(top, "pairing"), {"tolerance_us"}), rig.cameras, cfg.pairing);
   read_lcm(r,
            Map(r, section(top, "lcm"),
@@ -1079,6 +1132,28 @@ std::string effective_config_yaml(const Config& c) {
   w.put(2, "min_area_px: " + std::to_string(det.min_area_px));
   w.put(2, "max_area_px: " + std::to_string(det.max_area_px));
   w.put(2, "window_radius_px: " + std::to_string(det.window_radius_px));
+  w.put(2, "tile_px: " + std::to_string(det.tile_px));
+  w.put(2, "gain_dn_per_e: " + num(det.gain_dn_per_e));
+  w.put(2, "saturation_dn: " + num(det.saturation_dn));
+  w.put(2, "min_sigma_ratio: " + num(det.min_sigma_ratio));
+  w.put(2, "max_sigma_ratio: " + num(det.max_sigma_ratio));
+  w.put(2, "max_elongation: " + num(det.max_elongation));
+  w.put(2, "peak_flux_tolerance: " + num(det.peak_flux_tolerance));
+  w.put(2, "track_radius_px: " + std::to_string(det.track_radius_px));
+  w.put(2, "max_spots: " + std::to_string(det.max_spots));
+  w.put(2, "tolerance_px: " + num(det.tolerance_px));
+  w.put(2, "max_iterations: " + std::to_string(det.max_iterations));
+
+  const AssociationOptions& as = c.association;
+  w.put(0, "association:");
+  w.put(2, "gate_px: " + num(as.gate_px));
+  w.put(2, "verify_max_px: " + num(as.verify_max_px));
+  w.put(2, "verify_rms_px: " + num(as.verify_rms_px));
+  w.put(2, "min_spots: " + std::to_string(as.min_spots));
+  w.put(2, "fan_tolerance_mm: " + num(as.fan_tolerance_mm));
+  w.put(2, "fan_angle_tolerance_deg: " + num(as.fan_angle_tolerance_deg));
+  w.put(2, "max_hypotheses: " + std::to_string(as.max_hypotheses));
+  w.put(2, "lost_frames_before_reacquire: " + std::to_string(as.lost_frames_before_reacquire));
 
   w.put(0, "pairing:");
   w.put(2, "tolerance_us: " + num(c.pairing.tolerance_us));

@@ -4,7 +4,7 @@ set(SRC ${PROJECT_SOURCE_DIR})
 
 add_test(NAME app_help COMMAND ${PP} --help)
 set_tests_properties(app_help PROPERTIES PASS_REGULAR_EXPRESSION "montecarlo.*run|run.*montecarlo")
-foreach(cmd run montecarlo)
+foreach(cmd run montecarlo spots)
   add_test(NAME app_help_${cmd} COMMAND ${PP} ${cmd} --help)
   set_tests_properties(app_help_${cmd} PROPERTIES PASS_REGULAR_EXPRESSION "--config FILE")
 endforeach()
@@ -35,7 +35,31 @@ add_test(NAME app_montecarlo_table
          COMMAND ${PP} montecarlo --config ${SRC}/config/paper-sim.yaml --trials 1 --duration 1)
 set_tests_properties(app_montecarlo_table PROPERTIES PASS_REGULAR_EXPRESSION "PM-LS.*TM.*paper Table 2")
 
+# spots: exit 2 for a bad config, an unknown camera and a missing image, each with its message
+# (the JSON and the image checks are in test_spots_cli).
+add_test(NAME app_exit2_spots_missing_config
+         COMMAND sh -c "${PP} spots --config /nonexistent.yaml --camera cam1 --image x.png; test $? -eq 2")
+add_test(NAME app_spots_unknown_camera
+         COMMAND sh -c "${PP} spots --config ${SRC}/config/paper-rig.yaml --camera cam9 --image x.png 2>&1; test $? -eq 2")
+set_tests_properties(app_spots_unknown_camera PROPERTIES PASS_REGULAR_EXPRESSION "no camera 'cam9'; cameras: cam1, cam2")
+add_test(NAME app_spots_missing_image
+         COMMAND sh -c "${PP} spots --config ${SRC}/config/paper-rig.yaml --camera cam1 --image /nonexistent.png 2>&1; test $? -eq 2")
+set_tests_properties(app_spots_missing_image PROPERTIES PASS_REGULAR_EXPRESSION "/nonexistent.png: cannot open the image")
+planepose_test(test_spots_cli SOURCES test_spots_cli.cpp DEPS planepose::imageio)
+add_dependencies(test_spots_cli planepose)
+
 # bench: the JSON of DESIGN §4 with a baseline beside every figure (values are not asserted).
 add_test(NAME app_bench_json COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --json --min-time 0.01)
 set_tests_properties(app_bench_json PROPERTIES PASS_REGULAR_EXPRESSION
-  "^\\{\"results\":\\[\\{\"name\":\"solve_pm_us\",\"value\":[0-9.e+-]+,\"unit\":\"us\",\"baseline\":\"[a-z_]+\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"render_frames_per_s\".*\\]\\}\n$")
+  "^\\{\"results\":\\[\\{\"name\":\"detect_full_frame_ms\",\"value\":[0-9.e+-]+,\"unit\":\"ms\",\"baseline\":\"opencv_threshold_ccl_moments\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"detect_tracking_ms\",\"value\":[0-9.e+-]+,\"unit\":\"ms\",\"baseline\":\"full_frame_detect\",[^}]*\\},\\{\"name\":\"solve_pm_us\",\"value\":[0-9.e+-]+,\"unit\":\"us\",\"baseline\":\"[a-z_]+\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"render_frames_per_s\".*\\]\\}\n$")
+# --filter picks figures (each with its baseline); --run runs one benchmark untimed (callgrind).
+add_test(NAME app_bench_filter
+         COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --json --min-time 0.01 --filter detect_tracking)
+set_tests_properties(app_bench_filter PROPERTIES PASS_REGULAR_EXPRESSION
+  "^\\{\"results\":\\[\\{\"name\":\"detect_tracking_ms\",\"value\":[0-9.e+-]+,[^]]*\\}\\]\\}\n$")
+add_test(NAME app_bench_run_once
+         COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --run detect_full_frame --iterations 2)
+add_test(NAME app_exit2_bench_bad_filter
+         COMMAND sh -c "${PP} bench --config ${SRC}/config/paper-rig.yaml --filter nothing_like_it; test $? -eq 2")
+add_test(NAME app_exit2_bench_bad_run
+         COMMAND sh -c "${PP} bench --config ${SRC}/config/paper-rig.yaml --run frobnicate; test $? -eq 2")

@@ -198,6 +198,68 @@ TEST(Config, AwkwardValuesRoundTrip) {
   EXPECT_EQ(b.simulation.duration_s, 1e22);
 }
 
+TEST(Config, DetectorAndAssociationKeysReachTheOptions) {
+  const Config defaults = parse_config(kBase, "base.yaml");
+  EXPECT_EQ(defaults.detector.window_radius_px, 0);  // 0 = ceil(4 sigma)
+  EXPECT_EQ(defaults.detector.effective_window_radius(), 6);
+  EXPECT_EQ(defaults.association.gate_px, AssociationOptions{}.gate_px);
+  // Independent of simulation.gain_dn_per_e: the detector's noise model is the real camera's.
+  std::string text = kBase;
+  text +=
+      "detector:\n  spot_sigma_px: 1.8\n  threshold_sigma: 6\n  min_area_px: 4\n"
+      "  max_area_px: 300\n  window_radius_px: 7\n  tile_px: 32\n  gain_dn_per_e: 0.1\n"
+      "  saturation_dn: 250\n  min_sigma_ratio: 0.5\n  max_sigma_ratio: 3\n"
+      "  max_elongation: 5\n  peak_flux_tolerance: 3\n  track_radius_px: 12\n"
+      "  max_spots: 64\n  tolerance_px: 0.001\n  max_iterations: 30\n"
+      "association:\n  gate_px: 10\n  verify_max_px: 1.5\n  verify_rms_px: 0.6\n"
+      "  min_spots: 8\n  fan_tolerance_mm: 30\n  fan_angle_tolerance_deg: 0.75\n"
+      "  max_hypotheses: 128\n  lost_frames_before_reacquire: 3\n"
+      "simulation:\n  gain_dn_per_e: 0.3\n";
+  const Config c = parse_config(text, "keys.yaml");
+  const DetectorOptions& d = c.detector;
+  EXPECT_EQ(d.spot_sigma_px, 1.8);
+  EXPECT_EQ(d.threshold_sigma, 6);
+  EXPECT_EQ(d.min_area_px, 4);
+  EXPECT_EQ(d.max_area_px, 300);
+  EXPECT_EQ(d.window_radius_px, 7);
+  EXPECT_EQ(d.tile_px, 32);
+  EXPECT_EQ(d.gain_dn_per_e, 0.1);
+  EXPECT_EQ(d.saturation_dn, 250);
+  EXPECT_EQ(d.min_sigma_ratio, 0.5);
+  EXPECT_EQ(d.max_sigma_ratio, 3);
+  EXPECT_EQ(d.max_elongation, 5);
+  EXPECT_EQ(d.peak_flux_tolerance, 3);
+  EXPECT_EQ(d.track_radius_px, 12);
+  EXPECT_EQ(d.max_spots, 64);
+  EXPECT_EQ(d.tolerance_px, 0.001);
+  EXPECT_EQ(d.max_iterations, 30);
+  const AssociationOptions& a = c.association;
+  EXPECT_EQ(a.gate_px, 10);
+  EXPECT_EQ(a.verify_max_px, 1.5);
+  EXPECT_EQ(a.verify_rms_px, 0.6);
+  EXPECT_EQ(a.min_spots, 8);
+  EXPECT_EQ(a.fan_tolerance_mm, 30);
+  EXPECT_EQ(a.fan_angle_tolerance_deg, 0.75);
+  EXPECT_EQ(a.max_hypotheses, 128);
+  EXPECT_EQ(a.lost_frames_before_reacquire, 3);
+  EXPECT_EQ(c.simulation.gain_dn_per_e, 0.3);
+  // Written out and read back, every one of them survives.
+  const std::string yaml = effective_config_yaml(c);
+  EXPECT_THAT(yaml, HasSubstr("  saturation_dn: 250\n"));
+  EXPECT_THAT(yaml, HasSubstr("  fan_angle_tolerance_deg: 0.75\n"));
+  const Config b = parse_config(yaml, "effective.yaml");
+  EXPECT_EQ(b.detector.tolerance_px, 0.001);
+  EXPECT_EQ(b.detector.max_spots, 64);
+  EXPECT_EQ(b.association.lost_frames_before_reacquire, 3);
+  EXPECT_EQ(b.association.verify_rms_px, 0.6);
+}
+
+TEST(Config, EmptyAssociationSectionMeansDefaults) {
+  const Config c = parse_config(std::string(kBase) + "association:\n", "empty.yaml");
+  EXPECT_EQ(c.association.min_spots, AssociationOptions{}.min_spots);
+  EXPECT_EQ(c.association.max_hypotheses, AssociationOptions{}.max_hypotheses);
+}
+
 TEST(Config, PaperRig) {
   const Config c = load_config(shipped("paper-rig.yaml"));
   const Rig& rig = c.rig;
@@ -345,6 +407,26 @@ void expect_same_config(const Config& a, const Config& b) {
   EXPECT_EQ(a.detector.min_area_px, b.detector.min_area_px);
   EXPECT_EQ(a.detector.max_area_px, b.detector.max_area_px);
   EXPECT_EQ(a.detector.window_radius_px, b.detector.window_radius_px);
+  EXPECT_EQ(a.detector.tile_px, b.detector.tile_px);
+  EXPECT_EQ(a.detector.gain_dn_per_e, b.detector.gain_dn_per_e);
+  EXPECT_EQ(a.detector.saturation_dn, b.detector.saturation_dn);
+  EXPECT_EQ(a.detector.min_sigma_ratio, b.detector.min_sigma_ratio);
+  EXPECT_EQ(a.detector.max_sigma_ratio, b.detector.max_sigma_ratio);
+  EXPECT_EQ(a.detector.max_elongation, b.detector.max_elongation);
+  EXPECT_EQ(a.detector.peak_flux_tolerance, b.detector.peak_flux_tolerance);
+  EXPECT_EQ(a.detector.track_radius_px, b.detector.track_radius_px);
+  EXPECT_EQ(a.detector.max_spots, b.detector.max_spots);
+  EXPECT_EQ(a.detector.tolerance_px, b.detector.tolerance_px);
+  EXPECT_EQ(a.detector.max_iterations, b.detector.max_iterations);
+  const AssociationOptions &xa = a.association, &xb = b.association;
+  EXPECT_EQ(xa.gate_px, xb.gate_px);
+  EXPECT_EQ(xa.verify_max_px, xb.verify_max_px);
+  EXPECT_EQ(xa.verify_rms_px, xb.verify_rms_px);
+  EXPECT_EQ(xa.min_spots, xb.min_spots);
+  EXPECT_EQ(xa.fan_tolerance_mm, xb.fan_tolerance_mm);
+  EXPECT_EQ(xa.fan_angle_tolerance_deg, xb.fan_angle_tolerance_deg);
+  EXPECT_EQ(xa.max_hypotheses, xb.max_hypotheses);
+  EXPECT_EQ(xa.lost_frames_before_reacquire, xb.lost_frames_before_reacquire);
   EXPECT_EQ(a.pairing.tolerance_us, b.pairing.tolerance_us);
   EXPECT_EQ(a.lcm.url, b.lcm.url);
   EXPECT_EQ(a.lcm.pose_channel, b.lcm.pose_channel);
@@ -375,6 +457,10 @@ TEST_P(RoundTrip, EffectiveConfigLoadsBackToTheSameConfig) {
   EXPECT_THAT(yaml, Not(HasSubstr("euler_deg")));  // rotations are written as matrices
   EXPECT_THAT(yaml, HasSubstr("tm_points_mm:"));   // defaults are written out
   EXPECT_THAT(yaml, HasSubstr("window_radius_px:"));
+  EXPECT_THAT(yaml, HasSubstr("\ndetector:\n"));
+  EXPECT_THAT(yaml, HasSubstr("  max_iterations:"));
+  EXPECT_THAT(yaml, HasSubstr("\nassociation:\n"));
+  EXPECT_THAT(yaml, HasSubstr("  lost_frames_before_reacquire:"));
   const Config second = parse_config(yaml, "effective.yaml");
   expect_same_config(first, second);
   // Written again, it reads back the same once more (no drift through repeated prints).
@@ -520,7 +606,34 @@ const BadCase kBadCases[] = {
      "center: paper\n  min_spots_per_disk: 7", "solver.min_spots_per_disk", "min_spots_per_disk",
      "disk 'B' has 3 beams"},
     {"detector_check", "", "detector:\n  min_area_px: 10\n  max_area_px: 5\n",
-     "detector.max_area_px", "max_area_px", "at least min_area_px = 10"},
+     "detector.max_area_px", "max_area_px", ">= min_area_px = 10, found 5"},
+    {"detector_negative_window", "", "detector:\n  window_radius_px: -1\n",
+     "detector.window_radius_px", "window_radius_px", "an integer >= 0 (0: 4 sigma), found -1"},
+    {"detector_tiny_tile", "", "detector:\n  spot_sigma_px: 1.5\n  tile_px: 2\n",
+     "detector.tile_px", "tile_px", "an integer >= 4, found 2"},
+    {"detector_sigma_ratios_crossed", "",
+     "detector:\n  min_sigma_ratio: 1.5\n  max_sigma_ratio: 1.2\n", "detector.max_sigma_ratio",
+     "max_sigma_ratio", ">= min_sigma_ratio"},
+    {"detector_elongation_below_one", "", "detector:\n  max_elongation: 0.5\n",
+     "detector.max_elongation", "max_elongation", "a number >= 1, found 0.5"},
+    {"detector_float_max_spots", "", "detector:\n  max_spots: 12.5\n", "detector.max_spots",
+     "max_spots", "expected an integer, found '12.5'"},
+    {"detector_string_gain", "", "detector:\n  gain_dn_per_e: high\n", "detector.gain_dn_per_e",
+     "gain_dn_per_e", "expected a number, found 'high'"},
+    {"detector_unknown_key", "", "detector:\n  threshold: 5\n", "detector.threshold",
+     "threshold:", "unknown key; expected one of spot_sigma_px, threshold_sigma"},
+    {"association_unknown_key", "", "association:\n  gate: 8\n", "association.gate",
+     "gate:", "unknown key; expected one of gate_px, verify_max_px"},
+    {"association_negative_gate", "", "association:\n  gate_px: -2\n", "association.gate_px",
+     "gate_px", "found -2"},
+    {"association_float_min_spots", "", "association:\n  min_spots: 6.5\n", "association.min_spots",
+     "min_spots", "expected an integer, found '6.5'"},
+    {"association_more_spots_than_beam_ends", "", "association:\n  min_spots: 15\n",
+     "association.min_spots", "min_spots", "at most 14"},
+    {"association_verify_beyond_gate", "", "association:\n  gate_px: 2\n  verify_max_px: 3\n",
+     "association.verify_max_px", "verify_max_px", "at most gate_px = 2"},
+    {"association_not_a_map", "", "association: 8\n", "association",
+     "association:", "expected a map with keys gate_px"},
     {"pairing_tolerance_too_wide", "", "pairing:\n  tolerance_us: 12000\n", "pairing.tolerance_us",
      "tolerance_us", "half the frame period of camera 'cam1'"},
     {"simulation_check", "", "simulation:\n  spot_sigma_px: 0\n", "simulation.spot_sigma_px",
