@@ -15,8 +15,12 @@ planepose_library(rig SOURCES rig/rig.cpp DEPS planepose::geometry planepose::im
 planepose_library(solver SOURCES solver/pm.cpp solver/tm.cpp DEPS planepose::rig)
 # Beam association and the per-frame tracking loop (detector + assignment + verified pose).
 planepose_library(associate SOURCES associate/assignment.cpp associate/associator.cpp
-                  associate/reacquire.cpp associate/tracker.cpp
+                  associate/reacquire.cpp associate/tracker.cpp associate/motion.cpp
                   DEPS planepose::solver planepose::image)
+# The live pipeline: stage threads, SPSC rings, pairing (the only library with threads besides
+# the simulated cameras and the acquisition).
+find_package(Threads REQUIRED)
+planepose_library(pipeline SOURCES pipeline/pipeline.cpp DEPS planepose::associate Threads::Threads)
 planepose_library(config SOURCES config/config.cpp
                   DEPS planepose::solver planepose::render planepose::associate yaml-cpp)
 planepose_library(trajectory SOURCES trajectory/trajectory.cpp DEPS planepose::core)
@@ -31,3 +35,7 @@ find_package(Threads REQUIRED)
 pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 planepose_library(simcam SOURCES simcam/options.cpp simcam/simulator.cpp
                   DEPS planepose::render PkgConfig::ARAVIS Threads::Threads)
+# The LCM edge (DESIGN §5): message conversions, the pose publisher, the listener.
+planepose_library(lcmio SOURCES lcmio/convert.cpp lcmio/publisher.cpp lcmio/listener.cpp
+                  DEPS planepose::core planepose::rig planepose_lcmtypes PkgConfig::LCM
+                       Threads::Threads)

@@ -110,6 +110,25 @@ class Associator {
   std::unique_ptr<Impl> impl_;
 };
 
+// Constant angular and linear velocity from the last two verified poses: the predicted pose of
+// the next instant (the zero pose before any, or after reset()).
+class MotionPredictor {
+ public:
+  explicit MotionPredictor(const Rigid3& zero_world_from_body) : zero_(zero_world_from_body) {}
+  void update(const Rigid3& world_from_body, int64_t t_ns);
+  Rigid3 predict(int64_t t_ns) const;
+  bool has_motion() const { return history_ > 0; }
+  // The last verified pose, or the zero pose.
+  const Rigid3& last() const { return history_ > 0 ? pose_[1] : zero_; }
+  void reset() { history_ = 0; }
+
+ private:
+  Rigid3 zero_;
+  Rigid3 pose_[2];  // [1] the newest
+  int64_t t_[2] = {0, 0};
+  int history_ = 0;
+};
+
 // The per-frame loop of the measurement: predicts the pose (constant velocity from the last
 // verified poses, the zero pose at start), detects in tracking windows around the predicted
 // spots, falls back to the full frame for a camera where an expected spot is missing, tracks,

@@ -30,37 +30,17 @@ namespace planepose {
 
 namespace {
 
-constexpr int kSamplesPerTileAxis = 3;  // 3 x 3 samples per background tile
+// 2 x 2 samples per background tile, 8 px apart in the default 16 px tile: a spot's core covers
+// at most one of them, and the median of four (the mean of the middle two) ignores one outlier.
+constexpr int kSamplesPerTileAxis = 2;
 constexpr int kSamples = kSamplesPerTileAxis * kSamplesPerTileAxis;
-static_assert(kSamples == 9, "median9 below");
+static_assert(kSamples == 4, "median4 below");
 
-// Median of 9 by a fixed network of 19 compare-exchanges (Paeth's), branch-free.
-inline void cx(int& a, int& b) {
-  const int lo = std::min(a, b);
-  b = std::max(a, b);
-  a = lo;
-}
-inline int median9(int* p) {
-  cx(p[1], p[2]);
-  cx(p[4], p[5]);
-  cx(p[7], p[8]);
-  cx(p[0], p[1]);
-  cx(p[3], p[4]);
-  cx(p[6], p[7]);
-  cx(p[1], p[2]);
-  cx(p[4], p[5]);
-  cx(p[7], p[8]);
-  cx(p[0], p[3]);
-  cx(p[5], p[8]);
-  cx(p[4], p[7]);
-  cx(p[3], p[6]);
-  cx(p[1], p[4]);
-  cx(p[2], p[5]);
-  cx(p[4], p[7]);
-  cx(p[4], p[2]);
-  cx(p[6], p[4]);
-  cx(p[4], p[2]);
-  return p[4];
+// Median of 4: the mean of the middle two, by five compare-exchanges.
+inline float median4(int a, int b, int c, int d) {
+  const int lo1 = std::min(a, b), hi1 = std::max(a, b), lo2 = std::min(c, d), hi2 = std::max(c, d);
+  // The middle two are the larger of the lows and the smaller of the highs.
+  return 0.5f * static_cast<float>(std::max(lo1, lo2) + std::min(hi1, hi2));
 }
 
 struct Run {
@@ -177,7 +157,7 @@ struct SpotDetector::Impl {
             const int x = x0 + std::min(off[i], w - 1);
             s[k++] = mono8 ? rows[j][x] : reinterpret_cast<const uint16_t*>(rows[j])[x];
           }
-        bg_node[static_cast<size_t>(ty) * nx + tx] = static_cast<float>(median9(s));
+        bg_node[static_cast<size_t>(ty) * nx + tx] = median4(s[0], s[1], s[2], s[3]);
       }
     }
     // Frame noise from differences of pixels two apart on a sample of rows (the background's
@@ -308,22 +288,23 @@ struct SpotDetector::Impl {
       if (tile == 16) {
         const int full = width / 16;
         for (int tx = 0; tx < full; ++tx) {
-          // Four tiles at once first: their brightest pixels against their lowest threshold.
-          if ((tx & 3) == 0 && tx + 4 <= full) {
-            const unsigned q4 = std::min(std::min(qrow[tx], qrow[tx + 1]),
-                                         std::min(qrow[tx + 2], qrow[tx + 3]));
-            if (q4 < 255) {
+          // Eight tiles at once first: their brightest pixels against their lowest threshold.
+          if ((tx & 7) == 0 && tx + 8 <= full) {
+            const unsigned q8 = *std::min_element(qrow + tx, qrow + tx + 8);
+            if (q8 < 255) {
               const __m128i* p = reinterpret_cast<const __m128i*>(row + 16 * tx);
-              const __m128i vmax =
-                  _mm_max_epu8(_mm_max_epu8(_mm_loadu_si128(p), _mm_loadu_si128(p + 1)),
-                               _mm_max_epu8(_mm_loadu_si128(p + 2), _mm_loadu_si128(p + 3)));
-              const __m128i t4 = _mm_set1_epi8(static_cast<char>(q4));
-              if (_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_subs_epu8(vmax, t4), zero)) == 0xFFFF) {
-                tx += 3;
+              const __m128i m01 = _mm_max_epu8(_mm_loadu_si128(p), _mm_loadu_si128(p + 1));
+              const __m128i m23 = _mm_max_epu8(_mm_loadu_si128(p + 2), _mm_loadu_si128(p + 3));
+              const __m128i m45 = _mm_max_epu8(_mm_loadu_si128(p + 4), _mm_loadu_si128(p + 5));
+              const __m128i m67 = _mm_max_epu8(_mm_loadu_si128(p + 6), _mm_loadu_si128(p + 7));
+              const __m128i vmax = _mm_max_epu8(_mm_max_epu8(m01, m23), _mm_max_epu8(m45, m67));
+              const __m128i t8 = _mm_set1_epi8(static_cast<char>(q8));
+              if (_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_subs_epu8(vmax, t8), zero)) == 0xFFFF) {
+                tx += 7;
                 continue;
               }
             } else {
-              tx += 3;
+              tx += 7;
               continue;
             }
           }
@@ -512,34 +493,57 @@ struct SpotDetector::Impl {
           ++n;
         }
       }
+    return fit_plane(n);
+  }
+
+  // Least-squares plane through the n points in ring_x/y/v, refitted without the points beyond
+  // +3 / -4 sigma of the last fit (neighbouring objects) until none is dropped (3 fits at most).
+  PlaneFit fit_plane(int n) {
     PlaneFit f;
     double lo = -1e300, hi = 1e300;
+    int dropped_before = -1;
     for (int pass = 0; pass < 3; ++pass) {
-      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d b = Eigen::Vector3d::Zero();
-      int used = 0;
+      double s1 = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0, sv = 0, sxv = 0, syv = 0;
       for (int i = 0; i < n; ++i) {
-        const double res = ring_v[i] - (f.c0 + f.c1 * ring_x[i] + f.c2 * ring_y[i]);
-        if (pass > 0 && (res > hi || res < lo)) continue;
-        const Eigen::Vector3d a(1.0, ring_x[i], ring_y[i]);
-        A += a * a.transpose();
-        b += a * ring_v[i];
-        ++used;
+        const double x = ring_x[i], y = ring_y[i], v = ring_v[i];
+        if (pass > 0) {
+          const double res = v - (f.c0 + f.c1 * x + f.c2 * y);
+          if (res > hi || res < lo) continue;
+        }
+        s1 += 1;
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        sxy += x * y;
+        syy += y * y;
+        sv += v;
+        sxv += x * v;
+        syv += y * v;
       }
+      const int used = static_cast<int>(s1);
       if (used < 6) break;
-      const Eigen::Vector3d c = A.ldlt().solve(b);
+      if (used == dropped_before) break;  // the clip removed nothing new: converged
+      dropped_before = used;
+      Eigen::Matrix3d A;
+      A << s1, sx, sy, sx, sxx, sxy, sy, sxy, syy;
+      const Eigen::Vector3d c = A.ldlt().solve(Eigen::Vector3d(sv, sxv, syv));
+      // Residuals of the kept points, with the clip of this pass.
+      double ss = 0;
+      int m = 0;
+      for (int i = 0; i < n; ++i) {
+        const double x = ring_x[i], y = ring_y[i], v = ring_v[i];
+        if (pass > 0) {
+          const double old = v - (f.c0 + f.c1 * x + f.c2 * y);
+          if (old > hi || old < lo) continue;
+        }
+        const double res = v - (c[0] + c[1] * x + c[2] * y);
+        ss += res * res;
+        ++m;
+      }
       f.c0 = c[0];
       f.c1 = c[1];
       f.c2 = c[2];
       f.used = used;
-      double ss = 0;
-      int m = 0;
-      for (int i = 0; i < n; ++i) {
-        const double res = ring_v[i] - (f.c0 + f.c1 * ring_x[i] + f.c2 * ring_y[i]);
-        if (pass > 0 && (res > hi || res < lo)) continue;
-        ss += res * res;
-        ++m;
-      }
       f.sigma = std::sqrt(ss / std::max(m - 3, 1));
       hi = 3.0 * f.sigma;
       lo = -4.0 * f.sigma;
@@ -994,37 +998,7 @@ DetectStatus SpotDetector::detect_windows(const ImageView& image,
       if (k % step == 0 && n < cap) add(x0, y);
       if (k % step == 0 && n < cap) add(x1, y);
     }
-    PlaneFit f;
-    double lo = -1e300, hi = 1e300;
-    for (int pass = 0; pass < 3; ++pass) {
-      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d b = Eigen::Vector3d::Zero();
-      int used = 0;
-      for (int i = 0; i < n; ++i) {
-        const double res = m.ring_v[i] - (f.c0 + f.c1 * m.ring_x[i] + f.c2 * m.ring_y[i]);
-        if (pass > 0 && (res > hi || res < lo)) continue;
-        const Eigen::Vector3d a(1.0, m.ring_x[i], m.ring_y[i]);
-        A += a * a.transpose();
-        b += a * m.ring_v[i];
-        ++used;
-      }
-      if (used < 6) break;
-      const Eigen::Vector3d c = A.ldlt().solve(b);
-      f.c0 = c[0];
-      f.c1 = c[1];
-      f.c2 = c[2];
-      double ss = 0;
-      int cnt = 0;
-      for (int i = 0; i < n; ++i) {
-        const double res = m.ring_v[i] - (f.c0 + f.c1 * m.ring_x[i] + f.c2 * m.ring_y[i]);
-        if (pass > 0 && (res > hi || res < lo)) continue;
-        ss += res * res;
-        ++cnt;
-      }
-      f.sigma = std::sqrt(ss / std::max(cnt - 3, 1));
-      hi = 3.0 * f.sigma;
-      lo = -4.0 * f.sigma;
-    }
+    const PlaneFit f = m.fit_plane(n);
     // Noise: the border's spread, but never below the model at this level (a border of few
     // pixels can come out low by chance).
     const double model = std::sqrt(1.0 / 12.0 + gain * std::max(f.c0, 0.0));

@@ -49,7 +49,7 @@ TEST(Gates, FalseBlobsAreRejectedWithTheirReason) {
   wide.peak_dn = 90;
   SpotShape streak;
   streak.blur_px = 30;  // far longer than the centroid window
-  streak.peak_dn = 200;
+  streak.peak_dn = 600;  // about 75 DN along the streak: one solid region
   for (int k = 0; k < 8; ++k) {
     const double y = 40 + 50 * k;
     const Vec2 a(40 + ph(rng), y + ph(rng)), b(120 + ph(rng), y + ph(rng)),

@@ -1,0 +1,624 @@
+// The pipeline's stages and threads:
+//   source threads --(SpscRing<FrameHandle> per camera)--> detection thread per camera
+//   --(SpscRing<DetectedFrame> per camera)--> solve thread (pairing by timestamp, association,
+//   verified pose, prediction of the next instant's spots) --(SpscRing<PoseOutput>)--> output
+//   thread (sinks, latency, health).
+// Every ring is bounded; a stage that finds the next ring full drops the item and counts it,
+// so acquisition never blocks. Threads sleep on a futex word per consumer and are woken by their
+// producer; the solve thread's waits are bounded by the pairing deadline, the output thread's by
+// the health period. The solve thread hands each camera's detection thread the tracking windows
+// of the next instant through a triple buffer (latest value, wait-free both sides).
+#include <linux/futex.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <mutex>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "planepose/pipeline.hpp"
+
+namespace planepose {
+
+const char* to_string(CameraEvent e) { return e == CameraEvent::kLost ? "lost" : "reconnected"; }
+
+const char* to_string(PoseReason r) {
+  switch (r) {
+    case PoseReason::kNone:
+      return "none";
+    case PoseReason::kTooFewSpots:
+      return "too-few-spots";
+    case PoseReason::kDegeneratePlane:
+      return "degenerate-plane";
+    case PoseReason::kNoCenter:
+      return "no-center";
+    case PoseReason::kParallelNormals:
+      return "parallel-normals";
+    case PoseReason::kBadLabel:
+      return "bad-label";
+    case PoseReason::kSingleCenter:
+      return "single-center";
+    case PoseReason::kNoOrientation:
+      return "no-orientation";
+    case PoseReason::kCameraMissing:
+      return "camera-missing";
+    case PoseReason::kNotVerified:
+      return "not-verified";
+  }
+  return "?";
+}
+
+PoseReason pose_reason(SolveReason r) {
+  // The solver's codes are pose_t's first ones, value for value.
+  return static_cast<PoseReason>(static_cast<int8_t>(r));
+}
+
+const char* to_string(HealthState s) {
+  switch (s) {
+    case HealthState::kOk:
+      return "OK";
+    case HealthState::kDegraded:
+      return "DEGRADED";
+    case HealthState::kError:
+      return "ERROR";
+  }
+  return "?";
+}
+
+std::string PipelineOptions::check() const {
+  std::ostringstream e;
+  if (queue_capacity < 2) e << "pipeline.queue_capacity: expected an integer >= 2, found " << queue_capacity;
+  else if (!(tolerance_us > 0)) e << "pairing.tolerance_us: expected a number > 0, found " << tolerance_us;
+  else if (!(max_wait_periods > 0)) e << "pipeline.max_wait_periods: expected a number > 0, found " << max_wait_periods;
+  else if (frame_period_ns <= 0) e << "pipeline.frame_period_ns: expected > 0, found " << frame_period_ns;
+  else if (tolerance_us * 1e3 >= 0.5 * static_cast<double>(frame_period_ns))
+    e << "pairing.tolerance_us: expected less than half the frame period ("
+      << frame_period_ns / 2000.0 << " us), found " << tolerance_us;
+  else if (!(lost_after_periods >= 1)) e << "pipeline.lost_after_periods: expected a number >= 1, found " << lost_after_periods;
+  else if (!(health_period_s > 0)) e << "pipeline.health_period_s: expected a number > 0, found " << health_period_s;
+  return e.str();
+}
+
+namespace {
+
+int64_t realtime_ns() {
+  timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// A consumer's sleep: the producer bumps the word and wakes; the consumer reads the word before
+// it looks at its rings, so a wake between the look and the sleep is not lost.
+class Waker {
+ public:
+  uint32_t ticket() const { return word_.load(std::memory_order_acquire); }
+  void wake() {
+    word_.fetch_add(1, std::memory_order_acq_rel);
+    syscall(SYS_futex, reinterpret_cast<uint32_t*>(&word_), FUTEX_WAKE_PRIVATE, 1, nullptr,
+            nullptr, 0);
+  }
+  // Sleeps until woken after `ticket` was read, or for at most timeout_ns (< 0: no limit).
+  void wait(uint32_t ticket, int64_t timeout_ns) {
+    if (word_.load(std::memory_order_acquire) != ticket) return;
+    timespec ts{};
+    timespec* tp = nullptr;
+    if (timeout_ns >= 0) {
+      ts.tv_sec = timeout_ns / 1'000'000'000;
+      ts.tv_nsec = timeout_ns % 1'000'000'000;
+      tp = &ts;
+    }
+    syscall(SYS_futex, reinterpret_cast<uint32_t*>(&word_), FUTEX_WAIT_PRIVATE, ticket, tp,
+            nullptr, 0);
+  }
+
+ private:
+  static_assert(sizeof(std::atomic<uint32_t>) == sizeof(uint32_t));
+  std::atomic<uint32_t> word_{0};
+};
+
+// Triple buffer: the latest value from one producer to one consumer, wait-free on both sides.
+template <class T>
+class Latest {
+ public:
+  T& back() { return slots_[back_]; }
+  void publish() { back_ = middle_.exchange(back_ | kFresh, std::memory_order_acq_rel) & kIndex; }
+  // Takes the newest published value if there is one; front() is the consumer's copy.
+  void update() {
+    if (middle_.load(std::memory_order_acquire) & kFresh)
+      front_ = middle_.exchange(front_, std::memory_order_acq_rel) & kIndex;
+  }
+  const T& front() const { return slots_[front_]; }
+
+ private:
+  static constexpr int kFresh = 4, kIndex = 3;
+  T slots_[3];
+  std::atomic<int> middle_{1};
+  int back_ = 0, front_ = 2;
+};
+
+constexpr int kMaxWindows = 128;
+
+struct Prediction {
+  int64_t instant_ns = 0;  // the trigger instant the windows are for
+  int count = 0;           // 0: no prediction (full frame)
+  std::array<TrackingWindow, kMaxWindows> windows{};
+};
+
+struct DetectedFrame {
+  FrameInfo info;
+  DetectionResult detections;
+  bool full_frame = false;
+};
+
+double percentile(std::vector<float>& v, double q) {
+  if (v.empty()) return 0.0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+double process_cpu_s() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+}  // namespace
+
+struct Pipeline::Impl final : FrameSink {
+  struct Camera {
+    explicit Camera(size_t capacity, const DetectorOptions& d)
+        : in(capacity), out(capacity), detector(d) {}
+    SpscRing<FrameHandle> in;
+    SpscRing<DetectedFrame> out;
+    SpotDetector detector;
+    Latest<Prediction> prediction;
+    Waker waker;
+    std::thread thread;
+    std::atomic<int64_t> queue_drops{0};   // the detection stage's input was full
+    std::atomic<int64_t> detect_drops{0};  // the solve stage's input was full
+    std::atomic<int64_t> full_frames{0}, tracked_frames{0};
+    std::atomic<bool> lost{false};
+    std::atomic<bool> busy{false};
+  };
+
+  Impl(const Rig& r, const DetectorOptions& d, const SolverOptions& s,
+       const AssociationOptions& a, const PipelineOptions& o, PoseSink* k)
+      : rig(r),
+        opt(o),
+        sink(k),
+        associator(rig, s, a),
+        motion(rig.world_from_ground),
+        outq(static_cast<size_t>(o.queue_capacity)) {
+    if (const std::string e = o.check(); !e.empty()) throw std::invalid_argument(e);
+    if (!sink) throw std::invalid_argument("pipeline: no pose sink");
+    for (size_t c = 0; c < rig.cameras.size(); ++c)
+      cams.push_back(std::make_unique<Camera>(static_cast<size_t>(o.queue_capacity), d));
+    const size_t n = rig.cameras.size();
+    views.resize(n);
+    take.resize(n);
+    results.resize(n);
+    predicted.reserve(static_cast<size_t>(rig.spots_expected()) * n);
+    latencies.reserve(65536);
+    scratch.reserve(65536);
+    tolerance_ns = static_cast<int64_t>(o.tolerance_us * 1e3);
+  }
+
+  // --- FrameSink, on the source's threads ---
+
+  bool on_frame(FrameHandle&& frame) override {
+    const int c = frame.info().camera;
+    if (c < 0 || c >= static_cast<int>(cams.size())) return false;
+    Camera& cam = *cams[c];
+    FrameHandle* slot = cam.in.claim();
+    if (!slot) {
+      cam.queue_drops.fetch_add(1, std::memory_order_relaxed);
+      return false;
+    }
+    *slot = std::move(frame);
+    cam.in.publish();
+    cam.waker.wake();
+    return true;
+  }
+
+  void on_camera_event(int camera, CameraEvent event) override {
+    if (camera < 0 || camera >= static_cast<int>(cams.size())) return;
+    cams[camera]->lost.store(event == CameraEvent::kLost, std::memory_order_release);
+    // Health at once (DEGRADED on a loss), and no waiting for the lost camera's frames.
+    urgent_health.store(true, std::memory_order_release);
+    output_waker.wake();
+    solve_waker.wake();
+  }
+
+  // --- detection, one thread per camera ---
+
+  void detection_loop(int c) {
+    Camera& cam = *cams[c];
+    const double gate2 = associator.options().gate_px * associator.options().gate_px;
+    for (;;) {
+      const uint32_t ticket = cam.waker.ticket();
+      FrameHandle* f = cam.in.front();
+      if (!f) {
+        if (stop_detection.load(std::memory_order_acquire)) return;
+        cam.waker.wait(ticket, -1);
+        continue;
+      }
+      cam.busy.store(true, std::memory_order_release);
+      FrameHandle frame = std::move(*f);
+      cam.in.release();
+      DetectedFrame* d = cam.out.claim();
+      if (!d) {
+        cam.detect_drops.fetch_add(1, std::memory_order_relaxed);
+        cam.busy.store(false, std::memory_order_release);
+        continue;  // the frame goes back to its source here
+      }
+      d->info = frame.info();
+      cam.prediction.update();
+      const Prediction& p = cam.prediction.front();
+      bool full = true;
+      if (opt.tracking && p.count > 0 &&
+          std::llabs(p.instant_ns - frame.info().timestamp_ns) <= tolerance_ns) {
+        cam.detector.detect_windows(frame.image(), std::span(p.windows.data(), p.count),
+                                    &d->detections);
+        // Every predicted spot found near its window's centre: tracking holds; else the
+        // full frame decides (a spot gone, or the prediction off).
+        full = false;
+        for (int w = 0; w < p.count && !full; ++w) {
+          bool found = false;
+          for (const Spot& s : d->detections.spots)
+            if ((s.pixel - p.windows[w].center).squaredNorm() <= gate2) {
+              found = true;
+              break;
+            }
+          full = !found;
+        }
+      }
+      if (full) cam.detector.detect(frame.image(), &d->detections);
+      d->full_frame = full;
+      (full ? cam.full_frames : cam.tracked_frames).fetch_add(1, std::memory_order_relaxed);
+      frame.release();  // the buffer goes back to the camera as soon as its spots are out
+      cam.out.publish();
+      cam.busy.store(false, std::memory_order_release);
+      solve_waker.wake();
+    }
+  }
+
+  // --- pairing, association and solve ---
+
+  void solve_loop() {
+    const int n = static_cast<int>(cams.size());
+    const int64_t max_wait_ns =
+        static_cast<int64_t>(opt.max_wait_periods * static_cast<double>(opt.frame_period_ns));
+    for (;;) {
+      const uint32_t ticket = solve_waker.ticket();
+      const bool draining = stop_solve.load(std::memory_order_acquire);
+      // The oldest frame at the head of any camera's ring sets the instant.
+      int64_t t_min = INT64_MAX;
+      int64_t host_min = 0;
+      for (int c = 0; c < n; ++c)
+        if (const DetectedFrame* d = cams[c]->out.front(); d && d->info.timestamp_ns < t_min) {
+          t_min = d->info.timestamp_ns;
+          host_min = d->info.host_complete_ns;
+        }
+      if (t_min == INT64_MAX) {
+        if (draining) return;
+        solve_waker.wait(ticket, -1);
+        continue;
+      }
+      // Partners within the tolerance; a camera whose head is newer has no frame for this
+      // instant; one with nothing queued may still deliver until the deadline, unless lost.
+      bool complete = true, waiting = false;
+      for (int c = 0; c < n; ++c) {
+        const DetectedFrame* d = cams[c]->out.front();
+        take[c] = d && std::llabs(d->info.timestamp_ns - t_min) <= tolerance_ns;
+        if (take[c]) continue;
+        complete = false;
+        if (!d && !cams[c]->lost.load(std::memory_order_acquire) && !draining) waiting = true;
+      }
+      if (!complete && waiting) {
+        const int64_t left = host_min + max_wait_ns - realtime_ns();
+        if (left > 0) {
+          solve_waker.wait(ticket, left);
+          continue;
+        }
+      }
+      solve_instant(t_min);
+    }
+  }
+
+  void solve_instant(int64_t t_trigger) {
+    const int n = static_cast<int>(cams.size());
+    int64_t exposure_ns = 0, host_last = 0;
+    int missing = 0;
+    for (int c = 0; c < n; ++c) {
+      if (!take[c]) {
+        results[c].clear();
+        ++missing;
+        continue;
+      }
+      DetectedFrame* d = cams[c]->out.front();
+      std::swap(results[c], d->detections);  // both keep their capacity
+      infos_[c] = d->info;
+      full_[c] = d->full_frame;
+      exposure_ns = d->info.exposure_ns;
+      host_last = std::max(host_last, d->info.host_complete_ns);
+      cams[c]->out.release();
+    }
+    if (first_trigger < 0) first_trigger = t_trigger;
+    const int64_t seq = static_cast<int64_t>(
+        std::llround(static_cast<double>(t_trigger - first_trigger) / opt.frame_period_ns));
+    const int64_t t_mid = t_trigger + exposure_ns / 2;
+
+    const Rigid3 predicted_pose = motion.predict(t_mid);
+    AssociationStatus st = associator.track(results, predicted_pose, &assoc);
+    if (st == AssociationStatus::kLost) st = associator.reacquire(results, motion.last(), &assoc);
+    const bool verified = st != AssociationStatus::kLost;
+    if (verified) {
+      motion.update(assoc.pose.world_from_body, t_mid);
+    } else if (++lost_streak >= associator.options().lost_frames_before_reacquire) {
+      motion.reset();
+    }
+    if (verified) lost_streak = 0;
+
+    // The next instant's windows for each camera's detection thread.
+    const int64_t next_trigger = t_trigger + opt.frame_period_ns;
+    if (verified) predict_pixels(rig, motion.predict(next_trigger + exposure_ns / 2), &predicted);
+    for (int c = 0; c < n; ++c) {
+      Prediction& p = cams[c]->prediction.back();
+      p.instant_ns = next_trigger;
+      p.count = 0;
+      if (verified)
+        for (const PredictedPixel& px : predicted)
+          if (px.camera == c && p.count < kMaxWindows) p.windows[p.count++] = {px.pixel, 0};
+      cams[c]->prediction.publish();
+    }
+
+    PoseOutput* out = outq.claim();
+    if (!out) {
+      output_drops.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    out->seq = seq;
+    out->t_ns = t_mid;
+    out->host_received_ns = host_last;
+    out->solver = SolverMethod::kPm;
+    out->association = st;
+    out->covariance.fill(0.0);
+    out->rms_px = assoc.rms_px;
+    out->spots_used = verified ? static_cast<int>(assoc.assigned.size()) : 0;
+    if (verified) {
+      out->ground_from_body = ground_from_body(rig, assoc.pose.world_from_body);
+      out->status = assoc.pose.status;
+      out->reason = pose_reason(assoc.pose.reason);
+      if (missing > 0 && out->status == PoseStatus::kOk) {
+        out->status = PoseStatus::kDegraded;
+        out->reason = PoseReason::kCameraMissing;
+      }
+      out->spots_expected = static_cast<int>(predicted.size());
+    } else {
+      out->ground_from_body = Rigid3();
+      out->status = PoseStatus::kInvalid;
+      out->reason = missing > 0 ? PoseReason::kCameraMissing : PoseReason::kNotVerified;
+      out->spots_expected = rig.spots_expected();
+    }
+    out->cameras.resize(static_cast<size_t>(n));
+    for (int c = 0; c < n; ++c) {
+      CameraSpots& cs = out->cameras[c];
+      cs.present = take[c];
+      cs.info = take[c] ? infos_[c] : FrameInfo{c, t_trigger, exposure_ns, 0, 0};
+      cs.full_frame = take[c] && full_[c];
+      cs.spots.assign(results[c].spots.begin(), results[c].spots.end());
+      cs.labels.assign(cs.spots.size(), SpotLabel{-1, -1, -1});
+      cs.rejected = static_cast<int>(results[c].rejected.size());
+    }
+    if (verified)
+      for (const AssignedSpot& a : assoc.assigned)
+        if (a.camera >= 0 && a.camera < n && a.index >= 0 &&
+            a.index < static_cast<int>(out->cameras[a.camera].labels.size()))
+          out->cameras[a.camera].labels[a.index] = a.label;
+    out->solved_ns = realtime_ns();
+    outq.publish();
+    output_waker.wake();
+  }
+
+  // --- outputs and health ---
+
+  void output_loop() {
+    const auto period_ns = static_cast<int64_t>(opt.health_period_s * 1e9);
+    int64_t next_health = realtime_ns() + period_ns;
+    for (;;) {
+      const uint32_t ticket = output_waker.ticket();
+      bool did = false;
+      while (PoseOutput* p = outq.front()) {
+        sink->on_pose(*p);
+        const int64_t now = realtime_ns();
+        if (latencies.size() < latencies.capacity())
+          latencies.push_back(static_cast<float>((now - p->host_received_ns) * 1e-6));
+        {
+          std::lock_guard<std::mutex> lock(stats_mutex);
+          ++counts.poses;
+          if (p->status == PoseStatus::kOk) ++counts.ok;
+          else if (p->status == PoseStatus::kDegraded) ++counts.degraded;
+          else ++counts.invalid;
+        }
+        outq.release();
+        did = true;
+      }
+      const int64_t now = realtime_ns();
+      if (urgent_health.exchange(false, std::memory_order_acq_rel) || now >= next_health) {
+        emit_health(false);
+        next_health = now + period_ns;
+      }
+      if (did) continue;
+      if (stop_output.load(std::memory_order_acquire) && !outq.front()) {
+        emit_health(true);
+        return;
+      }
+      output_waker.wait(ticket, std::max<int64_t>(next_health - realtime_ns(), 0));
+    }
+  }
+
+  void fill_health(HealthSnapshot* h) {
+    h->t_ns = realtime_ns();
+    if (source) source->health(&h->cameras);
+    h->stages.clear();
+    for (size_t c = 0; c < cams.size(); ++c) {
+      const Camera& cam = *cams[c];
+      const std::string& id = rig.cameras[c].id;
+      h->stages.push_back({"detect:" + id, static_cast<int>(cam.in.size()),
+                           cam.queue_drops.load(std::memory_order_relaxed)});
+      if (c < h->cameras.size())
+        h->cameras[c].queue_drops = cam.queue_drops.load(std::memory_order_relaxed);
+    }
+    int64_t detect_drops = 0;
+    int queued = 0;
+    for (const auto& cam : cams) {
+      detect_drops += cam->detect_drops.load(std::memory_order_relaxed);
+      queued += static_cast<int>(cam->out.size());
+    }
+    h->stages.push_back({"solve", queued, detect_drops});
+    h->stages.push_back({"output", static_cast<int>(outq.size()),
+                         output_drops.load(std::memory_order_relaxed)});
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex);
+      h->poses = counts.poses;
+      h->ok = counts.ok;
+      h->degraded = counts.degraded;
+      h->invalid = counts.invalid;
+    }
+    scratch.assign(latencies.begin(), latencies.end());
+    h->latency_p50_ms = percentile(scratch, 0.5);
+    h->latency_p99_ms = percentile(scratch, 0.99);
+    h->latency_max_ms = scratch.empty() ? 0.0 : *std::max_element(scratch.begin(), scratch.end());
+    const double cpu = process_cpu_s(), wall = h->t_ns * 1e-9;
+    h->cpu_percent = last_wall > 0 ? 100.0 * (cpu - last_cpu) / std::max(wall - last_wall, 1e-9) : 0;
+    h->state = HealthState::kOk;
+    h->message.clear();
+    for (const CameraHealth& c : h->cameras)
+      if (!c.connected) {
+        h->state = HealthState::kDegraded;
+        h->message += (h->message.empty() ? "" : "; ") + ("camera " + c.id + " lost");
+      }
+    const int64_t bad = (h->degraded + h->invalid) - (last_counts.degraded + last_counts.invalid);
+    if (bad > 0 && h->state == HealthState::kOk) {
+      h->state = HealthState::kDegraded;
+      h->message = std::to_string(bad) + " poses not OK since the last report";
+    }
+  }
+
+  void emit_health(bool final) {
+    fill_health(&health_out);
+    health_out.final = final;
+    sink->on_health(health_out);
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex);
+      last_health = health_out;
+      last_counts = counts;
+    }
+    last_cpu = process_cpu_s();
+    last_wall = health_out.t_ns * 1e-9;
+    latencies.clear();  // percentiles per reporting period
+  }
+
+  // --- life cycle ---
+
+  void start(FrameSource* s) {
+    source = s;
+    for (size_t c = 0; c < cams.size(); ++c)
+      cams[c]->thread = std::thread([this, c] { detection_loop(static_cast<int>(c)); });
+    solve_thread = std::thread([this] { solve_loop(); });
+    output_thread = std::thread([this] { output_loop(); });
+    last_cpu = process_cpu_s();
+    last_wall = realtime_ns() * 1e-9;
+    started = true;
+    source->start(this);
+  }
+
+  void stop() {
+    if (!started || stopped) return;
+    stopped = true;
+    if (source) source->stop();
+    // Drain stage by stage: each stage finishes what is queued for it, then stops.
+    stop_detection.store(true, std::memory_order_release);
+    for (auto& cam : cams) {
+      cam->waker.wake();
+      if (cam->thread.joinable()) cam->thread.join();
+    }
+    stop_solve.store(true, std::memory_order_release);
+    solve_waker.wake();
+    if (solve_thread.joinable()) solve_thread.join();
+    stop_output.store(true, std::memory_order_release);
+    output_waker.wake();
+    if (output_thread.joinable()) output_thread.join();
+  }
+
+  bool drained() const {
+    if (!source || !source->finished()) return false;
+    for (const auto& cam : cams)
+      if (cam->in.size() > 0 || cam->out.size() > 0 || cam->busy.load(std::memory_order_acquire))
+        return false;
+    return outq.size() == 0;
+  }
+
+  const Rig rig;
+  const PipelineOptions opt;
+  PoseSink* sink;
+  FrameSource* source = nullptr;
+  std::vector<std::unique_ptr<Camera>> cams;
+  Associator associator;
+  MotionPredictor motion;
+  SpscRing<PoseOutput> outq;
+  std::thread solve_thread, output_thread;
+  Waker solve_waker, output_waker;
+  std::atomic<bool> stop_detection{false}, stop_solve{false}, stop_output{false};
+  std::atomic<bool> urgent_health{false};
+  std::atomic<int64_t> output_drops{0};
+  bool started = false, stopped = false;
+  int64_t tolerance_ns = 0;
+  // Solve thread state.
+  std::vector<ImageView> views;
+  std::vector<char> take;
+  std::vector<DetectionResult> results;
+  FrameInfo infos_[16];
+  bool full_[16] = {};
+  AssociationResult assoc;
+  std::vector<PredictedPixel> predicted;
+  int64_t first_trigger = -1;
+  int lost_streak = 0;
+  // Output thread state.
+  std::vector<float> latencies, scratch;
+  HealthSnapshot health_out;
+  double last_cpu = 0, last_wall = 0;
+  struct Counts {
+    int64_t poses = 0, ok = 0, degraded = 0, invalid = 0;
+  } counts, last_counts;
+  mutable std::mutex stats_mutex;  // counts and last_health, read by health() from any thread
+  HealthSnapshot last_health;
+};
+
+Pipeline::Pipeline(const Rig& rig, const DetectorOptions& detector, const SolverOptions& solver,
+                   const AssociationOptions& association, const PipelineOptions& options,
+                   PoseSink* sink) {
+  if (rig.cameras.size() > 16) throw std::invalid_argument("pipeline: at most 16 cameras");
+  impl_ = std::make_unique<Impl>(rig, detector, solver, association, options, sink);
+}
+Pipeline::~Pipeline() { stop(); }
+void Pipeline::start(FrameSource* source) { impl_->start(source); }
+void Pipeline::stop() {
+  if (impl_) impl_->stop();
+}
+bool Pipeline::drained() const { return impl_->drained(); }
+HealthSnapshot Pipeline::health() const {
+  std::lock_guard<std::mutex> lock(impl_->stats_mutex);
+  return impl_->last_health;
+}
+
+}  // namespace planepose

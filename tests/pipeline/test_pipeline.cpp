@@ -1,0 +1,210 @@
+// The pipeline end to end on rendered frames of the default rig (paper-5.2 motion): every
+// instant gives one verified pose close to the truth; a camera's missing frames give poses
+// flagged CAMERA_MISSING, never a pose paired across instants; a camera loss reports DEGRADED
+// health at once; stop() drains and ends with a final health snapshot.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <mutex>
+#include <thread>
+
+#include "planepose/config.hpp"
+#include "planepose/pipeline.hpp"
+#include "render_source.hpp"
+
+namespace planepose {
+namespace {
+
+struct Record {
+  int64_t seq, t_ns;
+  PoseStatus status;
+  PoseReason reason;
+  Rigid3 ground_from_body;
+  int spots_used;
+  int present;
+  int labelled;
+  double latency_ms;
+};
+
+class CollectSink final : public PoseSink {
+ public:
+  void on_pose(const PoseOutput& p) override {
+    Record r{p.seq, p.t_ns, p.status, p.reason, p.ground_from_body, p.spots_used, 0, 0,
+             (testing::now_realtime_ns() - p.host_received_ns) * 1e-6};
+    for (const CameraSpots& c : p.cameras) {
+      r.present += c.present;
+      for (const SpotLabel& l : c.labels) r.labelled += l.disk >= 0;
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    poses.push_back(r);
+  }
+  void on_health(const HealthSnapshot& h) override {
+    std::lock_guard<std::mutex> lock(mutex);
+    health.push_back(h);
+    health_at.push_back(testing::now_realtime_ns());
+  }
+  std::mutex mutex;
+  std::vector<Record> poses;
+  std::vector<HealthSnapshot> health;
+  std::vector<int64_t> health_at;
+};
+
+struct RigSetup {
+  Config cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
+  PipelineOptions options() const {
+    PipelineOptions o;
+    o.frame_period_ns = 10'000'000;
+    o.tolerance_us = cfg.pairing.tolerance_us;
+    o.health_period_s = 0.2;
+    return o;
+  }
+  RenderOptions render() const {
+    RenderOptions r = cfg.simulation.render_options();
+    r.noise_bank_log2 = 20;
+    return r;
+  }
+};
+
+void wait_drained(const Pipeline& p, double timeout_s) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (!p.drained() && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+}
+
+TEST(Pipeline, EveryInstantGivesAVerifiedPoseNearTheTruth) {
+  RigSetup s;
+  CollectSink sink;
+  const int frames = 300;
+  testing::RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), frames,
+                               10'000'000, 7);
+  Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, s.options(),
+                    &sink);
+  pipeline.start(&source);
+  wait_drained(pipeline, 60);
+  pipeline.stop();
+  ASSERT_EQ(static_cast<int>(sink.poses.size()), frames);
+  double max_att = 0, max_x = 0, max_y = 0, max_z = 0;
+  int ok = 0;
+  for (size_t i = 0; i < sink.poses.size(); ++i) {
+    const Record& r = sink.poses[i];
+    EXPECT_EQ(r.seq, static_cast<int64_t>(i));
+    EXPECT_EQ(r.present, 2);
+    if (r.status != PoseStatus::kOk) continue;
+    ++ok;
+    EXPECT_EQ(r.labelled, r.spots_used);
+    const Rigid3 truth =
+        source.trajectory().ground_from_body((r.t_ns - source.origin_ns()) * 1e-9);
+    const Mat3 dR = truth.rotation.transpose() * r.ground_from_body.rotation;
+    max_att = std::max(max_att, rad_to_deg(log_so3(dR).norm()));
+    const Vec3 e = r.ground_from_body.translation - truth.translation;
+    max_x = std::max(max_x, std::abs(e.x()));
+    max_y = std::max(max_y, std::abs(e.y()));
+    max_z = std::max(max_z, std::abs(e.z()));
+  }
+  std::printf("[pipeline] %d instants, %d OK; max attitude error %.4f deg, x %.3f y %.3f z %.3f mm\n",
+              frames, ok, max_att, max_x, max_y, max_z);
+  EXPECT_EQ(ok, frames);
+  EXPECT_LE(max_att, 0.05);
+  EXPECT_LE(max_x, 1.5);
+  EXPECT_LE(max_y, 1.5);
+  EXPECT_LE(max_z, 4.0);
+  ASSERT_FALSE(sink.health.empty());
+  EXPECT_TRUE(sink.health.back().final);
+  EXPECT_EQ(sink.health.back().poses, frames);
+  for (const StageHealth& st : sink.health.back().stages) EXPECT_EQ(st.drops, 0) << st.name;
+}
+
+TEST(Pipeline, MissingFramesAreFlaggedAndNeverPairedAcrossInstants) {
+  RigSetup s;
+  CollectSink sink;
+  const int frames = 120;
+  testing::RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), frames,
+                               10'000'000, 8);
+  source.skip(1, 40, 50);  // camera 2 misses ten triggers
+  source.skip(0, 80, 81);  // camera 1 one
+  Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, s.options(),
+                    &sink);
+  pipeline.start(&source);
+  wait_drained(pipeline, 60);
+  pipeline.stop();
+  ASSERT_EQ(static_cast<int>(sink.poses.size()), frames);
+  int after_ok = 0;
+  for (const Record& r : sink.poses) {
+    const bool missing = (r.seq >= 40 && r.seq < 50) || r.seq == 80;
+    EXPECT_EQ(r.present, missing ? 1 : 2) << r.seq;
+    if (missing) {
+      EXPECT_NE(r.status, PoseStatus::kOk) << r.seq;
+      EXPECT_EQ(r.reason, PoseReason::kCameraMissing) << r.seq;
+    } else if (r.seq >= 50 && r.seq < 80) {
+      after_ok += r.status == PoseStatus::kOk;
+    }
+  }
+  // Tracking resumes at once when the camera is back.
+  EXPECT_GE(after_ok, 29);
+}
+
+TEST(Pipeline, CameraLossReportsDegradedHealthAtOnce) {
+  RigSetup s;
+  CollectSink sink;
+  testing::RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), 100,
+                               10'000'000, 9);
+  source.set_realtime(true);
+  PipelineOptions o = s.options();
+  o.health_period_s = 5.0;  // only the event can make a snapshot in time
+  Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, o, &sink);
+  pipeline.start(&source);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  source.set_disconnected(1, true);
+  const int64_t lost_at = testing::now_realtime_ns();
+  source.sink()->on_camera_event(1, CameraEvent::kLost);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  pipeline.stop();
+  int64_t degraded_at = -1;
+  {
+    std::lock_guard<std::mutex> lock(sink.mutex);
+    for (size_t i = 0; i < sink.health.size(); ++i)
+      if (sink.health[i].state == HealthState::kDegraded && sink.health_at[i] >= lost_at) {
+        degraded_at = sink.health_at[i];
+        break;
+      }
+  }
+  ASSERT_GE(degraded_at, 0);
+  std::printf("[pipeline] DEGRADED health %.2f ms after the loss event\n",
+              (degraded_at - lost_at) * 1e-6);
+  EXPECT_LT(degraded_at - lost_at, 50'000'000);
+  EXPECT_TRUE(sink.health.back().final);
+}
+
+TEST(SpscRing, OrderAndCapacityAcrossThreads) {
+  SpscRing<int64_t> ring(8);
+  EXPECT_EQ(ring.capacity(), 8u);
+  const int64_t n = 200000;
+  std::thread producer([&] {
+    for (int64_t i = 0; i < n;) {
+      if (ring.try_push(int64_t{i})) ++i;
+    }
+  });
+  int64_t expect = 0;
+  while (expect < n) {
+    if (int64_t* v = ring.front()) {
+      ASSERT_EQ(*v, expect);
+      ++expect;
+      ring.release();
+    }
+  }
+  producer.join();
+  EXPECT_EQ(ring.size(), 0u);
+  for (int i = 0; i < 8; ++i) EXPECT_TRUE(ring.try_push(int64_t{i}));
+  EXPECT_FALSE(ring.try_push(int64_t{9}));
+}
+
+TEST(PipelineOptions, CheckNamesTheKey) {
+  PipelineOptions o;
+  EXPECT_EQ(o.check(), "");
+  o.tolerance_us = 6000;
+  EXPECT_NE(o.check().find("pairing.tolerance_us"), std::string::npos) << o.check();
+}
+
+}  // namespace
+}  // namespace planepose
