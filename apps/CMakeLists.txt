@@ -2,11 +2,13 @@ add_executable(planepose
   planepose/main.cpp
   planepose/cli.cpp
   planepose/cmd_bench.cpp
+  planepose/cmd_listen.cpp
   planepose/cmd_montecarlo.cpp
   planepose/cmd_render.cpp
   planepose/cmd_run.cpp
   planepose/cmd_sim.cpp
-  planepose/cmd_spots.cpp)
+  planepose/cmd_spots.cpp
+  planepose/daemon.cpp)
 # main.cpp dispatches; commands.hpp lists the subcommands.
 find_package(benchmark REQUIRED)
 target_include_directories(planepose PRIVATE planepose)
@@ -15,5 +17,6 @@ target_include_directories(planepose PRIVATE planepose)
 target_link_libraries(planepose PRIVATE planepose::config planepose::study planepose::trajectory
                                         planepose::render planepose::imageio planepose::simcam
                                         planepose::image planepose::associate
+                                        planepose::pipeline planepose::acquire planepose::lcmio
                                         planepose_lcmtypes benchmark::benchmark opencv_imgproc)
 install(TARGETS planepose RUNTIME DESTINATION bin)

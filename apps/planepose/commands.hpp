@@ -9,5 +9,6 @@ int cmd_render(int argc, char** argv);      // argv[0] = "render"
 int cmd_sim(int argc, char** argv);         // argv[0] = "sim"
 int cmd_bench(int argc, char** argv);       // argv[0] = "bench"
 int cmd_spots(int argc, char** argv);       // argv[0] = "spots"
+int cmd_listen(int argc, char** argv);      // argv[0] = "listen"
 
 }  // namespace planepose::app

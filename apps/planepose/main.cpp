@@ -18,7 +18,7 @@ struct Command {
 
 constexpr Command kCommands[] = {
     {"run", planepose::app::cmd_run,
-     "the measurement daemon; in this build: --check-config validates a rig configuration"},
+     "the measurement daemon: cameras -> spots -> pose -> LCM; --check-config validates"},
     {"montecarlo", planepose::app::cmd_montecarlo,
      "the paper's simulation study (Table 2): PM vs PM-LS vs TM, with predicted spread"},
     {"render", planepose::app::cmd_render,
@@ -27,6 +27,8 @@ constexpr Command kCommands[] = {
      "serves the rig's cameras as simulated GigE Vision cameras; ground truth on LCM"},
     {"spots", planepose::app::cmd_spots,
      "detects and centroids the spots of one camera image, with the rejected blobs"},
+    {"listen", planepose::app::cmd_listen,
+     "LCM subscriber: pose rate, gaps, latency; with --truth the error summary (Table 4)"},
     {"bench", planepose::app::cmd_bench,
      "stage benchmarks beside their baselines (detector, solver, renderer); --json: DESIGN §4"},
 };

@@ -2,8 +2,10 @@
 // with a message naming the file, line and key, and prints the effective configuration.
 #pragma once
 
+#include "planepose/acquire.hpp"
 #include "planepose/associate.hpp"
 #include "planepose/image.hpp"
+#include "planepose/pipeline.hpp"
 #include "planepose/render.hpp"
 #include "planepose/rig.hpp"
 #include "planepose/solver.hpp"
@@ -60,6 +62,8 @@ struct Config {
   SolverOptions solver;
   DetectorOptions detector;
   AssociationOptions association;
+  PipelineOptions pipeline;  // tolerance_us and frame_period_ns follow pairing and the cameras
+  AcquisitionOptions acquisition;
   PairingOptions pairing;
   LcmOptions lcm;
   SimulationOptions simulation;

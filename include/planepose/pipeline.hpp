@@ -262,13 +262,11 @@ class PoseSink {
 
 struct PipelineOptions {
   int queue_capacity = 16;   // per ring between stages
-  double tolerance_us = 500;  // frames of one instant differ by less than this (pairing)
+  double tolerance_us = 500;  // frames of one instant differ by less than this (pairing.tolerance_us)
   // How long after a frame completes the pairing waits for the other cameras' frames of its
   // instant before it solves without them, in frame periods.
   double max_wait_periods = 1.5;
-  int64_t frame_period_ns = 10'000'000;
-  // A camera silent for this many frame periods is reported lost (DEGRADED health at once).
-  double lost_after_periods = 3.0;
+  int64_t frame_period_ns = 10'000'000;  // from the cameras' rate (not a config key)
   bool tracking = true;           // tracking-window detection around the predicted spots
   double health_period_s = 1.0;
   std::string check() const;

@@ -164,6 +164,14 @@ class Reader {
     return v;
   }
 
+  bool boolean(const Item& it) const {
+    if (it.node.IsScalar()) {
+      const std::string& v = it.node.Scalar();
+      if (v == "true") return true;
+      if (v == "false") return false;
+    }
+    fail(it, "expected true or false, found " + describe(it.node));
+  }
   int integer(const Item& it) const {
     if (it.node.IsScalar() && it.node.Tag() == "?") {
       std::string_view s = it.node.Scalar();
@@ -750,6 +758,35 @@ void read_pairing(const Reader& r, const Map& m, const std::vector<Camera>& cams
                num(o.tolerance_us) + " us");
 }
 
+void read_pipeline(const Reader& r, const Map& m, const Config& cfg, PipelineOptions& o) {
+  if (const auto v = m.get("queue_capacity")) o.queue_capacity = r.integer(*v);
+  if (const auto v = m.get("max_wait_periods")) o.max_wait_periods = r.number(*v);
+  if (const auto v = m.get("tracking")) o.tracking = r.boolean(*v);
+  if (const auto v = m.get("health_period_s")) o.health_period_s = r.number(*v);
+  o.tolerance_us = cfg.pairing.tolerance_us;
+  double rate = 0;
+  for (const Camera& c : cfg.rig.cameras) rate = std::max(rate, c.rate_hz);
+  if (rate > 0) o.frame_period_ns = static_cast<int64_t>(std::llround(1e9 / rate));
+  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
+}
+
+void read_acquisition(const Reader& r, const Map& m, AcquisitionOptions& o) {
+  if (const auto v = m.get("packet_delay_ns")) o.packet_delay_ns = r.integer(*v);
+  if (const auto v = m.get("socket_buffer_bytes")) o.socket_buffer_bytes = r.integer(*v);
+  if (const auto v = m.get("packet_resend")) o.packet_resend = r.boolean(*v);
+  if (const auto v = m.get("packet_timeout_ms")) o.packet_timeout_ms = r.number(*v);
+  if (const auto v = m.get("frame_retention_ms")) o.frame_retention_ms = r.number(*v);
+  if (const auto v = m.get("open_timeout_s")) o.open_timeout_s = r.number(*v);
+  if (const auto v = m.get("first_frame_timeout_s")) o.first_frame_timeout_s = r.number(*v);
+  if (const auto v = m.get("reconnect_initial_s")) o.reconnect_initial_s = r.number(*v);
+  if (const auto v = m.get("reconnect_max_s")) o.reconnect_max_s = r.number(*v);
+  if (const auto v = m.get("lost_after_periods")) o.lost_after_periods = r.number(*v);
+  if (const auto v = m.get("thread_priority")) o.thread_priority = r.integer(*v);
+  if (const auto v = m.get("packet_socket")) o.packet_socket = r.boolean(*v);
+  if (const auto v = m.get("center_roi")) o.center_roi = r.boolean(*v);
+  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
+}
+
 void read_lcm(const Reader& r, const Map& m, LcmOptions& o) {
   if (const auto v = m.get("url")) o.url = r.string(*v);
   if (const auto v = m.get("pose_channel")) o.pose_channel = r.string(*v);
@@ -841,7 +878,7 @@ void read_simulation(const Reader& r, const Map& m, const std::vector<Wall>& wal
 
 const std::vector<std::string> kTopKeys = {"walls",  "cameras",   "target",      "frames",
                                            "solver", "detector",  "association", "pairing",
-                                           "lcm",    "simulation"};
+                                           "pipeline", "acquisition", "lcm", "simulation"};
 
 // A section that may be left out reads as an empty map at the line of its key (0 if absent).
 Item section(const Map& root, const std::string& name) {
@@ -1029,6 +1066,18 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
            "fan_angle_tolerance_deg", "max_hypotheses", "lost_frames_before_reacquire"}),
       rig.target, cfg.association);
   read_pairing(r, Map(r, section(top, "pairing"), {"tolerance_us"}), rig.cameras, cfg.pairing);
+  read_pipeline(r,
+                Map(r, section(top, "pipeline"),
+                    {"queue_capacity", "max_wait_periods", "tracking", "health_period_s"}),
+                cfg, cfg.pipeline);
+  read_acquisition(
+      r,
+      Map(r, section(top, "acquisition"),
+          {"packet_delay_ns", "socket_buffer_bytes", "packet_resend", "packet_timeout_ms",
+           "frame_retention_ms", "open_timeout_s", "first_frame_timeout_s", "reconnect_initial_s",
+           "reconnect_max_s", "lost_after_periods", "thread_priority", "packet_socket",
+           "center_roi"}),
+      cfg.acquisition);
   read_lcm(r,
            Map(r, section(top, "lcm"),
                {"url", "pose_channel", "spots_channel", "health_channel", "truth_channel"}),
@@ -1157,6 +1206,29 @@ std::string effective_config_yaml(const Config& c) {
 
   w.put(0, "pairing:");
   w.put(2, "tolerance_us: " + num(c.pairing.tolerance_us));
+
+  const PipelineOptions& pipe = c.pipeline;
+  w.put(0, "pipeline:");
+  w.put(2, "queue_capacity: " + std::to_string(pipe.queue_capacity));
+  w.put(2, "max_wait_periods: " + num(pipe.max_wait_periods));
+  w.put(2, std::string("tracking: ") + (pipe.tracking ? "true" : "false"));
+  w.put(2, "health_period_s: " + num(pipe.health_period_s));
+
+  const AcquisitionOptions& aq = c.acquisition;
+  w.put(0, "acquisition:");
+  w.put(2, "packet_delay_ns: " + std::to_string(aq.packet_delay_ns));
+  w.put(2, "socket_buffer_bytes: " + std::to_string(aq.socket_buffer_bytes));
+  w.put(2, std::string("packet_resend: ") + (aq.packet_resend ? "true" : "false"));
+  w.put(2, "packet_timeout_ms: " + num(aq.packet_timeout_ms));
+  w.put(2, "frame_retention_ms: " + num(aq.frame_retention_ms));
+  w.put(2, "open_timeout_s: " + num(aq.open_timeout_s));
+  w.put(2, "first_frame_timeout_s: " + num(aq.first_frame_timeout_s));
+  w.put(2, "reconnect_initial_s: " + num(aq.reconnect_initial_s));
+  w.put(2, "reconnect_max_s: " + num(aq.reconnect_max_s));
+  w.put(2, "lost_after_periods: " + num(aq.lost_after_periods));
+  w.put(2, "thread_priority: " + std::to_string(aq.thread_priority));
+  w.put(2, std::string("packet_socket: ") + (aq.packet_socket ? "true" : "false"));
+  w.put(2, std::string("center_roi: ") + (aq.center_roi ? "true" : "false"));
 
   w.put(0, "lcm:");
   w.put(2, "url: " + quote(c.lcm.url));

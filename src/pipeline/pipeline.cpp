@@ -78,11 +78,10 @@ std::string PipelineOptions::check() const {
   if (queue_capacity < 2) e << "pipeline.queue_capacity: expected an integer >= 2, found " << queue_capacity;
   else if (!(tolerance_us > 0)) e << "pairing.tolerance_us: expected a number > 0, found " << tolerance_us;
   else if (!(max_wait_periods > 0)) e << "pipeline.max_wait_periods: expected a number > 0, found " << max_wait_periods;
-  else if (frame_period_ns <= 0) e << "pipeline.frame_period_ns: expected > 0, found " << frame_period_ns;
+  else if (frame_period_ns <= 0) e << "cameras[].rate_hz: expected a frame period > 0, found " << frame_period_ns << " ns";
   else if (tolerance_us * 1e3 >= 0.5 * static_cast<double>(frame_period_ns))
     e << "pairing.tolerance_us: expected less than half the frame period ("
       << frame_period_ns / 2000.0 << " us), found " << tolerance_us;
-  else if (!(lost_after_periods >= 1)) e << "pipeline.lost_after_periods: expected a number >= 1, found " << lost_after_periods;
   else if (!(health_period_s > 0)) e << "pipeline.health_period_s: expected a number > 0, found " << health_period_s;
   return e.str();
 }
@@ -185,6 +184,7 @@ struct Pipeline::Impl final : FrameSink {
     std::thread thread;
     std::atomic<int64_t> queue_drops{0};   // the detection stage's input was full
     std::atomic<int64_t> detect_drops{0};  // the solve stage's input was full
+    std::atomic<int64_t> late_drops{0};    // came after its instant was solved without it
     std::atomic<int64_t> full_frames{0}, tracked_frames{0};
     std::atomic<bool> lost{false};
     std::atomic<bool> busy{false};
@@ -313,6 +313,17 @@ struct Pipeline::Impl final : FrameSink {
         solve_waker.wait(ticket, -1);
         continue;
       }
+      // A frame of an instant already solved without it came too late: it is dropped (and
+      // counted), never solved as an instant of its own.
+      if (last_trigger >= 0 && t_min <= last_trigger + tolerance_ns) {
+        for (int c = 0; c < n; ++c)
+          if (const DetectedFrame* d = cams[c]->out.front();
+              d && d->info.timestamp_ns <= last_trigger + tolerance_ns) {
+            cams[c]->late_drops.fetch_add(1, std::memory_order_relaxed);
+            cams[c]->out.release();
+          }
+        continue;
+      }
       // Partners within the tolerance; a camera whose head is newer has no frame for this
       // instant; one with nothing queued may still deliver until the deadline, unless lost.
       bool complete = true, waiting = false;
@@ -353,6 +364,7 @@ struct Pipeline::Impl final : FrameSink {
       cams[c]->out.release();
     }
     if (first_trigger < 0) first_trigger = t_trigger;
+    last_trigger = t_trigger;
     const int64_t seq = static_cast<int64_t>(
         std::llround(static_cast<double>(t_trigger - first_trigger) / opt.frame_period_ns));
     const int64_t t_mid = t_trigger + exposure_ns / 2;
@@ -481,7 +493,8 @@ struct Pipeline::Impl final : FrameSink {
     int64_t detect_drops = 0;
     int queued = 0;
     for (const auto& cam : cams) {
-      detect_drops += cam->detect_drops.load(std::memory_order_relaxed);
+      detect_drops += cam->detect_drops.load(std::memory_order_relaxed) +
+                      cam->late_drops.load(std::memory_order_relaxed);
       queued += static_cast<int>(cam->out.size());
     }
     h->stages.push_back({"solve", queued, detect_drops});
@@ -517,6 +530,8 @@ struct Pipeline::Impl final : FrameSink {
   void emit_health(bool final) {
     fill_health(&health_out);
     health_out.final = final;
+    // Consumers that see only health_t (no flag for it) read the last report from its text.
+    if (final) health_out.message += (health_out.message.empty() ? "" : "; ") + std::string("final report: stopping");
     sink->on_health(health_out);
     {
       std::lock_guard<std::mutex> lock(stats_mutex);
@@ -591,7 +606,7 @@ struct Pipeline::Impl final : FrameSink {
   bool full_[16] = {};
   AssociationResult assoc;
   std::vector<PredictedPixel> predicted;
-  int64_t first_trigger = -1;
+  int64_t first_trigger = -1, last_trigger = -1;
   int lost_streak = 0;
   // Output thread state.
   std::vector<float> latencies, scratch;

@@ -1,0 +1,338 @@
+// End to end, as on a test stand: `planepose sim` serves the default rig's cameras over GigE
+// Vision, `planepose run` measures and publishes over LCM multicast, `planepose listen --truth`
+// (or this test's own LCM subscriber, where it needs the timing of single messages) checks
+// the pose stream against the simulator's truth. Real processes, real sockets, inside a private
+// network namespace (DESIGN §6). Faults: a camera unplugged for 3 s, lost packets, SIGTERM.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <fstream>
+#include <lcm/lcm-cpp.hpp>
+#include <mutex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "planepose/health_t.hpp"
+#include "planepose/pose_t.hpp"
+#include "support/json.hpp"
+#include "support/netns.hpp"
+
+namespace planepose {
+namespace {
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+// Sanitized binaries cost several times the CPU: the 2-core machine would be measured, not the
+// pipeline. They run the same scenarios at kSanitizedRateHz and skip the rate figures.
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+constexpr int kRateHz = kSanitized ? 20 : 100;
+const std::string kBinary = PLANEPOSE_BINARY;
+
+#define REQUIRE_NETNS()                                                                    \
+  do {                                                                                     \
+    if (!testing::netns_problem().empty())                                                 \
+      GTEST_SKIP() << "no private network namespace (DESIGN.md section 6): "              \
+                   << testing::netns_problem();                                            \
+  } while (0)
+
+int64_t realtime_ns() {
+  timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// config/paper-rig.yaml, or a copy at kSanitizedRateHz.
+std::string config_path() {
+  const std::string rig = std::string(PLANEPOSE_SOURCE_DIR) + "/config/paper-rig.yaml";
+  if (!kSanitized) return rig;
+  std::string text = slurp(rig);
+  const std::string from = "rate_hz: 100", to = "rate_hz: " + std::to_string(kRateHz);
+  for (size_t at = text.find(from); at != std::string::npos; at = text.find(from, at))
+    text.replace(at, from.size(), to);
+  const std::string path = ::testing::TempDir() + "e2e-rig-" + std::to_string(getpid()) + ".yaml";
+  std::ofstream(path) << text;
+  return path;
+}
+
+// A child process of the planepose binary, stdout and stderr to files.
+struct Child {
+  pid_t pid = -1;
+  std::string out, err;
+  int status = -1;
+  bool exited() {
+    if (status >= 0) return true;
+    int st = 0;
+    if (waitpid(pid, &st, WNOHANG) == pid) status = st;
+    return status >= 0;
+  }
+  int wait_exit(double timeout_s) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (!exited() && std::chrono::steady_clock::now() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (!exited()) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      return -1;
+    }
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+};
+
+Child spawn(const std::string& tag, const std::vector<std::string>& args) {
+  Child c;
+  const std::string test = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  const std::string base =
+      ::testing::TempDir() + "e2e-" + std::to_string(getpid()) + "-" + test + "-" + tag;
+  c.out = base + ".out";
+  c.err = base + ".err";
+  c.pid = fork();
+  if (c.pid == 0) {
+    if (!freopen(c.out.c_str(), "w", stdout) || !freopen(c.err.c_str(), "w", stderr)) _exit(127);
+    std::vector<char*> argv;
+    argv.push_back(const_cast<char*>(kBinary.c_str()));
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(kBinary.c_str(), argv.data());
+    _exit(127);
+  }
+  return c;
+}
+
+// The simulator's time origin T0 from its first output line ("sim origin_ns=...").
+int64_t sim_origin(const Child& sim, double timeout_s) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < until) {
+    const std::string e = slurp(sim.out) + slurp(sim.err);
+    if (const size_t at = e.find("origin_ns="); at != std::string::npos)
+      return std::atoll(e.c_str() + at + 10);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return -1;
+}
+
+// This test's own subscriber: every pose and health message with its arrival time.
+class Subscriber {
+ public:
+  struct Pose {
+    int64_t utime, seq, arrived_ns;
+    int status, reason;
+  };
+  struct Health {
+    int64_t utime, arrived_ns;
+    int state;
+    std::vector<bool> connected;
+    int64_t incomplete = 0, frames = 0, drops = 0;
+    std::string message;
+  };
+  Subscriber() : lcm_("udpm://239.255.76.67:7667?ttl=0") {
+    lcm_.subscribe("PLANEPOSE_POSE", &Subscriber::on_pose, this);
+    lcm_.subscribe("PLANEPOSE_HEALTH", &Subscriber::on_health, this);
+    thread_ = std::thread([this] {
+      while (!stop_.load()) lcm_.handleTimeout(50);
+    });
+  }
+  ~Subscriber() {
+    stop_.store(true);
+    thread_.join();
+  }
+  bool good() { return lcm_.good(); }
+  std::vector<Pose> poses() {
+    std::lock_guard<std::mutex> l(mu_);
+    return poses_;
+  }
+  std::vector<Health> health() {
+    std::lock_guard<std::mutex> l(mu_);
+    return health_;
+  }
+
+ private:
+  void on_pose(const lcm::ReceiveBuffer*, const std::string&, const pose_t* m) {
+    std::lock_guard<std::mutex> l(mu_);
+    poses_.push_back({m->utime, m->seq, realtime_ns(), m->status, m->reason});
+  }
+  void on_health(const lcm::ReceiveBuffer*, const std::string&, const health_t* m) {
+    Health h{m->utime, realtime_ns(), m->state, {}, 0, 0, 0, m->message};
+    for (int c = 0; c < m->num_cameras; ++c) {
+      h.connected.push_back(m->connected[c]);
+      h.incomplete += m->incomplete[c];
+      h.drops += m->drops[c];
+      h.frames += m->frames[c];
+    }
+    std::lock_guard<std::mutex> l(mu_);
+    health_.push_back(h);
+  }
+  lcm::LCM lcm_;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::mutex mu_;
+  std::vector<Pose> poses_;
+  std::vector<Health> health_;
+};
+
+TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
+  REQUIRE_NETNS();
+  const std::string cfg = config_path();
+  Child sim = spawn("sim", {"sim", "--config", cfg, "--trajectory", "paper-5.2", "--duration", "14"});
+  ASSERT_GT(sim_origin(sim, 10), 0) << slurp(sim.err);
+  Child run = spawn("run", {"run", "--config", cfg, "--duration", "13"});
+  // The daemon's first poses come once both streams run; listen for 10 s after that.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  Child listen = spawn("listen", {"listen", "--config", cfg, "--truth", "--json", "--duration", "10"});
+  ASSERT_EQ(listen.wait_exit(30), 0) << slurp(listen.err);
+  EXPECT_EQ(run.wait_exit(30), 0) << slurp(run.err);
+  EXPECT_EQ(sim.wait_exit(30), 0) << slurp(sim.err);
+  const testing::Json j = testing::JsonParser(slurp(listen.out)).document();
+  // The instants of the window the listener saw: what came, and what its seq says is missing.
+  const double instants = j.at("poses").n + j.at("missing").n;
+  const double ok = j.at("ok").n;
+  const testing::Json& mx = j.at("errors").at("max");
+  std::printf(
+      "[e2e] %d Hz, 10 s: poses %.0f, OK %.0f (%.2f%% of %.0f instants), degraded %.0f, invalid "
+      "%.0f, gaps %.0f; latency (mid-exposure -> received) p50 %.3f p99 %.3f ms; max |error| "
+      "alpha %.4f beta %.4f gamma %.4f deg, x %.3f y %.3f z %.3f mm; health messages %.0f; "
+      "truth matched %.0f\n",
+      kRateHz, j.at("poses").n, ok, 100.0 * ok / instants, instants, j.at("degraded").n,
+      j.at("invalid").n, j.at("gaps").n, j.at("latency_ms").at("p50").n,
+      j.at("latency_ms").at("p99").n, mx.at("alpha_deg").n, mx.at("beta_deg").n,
+      mx.at("gamma_deg").n, mx.at("x_mm").n, mx.at("y_mm").n, mx.at("z_mm").n,
+      j.at("health_messages").n, j.at("truth_matched").n);
+  if (!kSanitized) {
+    EXPECT_GE(ok, 0.995 * instants);
+  }
+  EXPECT_GE(ok, 0.5 * instants);
+  EXPECT_GE(instants, 0.8 * 10 * kRateHz);  // the listener saw most of its 10 s
+  // Every pose pairs with the truth of its own instant (no pose from mismatched instants).
+  EXPECT_EQ(j.at("truth_matched").n, j.at("poses").n);
+  EXPECT_LE(mx.at("alpha_deg").n, 0.05);
+  EXPECT_LE(mx.at("beta_deg").n, 0.05);
+  EXPECT_LE(mx.at("gamma_deg").n, 0.05);
+  EXPECT_LE(mx.at("x_mm").n, 1.5);
+  EXPECT_LE(mx.at("y_mm").n, 1.5);
+  EXPECT_LE(mx.at("z_mm").n, 4.0);
+  EXPECT_GE(j.at("health_messages").n, 9);
+  // The daemon's own live latency (frame complete -> published), from its health log.
+  const std::string log = slurp(run.err);
+  EXPECT_NE(log.find("health OK"), std::string::npos) << log.substr(0, 2000);
+}
+
+TEST(Live, UnpluggedCameraIsReportedAtOnceAndComesBack) {
+  REQUIRE_NETNS();
+  const std::string cfg = config_path();
+  Subscriber sub;
+  ASSERT_TRUE(sub.good());
+  Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "10", "--pause", "cam2:3:3"});
+  const int64_t t0 = sim_origin(sim, 10);
+  ASSERT_GT(t0, 0) << slurp(sim.err);
+  Child run = spawn("run", {"run", "--config", cfg, "--duration", "9"});
+  EXPECT_EQ(run.wait_exit(30), 0) << slurp(run.err);
+  EXPECT_EQ(sim.wait_exit(30), 0);
+  const int64_t loss_ns = t0 + 3'000'000'000LL, back_ns = t0 + 6'000'000'000LL;
+  // DEGRADED health naming camera 2 disconnected, after the loss.
+  int64_t degraded_ns = -1;
+  for (const Subscriber::Health& h : sub.health())
+    if (h.state == health_t::DEGRADED && h.connected.size() == 2 && !h.connected[1] &&
+        h.utime * 1000 > loss_ns) {
+      degraded_ns = h.utime * 1000;
+      break;
+    }
+  ASSERT_GT(degraded_ns, 0);
+  // The first OK pose after the camera's return.
+  int64_t resumed_ns = -1;
+  int ok_before = 0;
+  for (const Subscriber::Pose& p : sub.poses()) {
+    if (p.status == pose_t::OK && p.utime * 1000 < loss_ns) ++ok_before;
+    if (p.status == pose_t::OK && p.utime * 1000 > back_ns && resumed_ns < 0)
+      resumed_ns = p.utime * 1000;
+  }
+  std::printf(
+      "[e2e pause] DEGRADED health %.1f ms after the last frame before the pause; first OK pose "
+      "%.3f s after the camera's return; %d OK poses before the pause\n",
+      (degraded_ns - loss_ns) * 1e-6, (resumed_ns - back_ns) * 1e-9, ok_before);
+  // Lost after 3 frame periods of silence, published at once.
+  EXPECT_LT(degraded_ns - loss_ns, 3 * 1'000'000'000LL / kRateHz + 50'000'000);
+  ASSERT_GT(resumed_ns, 0) << slurp(run.err);
+  EXPECT_LT(resumed_ns - back_ns, 2'000'000'000);
+  EXPECT_NE(slurp(run.err).find("reconnect"), std::string::npos);
+}
+
+TEST(Live, LostPacketsAreCountedAndNeverMakeAPose) {
+  REQUIRE_NETNS();
+  const std::string cfg = config_path();
+  Subscriber sub;
+  ASSERT_TRUE(sub.good());
+  // 0.02 permil of ~960 packets per frame: about 2% of the frames lose a packet.
+  Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "7", "--lost-packets", "0.02"});
+  ASSERT_GT(sim_origin(sim, 10), 0) << slurp(sim.err);
+  Child run = spawn("run", {"run", "--config", cfg, "--duration", "6"});
+  EXPECT_EQ(run.wait_exit(30), 0) << slurp(run.err);
+  EXPECT_EQ(sim.wait_exit(30), 0);
+  const auto health = sub.health();
+  ASSERT_FALSE(health.empty());
+  const Subscriber::Health& last = health.back();
+  int missing_camera = 0, ok = 0;
+  for (const Subscriber::Pose& p : sub.poses()) {
+    missing_camera += p.reason == pose_t::CAMERA_MISSING;
+    ok += p.status == pose_t::OK;
+  }
+  std::printf(
+      "[e2e lost packets] frames %lld complete, %lld dropped (%lld incomplete); poses without a "
+      "camera %d, OK %d\n",
+      static_cast<long long>(last.frames), static_cast<long long>(last.drops),
+      static_cast<long long>(last.incomplete), missing_camera, ok);
+  EXPECT_GT(last.drops, 0);
+  // A frame with a lost packet never reaches the pipeline: its instant is solved without it,
+  // and every such instant is accounted for by a counted drop.
+  EXPECT_GE(missing_camera, 1);
+  EXPECT_LE(missing_camera, last.drops + 5);
+}
+
+TEST(Live, SigtermDrainsAndPublishesAFinalHealth) {
+  REQUIRE_NETNS();
+  const std::string cfg = config_path();
+  Subscriber sub;
+  ASSERT_TRUE(sub.good());
+  Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "8"});
+  ASSERT_GT(sim_origin(sim, 10), 0) << slurp(sim.err);
+  Child run = spawn("run", {"run", "--config", cfg});
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  const size_t health_before = sub.health().size();
+  kill(run.pid, SIGTERM);
+  EXPECT_EQ(run.wait_exit(20), 0) << slurp(run.err);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  kill(sim.pid, SIGTERM);
+  sim.wait_exit(20);
+  const auto health = sub.health();
+  ASSERT_GT(health.size(), health_before);
+  EXPECT_NE(health.back().message.find("final"), std::string::npos) << health.back().message;
+  EXPECT_NE(slurp(run.err).find("final health published"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace planepose
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  // Before any thread exists: an unprivileged user namespace needs a single-threaded caller.
+  if (!GTEST_FLAG_GET(list_tests))
+    planepose::testing::set_netns_problem(planepose::testing::enter_private_netns());
+  return RUN_ALL_TESTS();
+}
