@@ -22,7 +22,8 @@ planepose_library(associate SOURCES associate/assignment.cpp associate/associato
 find_package(Threads REQUIRED)
 planepose_library(pipeline SOURCES pipeline/pipeline.cpp DEPS planepose::associate Threads::Threads)
 planepose_library(config SOURCES config/config.cpp
-                  DEPS planepose::solver planepose::render planepose::associate yaml-cpp)
+                  DEPS planepose::solver planepose::render planepose::associate
+                       planepose::pipeline planepose::acquire yaml-cpp)
 planepose_library(trajectory SOURCES trajectory/trajectory.cpp DEPS planepose::core)
 planepose_library(study SOURCES study/montecarlo.cpp DEPS planepose::solver planepose::trajectory)
 planepose_library(render SOURCES render/options.cpp render/renderer.cpp
@@ -39,3 +40,7 @@ planepose_library(simcam SOURCES simcam/options.cpp simcam/simulator.cpp
 planepose_library(lcmio SOURCES lcmio/convert.cpp lcmio/publisher.cpp lcmio/listener.cpp
                   DEPS planepose::core planepose::rig planepose_lcmtypes PkgConfig::LCM
                        Threads::Threads)
+# Live acquisition from GigE Vision cameras (issue 5): AravisSource, a FrameSource over Aravis
+# with its own stream threads, a silence watchdog and reconnects (pipeline.hpp's interfaces).
+planepose_library(acquire SOURCES acquire/aravis_source.cpp
+                  DEPS planepose::rig PkgConfig::ARAVIS Threads::Threads)

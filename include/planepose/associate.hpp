@@ -70,8 +70,11 @@ struct AssociationResult {
 };
 
 // Minimum-cost assignment of rows to columns (Hungarian / Jonker-Volgenant shortest augmenting
-// paths). `cost` is row-major rows x cols; entries >= `forbidden` may not be used. row_to_col[r]
-// is the column of row r or -1. Allocation-free once `scratch` has grown to the problem size.
+// paths). `cost` is row-major rows x cols; entries >= `forbidden` (and NaN) may not be used.
+// row_to_col[r] is the column of row r or -1. An unassigned row costs `forbidden`: the result
+// minimises the sum of (cost - forbidden) over the pairs used, so a pair is used only where it
+// beats leaving its row out (with forbidden = +inf: the most pairs, then the least cost). Returns
+// the summed cost of the pairs used. Allocation-free once `scratch` has grown to the problem size.
 struct AssignmentScratch {
   std::vector<double> u, v, shortest;
   std::vector<int> path, col_to_row, row_of;

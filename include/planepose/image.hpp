@@ -145,13 +145,15 @@ const char* to_string(DetectStatus s);
 
 struct DetectionResult {
   std::vector<Spot> spots;
-  std::vector<RejectedBlob> rejected;
+  std::vector<RejectedBlob> rejected;  // the first 4 x max_spots of them
+  int rejected_total = 0;              // every rejected blob, listed or not
   int blobs = 0;                 // connected regions found (or windows searched, tracking)
   double background_dn = 0.0;    // median background of the frame (or of the windows)
   double noise_dn = 0.0;         // median background noise sigma
   void clear() {
     spots.clear();
     rejected.clear();
+    rejected_total = 0;
     blobs = 0;
     background_dn = noise_dn = 0.0;
   }

@@ -181,6 +181,10 @@ class FrameSource {
   virtual void health(std::vector<CameraHealth>* out) const = 0;
   // A finite source (replay) that has delivered everything.
   virtual bool finished() const { return false; }
+  // Frames come at the pace of the cameras (live): the pairing waits for a missing partner
+  // until a deadline on the host clock. A source that is not real-time (a replay at full
+  // speed) is waited for instead, so that its pairing does not depend on the machine's load.
+  virtual bool realtime() const { return true; }
 };
 
 // --- outputs ---

@@ -118,6 +118,10 @@ struct PredictedPixel {
   Vec2 pixel;
 };
 std::vector<PredictedPixel> predict_pixels(const Rig& rig, const Rigid3& world_from_body);
+// The same into `out` (cleared; keeps its capacity): allocation-free once it has held a frame's
+// spots, for the per-frame tracking loop (also declared in associate.hpp).
+void predict_pixels(const Rig& rig, const Rigid3& world_from_body,
+                    std::vector<PredictedPixel>* out);
 
 // Pixel of camera `camera_index` -> point on its wall in world frame (plane-constrained 3D,
 // paper eq. 1-4).

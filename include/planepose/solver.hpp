@@ -71,9 +71,11 @@ class PmSolver {
  public:
   PmSolver(const Target& target, const SolverOptions& options);
   // `prior_world_from_body`, when given, resolves the sign of a normal that the spots alone
-  // cannot (a disk without two complete beams); the previous pose or the zero pose.
-  PoseSolution solve(std::span<const WorldSpot> spots,
-                     const Rigid3* prior_world_from_body = nullptr);
+  // cannot (a disk without two complete beams); the previous pose or the zero pose. The result
+  // is the solver's own buffer, valid until the next solve (returning it by value would
+  // allocate its per-disk vector on every call).
+  const PoseSolution& solve(std::span<const WorldSpot> spots,
+                            const Rigid3* prior_world_from_body = nullptr);
   const SolverOptions& options() const { return options_; }
 
  private:

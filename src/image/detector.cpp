@@ -119,6 +119,15 @@ struct SpotDetector::Impl {
     raw.resize(n);
     wx.resize(2 * R + 1);
     wy.resize(2 * R + 1);
+    // Sized once for a frame at the limits (max_spots), so that no frame allocates later.
+    max_rejected = 4 * o.max_spots;
+    const size_t max_runs = static_cast<size_t>(o.max_spots) * 64 + 8192;
+    runs.reserve(max_runs);
+    parent.reserve(max_runs);
+    region_of.reserve(max_runs);
+    region_runs.reserve(max_runs);
+    regions.reserve(max_runs);
+    region_first.reserve(max_runs + 1);
     const int ring = 8 * (R + 2) + 8 * (R + 1);
     ring_x.resize(ring);
     ring_y.resize(ring);
@@ -739,6 +748,12 @@ struct SpotDetector::Impl {
     return BlobReason::kNoConvergence;
   }
 
+  // The rejected list is bounded (a frame of glare would make it huge); every one is counted.
+  void reject(DetectionResult* out, const RejectedBlob& rej) const {
+    ++out->rejected_total;
+    if (static_cast<int>(out->rejected.size()) < max_rejected) out->rejected.push_back(rej);
+  }
+
   void weights(double ux, double uy) {
     const int W = 2 * R + 1;
     const double inv = -0.5 / s2;
@@ -871,14 +886,14 @@ struct SpotDetector::Impl {
           for (const Spot& other : out->spots)
             if ((other.pixel - spot.pixel).squaredNorm() < 1.0) {
               rej.reason = BlobReason::kDuplicate;
-              if (window < 0) out->rejected.push_back(rej);
+              if (window < 0) reject(out, rej);
               return;
             }
           spot.window = window;
           out->spots.push_back(spot);
         } else {
           rej.reason = reason;
-          out->rejected.push_back(rej);
+          reject(out, rej);
         }
       };
       if (g.area < o.min_area_px && g.saturated == 0) {
@@ -887,7 +902,7 @@ struct SpotDetector::Impl {
         rej.area_px = g.area;
         rej.peak_dn = g.peak_excess;
         rej.reason = BlobReason::kTooSmall;
-        out->rejected.push_back(rej);
+        reject(out, rej);
         continue;
       }
       if (g.area <= o.max_area_px && g.area >= 12 && g.elongation() > o.max_elongation) {
@@ -896,7 +911,7 @@ struct SpotDetector::Impl {
         rej.area_px = g.area;
         rej.peak_dn = g.peak_excess;
         rej.reason = BlobReason::kElongated;
-        out->rejected.push_back(rej);
+        reject(out, rej);
         continue;
       }
       if (g.area <= o.max_area_px) {
@@ -911,7 +926,7 @@ struct SpotDetector::Impl {
         rej.area_px = g.area;
         rej.peak_dn = g.peak_excess;
         rej.reason = BlobReason::kTooLarge;
-        out->rejected.push_back(rej);
+        reject(out, rej);
       }
     }
     return status;
@@ -919,6 +934,7 @@ struct SpotDetector::Impl {
 
   double frame_background = 0, frame_noise = 0, window_sigma = 0;
   double fit_sigma = 0;  // width of the last saturated fit
+  int max_rejected = 0;
 };
 
 SpotDetector::SpotDetector(const DetectorOptions& options) {
@@ -932,6 +948,8 @@ const DetectorOptions& SpotDetector::options() const { return impl_->o; }
 
 DetectStatus SpotDetector::detect(const ImageView& image, DetectionResult* out) {
   out->clear();
+  out->spots.reserve(static_cast<size_t>(impl_->o.max_spots));
+  out->rejected.reserve(static_cast<size_t>(impl_->max_rejected));
   if (!image.valid()) return DetectStatus::kBadImage;
   Impl& m = *impl_;
   m.build_mesh(image);
@@ -961,6 +979,8 @@ DetectStatus SpotDetector::detect_windows(const ImageView& image,
                                           std::span<const TrackingWindow> windows,
                                           DetectionResult* out) {
   out->clear();
+  out->spots.reserve(static_cast<size_t>(impl_->o.max_spots));
+  out->rejected.reserve(static_cast<size_t>(impl_->max_rejected));
   if (!image.valid()) return DetectStatus::kBadImage;
   Impl& m = *impl_;
   const double sat = m.o.saturation_level(image.format);

@@ -255,6 +255,11 @@ struct Pipeline::Impl final : FrameSink {
       FrameHandle frame = std::move(*f);
       cam.in.release();
       DetectedFrame* d = cam.out.claim();
+      // A replay is never dropped for speed: it waits for the solve stage.
+      while (!d && !source_realtime && !stop_detection.load(std::memory_order_acquire)) {
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+        d = cam.out.claim();
+      }
       if (!d) {
         cam.detect_drops.fetch_add(1, std::memory_order_relaxed);
         cam.busy.store(false, std::memory_order_release);
@@ -335,8 +340,13 @@ struct Pipeline::Impl final : FrameSink {
         if (!d && !cams[c]->lost.load(std::memory_order_acquire) && !draining) waiting = true;
       }
       if (!complete && waiting) {
-        const int64_t left = host_min + max_wait_ns - realtime_ns();
-        if (left > 0) {
+        if (!source_realtime) {
+          // A replay: its partner frames come unless the source has finished.
+          if (!source->finished()) {
+            solve_waker.wait(ticket, 1'000'000);
+            continue;
+          }
+        } else if (const int64_t left = host_min + max_wait_ns - realtime_ns(); left > 0) {
           solve_waker.wait(ticket, left);
           continue;
         }
@@ -547,6 +557,7 @@ struct Pipeline::Impl final : FrameSink {
 
   void start(FrameSource* s) {
     source = s;
+    source_realtime = s->realtime();
     for (size_t c = 0; c < cams.size(); ++c)
       cams[c]->thread = std::thread([this, c] { detection_loop(static_cast<int>(c)); });
     solve_thread = std::thread([this] { solve_loop(); });
@@ -587,6 +598,7 @@ struct Pipeline::Impl final : FrameSink {
   const PipelineOptions opt;
   PoseSink* sink;
   FrameSource* source = nullptr;
+  bool source_realtime = true;
   std::vector<std::unique_ptr<Camera>> cams;
   Associator associator;
   MotionPredictor motion;

@@ -59,40 +59,61 @@ std::optional<WallHit> first_wall_hit(const Rig& rig, const Vec3& origin_in_worl
   return best;
 }
 
+namespace {
+
+// The spot of one beam end at a pose, if it lands: the one forward rule that predict_spots and
+// both predict_pixels build on.
+std::optional<PredictedSpot> predict_spot(const Rig& rig, int d, int b, int end,
+                                          const Rigid3& world_from_body) {
+  const Line3 beam = beam_in_world(rig.target.disks[static_cast<size_t>(d)], b, world_from_body);
+  const auto hit = first_wall_hit(rig, beam.point, end * beam.direction);
+  if (!hit) return std::nullopt;
+  PredictedSpot s;
+  s.label = {d, b, end};
+  s.wall = hit->wall;
+  s.point_in_wall = hit->point_in_wall;
+  s.point_in_world = rig.walls[static_cast<size_t>(hit->wall)].world_from_wall * hit->point_in_wall;
+  return s;
+}
+
+}  // namespace
+
 std::vector<PredictedSpot> predict_spots(const Rig& rig, const Rigid3& world_from_body) {
   std::vector<PredictedSpot> out;
   out.reserve(static_cast<size_t>(rig.spots_expected()));
+  for (size_t d = 0; d < rig.target.disks.size(); ++d)
+    for (size_t b = 0; b < rig.target.disks[d].beam_directions_in_body.size(); ++b)
+      for (int end : {+1, -1})
+        if (const auto s =
+                predict_spot(rig, static_cast<int>(d), static_cast<int>(b), end, world_from_body))
+          out.push_back(*s);
+  return out;
+}
+
+void predict_pixels(const Rig& rig, const Rigid3& world_from_body,
+                    std::vector<PredictedPixel>* out) {
+  out->clear();
   for (size_t d = 0; d < rig.target.disks.size(); ++d) {
-    const Disk& disk = rig.target.disks[d];
-    for (size_t b = 0; b < disk.beam_directions_in_body.size(); ++b) {
-      const Line3 beam = beam_in_world(disk, static_cast<int>(b), world_from_body);
+    for (size_t b = 0; b < rig.target.disks[d].beam_directions_in_body.size(); ++b) {
       for (int end : {+1, -1}) {
-        const auto hit = first_wall_hit(rig, beam.point, end * beam.direction);
-        if (!hit) continue;
-        const Wall& wall = rig.walls[static_cast<size_t>(hit->wall)];
-        PredictedSpot s;
-        s.label = {static_cast<int>(d), static_cast<int>(b), end};
-        s.wall = hit->wall;
-        s.point_in_wall = hit->point_in_wall;
-        s.point_in_world = wall.world_from_wall * hit->point_in_wall;
-        out.push_back(s);
+        const auto s =
+            predict_spot(rig, static_cast<int>(d), static_cast<int>(b), end, world_from_body);
+        if (!s) continue;
+        for (size_t c = 0; c < rig.cameras.size(); ++c) {
+          const Camera& cam = rig.cameras[c];
+          if (cam.wall != s->wall) continue;
+          const auto px = project_wall_point(cam.model, s->point_in_wall);
+          if (!px || !in_image(cam.model, *px)) continue;
+          out->push_back({*s, static_cast<int>(c), *px});
+        }
       }
     }
   }
-  return out;
 }
 
 std::vector<PredictedPixel> predict_pixels(const Rig& rig, const Rigid3& world_from_body) {
   std::vector<PredictedPixel> out;
-  for (const PredictedSpot& s : predict_spots(rig, world_from_body)) {
-    for (size_t c = 0; c < rig.cameras.size(); ++c) {
-      const Camera& cam = rig.cameras[c];
-      if (cam.wall != s.wall) continue;
-      const auto px = project_wall_point(cam.model, s.point_in_wall);
-      if (!px || !in_image(cam.model, *px)) continue;
-      out.push_back({s, static_cast<int>(c), *px});
-    }
-  }
+  predict_pixels(rig, world_from_body, &out);
   return out;
 }
 

@@ -159,7 +159,7 @@ SolveReason PmSolver::estimate_disk(int d, const Rigid3* prior, DiskEstimate& ou
   return SolveReason::kNone;
 }
 
-PoseSolution PmSolver::solve(std::span<const WorldSpot> spots, const Rigid3* prior) {
+const PoseSolution& PmSolver::solve(std::span<const WorldSpot> spots, const Rigid3* prior) {
   PoseSolution& sol = solution_;
   sol.status = PoseStatus::kInvalid;
   sol.reason = SolveReason::kNone;

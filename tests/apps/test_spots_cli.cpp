@@ -49,7 +49,7 @@ std::string slurp(const fs::path& p) {
 Outcome run(const std::string& args) {
   // ctest runs each test in a process of its own, several at once: a folder per process.
   const fs::path dir =
-      fs::path(testing::TempDir()) / ("planepose_spots_run_" + std::to_string(getpid()));
+      fs::path(::testing::TempDir()) / ("planepose_spots_run_" + std::to_string(getpid()));
   fs::create_directories(dir);
   const std::string out = (dir / "stdout").string(), err = (dir / "stderr").string();
   const int status = std::system((kBinary + " " + args + " > " + out + " 2> " + err).c_str());
@@ -88,10 +88,10 @@ std::vector<TruthSpot> truth_spots(const fs::path& folder) {
   return out;
 }
 
-class SpotsCli : public testing::Test {
+class SpotsCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ = new fs::path(fs::path(testing::TempDir()) /
+    root_ = new fs::path(fs::path(::testing::TempDir()) /
                          ("planepose_spots_cli_" + std::to_string(getpid())));
     fs::remove_all(*root_);
     fs::create_directories(*root_);
@@ -118,7 +118,7 @@ class SpotsCli : public testing::Test {
   }
   static void TearDownTestSuite() {
     fs::remove_all(*root_);
-    fs::remove_all(fs::path(testing::TempDir()) /
+    fs::remove_all(fs::path(::testing::TempDir()) /
                    ("planepose_spots_run_" + std::to_string(getpid())));
     delete root_;
   }

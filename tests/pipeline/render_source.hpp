@@ -73,6 +73,7 @@ class RenderSource final : public FrameSource {
     }
   }
   bool finished() const override { return finished_.load(); }
+  bool realtime() const override { return realtime_; }
   void set_disconnected(int c, bool d) { disconnected_[c].store(d); }
   FrameSink* sink() const { return sink_; }
 

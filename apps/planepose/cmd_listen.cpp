@@ -1,0 +1,279 @@
+// planepose listen: an LCM subscriber that prints poses, rates, gaps and latency (as the
+// star/sun-sensor simulator downstream would see them), and with --truth the errors against the
+// simulator's ground truth.
+#include <pthread.h>
+#include <signal.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+
+#include "cli.hpp"
+#include "commands.hpp"
+#include "planepose/config.hpp"
+#include "planepose/lcmio.hpp"
+
+namespace planepose::app {
+
+namespace {
+
+int64_t monotonic_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// What lcm_subscribe takes as a literal (it matches channel names as regular expressions).
+bool plain_channel_name(const std::string& c) {
+  if (c.empty()) return false;
+  for (const char ch : c)
+    if (!((ch >= 'A' && ch <= 'Z') || (ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') ||
+          ch == '_' || ch == '-'))
+      return false;
+  return true;
+}
+
+std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+std::string json_string(const std::string& s) {
+  std::string o = "\"";
+  for (const char c : s) {
+    switch (c) {
+      case '"':
+        o += "\\\"";
+        break;
+      case '\\':
+        o += "\\\\";
+        break;
+      case '\n':
+        o += "\\n";
+        break;
+      case '\t':
+        o += "\\t";
+        break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
+          o += buf;
+        } else {
+          o += c;
+        }
+    }
+  }
+  return o + "\"";
+}
+
+std::string json_errors(const ErrorVector& e) {
+  std::string o = "{";
+  for (int k = 0; k < kNumErrorKeys; ++k)
+    o += std::string(k ? "," : "") + "\"" + kErrorKeyNames[k] + "\":" + json_number(e[k]);
+  return o + "}";
+}
+
+// The keys of DESIGN §4 first, in its order, then the extras (missing poses by seq, truths
+// received, poses compared, decode errors, channel, duration).
+void print_json(const ListenSummary& s, bool truth, const std::string& channel, double duration_s) {
+  std::string o = "{\"poses\":" + std::to_string(s.poses) + ",\"ok\":" + std::to_string(s.ok) +
+                  ",\"degraded\":" + std::to_string(s.degraded) +
+                  ",\"invalid\":" + std::to_string(s.invalid) +
+                  ",\"rate_hz\":" + json_number(s.rate_hz) + ",\"gaps\":" + std::to_string(s.gaps) +
+                  ",\"latency_ms\":{\"p50\":" + json_number(s.poses > 0 ? s.latency_p50_ms : NAN) +
+                  ",\"p99\":" + json_number(s.poses > 0 ? s.latency_p99_ms : NAN) +
+                  ",\"max\":" + json_number(s.poses > 0 ? s.latency_max_ms : NAN) + "}";
+  // errors: null where nothing was compared (no --truth, or no OK pose met its truth).
+  o += ",\"errors\":";
+  if (truth && s.errors.samples > 0)
+    o += "{\"max\":" + json_errors(s.errors.max) + ",\"rms\":" + json_errors(s.errors.rms) +
+         ",\"mean\":" + json_errors(s.errors.mean) + ",\"std\":" + json_errors(s.errors.std) + "}";
+  else
+    o += "null";
+  o += ",\"truth_matched\":" + std::to_string(s.truth_matched) +
+       ",\"health_messages\":" + std::to_string(s.health_messages) +
+       ",\"missing\":" + std::to_string(s.missing) + ",\"truths\":" + std::to_string(s.truths) +
+       ",\"error_samples\":" + std::to_string(s.errors.samples) +
+       ",\"decode_errors\":" + std::to_string(s.decode_errors) +
+       ",\"channel\":" + json_string(channel) + ",\"duration_s\":" + json_number(duration_s) +
+       "}\n";
+  std::fputs(o.c_str(), stdout);
+  std::fflush(stdout);
+}
+
+void print_line(FILE* out, double t_s, const ListenInterval& i, const ListenSummary& s,
+                const std::string& channel) {
+  if (i.poses == 0) {
+    std::fprintf(out, "listen %7.1f s: no poses on %s (%lld so far)\n", t_s, channel.c_str(),
+                 static_cast<long long>(s.poses));
+    std::fflush(out);
+    return;
+  }
+  std::fprintf(out,
+               "listen %7.1f s: %6.1f Hz  ok %lld degraded %lld invalid %lld  gaps %lld  "
+               "latency p50 %.3f p99 %.3f ms",
+               t_s, i.rate_hz, static_cast<long long>(i.ok), static_cast<long long>(i.degraded),
+               static_cast<long long>(i.invalid), static_cast<long long>(i.gaps), i.latency_p50_ms,
+               i.latency_p99_ms);
+  const LastPose& l = s.last;
+  if (l.valid) {
+    std::fprintf(out, " | #%lld %s", static_cast<long long>(l.seq), lcm_status_name(l.status));
+    if (l.status != pose_t::OK) std::fprintf(out, " (%s)", lcm_reason_name(l.reason));
+    std::fprintf(out, " x %.3f y %.3f z %.3f mm  a %.4f b %.4f g %.4f deg%s", l.position_mm[0],
+                 l.position_mm[1], l.position_mm[2], l.euler_deg[0], l.euler_deg[1], l.euler_deg[2],
+                 l.euler_singular ? " (Euler singular)" : "");
+  }
+  std::fprintf(out, "\n");
+  std::fflush(out);
+}
+
+void print_error_row(const char* name, const ErrorVector& e) {
+  std::printf("  %-6s", name);
+  for (int k = 0; k < kNumErrorKeys; ++k) std::printf(" %11.5f", e[k]);
+  std::printf("\n");
+}
+
+void print_summary(const ListenSummary& s, bool truth, const std::string& channel,
+                   double duration_s) {
+  std::printf("listen: %lld poses on %s in %.1f s: %lld OK, %lld DEGRADED, %lld INVALID\n",
+              static_cast<long long>(s.poses), channel.c_str(), duration_s,
+              static_cast<long long>(s.ok), static_cast<long long>(s.degraded),
+              static_cast<long long>(s.invalid));
+  if (s.poses > 0) {
+    std::printf("  rate %.3f Hz (utime span %.3f s), %lld gaps, %lld poses missing by seq\n",
+                s.rate_hz, static_cast<double>(s.last_utime - s.first_utime) / 1e6,
+                static_cast<long long>(s.gaps), static_cast<long long>(s.missing));
+    std::printf("  latency mid-exposure to publication: p50 %.3f ms, p99 %.3f ms, max %.3f ms\n",
+                s.latency_p50_ms, s.latency_p99_ms, s.latency_max_ms);
+  }
+  std::printf("  health: %lld messages", static_cast<long long>(s.health_messages));
+  if (s.health_messages > 0)
+    std::printf(", last %s%s%s", lcm_health_state_name(s.health_state),
+                s.health_message.empty() ? "" : ": ", s.health_message.c_str());
+  std::printf("\n");
+  if (s.decode_errors > 0)
+    std::printf("  %lld messages did not decode as their channel's type\n",
+                static_cast<long long>(s.decode_errors));
+  if (!truth) return;
+  std::printf(
+      "  truth: %lld truths, %lld poses matched by utime (%lld without a truth), %lld OK "
+      "poses compared\n",
+      static_cast<long long>(s.truths), static_cast<long long>(s.truth_matched),
+      static_cast<long long>(s.truth_unmatched), static_cast<long long>(s.errors.samples));
+  if (s.errors.samples == 0) return;
+  std::printf("  errors (estimate - truth):\n  %-6s", "");
+  for (const char* k : kErrorKeyNames) std::printf(" %11s", k);
+  std::printf("\n");
+  print_error_row("mean", s.errors.mean);
+  print_error_row("std", s.errors.std);
+  print_error_row("RMSE", s.errors.rms);
+  print_error_row("max", s.errors.max);
+}
+
+}  // namespace
+
+int cmd_listen(int argc, char** argv) {
+  // Signals are taken synchronously here (sigtimedwait): block them before the listener's
+  // thread exists so that it inherits the mask.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+
+  ArgParser args(
+      "listen",
+      "planepose listen [--config FILE] [--channel C] [--truth] [--duration S] [--json] "
+      "[--quiet]",
+      "Subscribes to the pose channel over LCM and prints, once a second, the rate, the poses\n"
+      "OK / DEGRADED / INVALID, the gaps (a seq jump, or a utime step above 1.5 median\n"
+      "periods), the latency from mid-exposure to publication (p50, p99) and the last pose\n"
+      "(x y z mm, pitch alpha, yaw beta, roll gamma deg); at the end a summary. With --truth it\n"
+      "also subscribes to the truth channel (planepose sim), pairs each pose with the truth of\n"
+      "the same utime and reports the errors of the OK poses (mean, std, RMSE, max of alpha,\n"
+      "beta, gamma in deg and x, y, z in mm; the keys of montecarlo --json). --json prints one\n"
+      "JSON object on stdout at the end (the per-second lines go to stderr). Runs until\n"
+      "--duration or SIGINT/SIGTERM. The LCM URL and channels come from --config's lcm\n"
+      "section, else the defaults (udpm://239.255.76.67:7667?ttl=0, PLANEPOSE_*).");
+  args.option("config", "FILE", "rig configuration (YAML) whose lcm section is used");
+  args.option("channel", "C", "pose channel (default: lcm.pose_channel, PLANEPOSE_POSE)");
+  args.flag("truth", "pair the poses with the truth channel's truth_t and report the errors");
+  args.option("duration", "S", "seconds to listen (default: until SIGINT/SIGTERM)");
+  args.flag("json", "print one JSON object on stdout at the end");
+  args.flag("quiet", "no per-second lines");
+  if (!args.parse(argc, argv, 1)) return kExitOk;
+
+  LcmOptions lcm;
+  if (args.has("config")) lcm = load_config(args.get("config")).lcm;
+  std::string channel = lcm.pose_channel;
+  if (args.has("channel")) {
+    channel = args.get("channel");
+    if (!plain_channel_name(channel))
+      throw UsageError(
+          "listen: --channel expects a channel name (letters, digits, _ and -), got '" + channel +
+          "'");
+  }
+  const bool truth = args.has("truth");
+  if (channel == lcm.health_channel || (truth && channel == lcm.truth_channel))
+    throw UsageError("listen: --channel " + channel + " is the " +
+                     (channel == lcm.health_channel ? "health" : "truth") +
+                     " channel, not a pose channel");
+  double duration_s = 0.0;
+  if (args.has("duration")) {
+    duration_s = args.get_double("duration");
+    if (!(duration_s > 0.0) || !std::isfinite(duration_s))
+      throw UsageError("listen: --duration expects a number of seconds > 0, got " +
+                       args.get("duration"));
+  }
+  const bool json = args.has("json");
+  const bool quiet = args.has("quiet");
+  FILE* lines = json ? stderr : stdout;
+
+  PoseListener listener(lcm, channel, truth);
+  listener.start();
+  std::fprintf(stderr, "planepose listen: %s on %s%s%s\n", channel.c_str(), lcm.url.c_str(),
+               truth ? ", truth on " : "", truth ? lcm.truth_channel.c_str() : "");
+
+  const int64_t start = monotonic_ns();
+  const int64_t end = duration_s > 0.0 ? start + std::llround(duration_s * 1e9) : INT64_MAX;
+  int64_t next_line = start + 1'000'000'000;
+  std::string stopped_by = "--duration";
+  for (;;) {
+    const int64_t now = monotonic_ns();
+    if (now >= end) break;
+    const int64_t wait = std::max<int64_t>(std::min(next_line, end) - now, 1'000'000);
+    timespec ts{static_cast<time_t>(wait / 1'000'000'000), static_cast<long>(wait % 1'000'000'000)};
+    siginfo_t info{};
+    const int sig = sigtimedwait(&stop_signals, &info, &ts);
+    if (sig == SIGINT || sig == SIGTERM) {
+      stopped_by = sig == SIGINT ? "SIGINT" : "SIGTERM";
+      break;
+    }
+    const int64_t t = monotonic_ns();
+    if (t >= next_line) {
+      const ListenInterval i = listener.take_interval();
+      if (!quiet)
+        print_line(lines, static_cast<double>(t - start) / 1e9, i, listener.summary(), channel);
+      while (next_line <= t) next_line += 1'000'000'000;
+    }
+  }
+  listener.stop();
+  const double elapsed_s = static_cast<double>(monotonic_ns() - start) / 1e9;
+  const ListenSummary s = listener.summary();
+  if (!quiet)
+    std::fprintf(stderr, "planepose listen: stopped by %s after %.1f s\n", stopped_by.c_str(),
+                 elapsed_s);
+  if (json)
+    print_json(s, truth, channel, elapsed_s);
+  else
+    print_summary(s, truth, channel, elapsed_s);
+  return kExitOk;
+}
+
+}  // namespace planepose::app

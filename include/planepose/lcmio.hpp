@@ -1,0 +1,239 @@
+// The LCM edge of planepose (DESIGN §4, §5): conversions between the pipeline's outputs and the
+// planepose LCM types, the publisher the daemon hands its poses and health to, and the listener
+// behind `planepose listen` (rates, gaps, latency, and errors against the simulator's truth).
+// Only this layer and the apps link LCM and the generated types.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "planepose/config.hpp"
+#include "planepose/health_t.hpp"
+#include "planepose/pipeline.hpp"
+#include "planepose/pose_t.hpp"
+#include "planepose/rig.hpp"
+#include "planepose/spots_t.hpp"
+#include "planepose/study.hpp"
+#include "planepose/truth_t.hpp"
+
+namespace planepose {
+
+// --- conversions (pure) ---
+
+// Longest strings the messages carry (lcm_types/*.lcm): ids and stage names, health message.
+constexpr size_t kLcmMaxIdLength = 64;
+constexpr size_t kLcmMaxMessageLength = 1024;
+
+// The pose as pose_t: utime = t_ns / 1000 (mid-exposure), Euler angles in degrees by the
+// convention of DESIGN §2 (euler_from_rotation), euler_singular when |beta| is within
+// kEulerSingularTolerance rad of 90 deg, latency_us = published_utime - utime. spots_expected
+// falls back to the rig's count when the pose has none. The reason code is PoseReason's value
+// (kNotVerified = 9 has no constant in pose_t.lcm yet).
+void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t* out);
+
+// One camera's spots of the instant (seq, mid-exposure t_ns) as spots_t: at most
+// spots_t::MAX_SPOTS (the rest are dropped; entries beyond num_spots are zero), labels where the
+// association gave one (disk >= 0: disk, beam, end = +1 / -1), else all three UNASSIGNED. The
+// camera id is cut to kLcmMaxIdLength bytes.
+void to_lcm(const CameraSpots& spots, int64_t seq, int64_t t_ns, const std::string& camera_id,
+            spots_t* out);
+
+// The health snapshot as health_t: at most MAX_CAMERAS cameras and MAX_STAGES stages, strings
+// cut to their limits at a UTF-8 character boundary; no recording fields yet (false / 0).
+void to_lcm(const HealthSnapshot& health, health_t* out);
+
+// The inverse, as far as a subscriber needs it: seq, t_ns (utime * 1000), status, reason,
+// ground_from_body (from the normalised quaternion), covariance, residual, spot counts, solver,
+// host_received_ns and solved_ns (published_utime * 1000). cameras stays empty.
+void from_lcm(const pose_t& msg, PoseOutput* out);
+// The truth's ground_from_body (normalised quaternion).
+Rigid3 ground_from_body(const truth_t& msg);
+
+// Names of the codes as the listener prints them ("OK", "TOO_FEW_SPOTS", "PM"; "?" unknown).
+const char* lcm_status_name(int8_t status);
+const char* lcm_reason_name(int8_t reason);
+const char* lcm_solver_name(int8_t solver);
+const char* lcm_health_state_name(int8_t state);
+
+// --- publisher ---
+
+// The daemon's LCM sink: one pose_t per pose on lcm.pose_channel, one spots_t per present
+// camera of the pose on lcm.spots_channel, one health_t per snapshot on lcm.health_channel.
+// Messages are encoded into buffers kept between calls and sent as raw bytes: after the first
+// poses (warm-up) on_pose allocates nothing. A failed publish is counted, never thrown.
+class LcmPublisher : public PoseSink {
+ public:
+  struct Counters {
+    int64_t poses = 0;     // pose_t sent
+    int64_t spots = 0;     // spots_t sent
+    int64_t health = 0;    // health_t sent
+    int64_t failures = 0;  // lcm_publish or encode failures, all channels
+  };
+
+  // Throws std::runtime_error when LCM cannot be created for options.url (the message names the
+  // URL and how to give udpm its multicast route). The options are taken as checked
+  // (load_config does).
+  LcmPublisher(const LcmOptions& options, const Rig& rig);
+  ~LcmPublisher() override;
+  LcmPublisher(const LcmPublisher&) = delete;
+  LcmPublisher& operator=(const LcmPublisher&) = delete;
+
+  void on_pose(const PoseOutput& pose) override;
+  void on_health(const HealthSnapshot& health) override;
+
+  Counters counters() const;  // any thread
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// --- listener ---
+
+// Latency histogram with exact maximum: 1 us bins below 10 ms, 10 us below 100 ms, 100 us below
+// 1 s, 1 ms below 10 s (values above count in the last bin; negative ones, from a publisher
+// whose clock runs behind, in the first). Percentiles are the lower edge of their bin.
+class LatencyHistogram {
+ public:
+  LatencyHistogram();
+  void add(int64_t latency_us);
+  void clear();
+  int64_t count() const { return count_; }
+  double percentile_us(double p) const;  // p in [0, 1]; 0 when empty
+  int64_t max_us() const { return count_ > 0 ? max_ : 0; }
+
+ private:
+  std::vector<int64_t> bins_;
+  int64_t count_ = 0;
+  int64_t max_ = 0;
+};
+
+// Running max |e|, RMS, mean and sample std of the six error components (the figures and the
+// meaning of montecarlo's ErrorStats).
+class ErrorAccumulator {
+ public:
+  void add(const ErrorVector& e);
+  ErrorStats stats() const;
+  int64_t samples() const { return n_; }
+
+ private:
+  ErrorVector sum_{}, sumsq_{}, maxabs_{};
+  int64_t n_ = 0;
+};
+
+// Estimated minus true, from the messages: Euler angle differences wrapped to (-180, 180] deg
+// and position differences in mm (the keys of kErrorKeyNames; the same as pose_error() on the
+// messages' poses, away from the Euler singularity).
+ErrorVector pose_error(const pose_t& pose, const truth_t& truth);
+
+struct ListenOptions {
+  double gap_factor = 1.5;  // a utime step above this many median periods is a gap
+  // Poses and truths wait this long (in utime) for their partner before they are dropped.
+  int64_t match_window_us = 5'000'000;
+  bool pair_truth = true;  // pair poses with truths (PoseListener: when it subscribes to truth)
+};
+
+// The last pose seen, for the per-second line.
+struct LastPose {
+  bool valid = false;
+  int64_t seq = 0, utime = 0;
+  int8_t status = pose_t::INVALID, reason = pose_t::NONE;
+  std::array<double, 3> position_mm{}, euler_deg{};
+  bool euler_singular = false;
+};
+
+struct ListenSummary {
+  int64_t poses = 0, ok = 0, degraded = 0, invalid = 0;  // invalid includes unknown codes
+  double rate_hz = 0.0;  // (poses - 1) over the utime span of the poses
+  int64_t gaps = 0;      // seq jumps or utime steps > gap_factor x median period
+  int64_t missing = 0;   // poses missing by seq inside forward jumps
+  int64_t first_utime = 0, last_utime = 0;
+  double latency_p50_ms = 0, latency_p99_ms = 0, latency_max_ms = 0;  // of latency_us
+  int64_t truths = 0;                                                 // truth_t received
+  int64_t truth_matched = 0;    // poses paired with the truth of the same utime (any status)
+  int64_t truth_unmatched = 0;  // poses dropped without a truth within the window
+  ErrorStats errors;            // over the matched OK poses; samples = their number
+  int64_t health_messages = 0;
+  int64_t decode_errors = 0;  // messages on our channels that are not of the channel's type
+  int8_t health_state = -1;   // of the last health_t; -1 before the first
+  std::string health_message;
+  LastPose last;
+};
+
+// What changed since the previous take_interval() (the per-second line).
+struct ListenInterval {
+  int64_t poses = 0, ok = 0, degraded = 0, invalid = 0, gaps = 0;
+  double rate_hz = 0.0;  // from the utimes of the interval's poses (0 below two)
+  double latency_p50_ms = 0, latency_p99_ms = 0;
+};
+
+// The figures of `planepose listen`, from the decoded messages (pure, single-threaded).
+class ListenStats {
+ public:
+  explicit ListenStats(const ListenOptions& options = {});
+  void add_pose(const pose_t& msg);
+  void add_truth(const truth_t& msg);
+  void add_health(const health_t& msg);
+  void add_decode_error();
+  ListenSummary summary() const;
+  ListenInterval take_interval();
+
+ private:
+  struct Sample {  // what the pairing keeps of a pose or a truth
+    int8_t status = pose_t::INVALID;
+    std::array<double, 3> position_mm{}, euler_deg{};
+  };
+  void match(const Sample& pose, const Sample& truth);
+  void expire(int64_t now_utime);
+  double median_period_us() const;
+
+  ListenOptions options_;
+  ListenSummary s_;
+  LatencyHistogram latency_;
+  ErrorAccumulator errors_;
+  // Median of the recent utime steps: a small ring of the last positive steps.
+  std::array<int64_t, 63> steps_{};
+  size_t n_steps_ = 0, next_step_ = 0;
+  bool have_last_ = false;
+  int64_t last_seq_ = 0, last_utime_ = 0;
+  // Partners waiting for each other, by utime.
+  std::map<int64_t, Sample> pending_poses_, pending_truths_;
+  // Interval figures.
+  ListenInterval interval_;
+  int64_t interval_first_utime_ = 0, interval_last_utime_ = 0, interval_utime_poses_ = 0;
+  bool interval_anchored_ = false;  // interval_first_utime_ is the previous interval's last pose
+  std::vector<int64_t> interval_latency_;
+};
+
+// Subscribes to the pose channel (and the truth and health channels) and feeds a ListenStats,
+// on its own thread between start() and stop(), or on the caller's with handle().
+class PoseListener {
+ public:
+  // Channels: pose_channel as given (empty: lcm.pose_channel); truth only when `truth`.
+  // Throws std::runtime_error when LCM cannot be created for lcm.url (as LcmPublisher).
+  PoseListener(const LcmOptions& lcm, const std::string& pose_channel, bool truth,
+               const ListenOptions& options = {});
+  ~PoseListener();  // stop()
+  PoseListener(const PoseListener&) = delete;
+  PoseListener& operator=(const PoseListener&) = delete;
+
+  void start();
+  void stop();
+  // Handles the messages that arrive within timeout_ms (not while started): 1 when one or more
+  // were handled, 0 on timeout, -1 on an LCM error.
+  int handle(int timeout_ms);
+
+  ListenSummary summary() const;  // any thread
+  ListenInterval take_interval();
+  const std::string& pose_channel() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace planepose

@@ -1,0 +1,259 @@
+// Pipeline outputs <-> planepose LCM types (pure).
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "lcmio_internal.hpp"
+#include "planepose/lcmio.hpp"
+
+namespace planepose {
+
+namespace {
+
+int64_t ns_to_us(int64_t ns) {
+  return ns / 1000;
+}
+
+// Truncation toward zero to the message's int type, saturating.
+template <class Int>
+Int saturate(int64_t v) {
+  return static_cast<Int>(
+      std::clamp<int64_t>(v, std::numeric_limits<Int>::min(), std::numeric_limits<Int>::max()));
+}
+
+}  // namespace
+
+namespace lcmio_detail {
+
+void assign_truncated(std::string* out, const std::string& in, size_t max_bytes) {
+  size_t n = std::min(in.size(), max_bytes);
+  // Back up to a character boundary: never cut a UTF-8 sequence (continuation bytes 10xxxxxx).
+  if (n < in.size())
+    while (n > 0 && (static_cast<unsigned char>(in[n]) & 0xC0) == 0x80) --n;
+  out->assign(in, 0, n);  // reuses out's capacity
+}
+
+}  // namespace lcmio_detail
+
+void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t* out) {
+  out->utime = ns_to_us(pose.t_ns);
+  out->seq = pose.seq;
+  out->status = static_cast<int8_t>(pose.status);
+  out->reason = static_cast<int8_t>(pose.reason);
+
+  const Rigid3& g = pose.ground_from_body;
+  for (int i = 0; i < 3; ++i) out->position_mm[i] = g.translation[i];
+  const Quat q = g.quaternion();
+  out->orientation[0] = q.w();
+  out->orientation[1] = q.x();
+  out->orientation[2] = q.y();
+  out->orientation[3] = q.z();
+  const Euler e = euler_from_rotation(g.rotation);
+  out->euler_deg[0] = rad_to_deg(e.pitch);
+  out->euler_deg[1] = rad_to_deg(e.yaw);
+  out->euler_deg[2] = rad_to_deg(e.roll);
+  out->euler_singular = e.singular || kPi / 2 - std::abs(e.yaw) <= kEulerSingularTolerance;
+
+  for (int i = 0; i < 36; ++i) out->covariance[i] = pose.covariance[static_cast<size_t>(i)];
+  out->rms_px = pose.rms_px;
+  out->spots_used = saturate<int16_t>(pose.spots_used);
+  out->spots_expected =
+      saturate<int16_t>(pose.spots_expected > 0 ? pose.spots_expected : rig.spots_expected());
+
+  out->published_utime = ns_to_us(published_ns);
+  out->latency_us = saturate<int32_t>(out->published_utime - out->utime);
+  out->host_received_utime = ns_to_us(pose.host_received_ns);
+  out->solver = pose.solver == SolverMethod::kMl ? pose_t::ML : pose_t::PM;
+}
+
+void to_lcm(const CameraSpots& spots, int64_t seq, int64_t t_ns, const std::string& camera_id,
+            spots_t* out) {
+  out->utime = ns_to_us(t_ns);
+  out->seq = seq;
+  lcmio_detail::assign_truncated(&out->camera_id, camera_id, kLcmMaxIdLength);
+  out->frame_timestamp_ns = spots.info.timestamp_ns;
+  const size_t n = std::min<size_t>(spots.spots.size(), static_cast<size_t>(spots_t::MAX_SPOTS));
+  out->num_spots = static_cast<int16_t>(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Spot& s = spots.spots[i];
+    out->u[i] = s.pixel.x();
+    out->v[i] = s.pixel.y();
+    out->sigma_u[i] = static_cast<float>(s.sigma_u_px);
+    out->sigma_v[i] = static_cast<float>(s.sigma_v_px);
+    out->flux[i] = static_cast<float>(s.flux_dn);
+    out->peak[i] = static_cast<float>(s.peak_dn);
+    out->saturated[i] = s.saturated;
+    const bool labelled = i < spots.labels.size() && spots.labels[i].disk >= 0;
+    if (labelled) {
+      const SpotLabel& l = spots.labels[i];
+      out->disk[i] = static_cast<int8_t>(std::min(l.disk, 127));
+      out->beam[i] = static_cast<int8_t>(std::clamp(l.beam, -1, 127));
+      out->end[i] = static_cast<int8_t>(l.end >= 0 ? 1 : -1);
+    } else {
+      out->disk[i] = out->beam[i] = out->end[i] = spots_t::UNASSIGNED;
+    }
+  }
+  // The unused entries are sent too (fixed arrays): zero, not the previous frame's.
+  for (size_t i = n; i < static_cast<size_t>(spots_t::MAX_SPOTS); ++i) {
+    out->u[i] = out->v[i] = 0.0;
+    out->sigma_u[i] = out->sigma_v[i] = out->flux[i] = out->peak[i] = 0.0f;
+    out->saturated[i] = false;
+    out->disk[i] = out->beam[i] = out->end[i] = spots_t::UNASSIGNED;
+  }
+  out->num_rejected = saturate<int16_t>(spots.rejected);
+}
+
+void to_lcm(const HealthSnapshot& h, health_t* out) {
+  out->utime = ns_to_us(h.t_ns);
+  const size_t nc = std::min<size_t>(h.cameras.size(), static_cast<size_t>(health_t::MAX_CAMERAS));
+  out->num_cameras = static_cast<int8_t>(nc);
+  for (size_t i = 0; i < static_cast<size_t>(health_t::MAX_CAMERAS); ++i) {
+    if (i < nc) {
+      const CameraHealth& c = h.cameras[i];
+      lcmio_detail::assign_truncated(&out->camera_id[i], c.id, kLcmMaxIdLength);
+      out->frames[i] = c.frames;
+      out->drops[i] = c.drops();
+      out->incomplete[i] = c.incomplete;
+      out->timeout[i] = c.timeouts;
+      out->missing_packets[i] = c.missing_packets;
+      out->resend_requests[i] = c.resend_requests;
+      out->underruns[i] = c.underruns;
+      out->reconnects[i] = c.reconnects;
+      out->connected[i] = c.connected;
+    } else {
+      out->camera_id[i].clear();
+      out->frames[i] = out->drops[i] = out->incomplete[i] = out->timeout[i] = 0;
+      out->missing_packets[i] = out->resend_requests[i] = out->underruns[i] = 0;
+      out->reconnects[i] = 0;
+      out->connected[i] = false;
+    }
+  }
+  const size_t ns = std::min<size_t>(h.stages.size(), static_cast<size_t>(health_t::MAX_STAGES));
+  out->num_stages = static_cast<int8_t>(ns);
+  for (size_t i = 0; i < static_cast<size_t>(health_t::MAX_STAGES); ++i) {
+    if (i < ns) {
+      const StageHealth& s = h.stages[i];
+      lcmio_detail::assign_truncated(&out->stage_name[i], s.name, kLcmMaxIdLength);
+      out->queue_depth[i] = s.queue_depth;
+      out->stage_drops[i] = s.drops;
+    } else {
+      out->stage_name[i].clear();
+      out->queue_depth[i] = 0;
+      out->stage_drops[i] = 0;
+    }
+  }
+  out->latency_p50_ms = static_cast<float>(h.latency_p50_ms);
+  out->latency_p99_ms = static_cast<float>(h.latency_p99_ms);
+  out->latency_max_ms = static_cast<float>(h.latency_max_ms);
+  out->cpu_percent = static_cast<float>(h.cpu_percent);
+  out->recording = false;
+  out->recording_bytes = 0;
+  out->recording_dropped_frames = 0;
+  out->state = static_cast<int8_t>(h.state);
+  lcmio_detail::assign_truncated(&out->message, h.message, kLcmMaxMessageLength);
+}
+
+namespace {
+
+Rigid3 rigid_from(const double (&position_mm)[3], const double (&orientation)[4]) {
+  Rigid3 r;
+  Quat q(orientation[0], orientation[1], orientation[2], orientation[3]);
+  const double norm = q.norm();
+  if (norm > 0.0 && std::isfinite(norm)) {
+    q.coeffs() /= norm;
+    r.rotation = q.toRotationMatrix();
+  }
+  r.translation = Vec3(position_mm[0], position_mm[1], position_mm[2]);
+  return r;
+}
+
+}  // namespace
+
+void from_lcm(const pose_t& m, PoseOutput* out) {
+  out->seq = m.seq;
+  out->t_ns = m.utime * 1000;
+  out->status = m.status == pose_t::OK         ? PoseStatus::kOk
+                : m.status == pose_t::DEGRADED ? PoseStatus::kDegraded
+                                               : PoseStatus::kInvalid;
+  out->reason = static_cast<PoseReason>(m.reason);
+  out->ground_from_body = rigid_from(m.position_mm, m.orientation);
+  for (int i = 0; i < 36; ++i) out->covariance[static_cast<size_t>(i)] = m.covariance[i];
+  out->rms_px = m.rms_px;
+  out->spots_used = m.spots_used;
+  out->spots_expected = m.spots_expected;
+  out->solver = m.solver == pose_t::ML ? SolverMethod::kMl : SolverMethod::kPm;
+  out->host_received_ns = m.host_received_utime * 1000;
+  out->solved_ns = m.published_utime * 1000;
+  out->cameras.clear();
+}
+
+Rigid3 ground_from_body(const truth_t& m) {
+  return rigid_from(m.position_mm, m.orientation);
+}
+
+const char* lcm_status_name(int8_t s) {
+  switch (s) {
+    case pose_t::OK:
+      return "OK";
+    case pose_t::DEGRADED:
+      return "DEGRADED";
+    case pose_t::INVALID:
+      return "INVALID";
+    default:
+      return "?";
+  }
+}
+
+const char* lcm_reason_name(int8_t r) {
+  switch (r) {
+    case pose_t::NONE:
+      return "NONE";
+    case pose_t::TOO_FEW_SPOTS:
+      return "TOO_FEW_SPOTS";
+    case pose_t::DEGENERATE_PLANE:
+      return "DEGENERATE_PLANE";
+    case pose_t::NO_CENTER:
+      return "NO_CENTER";
+    case pose_t::PARALLEL_NORMALS:
+      return "PARALLEL_NORMALS";
+    case pose_t::BAD_LABEL:
+      return "BAD_LABEL";
+    case pose_t::SINGLE_CENTER:
+      return "SINGLE_CENTER";
+    case pose_t::NO_ORIENTATION:
+      return "NO_ORIENTATION";
+    case pose_t::CAMERA_MISSING:
+      return "CAMERA_MISSING";
+    case static_cast<int8_t>(PoseReason::kNotVerified):
+      return "NOT_VERIFIED";
+    default:
+      return "?";
+  }
+}
+
+const char* lcm_solver_name(int8_t s) {
+  switch (s) {
+    case pose_t::PM:
+      return "PM";
+    case pose_t::ML:
+      return "ML";
+    default:
+      return "?";
+  }
+}
+
+const char* lcm_health_state_name(int8_t s) {
+  switch (s) {
+    case health_t::OK:
+      return "OK";
+    case health_t::DEGRADED:
+      return "DEGRADED";
+    case health_t::ERROR:
+      return "ERROR";
+    default:
+      return "?";
+  }
+}
+
+}  // namespace planepose

@@ -1,0 +1,401 @@
+// ListenStats (pure figures of `planepose listen`) and PoseListener (its LCM subscriptions).
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <thread>
+#include <type_traits>
+
+#include "lcmio_internal.hpp"
+#include "planepose/lcmio.hpp"
+
+namespace planepose {
+
+// --- LatencyHistogram ---
+
+namespace {
+
+// Bin layout: [0, 10 ms) by 1 us, [10, 100 ms) by 10 us, [0.1, 1 s) by 100 us, [1, 10 s) by 1 ms,
+// then one overflow bin.
+constexpr int64_t kEdge1 = 10'000, kEdge2 = 100'000, kEdge3 = 1'000'000, kEdge4 = 10'000'000;
+constexpr size_t kBins1 = kEdge1;
+constexpr size_t kBins2 = kBins1 + (kEdge2 - kEdge1) / 10;
+constexpr size_t kBins3 = kBins2 + (kEdge3 - kEdge2) / 100;
+constexpr size_t kBins4 = kBins3 + (kEdge4 - kEdge3) / 1000;
+constexpr size_t kNumBins = kBins4 + 1;
+
+size_t bin_of(int64_t us) {
+  if (us < 0) return 0;
+  if (us < kEdge1) return static_cast<size_t>(us);
+  if (us < kEdge2) return kBins1 + static_cast<size_t>((us - kEdge1) / 10);
+  if (us < kEdge3) return kBins2 + static_cast<size_t>((us - kEdge2) / 100);
+  if (us < kEdge4) return kBins3 + static_cast<size_t>((us - kEdge3) / 1000);
+  return kBins4;
+}
+
+int64_t lower_edge(size_t bin) {
+  if (bin < kBins1) return static_cast<int64_t>(bin);
+  if (bin < kBins2) return kEdge1 + static_cast<int64_t>(bin - kBins1) * 10;
+  if (bin < kBins3) return kEdge2 + static_cast<int64_t>(bin - kBins2) * 100;
+  if (bin < kBins4) return kEdge3 + static_cast<int64_t>(bin - kBins3) * 1000;
+  return kEdge4;
+}
+
+// Nearest-rank percentile of a small sample (sorted in place).
+double sample_percentile(std::vector<int64_t>* v, double p) {
+  if (v->empty()) return 0.0;
+  std::sort(v->begin(), v->end());
+  const double rank = std::ceil(std::clamp(p, 0.0, 1.0) * static_cast<double>(v->size()));
+  const size_t i = rank < 1.0 ? 0 : static_cast<size_t>(rank) - 1;
+  return static_cast<double>((*v)[std::min(i, v->size() - 1)]);
+}
+
+double wrap_deg(double d) {
+  if (d > -180.0 && d <= 180.0) return d;  // exact where no wrap is needed
+  d = std::fmod(d + 180.0, 360.0);
+  if (d <= 0) d += 360.0;
+  return d - 180.0;
+}
+
+ErrorVector error_of(const std::array<double, 3>& est_euler, const std::array<double, 3>& est_pos,
+                     const std::array<double, 3>& true_euler,
+                     const std::array<double, 3>& true_pos) {
+  return {wrap_deg(est_euler[0] - true_euler[0]),
+          wrap_deg(est_euler[1] - true_euler[1]),
+          wrap_deg(est_euler[2] - true_euler[2]),
+          est_pos[0] - true_pos[0],
+          est_pos[1] - true_pos[1],
+          est_pos[2] - true_pos[2]};
+}
+
+std::array<double, 3> arr3(const double (&a)[3]) {
+  return {a[0], a[1], a[2]};
+}
+
+}  // namespace
+
+LatencyHistogram::LatencyHistogram() : bins_(kNumBins, 0) {}
+
+void LatencyHistogram::add(int64_t us) {
+  ++bins_[bin_of(us)];
+  max_ = count_ == 0 ? us : std::max(max_, us);
+  ++count_;
+}
+
+void LatencyHistogram::clear() {
+  std::fill(bins_.begin(), bins_.end(), 0);
+  count_ = 0;
+  max_ = 0;
+}
+
+double LatencyHistogram::percentile_us(double p) const {
+  if (count_ == 0) return 0.0;
+  const double rank_d = std::ceil(std::clamp(p, 0.0, 1.0) * static_cast<double>(count_));
+  const int64_t rank = std::max<int64_t>(1, static_cast<int64_t>(rank_d));
+  int64_t seen = 0;
+  for (size_t b = 0; b < bins_.size(); ++b) {
+    seen += bins_[b];
+    if (seen >= rank) return static_cast<double>(lower_edge(b));
+  }
+  return static_cast<double>(max_);
+}
+
+// --- ErrorAccumulator ---
+
+void ErrorAccumulator::add(const ErrorVector& e) {
+  for (int k = 0; k < kNumErrorKeys; ++k) {
+    sum_[k] += e[k];
+    sumsq_[k] += e[k] * e[k];
+    maxabs_[k] = std::max(maxabs_[k], std::abs(e[k]));
+  }
+  ++n_;
+}
+
+ErrorStats ErrorAccumulator::stats() const {
+  ErrorStats s;
+  s.samples = n_;
+  if (n_ == 0) return s;
+  const double n = static_cast<double>(n_);
+  for (int k = 0; k < kNumErrorKeys; ++k) {
+    s.max[k] = maxabs_[k];
+    s.mean[k] = sum_[k] / n;
+    s.rms[k] = std::sqrt(sumsq_[k] / n);
+    const double var = sumsq_[k] / n - s.mean[k] * s.mean[k];
+    s.std[k] = n_ > 1 ? std::sqrt(std::max(0.0, var) * n / (n - 1.0)) : 0.0;
+  }
+  return s;
+}
+
+ErrorVector pose_error(const pose_t& pose, const truth_t& truth) {
+  return error_of(arr3(pose.euler_deg), arr3(pose.position_mm), arr3(truth.euler_deg),
+                  arr3(truth.position_mm));
+}
+
+// --- ListenStats ---
+
+ListenStats::ListenStats(const ListenOptions& options) : options_(options) {
+  interval_latency_.reserve(1024);
+}
+
+double ListenStats::median_period_us() const {
+  if (n_steps_ < 3) return 0.0;
+  decltype(steps_) v{};
+  std::copy(steps_.begin(), steps_.begin() + static_cast<std::ptrdiff_t>(n_steps_), v.begin());
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(n_steps_ / 2);
+  std::nth_element(v.begin(), mid, v.begin() + static_cast<std::ptrdiff_t>(n_steps_));
+  return static_cast<double>(*mid);
+}
+
+void ListenStats::add_pose(const pose_t& m) {
+  ++s_.poses;
+  ++interval_.poses;
+  switch (m.status) {
+    case pose_t::OK:
+      ++s_.ok;
+      ++interval_.ok;
+      break;
+    case pose_t::DEGRADED:
+      ++s_.degraded;
+      ++interval_.degraded;
+      break;
+    default:
+      ++s_.invalid;
+      ++interval_.invalid;
+      break;
+  }
+  latency_.add(m.latency_us);
+  interval_latency_.push_back(m.latency_us);
+
+  if (have_last_) {
+    const bool seq_jump = m.seq != last_seq_ + 1;
+    if (m.seq > last_seq_ + 1) s_.missing += m.seq - last_seq_ - 1;
+    const int64_t step = m.utime - last_utime_;
+    const double median = median_period_us();
+    const bool time_gap = median > 0.0 && static_cast<double>(step) > options_.gap_factor * median;
+    if (seq_jump || time_gap) {
+      ++s_.gaps;
+      ++interval_.gaps;
+    }
+    if (step > 0) {
+      steps_[next_step_] = step;
+      next_step_ = (next_step_ + 1) % steps_.size();
+      n_steps_ = std::min(n_steps_ + 1, steps_.size());
+    }
+    s_.first_utime = std::min(s_.first_utime, m.utime);
+    s_.last_utime = std::max(s_.last_utime, m.utime);
+  } else {
+    s_.first_utime = s_.last_utime = m.utime;
+    interval_first_utime_ = m.utime;
+  }
+  have_last_ = true;
+  last_seq_ = m.seq;
+  last_utime_ = m.utime;
+  interval_last_utime_ = m.utime;
+  ++interval_utime_poses_;
+
+  LastPose& l = s_.last;
+  l.valid = true;
+  l.seq = m.seq;
+  l.utime = m.utime;
+  l.status = m.status;
+  l.reason = m.reason;
+  l.position_mm = arr3(m.position_mm);
+  l.euler_deg = arr3(m.euler_deg);
+  l.euler_singular = m.euler_singular;
+
+  if (options_.pair_truth) {
+    Sample p;
+    p.status = m.status;
+    p.position_mm = l.position_mm;
+    p.euler_deg = l.euler_deg;
+    auto t = pending_truths_.find(m.utime);
+    if (t != pending_truths_.end()) {
+      match(p, t->second);
+      pending_truths_.erase(t);
+    } else {
+      pending_poses_[m.utime] = p;
+    }
+    expire(m.utime);
+  }
+}
+
+void ListenStats::add_truth(const truth_t& m) {
+  ++s_.truths;
+  if (!options_.pair_truth) return;
+  Sample t;
+  t.position_mm = arr3(m.position_mm);
+  t.euler_deg = arr3(m.euler_deg);
+  auto p = pending_poses_.find(m.utime);
+  if (p != pending_poses_.end()) {
+    match(p->second, t);
+    pending_poses_.erase(p);
+  } else {
+    pending_truths_[m.utime] = t;
+  }
+  expire(m.utime);
+}
+
+void ListenStats::match(const Sample& pose, const Sample& truth) {
+  ++s_.truth_matched;
+  if (pose.status == pose_t::OK)
+    errors_.add(error_of(pose.euler_deg, pose.position_mm, truth.euler_deg, truth.position_mm));
+}
+
+void ListenStats::expire(int64_t now_utime) {
+  const int64_t oldest = now_utime - options_.match_window_us;
+  while (!pending_poses_.empty() && pending_poses_.begin()->first < oldest) {
+    pending_poses_.erase(pending_poses_.begin());
+    ++s_.truth_unmatched;
+  }
+  while (!pending_truths_.empty() && pending_truths_.begin()->first < oldest)
+    pending_truths_.erase(pending_truths_.begin());
+}
+
+void ListenStats::add_health(const health_t& m) {
+  ++s_.health_messages;
+  s_.health_state = m.state;
+  s_.health_message = m.message;
+}
+
+void ListenStats::add_decode_error() {
+  ++s_.decode_errors;
+}
+
+ListenSummary ListenStats::summary() const {
+  ListenSummary s = s_;
+  const int64_t span = s.last_utime - s.first_utime;
+  s.rate_hz = s.poses > 1 && span > 0
+                  ? static_cast<double>(s.poses - 1) * 1e6 / static_cast<double>(span)
+                  : 0.0;
+  s.latency_p50_ms = latency_.percentile_us(0.50) / 1e3;
+  s.latency_p99_ms = latency_.percentile_us(0.99) / 1e3;
+  s.latency_max_ms = static_cast<double>(latency_.max_us()) / 1e3;
+  s.errors = errors_.stats();
+  return s;
+}
+
+ListenInterval ListenStats::take_interval() {
+  ListenInterval r = interval_;
+  // The previous interval's last pose anchors this one: n poses over the utime they span.
+  const int64_t span = interval_last_utime_ - interval_first_utime_;
+  const int64_t steps = interval_anchored_ ? interval_utime_poses_ : interval_utime_poses_ - 1;
+  r.rate_hz =
+      steps > 0 && span > 0 ? static_cast<double>(steps) * 1e6 / static_cast<double>(span) : 0.0;
+  r.latency_p50_ms = sample_percentile(&interval_latency_, 0.50) / 1e3;
+  r.latency_p99_ms = sample_percentile(&interval_latency_, 0.99) / 1e3;
+  interval_ = {};
+  interval_latency_.clear();
+  interval_utime_poses_ = 0;
+  if (have_last_) {
+    interval_first_utime_ = interval_last_utime_;
+    interval_anchored_ = true;
+  }
+  return r;
+}
+
+// --- PoseListener ---
+
+struct PoseListener::Impl {
+  lcm_t* lcm = nullptr;
+  std::string pose_channel, truth_channel, health_channel;
+  bool truth = false;
+  std::vector<lcm_subscription_t*> subscriptions;
+  mutable std::mutex mu;
+  ListenStats stats;
+  // Decode targets, used by whichever thread handles (one at a time).
+  pose_t pose_msg{};
+  truth_t truth_msg{};
+  health_t health_msg{};
+  std::atomic<bool> running{false};
+  std::thread thread;
+
+  explicit Impl(const ListenOptions& o) : stats(o) {}
+  ~Impl() {
+    if (lcm == nullptr) return;
+    for (lcm_subscription_t* s : subscriptions) lcm_unsubscribe(lcm, s);
+    lcm_destroy(lcm);
+  }
+
+  template <class Msg, void (ListenStats::*Add)(const Msg&)>
+  static void on_message(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+    auto* self = static_cast<Impl*>(user);
+    Msg* msg = nullptr;
+    if constexpr (std::is_same_v<Msg, pose_t>) msg = &self->pose_msg;
+    if constexpr (std::is_same_v<Msg, truth_t>) msg = &self->truth_msg;
+    if constexpr (std::is_same_v<Msg, health_t>) msg = &self->health_msg;
+    const int n = msg->decode(rbuf->data, 0, static_cast<int>(rbuf->data_size));
+    std::lock_guard<std::mutex> lock(self->mu);
+    if (n < 0)
+      self->stats.add_decode_error();
+    else
+      (self->stats.*Add)(*msg);
+  }
+
+  template <class Msg, void (ListenStats::*Add)(const Msg&)>
+  void subscribe(const std::string& channel) {
+    lcm_subscription_t* s = lcm_subscribe(lcm, channel.c_str(), &on_message<Msg, Add>, this);
+    if (s == nullptr) throw std::runtime_error("LCM listener: cannot subscribe to " + channel);
+    // Room for a few seconds of poses should the handling thread be held up.
+    lcm_subscription_set_queue_capacity(s, 1024);
+    subscriptions.push_back(s);
+  }
+};
+
+PoseListener::PoseListener(const LcmOptions& lcm, const std::string& pose_channel, bool truth,
+                           const ListenOptions& options) {
+  ListenOptions o = options;
+  o.pair_truth = truth;
+  impl_ = std::make_unique<Impl>(o);
+  Impl& m = *impl_;
+  m.pose_channel = pose_channel.empty() ? lcm.pose_channel : pose_channel;
+  m.truth_channel = lcm.truth_channel;
+  m.health_channel = lcm.health_channel;
+  m.truth = truth;
+  m.lcm = lcmio_detail::create_lcm(lcm.url, "LCM listener");
+  m.subscribe<pose_t, &ListenStats::add_pose>(m.pose_channel);
+  if (truth) m.subscribe<truth_t, &ListenStats::add_truth>(m.truth_channel);
+  m.subscribe<health_t, &ListenStats::add_health>(m.health_channel);
+}
+
+PoseListener::~PoseListener() {
+  stop();
+}
+
+void PoseListener::start() {
+  Impl& m = *impl_;
+  if (m.running.exchange(true)) return;
+  m.thread = std::thread([&m] {
+    while (m.running.load(std::memory_order_relaxed)) {
+      if (lcm_handle_timeout(m.lcm, 50) < 0)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+}
+
+void PoseListener::stop() {
+  Impl& m = *impl_;
+  m.running.store(false);
+  if (m.thread.joinable()) m.thread.join();
+}
+
+int PoseListener::handle(int timeout_ms) {
+  const int r = lcm_handle_timeout(impl_->lcm, timeout_ms);
+  return r > 0 ? 1 : r;
+}
+
+ListenSummary PoseListener::summary() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return impl_->stats.summary();
+}
+
+ListenInterval PoseListener::take_interval() {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return impl_->stats.take_interval();
+}
+
+const std::string& PoseListener::pose_channel() const {
+  return impl_->pose_channel;
+}
+
+}  // namespace planepose

@@ -1,0 +1,71 @@
+# The LCM edge (src/lcmio): conversions and the figures of `planepose listen` (pure), the
+# no-allocation promise of LcmPublisher::on_pose, and the live tests over real multicast.
+planepose_test(test_lcmio SOURCES test_lcmio.cpp DEPS planepose::lcmio planepose::study)
+target_include_directories(test_lcmio PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+
+# Their own main(): each test process enters a private network namespace (loopback with a
+# multicast route) while still single-threaded, so LCM's udpm multicast stays on the machine and
+# the test processes cannot hear each other; a test that cannot create the namespace is
+# reported as skipped, with the reason. No RUN_SERIAL: nothing they assert depends on the load
+# (rates and errors come from the messages' utimes, latency bounds are loose).
+find_program(PLANEPOSE_LCM_LOGGER lcm-logger DOC "lcm-logger from liblcm-bin")
+if(NOT PLANEPOSE_LCM_LOGGER)
+  set(PLANEPOSE_LCM_LOGGER "")
+endif()
+add_executable(test_lcmio_live test_lcmio_live.cpp)
+target_include_directories(test_lcmio_live PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(test_lcmio_live PRIVATE planepose::lcmio planepose_test_netns GTest::gtest
+                                              GTest::gmock)
+target_compile_definitions(test_lcmio_live PRIVATE
+                           PLANEPOSE_BINARY="$<TARGET_FILE:planepose>"
+                           LCM_LOGGER="${PLANEPOSE_LCM_LOGGER}")
+add_dependencies(test_lcmio_live planepose)
+gtest_discover_tests(test_lcmio_live DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+
+# Replaces the global allocation functions to count them.
+add_executable(test_lcmio_alloc test_lcmio_alloc.cpp)
+target_include_directories(test_lcmio_alloc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(test_lcmio_alloc PRIVATE planepose::lcmio planepose_test_netns GTest::gtest)
+gtest_discover_tests(test_lcmio_alloc DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+
+# Usage errors exit 2 with a message naming the option, before LCM is touched.
+set(_listen $<TARGET_FILE:planepose>)
+foreach(case
+    "duration_zero|--duration 0|--duration expects a number of seconds > 0"
+    "duration_word|--duration soon|--duration"
+    "channel_regex|--channel PLANEPOSE_.*|--channel expects a channel name"
+    "channel_health|--channel PLANEPOSE_HEALTH|is the health channel"
+    "channel_truth|--truth --channel PLANEPOSE_TRUTH|is the truth channel"
+    "unknown_option|--rate 5|unknown option --rate"
+    "positional|PLANEPOSE_POSE|unexpected argument"
+    "missing_config|--config /nonexistent/rig.yaml|/nonexistent/rig.yaml")
+  string(REPLACE "|" ";" parts "${case}")
+  list(GET parts 0 name)
+  list(GET parts 1 args)
+  list(GET parts 2 expected)
+  add_test(NAME app_listen_exit2_${name}
+           COMMAND sh -c "out=$(${_listen} listen ${args} 2>&1); rc=$?; echo \"$out\"; test $rc -eq 2 && echo \"$out\" | grep -qF -- '${expected}'")
+endforeach()
+add_test(NAME app_listen_help COMMAND ${_listen} listen --help)
+set_tests_properties(app_listen_help PROPERTIES PASS_REGULAR_EXPRESSION
+                     "planepose listen \\[--config FILE\\] \\[--channel C\\] \\[--truth\\]")
+
+# The Java classes (lcm-spy) decode what the conversions produce: tests/lcm's DecodeCheck on
+# this library's bytes.
+if(TARGET planepose_lcmtypes_java AND TARGET lcm_types_decode_check)
+  get_target_property(_jar planepose_lcmtypes_java PLANEPOSE_JAR_FILE)
+  add_executable(lcmio_write_samples write_samples.cpp)
+  target_include_directories(lcmio_write_samples PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+  target_link_libraries(lcmio_write_samples PRIVATE planepose::lcmio)
+  set(_samples ${CMAKE_CURRENT_BINARY_DIR}/samples)
+  add_test(NAME lcmio_samples_encode COMMAND lcmio_write_samples ${_samples})
+  add_test(NAME lcmio_java_decodes_publisher_bytes
+           COMMAND ${PLANEPOSE_JAVA}
+                   -cp ${PLANEPOSE_LCM_JAR}:${_jar}:${PROJECT_BINARY_DIR}/tests/lcm/decode_check
+                   DecodeCheck ${_samples} pose_t spots_t health_t)
+  set_tests_properties(lcmio_samples_encode PROPERTIES FIXTURES_SETUP lcmio_samples)
+  set_tests_properties(lcmio_java_decodes_publisher_bytes PROPERTIES
+                       FIXTURES_REQUIRED lcmio_samples TIMEOUT 120)
+endif()

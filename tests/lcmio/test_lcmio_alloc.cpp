@@ -1,0 +1,140 @@
+// LcmPublisher::on_pose allocates nothing once warmed up (nor does on_health): the daemon's
+// output thread calls it at 100 Hz. Its own binary: it replaces the global allocation functions
+// (operator new, and malloc / calloc / realloc where no sanitizer owns them, so that allocations
+// inside LCM's C code count too) and publishes over real multicast in a private network
+// namespace (DESIGN.md section 6).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "lcmio_test_util.hpp"
+#include "planepose/lcmio.hpp"
+#include "support/netns.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+std::atomic<bool> g_counting{false};
+void count() {
+  if (g_counting.load(std::memory_order_relaxed))
+    g_allocations.fetch_add(1, std::memory_order_relaxed);
+}
+}  // namespace
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define PLANEPOSE_COUNT_MALLOC 0
+#else
+#define PLANEPOSE_COUNT_MALLOC 1
+extern "C" {
+void* __libc_malloc(size_t);
+void* __libc_calloc(size_t, size_t);
+void* __libc_realloc(void*, size_t);
+void* malloc(size_t n) noexcept {
+  count();
+  return __libc_malloc(n);
+}
+void* calloc(size_t n, size_t m) noexcept {
+  count();
+  return __libc_calloc(n, m);
+}
+void* realloc(void* p, size_t n) noexcept {
+  count();
+  return __libc_realloc(p, n);
+}
+}
+#endif
+
+// GCC pairs the inlined free() with the new-expression and warns; the pairing is the one
+// intended.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+void* operator new(std::size_t n) {
+#if !PLANEPOSE_COUNT_MALLOC
+  count();
+#endif
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) {
+  return operator new(n);
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
+
+namespace planepose {
+namespace {
+
+// The counter itself: it sees C and C++ allocations (else a zero below would prove nothing).
+TEST(LcmPublisherAllocation, TheCounterSeesAllocations) {
+  g_allocations = 0;
+  g_counting = true;
+  void* volatile p = std::malloc(24);
+  std::free(p);
+  int* volatile q = new int(3);
+  delete q;
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), PLANEPOSE_COUNT_MALLOC ? 2 : 1);
+}
+
+TEST(LcmPublisherAllocation, NoAllocationPerPoseAfterWarmUp) {
+  if (!testing::netns_problem().empty())
+    GTEST_SKIP() << "cannot create the private network namespace LCM multicast needs: "
+                 << testing::netns_problem();
+  const Rig rig = testing::make_rig();
+  LcmPublisher pub(LcmOptions{}, rig);
+  // Both cameras present, 40 labelled and unlabelled spots each; the camera id longer than the
+  // message takes, so that the conversion cuts it.
+  PoseOutput pose = testing::make_pose(0, 0, testing::now_realtime_ns(), 40);
+  for (CameraSpots& c : pose.cameras) c.present = true;
+  HealthSnapshot health = testing::make_health(3, 4, testing::now_realtime_ns());
+  health.cameras[0].id = std::string(100, 'c');
+  health.message = std::string(2000, 'm');
+
+  for (int k = 0; k < 3; ++k) {  // warm-up
+    pose.seq = k;
+    pub.on_pose(pose);
+    pub.on_health(health);
+  }
+  int64_t spots = 6;
+  g_allocations = 0;
+  g_counting = true;
+  for (int k = 3; k < 203; ++k) {
+    pose.seq = k;
+    pose.t_ns += 10'000'000;
+    pose.status = testing::status_of(k);
+    pose.cameras[1].present = k % 3 != 0;
+    pub.on_pose(pose);
+    spots += pose.cameras[1].present ? 2 : 1;
+    if (k % 50 == 0) pub.on_health(health);
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0)
+      << (PLANEPOSE_COUNT_MALLOC ? "malloc + operator new" : "operator new only");
+  const LcmPublisher::Counters c = pub.counters();
+  EXPECT_EQ(c.poses, 203);
+  EXPECT_EQ(c.failures, 0);
+  EXPECT_EQ(c.spots, spots);
+  EXPECT_EQ(c.health, 7);
+}
+
+}  // namespace
+}  // namespace planepose
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  if (!GTEST_FLAG_GET(list_tests))
+    planepose::testing::set_netns_problem(planepose::testing::enter_private_netns());
+  return RUN_ALL_TESTS();
+}
