@@ -143,6 +143,11 @@ void to_lcm(const HealthSnapshot& h, health_t* out) {
       out->stage_drops[i] = 0;
     }
   }
+  out->poses = h.poses;
+  out->poses_ok = h.ok;
+  out->poses_degraded = h.degraded;
+  out->poses_invalid = h.invalid;
+  out->final_report = h.final;
   out->latency_p50_ms = static_cast<float>(h.latency_p50_ms);
   out->latency_p99_ms = static_cast<float>(h.latency_p99_ms);
   out->latency_max_ms = static_cast<float>(h.latency_max_ms);

@@ -142,6 +142,7 @@ class Subscriber {
     std::vector<bool> connected;
     int64_t incomplete = 0, frames = 0, drops = 0;
     std::string message;
+    bool final_report = false;
   };
   Subscriber() : lcm_("udpm://239.255.76.67:7667?ttl=0") {
     lcm_.subscribe("PLANEPOSE_POSE", &Subscriber::on_pose, this);
@@ -170,7 +171,7 @@ class Subscriber {
     poses_.push_back({m->utime, m->seq, realtime_ns(), m->status, m->reason});
   }
   void on_health(const lcm::ReceiveBuffer*, const std::string&, const health_t* m) {
-    Health h{m->utime, realtime_ns(), m->state, {}, 0, 0, 0, m->message};
+    Health h{m->utime, realtime_ns(), m->state, {}, 0, 0, 0, m->message, m->final_report != 0};
     for (int c = 0; c < m->num_cameras; ++c) {
       h.connected.push_back(m->connected[c]);
       h.incomplete += m->incomplete[c];
@@ -322,7 +323,7 @@ TEST(Live, SigtermDrainsAndPublishesAFinalHealth) {
   sim.wait_exit(20);
   const auto health = sub.health();
   ASSERT_GT(health.size(), health_before);
-  EXPECT_NE(health.back().message.find("final"), std::string::npos) << health.back().message;
+  EXPECT_TRUE(health.back().final_report) << health.back().message;
   EXPECT_NE(slurp(run.err).find("final health published"), std::string::npos);
 }
 
