@@ -1,0 +1,122 @@
+// Live acquisition from GigE Vision cameras through Aravis 0.8 (issue 5, DESIGN §5-§6): one
+// AravisSource serves every camera of the rig as a FrameSource. Per camera it opens the device
+// (serial, user id or address), applies the configured settings and reads back what the camera
+// accepted, runs a pool of `Camera::buffers` Aravis buffers and one stream thread of its own that
+// lends complete frames to the sink as FrameHandles (the buffer goes back to its stream when the
+// handle is released, from any thread, also after stop()). A watchdog reports a camera that
+// falls silent (CameraEvent::kLost) within a few ms of its deadline and hands it to that camera's
+// keeper thread. A camera that still answers GVCP and streams again within
+// first_frame_timeout_s (a stall) is back without a reconnect (kReconnected, reconnects
+// unchanged); otherwise the keeper tears its Aravis objects down off the stream thread and opens
+// the camera again, with exponential backoff between attempts and a cheap GVCP probe every
+// ~0.1 s before them, until it answers (kReconnected, reconnects + 1). After start() the source
+// never throws and never gives up on a camera.
+//
+// Threads: per camera a stream thread (pops buffers; raised priority where permitted) and a
+// keeper thread (reconnects); one watchdog; one software-trigger thread when a camera is
+// software-triggered; short-lived reaper threads that finalise the Aravis objects of a dead
+// camera (Aravis spends ~10 s in GVCP timeouts on them). Frames reach the sink on the stream
+// threads, kLost on the watchdog thread and kReconnected on the keeper threads; events are
+// serialised (one at a time). A sink must not call stop() from its callbacks.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "planepose/pipeline.hpp"
+#include "planepose/rig.hpp"
+
+namespace planepose {
+
+// Acquisition settings that Camera (rig.hpp) does not carry; the same for every camera.
+struct AcquisitionOptions {
+  int64_t packet_delay_ns = 0;  // GevSCPD, inter-packet delay; 0 leaves none
+  // Stream socket receive buffer: 0 = Aravis' auto mode (the payload size), else this many bytes
+  // (the kernel clamps either to net.core.rmem_max; a packet-socket stream does not use it).
+  // Not 0 by default: measured on the simulated rig with plain UDP sockets, auto mode holds less
+  // than one burst-sent frame (a 8000-byte datagram takes a 16 kB slab) and lost ~90% of the
+  // frames of two cameras, where 16 MiB (clamped to rmem_max = 4 MiB here) lost none.
+  int socket_buffer_bytes = 16 << 20;
+  bool packet_resend = true;          // ask the camera to resend missing packets
+  double packet_timeout_ms = 20.0;    // Aravis stream "packet-timeout"
+  double frame_retention_ms = 100.0;  // Aravis stream "frame-retention": incomplete frame kept
+  double open_timeout_s = 5.0;        // start(): how long a camera may take to answer
+  // After (re)starting acquisition, how long the first frame may take before the camera counts
+  // as lost (the first frame of a stream comes ~0.1 s after AcquisitionStart).
+  double first_frame_timeout_s = 1.0;
+  double reconnect_initial_s = 0.2;  // backoff of the reconnect attempts: doubles per attempt
+  double reconnect_max_s = 5.0;      // ... up to this
+  // A camera that sends nothing (no complete frame, no frame start, no underrun) for this many
+  // frame periods (1 / Camera::rate_hz) is lost.
+  double lost_after_periods = 3.0;
+  // SCHED_RR priority of the stream threads (and of Aravis' receive threads); where that is not
+  // permitted, nice -10; where neither is, they stay as they are and the log says so. 0: leave
+  // the threads' scheduling alone.
+  int thread_priority = 10;
+  // Let Aravis receive through a packet socket where it can (CAP_NET_RAW); false sets
+  // ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED (plain UDP sockets).
+  bool packet_socket = true;
+  // Sensor ROI = the configured resolution, centred on the sensor (else at offset 0, 0).
+  bool center_roi = true;
+
+  // Empty when fine, else what is wrong, naming the field.
+  std::string check() const;
+};
+
+// Log levels of the log callback (syslog / sd-daemon numbering).
+enum LogLevel : int { kLogError = 3, kLogWarning = 4, kLogNotice = 5, kLogInfo = 6, kLogDebug = 7 };
+// One line per call, no timestamp, no trailing newline (journald adds both). May be called from
+// any of the source's threads (one at a time).
+using LogFunction = std::function<void(int level, const std::string& line)>;
+
+class AravisSource : public FrameSource {
+ public:
+  // Throws std::invalid_argument when options.check() fails or a camera of the rig has no
+  // serial, user id or address. An empty log writes "<level>line" to stderr.
+  AravisSource(const Rig& rig, const AcquisitionOptions& options, LogFunction log = {});
+  ~AravisSource() override;  // stop()
+  AravisSource(const AravisSource&) = delete;
+  AravisSource& operator=(const AravisSource&) = delete;
+
+  int camera_count() const override;
+  // Opens and configures every camera, then starts them all. Throws std::runtime_error naming
+  // the camera (id, serial/address) and the setting when a camera does not answer within
+  // open_timeout_s or refuses a setting that matters (pixel format, size, trigger mode; exposure
+  // off by more than 1%); nothing is left open then. Gain, frame rate, packet size and packet
+  // delay that the camera does not take as asked are logged as warnings. Throws
+  // std::logic_error when already started.
+  void start(FrameSink* sink) override;
+  // Stops acquisition, joins every thread (including the teardown of cameras that died, which
+  // can take Aravis several seconds), unrefs everything. Idempotent. Handles still lent out
+  // stay valid; releasing them later frees their buffers.
+  void stop() override;
+  void health(std::vector<CameraHealth>* out) const override;
+
+  // What the camera accepted at the last (re)connection (readback), for logs and tests.
+  struct Applied {
+    std::string device_id;  // Aravis device id the camera was opened with
+    std::string address;    // its IPv4 address (reconnects go there)
+    std::string opened_by;  // "serial", "user id" or "address"
+    int width = 0, height = 0, offset_x = 0, offset_y = 0;
+    std::string pixel_format;
+    std::string trigger_mode;  // TriggerMode readback ("Off", "On")
+    double exposure_us = 0, gain_db = 0, frame_rate_hz = 0;
+    int packet_size = 0;
+    int64_t packet_delay_ns = 0;
+    int64_t payload_bytes = 0;
+  };
+  // Readback of camera `camera` (empty before start()).
+  Applied applied(int camera) const;
+  // Frames of camera `camera` lent out now: handles not yet released (any thread).
+  int lent(int camera) const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace planepose

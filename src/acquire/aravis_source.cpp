@@ -1,0 +1,1369 @@
+// AravisSource: the rig's GigE Vision cameras through Aravis 0.8 (see acquire.hpp for the
+// threads and the contract).
+//
+// Aravis facts this file relies on (0.8.26, checked against its fake camera):
+//  - arv_camera_new() takes a device id ("Vendor-Model-Serial"), a user-defined name or an
+//    address, not a bare serial number: serials are mapped to ids with arv_update_device_list()
+//    (a 1 s discovery) and arv_get_device_serial_nbr(). Opening an address that does not answer
+//    costs 2.5 s of GVCP retries, so an address is first probed with one GVCP READREG.
+//  - Every GVCP transaction with a dead camera costs 2.5 s (5 x 500 ms): AcquisitionStop,
+//    finalising the stream (~5 s) and the device (~5 s: leave control). Those objects are
+//    finalised on reaper threads, so that reconnecting does not wait for them.
+//  - Setting Width beyond its maximum "succeeds" and reads back as asked unless the range check
+//    policy is on; with it the set fails with "greater than allowed maximum".
+//  - The stream callback runs on Aravis' receive thread: INIT once (its priority is raised
+//    there), START_BUFFER when the first packet of a frame takes a buffer (the watchdog's sign
+//    of life for a camera whose frames all fail).
+#include <arpa/inet.h>
+#include <arv.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <memory>
+#include <mutex>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "planepose/acquire.hpp"
+
+namespace planepose {
+
+namespace {
+
+constexpr guint16 kGvcpPort = 3956;
+// Aravis' stream thread wakes our pop this often when nothing arrives (stop latency).
+constexpr guint64 kPopTimeoutUs = 20'000;
+// Discovery (arv_update_device_list) waits 1 s for answers: it is only started with this much
+// time left before the open deadline.
+constexpr int64_t kDiscoveryNs = 1'300'000'000;
+// GVCP probe of a camera at teardown (is it still there?) and per reconnect attempt.
+constexpr int kProbeTeardownMs = 100;
+constexpr int kProbeReconnectMs = 100;
+constexpr int64_t kProbeIntervalNs = 20'000'000;  // between two unanswered probes
+
+int64_t realtime_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+int64_t mono_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+std::chrono::steady_clock::time_point steady_at(int64_t ns) {
+  return std::chrono::steady_clock::time_point(std::chrono::nanoseconds(ns));
+}
+
+std::string fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+// The message of a GError (cleared), or empty when there is none.
+std::string take_error(GError** error) {
+  if (*error == nullptr) return {};
+  std::string m = (*error)->message != nullptr ? (*error)->message : "failed";
+  g_clear_error(error);
+  return m.empty() ? "failed" : m;
+}
+
+// Arv's process-wide device list and the interfaces' device tables are not meant for
+// concurrent use: discovery and opening are serialised.
+std::mutex& arv_open_mutex() {
+  static std::mutex mu;
+  return mu;
+}
+
+// One GVCP READREG of bootstrap register 0 to address:3956, acknowledged within timeout_ms:
+// "does anything answer there" without Aravis' 2.5 s of retries.
+bool gvcp_answers(const std::string& address, int timeout_ms) {
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(kGvcpPort);
+  if (inet_pton(AF_INET, address.c_str(), &to.sin_addr) != 1) return false;
+  const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return false;
+  const uint8_t cmd[12] = {0x42, 0x01, 0x00, 0x80, 0x00, 0x04, 0x12, 0x34, 0, 0, 0, 0};
+  bool answered = false;
+  if (sendto(fd, cmd, sizeof cmd, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to) ==
+      static_cast<ssize_t>(sizeof cmd)) {
+    const int64_t until = mono_ns() + static_cast<int64_t>(timeout_ms) * 1'000'000;
+    for (;;) {
+      const int64_t left_ms = (until - mono_ns()) / 1'000'000;
+      if (left_ms <= 0) break;
+      pollfd p{fd, POLLIN, 0};
+      if (poll(&p, 1, static_cast<int>(left_ms)) != 1) break;
+      uint8_t ack[64];
+      const ssize_t n = recv(fd, ack, sizeof ack, 0);
+      if (n >= 8 && ack[2] == 0x00 && ack[3] == 0x81 && ack[6] == 0x12 && ack[7] == 0x34) {
+        answered = true;
+        break;
+      }
+    }
+  }
+  close(fd);
+  return answered;
+}
+
+// Raises the calling thread: SCHED_RR `priority`, else nice -10. Returns what it got.
+std::string raise_thread_priority(int priority, bool* raised) {
+  *raised = false;
+  if (priority <= 0) return "left as is (thread_priority 0)";
+  const pid_t tid = static_cast<pid_t>(syscall(SYS_gettid));
+  sched_param p{};
+  p.sched_priority = priority;
+  if (sched_setscheduler(tid, SCHED_RR | SCHED_RESET_ON_FORK, &p) == 0) {
+    *raised = true;
+    return "SCHED_RR " + std::to_string(priority);
+  }
+  const std::string rr_error = std::strerror(errno);
+  if (setpriority(PRIO_PROCESS, static_cast<id_t>(tid), -10) == 0) {
+    *raised = true;
+    return "nice -10 (SCHED_RR " + std::to_string(priority) + " not permitted: " + rr_error + ")";
+  }
+  return "normal priority (SCHED_RR " + std::to_string(priority) + ": " + rr_error +
+         "; nice -10: " + std::strerror(errno) + "; needs CAP_SYS_NICE or an rtprio limit)";
+}
+
+int64_t read_rmem_max() {
+  std::ifstream in("/proc/sys/net/core/rmem_max");
+  int64_t v = -1;
+  in >> v;
+  return in ? v : -1;
+}
+
+const char* pixel_format_name(PixelFormat f) {
+  return f == PixelFormat::kMono16 ? "Mono16" : "Mono8";
+}
+
+// Buffers lent out keep their stream's context alive; once the stream is retired (reconnect,
+// stop) a late release frees the buffer instead of pushing it back.
+struct StreamContext {
+  std::mutex mu;
+  ArvStream* stream = nullptr;  // borrowed; nullptr once retired
+  std::atomic<int> refs{1};     // the owner + one per lent buffer
+  // The camera's count of buffers lent out now; kept alive by `lent_owner` beyond the source.
+  std::atomic<int>* lent = nullptr;
+  std::shared_ptr<std::atomic<int>> lent_owner;
+};
+
+void unref_context(StreamContext* ctx) {
+  if (ctx->refs.fetch_sub(1, std::memory_order_acq_rel) == 1) delete ctx;
+}
+
+void release_buffer(void* context, void* token) {
+  auto* ctx = static_cast<StreamContext*>(context);
+  auto* buffer = static_cast<ArvBuffer*>(token);
+  {
+    std::lock_guard<std::mutex> lock(ctx->mu);
+    if (ctx->stream != nullptr) {
+      arv_stream_push_buffer(ctx->stream, buffer);
+      buffer = nullptr;
+    }
+  }
+  if (buffer != nullptr) g_object_unref(buffer);
+  ctx->lent->fetch_sub(1, std::memory_order_relaxed);
+  unref_context(ctx);
+}
+
+// Stream info ids (arv_stream_get_info_uint64) of the figures health() reports; -1 if absent.
+struct InfoIds {
+  int underruns = -1, missing_packets = -1, resend_requests = -1;
+};
+
+InfoIds find_info_ids(ArvStream* stream) {
+  InfoIds ids;
+  const guint n = arv_stream_get_n_infos(stream);
+  for (guint i = 0; i < n; ++i) {
+    const char* name = arv_stream_get_info_name(stream, i);
+    if (name == nullptr || arv_stream_get_info_type(stream, i) != G_TYPE_UINT64) continue;
+    if (std::strcmp(name, "n_underruns") == 0) ids.underruns = static_cast<int>(i);
+    if (std::strcmp(name, "n_missing_packets") == 0) ids.missing_packets = static_cast<int>(i);
+    if (std::strcmp(name, "n_resend_requests") == 0) ids.resend_requests = static_cast<int>(i);
+  }
+  return ids;
+}
+
+int64_t info_value(ArvStream* stream, int id) {
+  return id < 0 ? 0
+                : static_cast<int64_t>(arv_stream_get_info_uint64(stream, static_cast<guint>(id)));
+}
+
+// One open camera with its stream: what start() and a reconnect build.
+struct Connection {
+  ArvCamera* camera = nullptr;
+  ArvStream* stream = nullptr;
+  StreamContext* ctx = nullptr;
+  InfoIds info;
+  bool acquiring = false;
+};
+
+}  // namespace
+
+std::string AcquisitionOptions::check() const {
+  std::ostringstream o;
+  if (packet_delay_ns < 0)
+    o << "packet_delay_ns must be >= 0 (got " << packet_delay_ns << ")";
+  else if (socket_buffer_bytes < 0)
+    o << "socket_buffer_bytes must be >= 0, 0 for Aravis' auto mode (got " << socket_buffer_bytes
+      << ")";
+  else if (!(packet_timeout_ms > 0))
+    o << "packet_timeout_ms must be > 0";
+  else if (!(frame_retention_ms > 0))
+    o << "frame_retention_ms must be > 0";
+  else if (!(open_timeout_s > 0))
+    o << "open_timeout_s must be > 0";
+  else if (!(first_frame_timeout_s > 0))
+    o << "first_frame_timeout_s must be > 0";
+  else if (!(reconnect_initial_s > 0))
+    o << "reconnect_initial_s must be > 0";
+  else if (!(reconnect_max_s >= reconnect_initial_s))
+    o << "reconnect_max_s must be >= reconnect_initial_s (" << reconnect_initial_s << ")";
+  else if (!(lost_after_periods >= 1.0))
+    o << "lost_after_periods must be >= 1 (got " << lost_after_periods << ")";
+  else if (thread_priority < 0 || thread_priority > 99)
+    o << "thread_priority must be 0..99 (got " << thread_priority << ")";
+  return o.str();
+}
+
+struct CameraState {
+  AravisSource::Impl* impl = nullptr;
+  int index = 0;
+  Camera cfg;
+  std::string label;  // "camera cam1 (serial SIM-CAM1, address 127.0.0.1)"
+  int64_t period_ns = 0;
+  int64_t lost_after_ns = 0;
+
+  // The connection: built and torn down by start(), the keeper and stop(); the camera pointer
+  // is also read by the software-trigger thread under control_mu.
+  Connection conn;
+  std::mutex control_mu;
+  std::string address;  // where reconnects go (the address it was found at)
+
+  // Geometry of the frames the stream thread expects (set before it starts).
+  int width = 0, height = 0;
+  PixelFormat format = PixelFormat::kMono8;
+  ArvPixelFormat arv_format = ARV_PIXEL_FORMAT_MONO_8;
+  int64_t exposure_ns = 0;
+
+  std::thread stream_thread;
+  std::atomic<bool> stream_run{false};
+  std::thread keeper;
+  std::mutex keeper_mu;
+  std::condition_variable keeper_cv;
+  bool lost_pending = false;  // keeper_mu
+  double backoff_s = 0;       // keeper only
+
+  mutable std::mutex applied_mu;
+  AravisSource::Applied applied;
+
+  // Watchdog.
+  std::atomic<bool> streaming{false};
+  std::atomic<ArvStream*> watch_stream{nullptr};
+  std::atomic<int64_t> last_frame_mono{0};     // complete frame popped
+  std::atomic<int64_t> last_activity_mono{0};  // a frame started (Aravis' receive thread)
+  std::atomic<int64_t> grace_until_mono{0};    // first frame after (re)start
+  std::atomic<bool> got_frame{false};          // since the last (re)start
+  int64_t watch_underruns = 0;                 // watchdog only
+
+  // Health.
+  std::atomic<bool> connected{false};
+  std::atomic<int64_t> frames{0}, incomplete{0}, timeouts{0}, other_failures{0}, queue_drops{0};
+  std::atomic<int64_t> underruns{0}, missing_packets{0}, resend_requests{0};
+  std::atomic<int64_t> last_frame_ns{0};
+  std::atomic<int32_t> reconnects{0};
+  // Stream statistics of the streams retired so far (stream thread / keeper, never at once).
+  int64_t base_underruns = 0, base_missing = 0, base_resend = 0;
+
+  // Buffers of this camera lent out now (all its streams).
+  std::shared_ptr<std::atomic<int>> lent = std::make_shared<std::atomic<int>>(0);
+
+  // Priority of Aravis' receive thread, from the INIT callback: 0 unknown, 1 raised, 2 not.
+  std::atomic<int> arv_thread_priority{0};
+  std::string arv_thread_priority_text;  // written before arv_thread_priority (release)
+  bool priority_logged = false;          // stream thread only
+};
+
+struct AravisSource::Impl {
+  Rig rig;
+  AcquisitionOptions options;
+  LogFunction log_fn;
+  std::mutex log_mu;
+  std::vector<std::unique_ptr<CameraState>> cams;
+  FrameSink* sink = nullptr;
+  bool started = false;
+  std::atomic<bool> stopping{false};
+
+  std::thread watchdog;
+  std::mutex watchdog_mu;
+  std::condition_variable watchdog_cv;
+
+  std::thread trigger_thread;
+  std::mutex trigger_mu;
+  std::condition_variable trigger_cv;
+
+  std::mutex event_mu;  // one event at a time to the sink
+
+  std::mutex reaper_mu;
+  std::vector<std::thread> reapers;
+
+  void log(int level, const std::string& line) {
+    std::lock_guard<std::mutex> lock(log_mu);
+    if (log_fn) {
+      log_fn(level, line);
+    } else {
+      std::fprintf(stderr, "<%d>%s\n", level, line.c_str());
+      std::fflush(stderr);
+    }
+  }
+
+  void emit(int camera, CameraEvent e) {
+    std::lock_guard<std::mutex> lock(event_mu);
+    if (sink != nullptr) sink->on_camera_event(camera, e);
+  }
+
+  // --- opening and configuring (throw std::runtime_error; the caller names the camera) ---
+  ArvCamera* open_at_start(CameraState& c, int64_t deadline_mono);
+  void configure(CameraState& c, ArvCamera* camera);
+  void open_stream(CameraState& c, Connection* conn);
+  void start_acquisition(CameraState& c, Connection* conn);
+  bool reconnect_once(CameraState& c, std::string* why);
+  void install(CameraState& c, Connection conn);
+  // Whether the camera still answers GVCP: find out (kProbe) or already known.
+  enum class Liveness { kProbe, kAlive, kDead };
+  void teardown(CameraState& c, Connection conn, Liveness liveness);
+
+  static void stream_callback(void* user_data, ArvStreamCallbackType type, ArvBuffer* buffer);
+  void run_stream(CameraState* c, ArvStream* stream, StreamContext* ctx, InfoIds info);
+  void update_stats(CameraState& c, ArvStream* stream, const InfoIds& info);
+  void run_keeper(CameraState* c);
+  void run_watchdog();
+  void run_triggers();
+  void reap(ArvStream* stream, ArvCamera* camera, const std::string& label);
+};
+
+// --- opening ---
+
+ArvCamera* AravisSource::Impl::open_at_start(CameraState& c, int64_t deadline) {
+  const Camera& cam = c.cfg;
+  std::string serial_note, user_note, address_note;
+  for (;;) {
+    GError* error = nullptr;
+    if (!cam.serial.empty() && deadline - mono_ns() >= kDiscoveryNs) {
+      std::string id;
+      unsigned n = 0;
+      {
+        std::lock_guard<std::mutex> lock(arv_open_mutex());
+        arv_update_device_list();
+        n = arv_get_n_devices();
+        for (unsigned i = 0; i < n; ++i) {
+          const char* s = arv_get_device_serial_nbr(i);
+          if (s != nullptr && cam.serial == s) {
+            id = arv_get_device_id(i) != nullptr ? arv_get_device_id(i) : "";
+            const char* a = arv_get_device_address(i);
+            if (a != nullptr && !cam.address.empty() && cam.address != a)
+              log(kLogWarning, c.label + ": serial " + cam.serial + " found at " + a +
+                                   ", not at the configured address " + cam.address +
+                                   "; using the serial's");
+            break;
+          }
+        }
+      }
+      if (!id.empty()) {
+        ArvCamera* camera = nullptr;
+        {
+          std::lock_guard<std::mutex> lock(arv_open_mutex());
+          camera = arv_camera_new(id.c_str(), &error);
+        }
+        if (camera != nullptr) {
+          std::lock_guard<std::mutex> lock(c.applied_mu);
+          c.applied.device_id = id;
+          c.applied.opened_by = "serial";
+          return camera;
+        }
+        serial_note = "serial " + cam.serial + ": device " + id +
+                      " found but not opened: " + take_error(&error);
+      } else {
+        serial_note = "serial " + cam.serial + ": not among the " + std::to_string(n) +
+                      " devices Aravis discovered";
+      }
+    }
+    if (!cam.user_id.empty() && deadline - mono_ns() >= kDiscoveryNs) {
+      ArvCamera* camera = nullptr;
+      {
+        std::lock_guard<std::mutex> lock(arv_open_mutex());
+        camera = arv_camera_new(cam.user_id.c_str(), &error);
+      }
+      if (camera != nullptr) {
+        std::lock_guard<std::mutex> lock(c.applied_mu);
+        c.applied.device_id = cam.user_id;
+        c.applied.opened_by = "user id";
+        return camera;
+      }
+      user_note = "user id " + cam.user_id + ": " + take_error(&error);
+    }
+    if (!cam.address.empty()) {
+      const int64_t left_ms = (deadline - mono_ns()) / 1'000'000;
+      const int probe_ms = static_cast<int>(std::clamp<int64_t>(left_ms, 1, 300));
+      if (gvcp_answers(cam.address, probe_ms)) {
+        ArvCamera* camera = nullptr;
+        {
+          std::lock_guard<std::mutex> lock(arv_open_mutex());
+          camera = arv_camera_new(cam.address.c_str(), &error);
+        }
+        if (camera != nullptr) {
+          std::lock_guard<std::mutex> lock(c.applied_mu);
+          c.applied.device_id = cam.address;
+          c.applied.opened_by = "address";
+          return camera;
+        }
+        address_note = "address " + cam.address + ": answers GVCP but " + take_error(&error);
+      } else {
+        address_note = "address " + cam.address + ": no answer to GVCP (UDP " +
+                       std::to_string(kGvcpPort) + ")";
+      }
+    }
+    const int64_t now = mono_ns();
+    if (now >= deadline) break;
+    std::this_thread::sleep_for(
+        std::chrono::nanoseconds(std::min<int64_t>(deadline - now, 100'000'000)));
+  }
+  std::string why;
+  for (const std::string* n : {&serial_note, &user_note, &address_note})
+    if (!n->empty()) why += (why.empty() ? "" : "; ") + *n;
+  throw std::runtime_error(c.label + " did not answer within " +
+                           fmt("%.1f", options.open_timeout_s) + " s (open_timeout_s): " + why);
+}
+
+void AravisSource::Impl::configure(CameraState& c, ArvCamera* camera) {
+  const Camera& cam = c.cfg;
+  GError* error = nullptr;
+  auto fail = [&](const std::string& what) { throw std::runtime_error(c.label + ": " + what); };
+  auto warn = [&](const std::string& what) { log(kLogWarning, c.label + ": " + what); };
+  auto available = [&](const char* feature) {
+    const bool a = arv_camera_is_feature_available(camera, feature, &error);
+    g_clear_error(&error);
+    return a;
+  };
+
+  arv_camera_set_range_check_policy(camera, ARV_RANGE_CHECK_POLICY_ENABLE);
+  // A camera left streaming (a crashed client) locks its transport-layer parameters.
+  arv_camera_stop_acquisition(camera, &error);
+  g_clear_error(&error);
+
+  Applied a;
+  {
+    std::lock_guard<std::mutex> lock(c.applied_mu);
+    a.device_id = c.applied.device_id;
+    a.opened_by = c.applied.opened_by;
+  }
+  ArvDevice* device = arv_camera_get_device(camera);
+  if (ARV_IS_GV_DEVICE(device)) {
+    GSocketAddress* sa = arv_gv_device_get_device_address(ARV_GV_DEVICE(device));
+    if (sa != nullptr && G_IS_INET_SOCKET_ADDRESS(sa)) {
+      gchar* s =
+          g_inet_address_to_string(g_inet_socket_address_get_address(G_INET_SOCKET_ADDRESS(sa)));
+      if (s != nullptr) a.address = s;
+      g_free(s);
+    }
+  }
+  if (a.address.empty()) a.address = cam.address;
+
+  // Pixel format.
+  const char* want_format = pixel_format_name(cam.pixel_format);
+  {
+    guint n = 0;
+    const char** formats = arv_camera_dup_available_pixel_formats_as_strings(camera, &n, &error);
+    std::string offered;
+    bool has = false;
+    for (guint i = 0; formats != nullptr && i < n; ++i) {
+      if (formats[i] == nullptr) continue;
+      offered += (offered.empty() ? "" : ", ") + std::string(formats[i]);
+      has = has || std::strcmp(formats[i], want_format) == 0;
+    }
+    g_free(formats);
+    const std::string e = take_error(&error);
+    if (e.empty() && n > 0 && !has)
+      fail(std::string("PixelFormat ") + want_format + " refused: the camera offers " + offered);
+  }
+  arv_camera_set_pixel_format_from_string(camera, want_format, &error);
+  if (std::string e = take_error(&error); !e.empty())
+    fail(std::string("PixelFormat ") + want_format + " refused: " + e);
+  {
+    const char* got = arv_camera_get_pixel_format_as_string(camera, &error);
+    const std::string e = take_error(&error);
+    a.pixel_format = got != nullptr ? got : "";
+    if (!e.empty() || a.pixel_format != want_format)
+      fail(std::string("PixelFormat: expected ") + want_format + ", the camera reports " +
+           (e.empty() ? a.pixel_format : "nothing (" + e + ")"));
+  }
+
+  // Size: the sensor ROI is the configured resolution.
+  const bool has_offsets = arv_camera_is_region_offset_available(camera, &error);
+  g_clear_error(&error);
+  if (has_offsets) {
+    arv_camera_set_integer(camera, "OffsetX", 0, &error);
+    g_clear_error(&error);
+    arv_camera_set_integer(camera, "OffsetY", 0, &error);
+    g_clear_error(&error);
+  }
+  for (int axis = 0; axis < 2; ++axis) {
+    const char* name = axis == 0 ? "Width" : "Height";
+    const int want = axis == 0 ? cam.model.width : cam.model.height;
+    gint lo = 0, hi = 0;
+    if (axis == 0)
+      arv_camera_get_width_bounds(camera, &lo, &hi, &error);
+    else
+      arv_camera_get_height_bounds(camera, &lo, &hi, &error);
+    const std::string be = take_error(&error);
+    const gint inc = axis == 0 ? arv_camera_get_width_increment(camera, &error)
+                               : arv_camera_get_height_increment(camera, &error);
+    g_clear_error(&error);
+    if (be.empty() && (want < lo || want > hi))
+      fail(std::string(name) + " " + std::to_string(want) + " refused: the sensor allows " +
+           std::to_string(lo) + ".." + std::to_string(hi) + " px");
+    if (be.empty() && inc > 1 && (want - lo) % inc != 0)
+      fail(std::string(name) + " " + std::to_string(want) + " refused: the camera takes steps of " +
+           std::to_string(inc) + " px from " + std::to_string(lo));
+    arv_camera_set_integer(camera, name, want, &error);
+    if (std::string e = take_error(&error); !e.empty())
+      fail(std::string(name) + " " + std::to_string(want) + " refused: " + e);
+  }
+  if (has_offsets && options.center_roi) {
+    gint sw = 0, sh = 0;
+    arv_camera_get_sensor_size(camera, &sw, &sh, &error);
+    if (take_error(&error).empty()) {
+      gint ix = arv_camera_get_x_offset_increment(camera, &error);
+      g_clear_error(&error);
+      gint iy = arv_camera_get_y_offset_increment(camera, &error);
+      g_clear_error(&error);
+      ix = std::max(ix, 1);
+      iy = std::max(iy, 1);
+      const int ox = std::max(0, (sw - cam.model.width) / 2) / ix * ix;
+      const int oy = std::max(0, (sh - cam.model.height) / 2) / iy * iy;
+      arv_camera_set_integer(camera, "OffsetX", ox, &error);
+      if (std::string e = take_error(&error); !e.empty())
+        warn("OffsetX " + std::to_string(ox) + " (centred ROI) refused: " + e + "; left at 0");
+      arv_camera_set_integer(camera, "OffsetY", oy, &error);
+      if (std::string e = take_error(&error); !e.empty())
+        warn("OffsetY " + std::to_string(oy) + " (centred ROI) refused: " + e + "; left at 0");
+    }
+  }
+  {
+    gint x = 0, y = 0, w = 0, h = 0;
+    arv_camera_get_region(camera, &x, &y, &w, &h, &error);
+    if (std::string e = take_error(&error); !e.empty()) fail("reading back the region: " + e);
+    a.offset_x = x;
+    a.offset_y = y;
+    a.width = w;
+    a.height = h;
+    if (w != cam.model.width)
+      fail("Width: expected " + std::to_string(cam.model.width) + ", the camera reports " +
+           std::to_string(w));
+    if (h != cam.model.height)
+      fail("Height: expected " + std::to_string(cam.model.height) + ", the camera reports " +
+           std::to_string(h));
+  }
+
+  // Trigger.
+  const bool has_trigger_mode = available("TriggerMode");
+  if (cam.trigger == TriggerMode::kFreeRun) {
+    if (has_trigger_mode) {
+      arv_camera_clear_triggers(camera, &error);
+      if (std::string e = take_error(&error); !e.empty()) fail("TriggerMode Off refused: " + e);
+    }
+    const bool has_rate = arv_camera_is_frame_rate_available(camera, &error);
+    g_clear_error(&error);
+    if (has_rate) {
+      if (available("AcquisitionFrameRateEnable")) {
+        arv_camera_set_boolean(camera, "AcquisitionFrameRateEnable", TRUE, &error);
+        g_clear_error(&error);
+      }
+      arv_camera_set_frame_rate(camera, cam.rate_hz, &error);
+      if (std::string e = take_error(&error); !e.empty())
+        warn("AcquisitionFrameRate " + fmt("%g", cam.rate_hz) + " Hz refused: " + e);
+      a.frame_rate_hz = arv_camera_get_frame_rate(camera, &error);
+      g_clear_error(&error);
+      if (std::abs(a.frame_rate_hz - cam.rate_hz) > 0.005 * cam.rate_hz)
+        warn("AcquisitionFrameRate: expected " + fmt("%g", cam.rate_hz) +
+             " Hz, the camera reports " + fmt("%g", a.frame_rate_hz) + " Hz");
+    } else {
+      warn("no AcquisitionFrameRate: it free-runs at its own rate (expected " +
+           fmt("%g", cam.rate_hz) + " Hz)");
+    }
+    if (has_trigger_mode) {
+      const char* m = arv_camera_get_string(camera, "TriggerMode", &error);
+      const std::string e = take_error(&error);
+      a.trigger_mode = m != nullptr ? m : "";
+      if (!e.empty() || a.trigger_mode != "Off")
+        fail("TriggerMode: expected Off (free-run), the camera reports " +
+             (e.empty() ? a.trigger_mode : "nothing (" + e + ")"));
+    } else {
+      a.trigger_mode = "Off";
+    }
+  } else {
+    const char* source = cam.trigger == TriggerMode::kLine0 ? "Line0" : "Software";
+    if (!has_trigger_mode)
+      fail(std::string("TriggerMode On (") + source + ") refused: no TriggerMode");
+    if (cam.trigger == TriggerMode::kSoftware) {
+      const bool sw = arv_camera_is_software_trigger_supported(camera, &error);
+      g_clear_error(&error);
+      if (!sw) fail("TriggerSource Software refused: the camera has no TriggerSoftware");
+    }
+    // TriggerSelector FrameStart, TriggerMode On, TriggerActivation RisingEdge, TriggerSource.
+    arv_camera_set_trigger(camera, source, &error);
+    if (std::string e = take_error(&error); !e.empty())
+      fail(std::string("TriggerMode On, TriggerSource ") + source + " refused: " + e);
+    const char* m = arv_camera_get_string(camera, "TriggerMode", &error);
+    std::string e = take_error(&error);
+    a.trigger_mode = m != nullptr ? m : "";
+    if (!e.empty() || a.trigger_mode != "On")
+      fail("TriggerMode: expected On, the camera reports " +
+           (e.empty() ? a.trigger_mode : "nothing (" + e + ")"));
+    const char* s = arv_camera_get_trigger_source(camera, &error);
+    e = take_error(&error);
+    const std::string got = s != nullptr ? s : "";
+    if (!e.empty() || got != source)
+      fail(std::string("TriggerSource: expected ") + source + ", the camera reports " +
+           (e.empty() ? got : "nothing (" + e + ")"));
+    if (cam.trigger == TriggerMode::kLine0 && available("TriggerActivation")) {
+      const char* act = arv_camera_get_string(camera, "TriggerActivation", &error);
+      const std::string ae = take_error(&error);
+      if (ae.empty() && act != nullptr && std::strcmp(act, "RisingEdge") != 0)
+        warn(std::string("TriggerActivation: expected RisingEdge, the camera reports ") + act);
+    }
+  }
+
+  // Exposure (within 1%).
+  {
+    const bool auto_available = arv_camera_is_exposure_auto_available(camera, &error);
+    g_clear_error(&error);
+    if (auto_available) {
+      arv_camera_set_exposure_time_auto(camera, ARV_AUTO_OFF, &error);
+      if (std::string e = take_error(&error); !e.empty()) warn("ExposureAuto Off refused: " + e);
+    }
+    arv_camera_set_exposure_time(camera, cam.exposure_us, &error);
+    if (std::string e = take_error(&error); !e.empty())
+      fail("ExposureTime " + fmt("%g", cam.exposure_us) + " us refused: " + e);
+    a.exposure_us = arv_camera_get_exposure_time(camera, &error);
+    const std::string e = take_error(&error);
+    if (!e.empty() || std::abs(a.exposure_us - cam.exposure_us) > 0.01 * cam.exposure_us)
+      fail("ExposureTime: expected " + fmt("%g", cam.exposure_us) +
+           " us (within 1%), the camera "
+           "reports " +
+           (e.empty() ? fmt("%g", a.exposure_us) + " us" : "nothing (" + e + ")"));
+  }
+
+  // Gain (dB; a camera with only GainRaw takes the number as it is).
+  {
+    const bool has_gain = arv_camera_is_gain_available(camera, &error);
+    g_clear_error(&error);
+    if (has_gain) {
+      const bool auto_available = arv_camera_is_gain_auto_available(camera, &error);
+      g_clear_error(&error);
+      if (auto_available) {
+        arv_camera_set_gain_auto(camera, ARV_AUTO_OFF, &error);
+        if (std::string e = take_error(&error); !e.empty()) warn("GainAuto Off refused: " + e);
+      }
+      arv_camera_set_gain(camera, cam.gain_db, &error);
+      if (std::string e = take_error(&error); !e.empty())
+        warn("Gain " + fmt("%g", cam.gain_db) + " dB refused: " + e);
+      a.gain_db = arv_camera_get_gain(camera, &error);
+      g_clear_error(&error);
+      if (std::abs(a.gain_db - cam.gain_db) > 0.05 + 0.01 * std::abs(cam.gain_db))
+        warn("Gain: expected " + fmt("%g", cam.gain_db) + " dB, the camera reports " +
+             fmt("%g", a.gain_db));
+    } else if (cam.gain_db != 0.0) {
+      warn("no Gain feature: gain " + fmt("%g", cam.gain_db) + " dB not applied");
+    }
+  }
+
+  // GigE Vision transport: packet size, packet delay, stream options.
+  if (ARV_IS_GV_DEVICE(device)) {
+    // Keep the configured size: Aravis' negotiation would shrink it where test packets are not
+    // answered (the fake camera ignores them) rather than say so.
+    arv_camera_gv_set_packet_size_adjustment(camera, ARV_GV_PACKET_SIZE_ADJUSTMENT_NEVER);
+    arv_camera_gv_set_packet_size(camera, cam.packet_size, &error);
+    if (std::string e = take_error(&error); !e.empty())
+      warn("GevSCPSPacketSize " + std::to_string(cam.packet_size) + " refused: " + e);
+    a.packet_size = static_cast<int>(arv_camera_gv_get_packet_size(camera, &error));
+    g_clear_error(&error);
+    if (a.packet_size != cam.packet_size)
+      warn("GevSCPSPacketSize: expected " + std::to_string(cam.packet_size) +
+           ", the camera reports " + std::to_string(a.packet_size));
+    if (options.packet_delay_ns > 0 || available("GevSCPD") || available("ArvGevSCPD")) {
+      arv_camera_gv_set_packet_delay(camera, options.packet_delay_ns, &error);
+      const std::string e = take_error(&error);
+      if (!e.empty() && options.packet_delay_ns > 0)
+        warn("GevSCPD " + std::to_string(options.packet_delay_ns) + " ns refused: " + e);
+      a.packet_delay_ns = arv_camera_gv_get_packet_delay(camera, &error);
+      g_clear_error(&error);
+    }
+    arv_camera_gv_set_stream_options(camera, options.packet_socket
+                                                 ? ARV_GV_STREAM_OPTION_NONE
+                                                 : ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
+  }
+
+  arv_camera_set_acquisition_mode(camera, ARV_ACQUISITION_MODE_CONTINUOUS, &error);
+  if (std::string e = take_error(&error); !e.empty())
+    fail("AcquisitionMode Continuous refused: " + e);
+
+  a.payload_bytes = arv_camera_get_payload(camera, &error);
+  if (std::string e = take_error(&error); !e.empty()) fail("PayloadSize: " + e);
+  const int64_t image_bytes =
+      static_cast<int64_t>(cam.model.width) * cam.model.height * bytes_per_pixel(cam.pixel_format);
+  if (a.payload_bytes < image_bytes)
+    fail("PayloadSize " + std::to_string(a.payload_bytes) + " bytes is less than the " +
+         std::to_string(image_bytes) + " bytes of a " + std::to_string(cam.model.width) + "x" +
+         std::to_string(cam.model.height) + " " + want_format + " image");
+
+  c.width = cam.model.width;
+  c.height = cam.model.height;
+  c.format = cam.pixel_format;
+  c.arv_format =
+      cam.pixel_format == PixelFormat::kMono16 ? ARV_PIXEL_FORMAT_MONO_16 : ARV_PIXEL_FORMAT_MONO_8;
+  c.exposure_ns = std::llround(a.exposure_us * 1000.0);
+  c.address = a.address;
+  std::lock_guard<std::mutex> lock(c.applied_mu);
+  c.applied = a;
+}
+
+void AravisSource::Impl::open_stream(CameraState& c, Connection* conn) {
+  GError* error = nullptr;
+  conn->stream = arv_camera_create_stream(conn->camera, &Impl::stream_callback, &c, &error);
+  if (conn->stream == nullptr)
+    throw std::runtime_error(c.label + ": cannot create the stream: " + take_error(&error));
+  g_clear_error(&error);
+  int64_t payload = 0;
+  {
+    std::lock_guard<std::mutex> lock(c.applied_mu);
+    payload = c.applied.payload_bytes;
+  }
+  if (ARV_IS_GV_STREAM(conn->stream)) {
+    if (options.socket_buffer_bytes == 0)
+      g_object_set(conn->stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_AUTO, nullptr);
+    else
+      g_object_set(conn->stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED,
+                   "socket-buffer-size", options.socket_buffer_bytes, nullptr);
+    g_object_set(conn->stream, "packet-resend",
+                 options.packet_resend ? ARV_GV_STREAM_PACKET_RESEND_ALWAYS
+                                       : ARV_GV_STREAM_PACKET_RESEND_NEVER,
+                 "packet-timeout",
+                 static_cast<guint>(std::llround(options.packet_timeout_ms * 1e3)),
+                 "frame-retention",
+                 static_cast<guint>(std::llround(options.frame_retention_ms * 1e3)), nullptr);
+  }
+  conn->info = find_info_ids(conn->stream);
+  const int n = std::max(1, c.cfg.buffers);
+  for (int i = 0; i < n; ++i)
+    arv_stream_push_buffer(conn->stream, arv_buffer_new(static_cast<size_t>(payload), nullptr));
+  conn->ctx = new StreamContext;
+  conn->ctx->stream = conn->stream;
+  conn->ctx->lent = c.lent.get();
+  conn->ctx->lent_owner = c.lent;
+}
+
+void AravisSource::Impl::start_acquisition(CameraState& c, Connection* conn) {
+  GError* error = nullptr;
+  arv_camera_start_acquisition(conn->camera, &error);
+  if (std::string e = take_error(&error); !e.empty())
+    throw std::runtime_error(c.label + ": AcquisitionStart refused: " + e);
+  conn->acquiring = true;
+}
+
+// Makes `conn` the camera's connection and starts its stream thread; the watchdog then
+// watches it.
+void AravisSource::Impl::install(CameraState& c, Connection conn) {
+  {
+    std::lock_guard<std::mutex> lock(c.control_mu);
+    c.conn = conn;
+  }
+  const int64_t now = mono_ns();
+  c.got_frame.store(false);
+  c.last_frame_mono.store(0);
+  c.last_activity_mono.store(0);
+  c.grace_until_mono.store(now + static_cast<int64_t>(options.first_frame_timeout_s * 1e9));
+  c.watch_underruns = 0;
+  c.stream_run.store(true);
+  c.stream_thread = std::thread(&Impl::run_stream, this, &c, conn.stream, conn.ctx, conn.info);
+  c.watch_stream.store(conn.stream);
+  c.connected.store(true);
+  c.streaming.store(true, std::memory_order_release);
+  { std::lock_guard<std::mutex> lock(watchdog_mu); }
+  watchdog_cv.notify_all();
+}
+
+// Stops the stream thread (when running) and releases `conn`. A camera that no longer answers
+// GVCP (kDead, or found so by kProbe) is not asked to stop, and its Aravis objects are finalised
+// on a reaper thread (each of their GVCP transactions costs Aravis 2.5 s with a dead camera).
+void AravisSource::Impl::teardown(CameraState& c, Connection conn, Liveness liveness) {
+  if (c.stream_thread.joinable()) {
+    c.stream_run.store(false);
+    c.stream_thread.join();
+  }
+  if (conn.stream != nullptr) {
+    // Fold this stream's statistics into the camera's totals.
+    c.base_underruns += info_value(conn.stream, conn.info.underruns);
+    c.base_missing += info_value(conn.stream, conn.info.missing_packets);
+    c.base_resend += info_value(conn.stream, conn.info.resend_requests);
+    c.underruns.store(c.base_underruns);
+    c.missing_packets.store(c.base_missing);
+    c.resend_requests.store(c.base_resend);
+  }
+  if (conn.ctx != nullptr) {
+    {
+      std::lock_guard<std::mutex> lock(conn.ctx->mu);
+      conn.ctx->stream = nullptr;
+    }
+    unref_context(conn.ctx);
+  }
+  if (conn.stream == nullptr && conn.camera == nullptr) return;
+  const bool alive = liveness == Liveness::kAlive ||
+                     (liveness == Liveness::kProbe &&
+                      (c.address.empty() || gvcp_answers(c.address, kProbeTeardownMs)));
+  if (alive) {
+    if (conn.acquiring && conn.camera != nullptr) {
+      GError* error = nullptr;
+      arv_camera_stop_acquisition(conn.camera, &error);
+      g_clear_error(&error);
+    }
+    if (conn.stream != nullptr) g_object_unref(conn.stream);
+    if (conn.camera != nullptr) g_object_unref(conn.camera);
+  } else if (conn.stream != nullptr || conn.camera != nullptr) {
+    log(kLogInfo, c.label + ": does not answer; its Aravis objects are released in the background");
+    reap(conn.stream, conn.camera, c.label);
+  }
+}
+
+void AravisSource::Impl::reap(ArvStream* stream, ArvCamera* camera, const std::string& label) {
+  std::lock_guard<std::mutex> lock(reaper_mu);
+  reapers.emplace_back([this, stream, camera, label] {
+    const int64_t t0 = mono_ns();
+    if (stream != nullptr) g_object_unref(stream);
+    if (camera != nullptr) g_object_unref(camera);
+    log(kLogDebug, label + ": released the lost connection's Aravis objects in " +
+                       fmt("%.1f", static_cast<double>(mono_ns() - t0) / 1e9) + " s");
+  });
+}
+
+// One reconnect attempt: open by the known address, reapply the config, new stream.
+bool AravisSource::Impl::reconnect_once(CameraState& c, std::string* why) {
+  std::string target = c.address;
+  if (target.empty() && !c.cfg.user_id.empty()) {
+    target = c.cfg.user_id;
+  } else if (target.empty()) {
+    std::lock_guard<std::mutex> lock(c.applied_mu);
+    target = c.applied.device_id;
+  }
+  Connection conn;
+  GError* error = nullptr;
+  {
+    std::lock_guard<std::mutex> lock(arv_open_mutex());
+    conn.camera = arv_camera_new(target.c_str(), &error);
+  }
+  if (conn.camera == nullptr) {
+    *why = "cannot open " + target + ": " + take_error(&error);
+    return false;
+  }
+  try {
+    configure(c, conn.camera);
+    open_stream(c, &conn);
+    start_acquisition(c, &conn);
+  } catch (const std::exception& e) {
+    *why = e.what();
+    teardown(c, conn, Liveness::kAlive);
+    return false;
+  }
+  install(c, conn);
+  return true;
+}
+
+// --- the stream thread ---
+
+void AravisSource::Impl::stream_callback(void* user_data, ArvStreamCallbackType type, ArvBuffer*) {
+  auto* c = static_cast<CameraState*>(user_data);
+  if (type == ARV_STREAM_CALLBACK_TYPE_START_BUFFER) {
+    c->last_activity_mono.store(mono_ns(), std::memory_order_relaxed);
+  } else if (type == ARV_STREAM_CALLBACK_TYPE_INIT) {
+    bool raised = false;
+    const int priority = c->impl->options.thread_priority;
+    std::string text = raise_thread_priority(priority, &raised);
+    if (c->arv_thread_priority.load(std::memory_order_acquire) == 0) {
+      c->arv_thread_priority_text = std::move(text);
+      c->arv_thread_priority.store(raised ? 1 : 2, std::memory_order_release);
+    }
+  }
+}
+
+void AravisSource::Impl::update_stats(CameraState& c, ArvStream* stream, const InfoIds& info) {
+  c.underruns.store(c.base_underruns + info_value(stream, info.underruns),
+                    std::memory_order_relaxed);
+  c.missing_packets.store(c.base_missing + info_value(stream, info.missing_packets),
+                          std::memory_order_relaxed);
+  c.resend_requests.store(c.base_resend + info_value(stream, info.resend_requests),
+                          std::memory_order_relaxed);
+}
+
+void AravisSource::Impl::run_stream(CameraState* cp, ArvStream* stream, StreamContext* ctx,
+                                    InfoIds info) {
+  CameraState& c = *cp;
+  bool raised = false;
+  const std::string priority = raise_thread_priority(options.thread_priority, &raised);
+  if (!c.priority_logged)
+    log(raised || options.thread_priority == 0 ? kLogInfo : kLogWarning,
+        c.label + ": stream thread at " + priority);
+  const int bpp = bytes_per_pixel(c.format);
+  const size_t image_bytes =
+      static_cast<size_t>(c.width) * static_cast<size_t>(c.height) * static_cast<size_t>(bpp);
+  int64_t since_stats = 0;
+  while (c.stream_run.load(std::memory_order_relaxed)) {
+    ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream, kPopTimeoutUs);
+    if (buffer != nullptr) {
+      const ArvBufferStatus status = arv_buffer_get_status(buffer);
+      if (status == ARV_BUFFER_STATUS_SUCCESS) {
+        size_t size = 0;
+        const void* data = arv_buffer_get_image_data(buffer, &size);
+        if (data == nullptr || size < image_bytes ||
+            arv_buffer_get_image_width(buffer) != c.width ||
+            arv_buffer_get_image_height(buffer) != c.height ||
+            arv_buffer_get_image_pixel_format(buffer) != c.arv_format) {
+          // Not the image configured (another payload type, size or format).
+          c.other_failures.fetch_add(1, std::memory_order_relaxed);
+          arv_stream_push_buffer(stream, buffer);
+        } else {
+          FrameInfo fi;
+          fi.camera = c.index;
+          fi.timestamp_ns = static_cast<int64_t>(arv_buffer_get_timestamp(buffer));
+          fi.exposure_ns = c.exposure_ns;
+          fi.host_complete_ns = realtime_ns();
+          fi.frame_id = arv_buffer_get_frame_id(buffer);
+          const ImageView view{static_cast<uint8_t*>(const_cast<void*>(data)), c.width, c.height,
+                               static_cast<std::ptrdiff_t>(c.width) * bpp, c.format};
+          c.last_frame_mono.store(mono_ns(), std::memory_order_relaxed);
+          c.last_frame_ns.store(fi.host_complete_ns, std::memory_order_relaxed);
+          c.got_frame.store(true, std::memory_order_relaxed);
+          ctx->refs.fetch_add(1, std::memory_order_relaxed);
+          ctx->lent->fetch_add(1, std::memory_order_relaxed);
+          if (sink->on_frame(FrameHandle(view, fi, &release_buffer, ctx, buffer)))
+            c.frames.fetch_add(1, std::memory_order_relaxed);
+          else
+            c.queue_drops.fetch_add(1, std::memory_order_relaxed);
+        }
+      } else {
+        if (status == ARV_BUFFER_STATUS_MISSING_PACKETS)
+          c.incomplete.fetch_add(1, std::memory_order_relaxed);
+        else if (status == ARV_BUFFER_STATUS_TIMEOUT)
+          c.timeouts.fetch_add(1, std::memory_order_relaxed);
+        else
+          c.other_failures.fetch_add(1, std::memory_order_relaxed);
+        arv_stream_push_buffer(stream, buffer);
+      }
+    }
+    if (buffer == nullptr || ++since_stats >= 8) {
+      update_stats(c, stream, info);
+      since_stats = 0;
+      if (!c.priority_logged && c.arv_thread_priority.load(std::memory_order_acquire) != 0) {
+        const bool ok = c.arv_thread_priority.load() == 1 || options.thread_priority == 0;
+        log(ok ? kLogInfo : kLogWarning,
+            c.label + ": Aravis receive thread at " + c.arv_thread_priority_text);
+        c.priority_logged = true;
+      }
+    }
+  }
+  update_stats(c, stream, info);
+}
+
+// --- watchdog, keeper, software triggers ---
+
+void AravisSource::Impl::run_watchdog() {
+  // Above the stream threads: it must wake on time while they (and, on the simulated rig, the
+  // cameras' render threads) keep the cores busy; it uses almost no CPU itself.
+  bool raised = false;
+  const std::string priority = raise_thread_priority(
+      options.thread_priority > 0 ? std::min(options.thread_priority + 1, 99) : 0, &raised);
+  if (!raised && options.thread_priority > 0) log(kLogWarning, "watchdog thread at " + priority);
+  std::unique_lock<std::mutex> lock(watchdog_mu);
+  while (!stopping.load()) {
+    const int64_t now = mono_ns();
+    int64_t next = now + 100'000'000;
+    for (auto& cp : cams) {
+      CameraState& c = *cp;
+      if (!c.streaming.load(std::memory_order_acquire)) continue;
+      // Until its first frame a (re)started camera has first_frame_timeout_s; then
+      // lost_after_periods after its last complete frame or frame start.
+      const int64_t last = std::max(c.last_frame_mono.load(), c.last_activity_mono.load());
+      int64_t deadline = c.got_frame.load()
+                             ? last + c.lost_after_ns
+                             : std::max(c.grace_until_mono.load(), last + c.lost_after_ns);
+      if (now >= deadline) {
+        // No frame and no frame start: an underrun (every buffer lent out) is a sign of life.
+        ArvStream* s = c.watch_stream.load();
+        guint64 completed = 0, failures = 0, underruns = 0;
+        if (s != nullptr) arv_stream_get_statistics(s, &completed, &failures, &underruns);
+        if (static_cast<int64_t>(underruns) != c.watch_underruns) {
+          c.watch_underruns = static_cast<int64_t>(underruns);
+          c.last_activity_mono.store(now);
+          deadline = now + c.lost_after_ns;
+        } else {
+          c.streaming.store(false);
+          c.connected.store(false);
+          const double silent_ms =
+              static_cast<double>(now -
+                                  std::max(c.last_frame_mono.load(), c.last_activity_mono.load())) /
+              1e6;
+          emit(c.index, CameraEvent::kLost);
+          log(kLogWarning,
+              c.label + ": lost (" +
+                  (c.got_frame.load() ? "no frame for " + fmt("%.1f", silent_ms) + " ms"
+                                      : std::string("no frame since acquisition start") +
+                                            (c.cfg.trigger == TriggerMode::kLine0
+                                                 ? "; is the Line0 trigger running?"
+                                                 : "")) +
+                  ")");
+          {
+            std::lock_guard<std::mutex> kl(c.keeper_mu);
+            c.lost_pending = true;
+          }
+          c.keeper_cv.notify_all();
+          continue;
+        }
+      }
+      next = std::min(next, deadline);
+    }
+    watchdog_cv.wait_until(lock, steady_at(next));
+  }
+}
+
+void AravisSource::Impl::run_keeper(CameraState* cp) {
+  CameraState& c = *cp;
+  c.backoff_s = options.reconnect_initial_s;
+  // Waits up to `ns` unless stopping; true when stopping.
+  auto wait_stopping = [&](int64_t ns) {
+    std::unique_lock<std::mutex> lock(c.keeper_mu);
+    return c.keeper_cv.wait_for(lock, std::chrono::nanoseconds(std::max<int64_t>(ns, 0)),
+                                [&] { return stopping.load(); });
+  };
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(c.keeper_mu);
+      c.keeper_cv.wait(lock, [&] { return c.lost_pending || stopping.load(); });
+      if (stopping.load()) return;
+      c.lost_pending = false;
+    }
+    const int64_t t_lost = mono_ns();
+    const int64_t last_frame_at_loss = c.last_frame_mono.load();
+    // A camera that still answers GVCP may only have stalled (a descheduled sender, a burst
+    // of lost frames): its stream keeps running, and if complete frames come again within
+    // first_frame_timeout_s it is back without a reconnect (kReconnected, reconnects
+    // unchanged). A reconnect would cost it ~0.2 s of frames.
+    const bool alive = c.address.empty() || gvcp_answers(c.address, kProbeTeardownMs);
+    if (alive && c.got_frame.load()) {
+      const int64_t until = t_lost + static_cast<int64_t>(options.first_frame_timeout_s * 1e9);
+      bool resumed = false;
+      while (!resumed && mono_ns() < until) {
+        if (wait_stopping(5'000'000)) return;
+        resumed = c.last_frame_mono.load() > last_frame_at_loss;
+      }
+      if (resumed) {
+        c.connected.store(true);
+        c.streaming.store(true, std::memory_order_release);
+        { std::lock_guard<std::mutex> lock(watchdog_mu); }
+        watchdog_cv.notify_all();
+        log(kLogNotice,
+            c.label + ": frames again after " +
+                fmt("%.0f",
+                    static_cast<double>(c.last_frame_mono.load() - last_frame_at_loss) / 1e6) +
+                " ms without one; it answered GVCP throughout, so no reconnect");
+        emit(c.index, CameraEvent::kReconnected);
+        continue;
+      }
+    }
+    // A connection that delivered frames resets the backoff; one that never did (a camera that
+    // answers but is not triggered) keeps growing it.
+    if (c.got_frame.load()) c.backoff_s = options.reconnect_initial_s;
+    Connection old;
+    {
+      std::lock_guard<std::mutex> lock(c.control_mu);
+      old = c.conn;
+      c.conn = Connection{};
+    }
+    c.watch_stream.store(nullptr);
+    teardown(c, old, alive ? Liveness::kAlive : Liveness::kDead);
+    const std::string address = c.address;
+    int attempts = 0;
+    for (;;) {
+      // A full attempt (open, configure, stream) at most every backoff_s, doubling per failure;
+      // before it, a GVCP READREG every ~0.1 s says when the camera answers again, so that a
+      // camera that comes back is reopened within about 0.1 s whatever the backoff.
+      if (wait_stopping(static_cast<int64_t>(c.backoff_s * 1e9))) return;
+      if (!address.empty()) {
+        const int64_t probing_since = mono_ns();
+        int64_t next_note = probing_since + 10'000'000'000;
+        while (!gvcp_answers(address, kProbeReconnectMs)) {
+          if (stopping.load()) return;
+          if (mono_ns() >= next_note) {
+            log(kLogInfo, c.label + ": still no answer at " + address + " after " +
+                              fmt("%.0f", static_cast<double>(mono_ns() - t_lost) / 1e9) + " s");
+            next_note += 10'000'000'000;
+          }
+          if (wait_stopping(kProbeIntervalNs)) return;
+        }
+      }
+      ++attempts;
+      std::string why;
+      if (reconnect_once(c, &why)) break;
+      const double next = std::min(c.backoff_s * 2, options.reconnect_max_s);
+      log(attempts <= 3 || attempts % 10 == 0 ? kLogWarning : kLogDebug,
+          c.label + ": reconnect attempt " + std::to_string(attempts) + " failed: " + why +
+              "; next in " + fmt("%.1f", next) + " s");
+      c.backoff_s = next;
+    }
+    c.backoff_s = std::min(c.backoff_s * 2, options.reconnect_max_s);
+    c.reconnects.fetch_add(1);
+    log(kLogNotice, c.label + ": reconnected after " +
+                        fmt("%.2f", static_cast<double>(mono_ns() - t_lost) / 1e9) + " s (" +
+                        std::to_string(attempts) + " attempt" + (attempts == 1 ? "" : "s") + ")");
+    emit(c.index, CameraEvent::kReconnected);
+  }
+}
+
+void AravisSource::Impl::run_triggers() {
+  std::vector<int64_t> next(cams.size(), 0);
+  std::unique_lock<std::mutex> lock(trigger_mu);
+  while (!stopping.load()) {
+    const int64_t now = realtime_ns();
+    int64_t wake = now + 100'000'000;
+    for (size_t i = 0; i < cams.size(); ++i) {
+      CameraState& c = *cams[i];
+      if (c.cfg.trigger != TriggerMode::kSoftware) continue;
+      if (next[i] == 0) next[i] = (now / c.period_ns + 1) * c.period_ns;  // the epoch grid
+      if (now >= next[i]) {
+        if (c.streaming.load()) {
+          std::lock_guard<std::mutex> cl(c.control_mu);
+          if (c.conn.camera != nullptr) {
+            GError* error = nullptr;
+            arv_camera_software_trigger(c.conn.camera, &error);
+            g_clear_error(&error);
+          }
+        }
+        next[i] = (now / c.period_ns + 1) * c.period_ns;
+      }
+      wake = std::min(wake, next[i]);
+    }
+    const int64_t d = wake - realtime_ns();
+    if (d > 0) trigger_cv.wait_for(lock, std::chrono::nanoseconds(d));
+  }
+}
+
+// --- AravisSource ---
+
+AravisSource::AravisSource(const Rig& rig, const AcquisitionOptions& options, LogFunction log)
+    : impl_(std::make_unique<Impl>()) {
+  if (const std::string e = options.check(); !e.empty())
+    throw std::invalid_argument("acquisition options: " + e);
+  impl_->rig = rig;
+  impl_->options = options;
+  impl_->log_fn = std::move(log);
+  for (size_t i = 0; i < rig.cameras.size(); ++i) {
+    const Camera& cam = rig.cameras[i];
+    if (cam.serial.empty() && cam.user_id.empty() && cam.address.empty())
+      throw std::invalid_argument("camera " + cam.id +
+                                  ": no serial, user id or address to open it by");
+    if (!(cam.rate_hz > 0))
+      throw std::invalid_argument("camera " + cam.id + ": rate_hz must be > 0");
+    auto c = std::make_unique<CameraState>();
+    c->impl = impl_.get();
+    c->index = static_cast<int>(i);
+    c->cfg = cam;
+    std::string ids;
+    if (!cam.serial.empty()) ids += "serial " + cam.serial;
+    if (!cam.user_id.empty())
+      ids += std::string(ids.empty() ? "" : ", ") + "user id " + cam.user_id;
+    if (!cam.address.empty())
+      ids += std::string(ids.empty() ? "" : ", ") + "address " + cam.address;
+    c->label = "camera " + cam.id + " (" + ids + ")";
+    c->period_ns = std::llround(1e9 / cam.rate_hz);
+    c->lost_after_ns = std::llround(options.lost_after_periods * 1e9 / cam.rate_hz);
+    c->address = cam.address;
+    impl_->cams.push_back(std::move(c));
+  }
+}
+
+AravisSource::~AravisSource() {
+  stop();
+}
+
+int AravisSource::camera_count() const {
+  return static_cast<int>(impl_->cams.size());
+}
+
+void AravisSource::start(FrameSink* sink) {
+  Impl& m = *impl_;
+  if (m.started) throw std::logic_error("AravisSource::start: already started");
+  if (sink == nullptr) throw std::invalid_argument("AravisSource::start: no sink");
+  m.sink = sink;
+  m.stopping.store(false);
+  for (auto& cp : m.cams) {
+    std::lock_guard<std::mutex> lock(cp->keeper_mu);
+    cp->lost_pending = false;
+  }
+  std::vector<Connection> conns(m.cams.size());
+  auto cleanup = [&] {
+    for (size_t i = 0; i < conns.size(); ++i)
+      m.teardown(*m.cams[i], conns[i], Impl::Liveness::kProbe);
+    std::vector<std::thread> reapers;
+    {
+      std::lock_guard<std::mutex> lock(m.reaper_mu);
+      reapers.swap(m.reapers);
+    }
+    for (std::thread& t : reapers) t.join();
+  };
+  try {
+    const int64_t rmem_max = read_rmem_max();
+    bool clamp_logged = false;
+    for (size_t i = 0; i < m.cams.size(); ++i) {
+      CameraState& c = *m.cams[i];
+      const int64_t t0 = mono_ns();
+      conns[i].camera =
+          m.open_at_start(c, t0 + static_cast<int64_t>(m.options.open_timeout_s * 1e9));
+      m.configure(c, conns[i].camera);
+      m.open_stream(c, &conns[i]);
+      const Applied a = applied(static_cast<int>(i));
+      m.log(kLogInfo,
+            c.label + ": opened by " + a.opened_by + " (" + a.device_id + " at " + a.address +
+                ") in " + fmt("%.2f", static_cast<double>(mono_ns() - t0) / 1e9) +
+                " s: " + std::to_string(a.width) + "x" + std::to_string(a.height) + "+" +
+                std::to_string(a.offset_x) + "+" + std::to_string(a.offset_y) + " " +
+                a.pixel_format + ", TriggerMode " + a.trigger_mode + ", exposure " +
+                fmt("%g", a.exposure_us) + " us, gain " + fmt("%g", a.gain_db) + ", " +
+                (a.frame_rate_hz > 0 ? fmt("%g", a.frame_rate_hz) + " Hz, " : std::string()) +
+                "packets " + std::to_string(a.packet_size) + " B, delay " +
+                std::to_string(a.packet_delay_ns) + " ns, " + std::to_string(c.cfg.buffers) +
+                " buffers of " + std::to_string(a.payload_bytes) + " B");
+      const int64_t want_buffer =
+          m.options.socket_buffer_bytes > 0 ? m.options.socket_buffer_bytes : a.payload_bytes;
+      if (rmem_max >= 0 && want_buffer > rmem_max && !clamp_logged) {
+        clamp_logged = true;
+        m.log(m.options.packet_socket ? kLogNotice : kLogWarning,
+              "stream socket buffers of " + std::to_string(want_buffer) +
+                  " bytes are clamped to net.core.rmem_max = " + std::to_string(rmem_max) +
+                  " (raise it: sysctl net.core.rmem_max=" + std::to_string(want_buffer) + ")" +
+                  (m.options.packet_socket
+                       ? "; streams that get a packet socket (CAP_NET_RAW) do not use them"
+                       : ""));
+      }
+    }
+    for (size_t i = 0; i < m.cams.size(); ++i) m.start_acquisition(*m.cams[i], &conns[i]);
+  } catch (...) {
+    cleanup();
+    m.sink = nullptr;
+    throw;
+  }
+  m.started = true;
+  bool any_software = false;
+  for (size_t i = 0; i < m.cams.size(); ++i) {
+    CameraState& c = *m.cams[i];
+    any_software = any_software || c.cfg.trigger == TriggerMode::kSoftware;
+    m.install(c, conns[i]);
+    c.keeper = std::thread(&Impl::run_keeper, &m, &c);
+  }
+  m.watchdog = std::thread(&Impl::run_watchdog, &m);
+  if (any_software) m.trigger_thread = std::thread(&Impl::run_triggers, &m);
+}
+
+void AravisSource::stop() {
+  Impl& m = *impl_;
+  if (!m.started) return;
+  {
+    std::scoped_lock lock(m.watchdog_mu, m.trigger_mu);
+    m.stopping.store(true);
+  }
+  m.watchdog_cv.notify_all();
+  m.trigger_cv.notify_all();
+  if (m.watchdog.joinable()) m.watchdog.join();
+  if (m.trigger_thread.joinable()) m.trigger_thread.join();
+  for (auto& cp : m.cams) {
+    { std::lock_guard<std::mutex> lock(cp->keeper_mu); }
+    cp->keeper_cv.notify_all();
+  }
+  for (auto& cp : m.cams)
+    if (cp->keeper.joinable()) cp->keeper.join();
+  for (auto& cp : m.cams) {
+    CameraState& c = *cp;
+    c.streaming.store(false);
+    c.watch_stream.store(nullptr);
+    Connection conn;
+    {
+      std::lock_guard<std::mutex> lock(c.control_mu);
+      conn = c.conn;
+      c.conn = Connection{};
+    }
+    m.teardown(c, conn, Impl::Liveness::kProbe);
+    c.connected.store(false);
+  }
+  std::vector<std::thread> reapers;
+  {
+    std::lock_guard<std::mutex> lock(m.reaper_mu);
+    reapers.swap(m.reapers);
+  }
+  if (!reapers.empty())
+    m.log(kLogInfo, "waiting for the Aravis teardown of " + std::to_string(reapers.size()) +
+                        " lost connection(s) (GVCP timeouts)");
+  for (std::thread& t : reapers) t.join();
+  m.started = false;
+  m.sink = nullptr;
+}
+
+void AravisSource::health(std::vector<CameraHealth>* out) const {
+  out->resize(impl_->cams.size());
+  for (size_t i = 0; i < impl_->cams.size(); ++i) {
+    const CameraState& c = *impl_->cams[i];
+    CameraHealth& h = (*out)[i];
+    h.id = c.cfg.id;
+    h.connected = c.connected.load();
+    h.frames = c.frames.load();
+    h.incomplete = c.incomplete.load();
+    h.timeouts = c.timeouts.load();
+    h.other_failures = c.other_failures.load();
+    h.underruns = c.underruns.load();
+    h.queue_drops = c.queue_drops.load();
+    h.missing_packets = c.missing_packets.load();
+    h.resend_requests = c.resend_requests.load();
+    h.reconnects = c.reconnects.load();
+    h.last_frame_ns = c.last_frame_ns.load();
+  }
+}
+
+int AravisSource::lent(int camera) const {
+  return impl_->cams.at(static_cast<size_t>(camera))->lent->load();
+}
+
+AravisSource::Applied AravisSource::applied(int camera) const {
+  const CameraState& c = *impl_->cams.at(static_cast<size_t>(camera));
+  std::lock_guard<std::mutex> lock(c.applied_mu);
+  return c.applied;
+}
+
+}  // namespace planepose

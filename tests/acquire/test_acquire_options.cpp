@@ -1,0 +1,80 @@
+// AcquisitionOptions::check() and the AravisSource constructor's checks (no camera needed).
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "planepose/acquire.hpp"
+
+namespace planepose {
+namespace {
+
+using ::testing::HasSubstr;
+
+TEST(AcquisitionOptions, DefaultsAreValid) {
+  const AcquisitionOptions o;
+  EXPECT_EQ(o.check(), "");
+  EXPECT_EQ(o.packet_delay_ns, 0);
+  EXPECT_EQ(o.socket_buffer_bytes, 16 << 20);
+  EXPECT_TRUE(o.packet_resend);
+  EXPECT_TRUE(o.packet_socket);
+  EXPECT_DOUBLE_EQ(o.reconnect_initial_s, 0.2);
+  EXPECT_DOUBLE_EQ(o.reconnect_max_s, 5.0);
+  EXPECT_DOUBLE_EQ(o.lost_after_periods, 3.0);
+}
+
+TEST(AcquisitionOptions, CheckNamesTheField) {
+  struct Case {
+    void (*change)(AcquisitionOptions&);
+    const char* field;
+  };
+  const std::vector<Case> cases = {
+      {[](AcquisitionOptions& o) { o.packet_delay_ns = -1; }, "packet_delay_ns"},
+      {[](AcquisitionOptions& o) { o.socket_buffer_bytes = -5; }, "socket_buffer_bytes"},
+      {[](AcquisitionOptions& o) { o.packet_timeout_ms = 0; }, "packet_timeout_ms"},
+      {[](AcquisitionOptions& o) { o.frame_retention_ms = -1; }, "frame_retention_ms"},
+      {[](AcquisitionOptions& o) { o.open_timeout_s = 0; }, "open_timeout_s"},
+      {[](AcquisitionOptions& o) { o.first_frame_timeout_s = 0; }, "first_frame_timeout_s"},
+      {[](AcquisitionOptions& o) { o.reconnect_initial_s = 0; }, "reconnect_initial_s"},
+      {[](AcquisitionOptions& o) { o.reconnect_max_s = 0.1; }, "reconnect_max_s"},
+      {[](AcquisitionOptions& o) { o.lost_after_periods = 0.5; }, "lost_after_periods"},
+      {[](AcquisitionOptions& o) { o.thread_priority = 100; }, "thread_priority"},
+  };
+  for (const Case& c : cases) {
+    AcquisitionOptions o;
+    c.change(o);
+    EXPECT_THAT(o.check(), HasSubstr(c.field));
+  }
+}
+
+TEST(AravisSource, ConstructorRejectsBadOptionsAndCamerasWithoutIdentity) {
+  Rig rig;
+  rig.cameras.resize(1);
+  rig.cameras[0].id = "camX";
+  rig.cameras[0].address = "127.0.0.1";
+  AcquisitionOptions bad;
+  bad.lost_after_periods = 0;
+  EXPECT_THROW(AravisSource(rig, bad), std::invalid_argument);
+  rig.cameras[0].address.clear();
+  try {
+    AravisSource s(rig, AcquisitionOptions{});
+    ADD_FAILURE() << "a camera without serial, user id or address was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("camX"));
+  }
+  rig.cameras[0].serial = "S1";
+  AravisSource s(rig, AcquisitionOptions{});
+  EXPECT_EQ(s.camera_count(), 1);
+  std::vector<CameraHealth> h;
+  s.health(&h);
+  ASSERT_EQ(h.size(), 1u);
+  EXPECT_EQ(h[0].id, "camX");
+  EXPECT_FALSE(h[0].connected);
+  s.stop();  // never started: nothing to do
+  EXPECT_THROW(s.start(nullptr), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace planepose
