@@ -42,7 +42,7 @@ struct AcquisitionOptions {
   int socket_buffer_bytes = 16 << 20;
   bool packet_resend = true;          // ask the camera to resend missing packets
   double packet_timeout_ms = 20.0;    // Aravis stream "packet-timeout"
-  double frame_retention_ms = 100.0;  // Aravis stream "frame-retention": incomplete frame kept
+  double frame_retention_ms = 20.0;  // Aravis stream "frame-retention": incomplete frame kept
   double open_timeout_s = 5.0;        // start(): how long a camera may take to answer
   // After (re)starting acquisition, how long the first frame may take before the camera counts
   // as lost (the first frame of a stream comes ~0.1 s after AcquisitionStart).

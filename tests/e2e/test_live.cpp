@@ -140,7 +140,7 @@ class Subscriber {
     int64_t utime, arrived_ns;
     int state;
     std::vector<bool> connected;
-    int64_t incomplete = 0, frames = 0, drops = 0;
+    int64_t incomplete = 0, frames = 0, drops = 0, stage_drops = 0;
     std::string message;
     bool final_report = false;
   };
@@ -171,7 +171,7 @@ class Subscriber {
     poses_.push_back({m->utime, m->seq, realtime_ns(), m->status, m->reason});
   }
   void on_health(const lcm::ReceiveBuffer*, const std::string&, const health_t* m) {
-    Health h{m->utime, realtime_ns(), m->state, {}, 0, 0, 0, m->message, m->final_report != 0};
+    Health h{m->utime, realtime_ns(), m->state, {}, 0, 0, 0, 0, m->message, m->final_report != 0};
     for (int c = 0; c < m->num_cameras; ++c) {
       h.connected.push_back(m->connected[c]);
       h.incomplete += m->incomplete[c];
@@ -280,8 +280,8 @@ TEST(Live, LostPacketsAreCountedAndNeverMakeAPose) {
   const std::string cfg = config_path();
   Subscriber sub;
   ASSERT_TRUE(sub.good());
-  // 0.02 permil of ~960 packets per frame: about 2% of the frames lose a packet.
-  Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "7", "--lost-packets", "0.02"});
+  // 0.2 permil of the ~164 packets (8000 bytes) of a frame: about 3% of the frames lose one.
+  Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "7", "--lost-packets", "0.2"});
   ASSERT_GT(sim_origin(sim, 10), 0) << slurp(sim.err);
   Child run = spawn("run", {"run", "--config", cfg, "--duration", "6"});
   EXPECT_EQ(run.wait_exit(30), 0) << slurp(run.err);
@@ -295,15 +295,17 @@ TEST(Live, LostPacketsAreCountedAndNeverMakeAPose) {
     ok += p.status == pose_t::OK;
   }
   std::printf(
-      "[e2e lost packets] frames %lld complete, %lld dropped (%lld incomplete); poses without a "
-      "camera %d, OK %d\n",
+      "[e2e lost packets] frames %lld complete, %lld dropped by the cameras' streams (%lld "
+      "incomplete), %lld by the stages; poses without a camera %d, OK %d\n",
       static_cast<long long>(last.frames), static_cast<long long>(last.drops),
-      static_cast<long long>(last.incomplete), missing_camera, ok);
+      static_cast<long long>(last.incomplete), static_cast<long long>(last.stage_drops),
+      missing_camera, ok);
   EXPECT_GT(last.drops, 0);
   // A frame with a lost packet never reaches the pipeline: its instant is solved without it,
-  // and every such instant is accounted for by a counted drop.
+  // and every such instant is accounted for by a counted drop (of the stream, or of a frame
+  // that came after its instant was solved).
   EXPECT_GE(missing_camera, 1);
-  EXPECT_LE(missing_camera, last.drops + 5);
+  EXPECT_LE(missing_camera, last.drops + last.stage_drops + 5);
 }
 
 TEST(Live, SigtermDrainsAndPublishesAFinalHealth) {
