@@ -158,8 +158,9 @@ enum class CameraEvent : int8_t { kLost = 0, kReconnected = 1 };
 const char* to_string(CameraEvent e);
 
 // Receives a source's frames and events, on the source's threads. on_frame must not block; it
-// returns false when it could not take the frame (its queue is full): the source counts a
-// queue drop. The handle is consumed either way.
+// returns false when it could not take the frame (its queue is full) and then leaves the handle
+// untouched: a live source drops it (releases it and counts a queue drop), a replay that is not
+// real-time offers it again a little later.
 class FrameSink {
  public:
   virtual ~FrameSink() = default;

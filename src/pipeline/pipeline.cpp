@@ -341,8 +341,14 @@ struct Pipeline::Impl final : FrameSink {
       }
       if (!complete && waiting) {
         if (!source_realtime) {
-          // A replay: its partner frames come unless the source has finished.
-          if (!source->finished()) {
+          // A replay: its partner frames come unless the source has finished and nothing is
+          // still on its way through a detection stage.
+          bool pending = !source->finished();
+          for (int c = 0; c < n && !pending; ++c)
+            pending = !take[c] && (cams[c]->in.size() > 0 ||
+                                   cams[c]->busy.load(std::memory_order_acquire) ||
+                                   cams[c]->out.front() != nullptr);  // published after the look
+          if (pending) {
             solve_waker.wait(ticket, 1'000'000);
             continue;
           }

@@ -126,9 +126,15 @@ class RenderSource final : public FrameSource {
                              cam.pixel_format};
         renderer_.render(c, trigger, pose, view);
         FrameInfo info{c, trigger, exposure, now_realtime_ns(), static_cast<uint64_t>(k)};
-        if (sink_->on_frame(FrameHandle(view, info, &give_back, &pool,
-                                        reinterpret_cast<void*>(static_cast<intptr_t>(b)))))
-          delivered_[c].fetch_add(1);
+        FrameHandle frame(view, info, &give_back, &pool,
+                          reinterpret_cast<void*>(static_cast<intptr_t>(b)));
+        // Real-time: a full queue drops the frame, as a camera's would; else offer it again.
+        bool taken = sink_->on_frame(std::move(frame));
+        while (!taken && !realtime_ && !stop_.load()) {
+          std::this_thread::sleep_for(std::chrono::microseconds(100));
+          taken = sink_->on_frame(std::move(frame));
+        }
+        if (taken) delivered_[c].fetch_add(1);
       }
     }
     finished_.store(true);

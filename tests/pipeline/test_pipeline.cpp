@@ -89,7 +89,7 @@ TEST(Pipeline, EveryInstantGivesAVerifiedPoseNearTheTruth) {
   for (size_t i = 0; i < sink.poses.size(); ++i) {
     const Record& r = sink.poses[i];
     EXPECT_EQ(r.seq, static_cast<int64_t>(i));
-    EXPECT_EQ(r.present, 2);
+    EXPECT_EQ(r.present, 2) << "seq " << r.seq;
     if (r.status != PoseStatus::kOk) continue;
     ++ok;
     EXPECT_EQ(r.labelled, r.spots_used);
@@ -113,6 +113,7 @@ TEST(Pipeline, EveryInstantGivesAVerifiedPoseNearTheTruth) {
   EXPECT_TRUE(sink.health.back().final);
   EXPECT_EQ(sink.health.back().poses, frames);
   for (const StageHealth& st : sink.health.back().stages) EXPECT_EQ(st.drops, 0) << st.name;
+  for (const CameraHealth& c : sink.health.back().cameras) EXPECT_EQ(c.drops(), 0) << c.id;
 }
 
 TEST(Pipeline, MissingFramesAreFlaggedAndNeverPairedAcrossInstants) {
