@@ -335,6 +335,7 @@ struct Pipeline::Impl final : FrameSink {
       for (int c = 0; c < n; ++c) {
         const DetectedFrame* d = cams[c]->out.front();
         take[c] = d && std::llabs(d->info.timestamp_ns - t_min) <= tolerance_ns;
+        empty_[c] = d == nullptr;
         if (take[c]) continue;
         complete = false;
         if (!d && !cams[c]->lost.load(std::memory_order_acquire) && !draining) waiting = true;
@@ -345,7 +346,7 @@ struct Pipeline::Impl final : FrameSink {
           // still on its way through a detection stage.
           bool pending = !source->finished();
           for (int c = 0; c < n && !pending; ++c)
-            pending = !take[c] && (cams[c]->in.size() > 0 ||
+            pending = empty_[c] && (cams[c]->in.size() > 0 ||
                                    cams[c]->busy.load(std::memory_order_acquire) ||
                                    cams[c]->out.front() != nullptr);  // published after the look
           if (pending) {
@@ -622,6 +623,7 @@ struct Pipeline::Impl final : FrameSink {
   std::vector<DetectionResult> results;
   FrameInfo infos_[16];
   bool full_[16] = {};
+  bool empty_[16] = {};
   AssociationResult assoc;
   std::vector<PredictedPixel> predicted;
   int64_t first_trigger = -1, last_trigger = -1;
