@@ -80,8 +80,9 @@ int cmd_run(int argc, char** argv) {
   if (!args.parse(argc, argv, 1)) return kExitOk;
   if (!args.has("config")) throw UsageError("run: --config FILE is required");
   if (args.has("replay") || args.has("record"))
-    throw UsageError("run: --replay and --record are not in this build (recording and replay "
-                     "come with issue 6)");
+    throw UsageError(
+        "run: --replay and --record are not in this build (recording and replay "
+        "come with issue 6)");
   const long long frames = args.has("frames") ? args.get_int("frames") : 0;
   if (args.has("frames") && frames < 1) throw UsageError("run: --frames: expected an integer >= 1");
   const double duration = args.has("duration") ? args.get_double("duration") : 0.0;
@@ -121,8 +122,8 @@ int cmd_run(int argc, char** argv) {
   DaemonSink sink(lcm.get(), frames);
   AravisSource source(config.rig, config.acquisition,
                       [](int level, const std::string& line) { log_line(level, line); });
-  Pipeline pipeline(config.rig, config.detector, config.solver, config.association,
-                    config.pipeline, &sink);
+  Pipeline pipeline(config.rig, config.detector, config.solver, config.association, config.pipeline,
+                    &sink);
   try {
     pipeline.start(&source);
   } catch (const std::exception& e) {

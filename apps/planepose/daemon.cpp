@@ -22,7 +22,7 @@ bool stderr_is_journal() {
   static const bool journal = [] {
     const char* js = std::getenv("JOURNAL_STREAM");
     if (!js) return false;
-    struct stat st{};
+    struct stat st {};
     if (fstat(STDERR_FILENO, &st) != 0) return false;
     unsigned long long dev = 0, ino = 0;
     if (std::sscanf(js, "%llu:%llu", &dev, &ino) != 2) return false;

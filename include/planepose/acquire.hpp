@@ -40,10 +40,13 @@ struct AcquisitionOptions {
   // than one burst-sent frame (a 8000-byte datagram takes a 16 kB slab) and lost ~90% of the
   // frames of two cameras, where 16 MiB (clamped to rmem_max = 4 MiB here) lost none.
   int socket_buffer_bytes = 16 << 20;
-  bool packet_resend = true;          // ask the camera to resend missing packets
-  double packet_timeout_ms = 20.0;    // Aravis stream "packet-timeout"
+  bool packet_resend = true;         // ask the camera to resend missing packets
+  // Aravis completes frames in order: a frame that waits for resent packets holds back every
+  // frame after it. A gap is asked for again after packet_timeout_ms, and an incomplete frame is
+  // given up after frame_retention_ms: about two frame periods at 100 Hz.
+  double packet_timeout_ms = 5.0;    // Aravis stream "packet-timeout"
   double frame_retention_ms = 20.0;  // Aravis stream "frame-retention": incomplete frame kept
-  double open_timeout_s = 5.0;        // start(): how long a camera may take to answer
+  double open_timeout_s = 5.0;       // start(): how long a camera may take to answer
   // After (re)starting acquisition, how long the first frame may take before the camera counts
   // as lost (the first frame of a stream comes ~0.1 s after AcquisitionStart).
   double first_frame_timeout_s = 1.0;

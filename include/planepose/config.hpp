@@ -36,9 +36,9 @@ struct SimulationOptions {
   double spot_peak_dn = 200.0;
   double background_dn = 10.0;
   double read_noise_dn = 3.0;
-  double noise_3d_mm = 2.0;       // montecarlo default 3D spot noise (per in-wall axis)
-  double noise_px = 0.0;          // montecarlo default image-coordinate noise
-  double frame_rate_hz = 100.0;   // common time grid of the simulated cameras
+  double noise_3d_mm = 2.0;      // montecarlo default 3D spot noise (per in-wall axis)
+  double noise_px = 0.0;         // montecarlo default image-coordinate noise
+  double frame_rate_hz = 100.0;  // common time grid of the simulated cameras
   double duration_s = 10.0;
   // Sensor model and distractors of the renderer (render.hpp; levels on the 8-bit scale).
   double gain_dn_per_e = 0.05;  // shot noise: variance = gain * signal

@@ -37,9 +37,7 @@ struct ImageView {
   uint8_t* row(int y) const { return data + static_cast<std::ptrdiff_t>(y) * stride; }
   // Level of pixel (x, y) in the image's DN.
   int at(int x, int y) const {
-    return format == PixelFormat::kMono8
-               ? row(y)[x]
-               : reinterpret_cast<const uint16_t*>(row(y))[x];
+    return format == PixelFormat::kMono8 ? row(y)[x] : reinterpret_cast<const uint16_t*>(row(y))[x];
   }
   bool valid() const {
     return data != nullptr && width > 0 && height > 0 &&
@@ -111,11 +109,11 @@ struct Spot {
   double sigma_u_px = 0.0;    // 1-sigma uncertainty of the centroid from the noise model
   double sigma_v_px = 0.0;
   double cov_uv_px2 = 0.0;
-  double flux_dn = 0.0;        // background-subtracted signal in the window
-  double peak_dn = 0.0;        // brightest background-subtracted pixel
-  double background_dn = 0.0;  // local background level at the centroid
-  double noise_dn = 0.0;       // local background noise sigma
-  double snr = 0.0;            // flux / its noise
+  double flux_dn = 0.0;         // background-subtracted signal in the window
+  double peak_dn = 0.0;         // brightest background-subtracted pixel
+  double background_dn = 0.0;   // local background level at the centroid
+  double noise_dn = 0.0;        // local background noise sigma
+  double snr = 0.0;             // flux / its noise
   double sigma_major_px = 0.0;  // footprint from second moments
   double sigma_minor_px = 0.0;
   double major_angle_rad = 0.0;  // from the u axis
@@ -147,9 +145,9 @@ struct DetectionResult {
   std::vector<Spot> spots;
   std::vector<RejectedBlob> rejected;  // the first 4 x max_spots of them
   int rejected_total = 0;              // every rejected blob, listed or not
-  int blobs = 0;                 // connected regions found (or windows searched, tracking)
-  double background_dn = 0.0;    // median background of the frame (or of the windows)
-  double noise_dn = 0.0;         // median background noise sigma
+  int blobs = 0;                       // connected regions found (or windows searched, tracking)
+  double background_dn = 0.0;          // median background of the frame (or of the windows)
+  double noise_dn = 0.0;               // median background noise sigma
   void clear() {
     spots.clear();
     rejected.clear();
@@ -194,8 +192,7 @@ class SpotDetector {
 // Cramér-Rao bound on the position of a pixel-integrated Gaussian spot (per axis, px) under
 // read noise `read_noise_dn` plus shot noise gain * signal (same DN as the levels): the
 // yardstick the centroid tests and benchmarks report against.
-double centroid_crlb_px(double sigma_px, double peak_dn, double background_dn,
-                        double read_noise_dn, double gain_dn_per_e, double phase_u = 0.0,
-                        double phase_v = 0.0);
+double centroid_crlb_px(double sigma_px, double peak_dn, double background_dn, double read_noise_dn,
+                        double gain_dn_per_e, double phase_u = 0.0, double phase_v = 0.0);
 
 }  // namespace planepose

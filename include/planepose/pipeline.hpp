@@ -48,7 +48,9 @@ class SpscRing {
     }
     return &slots_[head & mask_];
   }
-  void publish() { head_.store(head_.load(std::memory_order_relaxed) + 1, std::memory_order_release); }
+  void publish() {
+    head_.store(head_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
+  }
   bool try_push(T&& v) {
     T* s = claim();
     if (!s) return false;
@@ -66,7 +68,9 @@ class SpscRing {
     }
     return &slots_[tail & mask_];
   }
-  void release() { tail_.store(tail_.load(std::memory_order_relaxed) + 1, std::memory_order_release); }
+  void release() {
+    tail_.store(tail_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
+  }
 
   // Items in the ring now (exact for either side's own view; approximate for a third thread).
   size_t size() const {
@@ -87,11 +91,11 @@ class SpscRing {
 // --- frames ---
 
 struct FrameInfo {
-  int camera = -1;                // index into Rig::cameras
-  int64_t timestamp_ns = 0;       // camera timestamp: the trigger instant (exposure start)
-  int64_t exposure_ns = 0;        // the pose refers to timestamp + exposure / 2 (DESIGN §2)
-  int64_t host_complete_ns = 0;   // CLOCK_REALTIME when the frame was complete on the host
-  uint64_t frame_id = 0;          // the camera's counter; never used for pairing
+  int camera = -1;               // index into Rig::cameras
+  int64_t timestamp_ns = 0;      // camera timestamp: the trigger instant (exposure start)
+  int64_t exposure_ns = 0;       // the pose refers to timestamp + exposure / 2 (DESIGN §2)
+  int64_t host_complete_ns = 0;  // CLOCK_REALTIME when the frame was complete on the host
+  uint64_t frame_id = 0;         // the camera's counter; never used for pairing
 };
 
 // A frame lent by a source. The pixels stay valid until release() (or destruction), which gives
@@ -193,7 +197,7 @@ class FrameSource {
 // One camera's detections of a frame instant, labelled by the association.
 struct CameraSpots {
   FrameInfo info;
-  bool present = false;           // false: no frame of this camera for the instant
+  bool present = false;  // false: no frame of this camera for the instant
   std::vector<Spot> spots;
   std::vector<SpotLabel> labels;  // per spot; disk = -1 when unassigned
   int rejected = 0;               // blobs the detector rejected
@@ -217,8 +221,8 @@ const char* to_string(PoseReason r);
 PoseReason pose_reason(SolveReason r);
 
 struct PoseOutput {
-  int64_t seq = 0;                // frame-instant sequence number
-  int64_t t_ns = 0;               // mid-exposure instant (DESIGN §2)
+  int64_t seq = 0;   // frame-instant sequence number
+  int64_t t_ns = 0;  // mid-exposure instant (DESIGN §2)
   PoseStatus status = PoseStatus::kInvalid;
   PoseReason reason = PoseReason::kNone;
   Rigid3 ground_from_body;
@@ -228,8 +232,8 @@ struct PoseOutput {
   int spots_expected = 0;
   SolverMethod solver = SolverMethod::kPm;
   AssociationStatus association = AssociationStatus::kLost;
-  int64_t host_received_ns = 0;  // the last frame of the instant complete on the host
-  int64_t solved_ns = 0;         // CLOCK_REALTIME when the pose was ready for the sinks
+  int64_t host_received_ns = 0;      // the last frame of the instant complete on the host
+  int64_t solved_ns = 0;             // CLOCK_REALTIME when the pose was ready for the sinks
   std::vector<CameraSpots> cameras;  // per camera of the rig
 };
 
@@ -266,13 +270,14 @@ class PoseSink {
 // --- the pipeline ---
 
 struct PipelineOptions {
-  int queue_capacity = 16;   // per ring between stages
-  double tolerance_us = 500;  // frames of one instant differ by less than this (pairing.tolerance_us)
+  int queue_capacity = 16;  // per ring between stages
+  double tolerance_us =
+      500;  // frames of one instant differ by less than this (pairing.tolerance_us)
   // How long after a frame completes the pairing waits for the other cameras' frames of its
   // instant before it solves without them, in frame periods.
   double max_wait_periods = 1.5;
   int64_t frame_period_ns = 10'000'000;  // from the cameras' rate (not a config key)
-  bool tracking = true;           // tracking-window detection around the predicted spots
+  bool tracking = true;                  // tracking-window detection around the predicted spots
   double health_period_s = 1.0;
   std::string check() const;
 };
@@ -281,8 +286,7 @@ class Pipeline {
  public:
   // Throws std::invalid_argument when an option is inconsistent (start-up only).
   Pipeline(const Rig& rig, const DetectorOptions& detector, const SolverOptions& solver,
-           const AssociationOptions& association, const PipelineOptions& options,
-           PoseSink* sink);
+           const AssociationOptions& association, const PipelineOptions& options, PoseSink* sink);
   ~Pipeline();  // stop()
   Pipeline(const Pipeline&) = delete;
   Pipeline& operator=(const Pipeline&) = delete;

@@ -876,9 +876,9 @@ void read_simulation(const Reader& r, const Map& m, const std::vector<Wall>& wal
   if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
 }
 
-const std::vector<std::string> kTopKeys = {"walls",  "cameras",   "target",      "frames",
-                                           "solver", "detector",  "association", "pairing",
-                                           "pipeline", "acquisition", "lcm", "simulation"};
+const std::vector<std::string> kTopKeys = {"walls",    "cameras",     "target",      "frames",
+                                           "solver",   "detector",    "association", "pairing",
+                                           "pipeline", "acquisition", "lcm",         "simulation"};
 
 // A section that may be left out reads as an empty map at the line of its key (0 if absent).
 Item section(const Map& root, const std::string& name) {
@@ -1070,14 +1070,13 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
                 Map(r, section(top, "pipeline"),
                     {"queue_capacity", "max_wait_periods", "tracking", "health_period_s"}),
                 cfg, cfg.pipeline);
-  read_acquisition(
-      r,
-      Map(r, section(top, "acquisition"),
-          {"packet_delay_ns", "socket_buffer_bytes", "packet_resend", "packet_timeout_ms",
-           "frame_retention_ms", "open_timeout_s", "first_frame_timeout_s", "reconnect_initial_s",
-           "reconnect_max_s", "lost_after_periods", "thread_priority", "packet_socket",
-           "center_roi"}),
-      cfg.acquisition);
+  read_acquisition(r,
+                   Map(r, section(top, "acquisition"),
+                       {"packet_delay_ns", "socket_buffer_bytes", "packet_resend",
+                        "packet_timeout_ms", "frame_retention_ms", "open_timeout_s",
+                        "first_frame_timeout_s", "reconnect_initial_s", "reconnect_max_s",
+                        "lost_after_periods", "thread_priority", "packet_socket", "center_roi"}),
+                   cfg.acquisition);
   read_lcm(r,
            Map(r, section(top, "lcm"),
                {"url", "pose_channel", "spots_channel", "health_channel", "truth_channel"}),

@@ -53,7 +53,7 @@ struct Region {
   int peak = -1;  // raw level
   int peak_x = 0, peak_y = 0;
   int saturated = 0;
-  double peak_excess = 0.0;  // peak above its threshold's background
+  double peak_excess = 0.0;                          // peak above its threshold's background
   double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;  // pixel coordinate sums, for the shape
   // Elongation of the above-threshold pixels (sqrt of the moment eigenvalue ratio, each with
   // the pixel's own 1/12): a streak or edge much longer than a spot can be centred.
@@ -85,9 +85,9 @@ struct PlaneFit {
 
 struct SpotDetector::Impl {
   DetectorOptions o;
-  int R = 6;               // centroid window half-size
-  double s2 = 2.33;        // window variance (expected footprint incl. pixel box), px^2
-  double expected_var = 0; // same, for the gates
+  int R = 6;                // centroid window half-size
+  double s2 = 2.33;         // window variance (expected footprint incl. pixel box), px^2
+  double expected_var = 0;  // same, for the gates
 
   // Background mesh (for the image size last seen).
   int width = -1, height = -1, tile = 16, nx = 0, ny = 0;
@@ -233,7 +233,8 @@ struct SpotDetector::Impl {
       const float* c = scratch_f.data() + static_cast<size_t>(std::min(ty + 1, ny - 1)) * nx;
       uint16_t* q = quick.data() + static_cast<size_t>(ty) * nx;
       for (int tx = 0; tx < nx; ++tx)
-        q[tx] = static_cast<uint16_t>(std::clamp(std::floor(std::min({a[tx], b[tx], c[tx]})), 0.f, 65535.f));
+        q[tx] = static_cast<uint16_t>(
+            std::clamp(std::floor(std::min({a[tx], b[tx], c[tx]})), 0.f, 65535.f));
     }
   }
 
@@ -267,7 +268,8 @@ struct SpotDetector::Impl {
     if (node_row_y == y) return;
     node_row_y = y;
     const float cy = std::clamp((y + 0.5f) / tile - 0.5f, 0.f, static_cast<float>(ny - 1));
-    const int j0 = std::min(static_cast<int>(cy), std::max(ny - 2, 0)), j1 = std::min(j0 + 1, ny - 1);
+    const int j0 = std::min(static_cast<int>(cy), std::max(ny - 2, 0)),
+              j1 = std::min(j0 + 1, ny - 1);
     const float fy = cy - j0;
     const float* a = thr_node.data() + static_cast<size_t>(j0) * nx;
     const float* b = thr_node.data() + static_cast<size_t>(j1) * nx;
@@ -276,7 +278,8 @@ struct SpotDetector::Impl {
   // The exact threshold at x of the prepared row (the same interpolation as interp()).
   float row_threshold(int x) const {
     const float cx = std::clamp((x + 0.5f) / tile - 0.5f, 0.f, static_cast<float>(nx - 1));
-    const int i0 = std::min(static_cast<int>(cx), std::max(nx - 2, 0)), i1 = std::min(i0 + 1, nx - 1);
+    const int i0 = std::min(static_cast<int>(cx), std::max(nx - 2, 0)),
+              i1 = std::min(i0 + 1, nx - 1);
     return node_row[i0] + (node_row[i1] - node_row[i0]) * (cx - i0);
   }
   void exact_test(int level, int x, int y) {
@@ -381,9 +384,9 @@ struct SpotDetector::Impl {
       const __m128i zero = _mm_setzero_si128();
       for (; x + 8 <= x1; x += 8) {
         const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(r16 + x));
-        unsigned mask = static_cast<unsigned>(
-                            _mm_movemask_epi8(_mm_cmpeq_epi16(_mm_subs_epu16(v, t), zero))) ^
-                        0xFFFFu;
+        unsigned mask =
+            static_cast<unsigned>(_mm_movemask_epi8(_mm_cmpeq_epi16(_mm_subs_epu16(v, t), zero))) ^
+            0xFFFFu;
         while (mask) {
           const int b = __builtin_ctz(mask) / 2;
           mask &= ~(3u << (2 * b));
@@ -462,8 +465,9 @@ struct SpotDetector::Impl {
       for (int x = r.x0; x <= r.x1; ++x) {
         const int v = im.at(x, r.y);
         if (v >= sat_level) ++g.saturated;
-        const double bgv = plane ? plane[0] + plane[1] * (x - plane[3]) + plane[2] * (r.y - plane[4])
-                                 : interp(bg_node, x, r.y);
+        const double bgv = plane
+                               ? plane[0] + plane[1] * (x - plane[3]) + plane[2] * (r.y - plane[4])
+                               : interp(bg_node, x, r.y);
         const double ex = v - bgv;
         if (g.peak < 0 || ex > g.peak_excess) {
           g.peak = v;
@@ -491,7 +495,8 @@ struct SpotDetector::Impl {
     int n = 0;
     for (int r = R + 1; r <= R + 2; ++r)
       for (int k = -r; k <= r; ++k) {
-        const int pts[4][2] = {{cx + k, cy - r}, {cx + k, cy + r}, {cx - r, cy + k}, {cx + r, cy + k}};
+        const int pts[4][2] = {
+            {cx + k, cy - r}, {cx + k, cy + r}, {cx - r, cy + k}, {cx + r, cy + k}};
         for (int q = 0; q < 4; ++q) {
           if (q >= 2 && (k == -r || k == r)) continue;  // corners counted by the rows
           const int x = pts[q][0], y = pts[q][1];
@@ -706,8 +711,7 @@ struct SpotDetector::Impl {
       if (spot->saturated) {
         // Moments of a clipped core say nothing of its shape: the fitted width does (with the
         // pixel's own 1/12 px^2, as the moments have it).
-        spot->sigma_major_px = spot->sigma_minor_px =
-            std::sqrt(fit_sigma * fit_sigma + 1.0 / 12.0);
+        spot->sigma_major_px = spot->sigma_minor_px = std::sqrt(fit_sigma * fit_sigma + 1.0 / 12.0);
         spot->major_angle_rad = 0.0;
       } else {
         spot->sigma_major_px = std::sqrt(v_major);
@@ -944,7 +948,9 @@ SpotDetector::SpotDetector(const DetectorOptions& options) {
 SpotDetector::~SpotDetector() = default;
 SpotDetector::SpotDetector(SpotDetector&&) noexcept = default;
 SpotDetector& SpotDetector::operator=(SpotDetector&&) noexcept = default;
-const DetectorOptions& SpotDetector::options() const { return impl_->o; }
+const DetectorOptions& SpotDetector::options() const {
+  return impl_->o;
+}
 
 DetectStatus SpotDetector::detect(const ImageView& image, DetectionResult* out) {
   out->clear();
@@ -1049,17 +1055,17 @@ DetectStatus SpotDetector::detect_windows(const ImageView& image,
   return status;
 }
 
-double centroid_crlb_px(double sigma_px, double peak_dn, double background_dn,
-                        double read_noise_dn, double gain_dn_per_e, double phase_u,
-                        double phase_v) {
+double centroid_crlb_px(double sigma_px, double peak_dn, double background_dn, double read_noise_dn,
+                        double gain_dn_per_e, double phase_u, double phase_v) {
   // Pixel-integrated Gaussian of flux peak * 2 pi sigma^2 at (phase_u, phase_v) from a pixel
   // centre; parameters (u, v, flux, background); Fisher information sum(g g^T / var).
   const double flux = peak_dn * 2 * M_PI * sigma_px * sigma_px;
   const int r = static_cast<int>(std::ceil(8 * sigma_px)) + 1;
   const double is = 1.0 / (std::sqrt(2.0) * sigma_px);
   auto cdf = [&](double t) { return 0.5 * std::erfc(-t * is); };
-  auto pdf = [&](double t) { return std::exp(-0.5 * t * t / (sigma_px * sigma_px)) /
-                                    (std::sqrt(2 * M_PI) * sigma_px); };
+  auto pdf = [&](double t) {
+    return std::exp(-0.5 * t * t / (sigma_px * sigma_px)) / (std::sqrt(2 * M_PI) * sigma_px);
+  };
   Eigen::Matrix4d F = Eigen::Matrix4d::Zero();
   for (int j = -r; j <= r; ++j) {
     const double a0 = j - 0.5 - phase_v, a1 = j + 0.5 - phase_v;

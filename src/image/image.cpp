@@ -6,13 +6,21 @@
 
 namespace planepose {
 
-const char* to_string(PixelFormat f) { return f == PixelFormat::kMono8 ? "Mono8" : "Mono16"; }
+const char* to_string(PixelFormat f) {
+  return f == PixelFormat::kMono8 ? "Mono8" : "Mono16";
+}
 
-int bytes_per_pixel(PixelFormat f) { return f == PixelFormat::kMono8 ? 1 : 2; }
+int bytes_per_pixel(PixelFormat f) {
+  return f == PixelFormat::kMono8 ? 1 : 2;
+}
 
-int full_scale(PixelFormat f) { return f == PixelFormat::kMono8 ? 255 : 65535; }
+int full_scale(PixelFormat f) {
+  return f == PixelFormat::kMono8 ? 255 : 65535;
+}
 
-double level_scale(PixelFormat f) { return f == PixelFormat::kMono8 ? 1.0 : 256.0; }
+double level_scale(PixelFormat f) {
+  return f == PixelFormat::kMono8 ? 1.0 : 256.0;
+}
 
 namespace {
 
@@ -35,8 +43,7 @@ std::string at_least(const char* key, double v, double lo, const char* what) {
 }  // namespace
 
 int DetectorOptions::effective_window_radius() const {
-  return window_radius_px > 0 ? window_radius_px
-                              : static_cast<int>(std::ceil(4.0 * spot_sigma_px));
+  return window_radius_px > 0 ? window_radius_px : static_cast<int>(std::ceil(4.0 * spot_sigma_px));
 }
 
 double DetectorOptions::saturation_level(PixelFormat f) const {

@@ -28,7 +28,9 @@
 
 namespace planepose {
 
-const char* to_string(CameraEvent e) { return e == CameraEvent::kLost ? "lost" : "reconnected"; }
+const char* to_string(CameraEvent e) {
+  return e == CameraEvent::kLost ? "lost" : "reconnected";
+}
 
 const char* to_string(PoseReason r) {
   switch (r) {
@@ -75,14 +77,19 @@ const char* to_string(HealthState s) {
 
 std::string PipelineOptions::check() const {
   std::ostringstream e;
-  if (queue_capacity < 2) e << "pipeline.queue_capacity: expected an integer >= 2, found " << queue_capacity;
-  else if (!(tolerance_us > 0)) e << "pairing.tolerance_us: expected a number > 0, found " << tolerance_us;
-  else if (!(max_wait_periods > 0)) e << "pipeline.max_wait_periods: expected a number > 0, found " << max_wait_periods;
-  else if (frame_period_ns <= 0) e << "cameras[].rate_hz: expected a frame period > 0, found " << frame_period_ns << " ns";
+  if (queue_capacity < 2)
+    e << "pipeline.queue_capacity: expected an integer >= 2, found " << queue_capacity;
+  else if (!(tolerance_us > 0))
+    e << "pairing.tolerance_us: expected a number > 0, found " << tolerance_us;
+  else if (!(max_wait_periods > 0))
+    e << "pipeline.max_wait_periods: expected a number > 0, found " << max_wait_periods;
+  else if (frame_period_ns <= 0)
+    e << "cameras[].rate_hz: expected a frame period > 0, found " << frame_period_ns << " ns";
   else if (tolerance_us * 1e3 >= 0.5 * static_cast<double>(frame_period_ns))
     e << "pairing.tolerance_us: expected less than half the frame period ("
       << frame_period_ns / 2000.0 << " us), found " << tolerance_us;
-  else if (!(health_period_s > 0)) e << "pipeline.health_period_s: expected a number > 0, found " << health_period_s;
+  else if (!(health_period_s > 0))
+    e << "pipeline.health_period_s: expected a number > 0, found " << health_period_s;
   return e.str();
 }
 
@@ -101,8 +108,8 @@ class Waker {
   uint32_t ticket() const { return word_.load(std::memory_order_acquire); }
   void wake() {
     word_.fetch_add(1, std::memory_order_acq_rel);
-    syscall(SYS_futex, reinterpret_cast<uint32_t*>(&word_), FUTEX_WAKE_PRIVATE, 1, nullptr,
-            nullptr, 0);
+    syscall(SYS_futex, reinterpret_cast<uint32_t*>(&word_), FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr,
+            0);
   }
   // Sleeps until woken after `ticket` was read, or for at most timeout_ns (< 0: no limit).
   void wait(uint32_t ticket, int64_t timeout_ns) {
@@ -114,8 +121,8 @@ class Waker {
       ts.tv_nsec = timeout_ns % 1'000'000'000;
       tp = &ts;
     }
-    syscall(SYS_futex, reinterpret_cast<uint32_t*>(&word_), FUTEX_WAIT_PRIVATE, ticket, tp,
-            nullptr, 0);
+    syscall(SYS_futex, reinterpret_cast<uint32_t*>(&word_), FUTEX_WAIT_PRIVATE, ticket, tp, nullptr,
+            0);
   }
 
  private:
@@ -190,8 +197,8 @@ struct Pipeline::Impl final : FrameSink {
     std::atomic<bool> busy{false};
   };
 
-  Impl(const Rig& r, const DetectorOptions& d, const SolverOptions& s,
-       const AssociationOptions& a, const PipelineOptions& o, PoseSink* k)
+  Impl(const Rig& r, const DetectorOptions& d, const SolverOptions& s, const AssociationOptions& a,
+       const PipelineOptions& o, PoseSink* k)
       : rig(r),
         opt(o),
         sink(k),
@@ -346,9 +353,9 @@ struct Pipeline::Impl final : FrameSink {
           // still on its way through a detection stage.
           bool pending = !source->finished();
           for (int c = 0; c < n && !pending; ++c)
-            pending = empty_[c] && (cams[c]->in.size() > 0 ||
-                                   cams[c]->busy.load(std::memory_order_acquire) ||
-                                   cams[c]->out.front() != nullptr);  // published after the look
+            pending = empty_[c] &&
+                      (cams[c]->in.size() > 0 || cams[c]->busy.load(std::memory_order_acquire) ||
+                       cams[c]->out.front() != nullptr);  // published after the look
           if (pending) {
             solve_waker.wait(ticket, 1'000'000);
             continue;
@@ -474,9 +481,12 @@ struct Pipeline::Impl final : FrameSink {
         {
           std::lock_guard<std::mutex> lock(stats_mutex);
           ++counts.poses;
-          if (p->status == PoseStatus::kOk) ++counts.ok;
-          else if (p->status == PoseStatus::kDegraded) ++counts.degraded;
-          else ++counts.invalid;
+          if (p->status == PoseStatus::kOk)
+            ++counts.ok;
+          else if (p->status == PoseStatus::kDegraded)
+            ++counts.degraded;
+          else
+            ++counts.invalid;
         }
         outq.release();
         did = true;
@@ -515,8 +525,8 @@ struct Pipeline::Impl final : FrameSink {
       queued += static_cast<int>(cam->out.size());
     }
     h->stages.push_back({"solve", queued, detect_drops});
-    h->stages.push_back({"output", static_cast<int>(outq.size()),
-                         output_drops.load(std::memory_order_relaxed)});
+    h->stages.push_back(
+        {"output", static_cast<int>(outq.size()), output_drops.load(std::memory_order_relaxed)});
     {
       std::lock_guard<std::mutex> lock(stats_mutex);
       h->poses = counts.poses;
@@ -529,7 +539,8 @@ struct Pipeline::Impl final : FrameSink {
     h->latency_p99_ms = percentile(scratch, 0.99);
     h->latency_max_ms = scratch.empty() ? 0.0 : *std::max_element(scratch.begin(), scratch.end());
     const double cpu = process_cpu_s(), wall = h->t_ns * 1e-9;
-    h->cpu_percent = last_wall > 0 ? 100.0 * (cpu - last_cpu) / std::max(wall - last_wall, 1e-9) : 0;
+    h->cpu_percent =
+        last_wall > 0 ? 100.0 * (cpu - last_cpu) / std::max(wall - last_wall, 1e-9) : 0;
     h->state = HealthState::kOk;
     h->message.clear();
     for (const CameraHealth& c : h->cameras)
@@ -548,7 +559,9 @@ struct Pipeline::Impl final : FrameSink {
     fill_health(&health_out);
     health_out.final = final;
     // Consumers that see only health_t (no flag for it) read the last report from its text.
-    if (final) health_out.message += (health_out.message.empty() ? "" : "; ") + std::string("final report: stopping");
+    if (final)
+      health_out.message +=
+          (health_out.message.empty() ? "" : "; ") + std::string("final report: stopping");
     sink->on_health(health_out);
     {
       std::lock_guard<std::mutex> lock(stats_mutex);
@@ -645,12 +658,18 @@ Pipeline::Pipeline(const Rig& rig, const DetectorOptions& detector, const Solver
   if (rig.cameras.size() > 16) throw std::invalid_argument("pipeline: at most 16 cameras");
   impl_ = std::make_unique<Impl>(rig, detector, solver, association, options, sink);
 }
-Pipeline::~Pipeline() { stop(); }
-void Pipeline::start(FrameSource* source) { impl_->start(source); }
+Pipeline::~Pipeline() {
+  stop();
+}
+void Pipeline::start(FrameSource* source) {
+  impl_->start(source);
+}
 void Pipeline::stop() {
   if (impl_) impl_->stop();
 }
-bool Pipeline::drained() const { return impl_->drained(); }
+bool Pipeline::drained() const {
+  return impl_->drained();
+}
 HealthSnapshot Pipeline::health() const {
   std::lock_guard<std::mutex> lock(impl_->stats_mutex);
   return impl_->last_health;

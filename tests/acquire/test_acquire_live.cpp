@@ -30,45 +30,14 @@
 #include "planepose/config.hpp"
 #include "planepose/render.hpp"
 #include "planepose/simcam.hpp"
-#include "support/netns.hpp"
+#include "support/live_test.hpp"
 
 namespace planepose {
 namespace {
 
-#define SKIP_WITHOUT_NETNS()                                                               \
-  do {                                                                                     \
-    if (!testing::netns_problem().empty())                                                 \
-      GTEST_SKIP() << "cannot create the private network namespace the simulated cameras " \
-                      "need (DESIGN.md section 6): "                                       \
-                   << testing::netns_problem();                                            \
-  } while (0)
-
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-// Sanitized builds cost several times the CPU: they run the rig at kSanitizedRateHz and do not
-// hold the real-time completeness figure (as tests/simcam does).
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
-constexpr int kSanitizedRateHz = 20;
-
-std::string test_config_path() {
-  const std::string rig = std::string(PLANEPOSE_SOURCE_DIR) + "/config/paper-rig.yaml";
-  if (!kSanitized) return rig;
-  std::ifstream in(rig);
-  std::ostringstream text;
-  text << in.rdbuf();
-  std::string slowed = text.str();
-  const std::string from = "rate_hz: 100", to = "rate_hz: " + std::to_string(kSanitizedRateHz);
-  for (size_t at = slowed.find(from); at != std::string::npos; at = slowed.find(from, at))
-    slowed.replace(at, from.size(), to);
-  const std::string path =
-      ::testing::TempDir() + "paper-rig-acquire-" + std::to_string(getpid()) + "-slow.yaml";
-  std::ofstream(path) << slowed;
-  return path;
-}
-const std::string kConfig = test_config_path();
-constexpr int64_t kPeriodNs = kSanitized ? 1'000'000'000 / kSanitizedRateHz : 10'000'000;
+using testing::kSanitized;
+const std::string kConfig = testing::live_rig_config("acquire");
+constexpr int64_t kPeriodNs = testing::kLivePeriodNs;
 
 int64_t realtime_ns() {
   timespec ts{};
@@ -318,7 +287,7 @@ RenderCheck check_renders(const Config& config, const Rig& rig, const SimOptions
 }
 
 TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   ASSERT_EQ(config.rig.cameras.size(), 2u);
   SimOptions so;
@@ -445,7 +414,7 @@ TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
 }
 
 TEST(AcquireLive, ASinkThatRefusesEveryFrameCountsQueueDropsWithoutStallOrLeak) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   Rig rig = config.rig;
   rig.cameras.resize(1);
@@ -485,7 +454,7 @@ TEST(AcquireLive, ASinkThatRefusesEveryFrameCountsQueueDropsWithoutStallOrLeak) 
 }
 
 TEST(AcquireLive, OpensBySerialAndByAddressAndLateReleasesAfterStopFreeTheBuffers) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   Simulator sim(config.rig, config.simulation.render_options(), SimOptions{});
   sim.start();
@@ -529,7 +498,7 @@ TEST(AcquireLive, OpensBySerialAndByAddressAndLateReleasesAfterStopFreeTheBuffer
 }
 
 TEST(AcquireLive, ACameraThatDoesNotExistFailsStartNamingItWithinTheOpenTimeout) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   Rig rig = config.rig;
   rig.cameras.resize(1);
@@ -558,7 +527,7 @@ TEST(AcquireLive, ACameraThatDoesNotExistFailsStartNamingItWithinTheOpenTimeout)
 }
 
 TEST(AcquireLive, ASettingTheCameraRefusesFailsStartNamingCameraAndSetting) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   Simulator sim(config.rig, config.simulation.render_options(), SimOptions{});
   sim.start();
@@ -601,7 +570,7 @@ TEST(AcquireLive, ASettingTheCameraRefusesFailsStartNamingCameraAndSetting) {
 }
 
 TEST(AcquireLive, AnUnpluggedCameraIsLostWithinThreePeriodsAndReconnectsAfterItReturns) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   SimOptions so;
   so.pauses.push_back({0, 1.0, 2.0});  // cam1 unplugged from 1 s to 3 s
@@ -672,7 +641,7 @@ TEST(AcquireLive, AnUnpluggedCameraIsLostWithinThreePeriodsAndReconnectsAfterItR
 }
 
 TEST(AcquireLive, ACameraThatStallsButAnswersIsBackWithoutAReconnect) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   Rig rig = config.rig;
   rig.cameras.resize(1);
@@ -745,7 +714,7 @@ TEST(AcquireLive, ACameraThatStallsButAnswersIsBackWithoutAReconnect) {
 }
 
 TEST(AcquireLive, ASoftwareTriggeredCameraIsTriggeredAtTheRate) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   Rig rig = config.rig;
   rig.cameras.resize(1);
@@ -781,7 +750,7 @@ TEST(AcquireLive, ASoftwareTriggeredCameraIsTriggeredAtTheRate) {
 }
 
 TEST(AcquireLive, ALine0CameraWithoutTriggersIsLostAndReopenedWithBackoff) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   Rig rig = config.rig;
   rig.cameras.resize(1);
@@ -825,7 +794,7 @@ TEST(AcquireLive, ALine0CameraWithoutTriggersIsLostAndReopenedWithBackoff) {
 }
 
 TEST(AcquireLive, LostPacketsAreCountedAndNoIncompleteFrameIsDelivered) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   Rig rig = config.rig;
   rig.cameras.resize(1);
@@ -897,9 +866,5 @@ TEST(AcquireLive, LostPacketsAreCountedAndNoIncompleteFrameIsDelivered) {
 }  // namespace planepose
 
 int main(int argc, char** argv) {
-  ::testing::InitGoogleTest(&argc, argv);
-  // Before any thread exists: an unprivileged user namespace needs a single-threaded caller.
-  if (!GTEST_FLAG_GET(list_tests))
-    planepose::testing::set_netns_problem(planepose::testing::enter_private_netns());
-  return RUN_ALL_TESTS();
+  return planepose::testing::run_tests_in_private_netns(argc, argv);
 }

@@ -25,27 +25,14 @@
 #include "planepose/health_t.hpp"
 #include "planepose/pose_t.hpp"
 #include "support/json.hpp"
-#include "support/netns.hpp"
+#include "support/live_test.hpp"
 
 namespace planepose {
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-// Sanitized binaries cost several times the CPU: the 2-core machine would be measured, not the
-// pipeline. They run the same scenarios at kSanitizedRateHz and skip the rate figures.
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
-constexpr int kRateHz = kSanitized ? 20 : 100;
+using testing::kSanitized;
+constexpr int kRateHz = testing::kLiveRateHz;
 const std::string kBinary = PLANEPOSE_BINARY;
-
-#define REQUIRE_NETNS()                                                                    \
-  do {                                                                                     \
-    if (!testing::netns_problem().empty())                                                 \
-      GTEST_SKIP() << "no private network namespace (DESIGN.md section 6): "              \
-                   << testing::netns_problem();                                            \
-  } while (0)
 
 int64_t realtime_ns() {
   timespec ts;
@@ -58,19 +45,6 @@ std::string slurp(const std::string& path) {
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
-}
-
-// config/paper-rig.yaml, or a copy at kSanitizedRateHz.
-std::string config_path() {
-  const std::string rig = std::string(PLANEPOSE_SOURCE_DIR) + "/config/paper-rig.yaml";
-  if (!kSanitized) return rig;
-  std::string text = slurp(rig);
-  const std::string from = "rate_hz: 100", to = "rate_hz: " + std::to_string(kRateHz);
-  for (size_t at = text.find(from); at != std::string::npos; at = text.find(from, at))
-    text.replace(at, from.size(), to);
-  const std::string path = ::testing::TempDir() + "e2e-rig-" + std::to_string(getpid()) + ".yaml";
-  std::ofstream(path) << text;
-  return path;
 }
 
 // A child process of the planepose binary, stdout and stderr to files.
@@ -191,13 +165,15 @@ class Subscriber {
 
 TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   REQUIRE_NETNS();
-  const std::string cfg = config_path();
-  Child sim = spawn("sim", {"sim", "--config", cfg, "--trajectory", "paper-5.2", "--duration", "14"});
+  const std::string cfg = testing::live_rig_config("e2e");
+  Child sim =
+      spawn("sim", {"sim", "--config", cfg, "--trajectory", "paper-5.2", "--duration", "14"});
   ASSERT_GT(sim_origin(sim, 10), 0) << slurp(sim.err);
   Child run = spawn("run", {"run", "--config", cfg, "--duration", "13"});
   // The daemon's first poses come once both streams run; listen for 10 s after that.
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-  Child listen = spawn("listen", {"listen", "--config", cfg, "--truth", "--json", "--duration", "10"});
+  Child listen =
+      spawn("listen", {"listen", "--config", cfg, "--truth", "--json", "--duration", "10"});
   ASSERT_EQ(listen.wait_exit(30), 0) << slurp(listen.err);
   EXPECT_EQ(run.wait_exit(30), 0) << slurp(run.err);
   EXPECT_EQ(sim.wait_exit(30), 0) << slurp(sim.err);
@@ -237,7 +213,7 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
 
 TEST(Live, UnpluggedCameraIsReportedAtOnceAndComesBack) {
   REQUIRE_NETNS();
-  const std::string cfg = config_path();
+  const std::string cfg = testing::live_rig_config("e2e");
   Subscriber sub;
   ASSERT_TRUE(sub.good());
   Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "10", "--pause", "cam2:3:3"});
@@ -277,7 +253,7 @@ TEST(Live, UnpluggedCameraIsReportedAtOnceAndComesBack) {
 
 TEST(Live, LostPacketsAreCountedAndNeverMakeAPose) {
   REQUIRE_NETNS();
-  const std::string cfg = config_path();
+  const std::string cfg = testing::live_rig_config("e2e");
   Subscriber sub;
   ASSERT_TRUE(sub.good());
   // 0.2 permil of the ~164 packets (8000 bytes) of a frame: about 3% of the frames lose one.
@@ -310,7 +286,7 @@ TEST(Live, LostPacketsAreCountedAndNeverMakeAPose) {
 
 TEST(Live, SigtermDrainsAndPublishesAFinalHealth) {
   REQUIRE_NETNS();
-  const std::string cfg = config_path();
+  const std::string cfg = testing::live_rig_config("e2e");
   Subscriber sub;
   ASSERT_TRUE(sub.good());
   Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "8"});
@@ -333,9 +309,5 @@ TEST(Live, SigtermDrainsAndPublishesAFinalHealth) {
 }  // namespace planepose
 
 int main(int argc, char** argv) {
-  ::testing::InitGoogleTest(&argc, argv);
-  // Before any thread exists: an unprivileged user namespace needs a single-threaded caller.
-  if (!GTEST_FLAG_GET(list_tests))
-    planepose::testing::set_netns_problem(planepose::testing::enter_private_netns());
-  return RUN_ALL_TESTS();
+  return planepose::testing::run_tests_in_private_netns(argc, argv);
 }

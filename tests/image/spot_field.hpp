@@ -73,10 +73,12 @@ struct Field {
 
 // Adds a spot's noise-free signal to field.signal.
 inline void add_spot(Field& f, const FieldSpot& s, int radius) {
-  const int cx = static_cast<int>(std::lround(s.pixel.x())), cy = static_cast<int>(std::lround(s.pixel.y()));
+  const int cx = static_cast<int>(std::lround(s.pixel.x())),
+            cy = static_cast<int>(std::lround(s.pixel.y()));
   for (int y = std::max(cy - radius, 0); y <= std::min(cy + radius, f.height - 1); ++y)
     for (int x = std::max(cx - radius, 0); x <= std::min(cx + radius, f.width - 1); ++x)
-      f.signal[static_cast<size_t>(y) * f.width + x] += spot_signal(s.shape, s.pixel.x(), s.pixel.y(), x, y);
+      f.signal[static_cast<size_t>(y) * f.width + x] +=
+          spot_signal(s.shape, s.pixel.x(), s.pixel.y(), x, y);
   f.spots.push_back(s);
 }
 
@@ -100,7 +102,8 @@ inline void expose(Field& f, const SensorModel& m, uint32_t seed) {
   const double scale = level_scale(f.format), top = full_scale(f.format);
   for (size_t i = 0; i < f.signal.size(); ++i) {
     const double s = f.signal[i];
-    const double sd = std::sqrt(m.read_noise_dn * m.read_noise_dn + m.gain_dn_per_e * std::max(s, 0.0));
+    const double sd =
+        std::sqrt(m.read_noise_dn * m.read_noise_dn + m.gain_dn_per_e * std::max(s, 0.0));
     const double v = std::clamp(std::round((s + sd * n01(rng)) * scale), 0.0, top);
     if (f.format == PixelFormat::kMono8) {
       f.bytes[i] = static_cast<uint8_t>(v);
@@ -122,10 +125,13 @@ inline Eigen::Vector2d numerical_crlb(const SpotShape& s, const SensorModel& m, 
     for (int x = -r; x <= r; ++x) {
       const double mu = spot_signal(s, phase_u, phase_v, x, y);
       const double du = (spot_signal(s, phase_u + h, phase_v, x, y) -
-                         spot_signal(s, phase_u - h, phase_v, x, y)) / (2 * h);
+                         spot_signal(s, phase_u - h, phase_v, x, y)) /
+                        (2 * h);
       const double dv = (spot_signal(s, phase_u, phase_v + h, x, y) -
-                         spot_signal(s, phase_u, phase_v - h, x, y)) / (2 * h);
-      const double var = m.read_noise_dn * m.read_noise_dn + m.gain_dn_per_e * (mu + m.background_dn);
+                         spot_signal(s, phase_u, phase_v - h, x, y)) /
+                        (2 * h);
+      const double var =
+          m.read_noise_dn * m.read_noise_dn + m.gain_dn_per_e * (mu + m.background_dn);
       const Eigen::Vector4d g(du, dv, mu, 1.0);
       F += g * g.transpose() / var;
     }

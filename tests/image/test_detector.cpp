@@ -21,7 +21,7 @@ using testing::SpotShape;
 struct CaseStats {
   int spots = 0, found = 0, false_spots = 0;
   double rms_u = 0, rms_v = 0, bias_u = 0, bias_v = 0;
-  double worst_bin_bias = 0;   // largest |mean error| over 4 x 4 sub-pixel phase bins
+  double worst_bin_bias = 0;  // largest |mean error| over 4 x 4 sub-pixel phase bins
   double crlb_u = 0, crlb_v = 0;
   double reported_u = 0, reported_v = 0;  // RMS of the reported 1-sigma
   int saturated_flagged = 0;
@@ -91,15 +91,14 @@ CaseStats run_case(const char* name, const SpotShape& shape, const SensorModel& 
   for (int a = 0; a < 4; ++a)
     for (int b = 0; b < 4; ++b)
       if (bin_n[a][b] > 0)
-        st.worst_bin_bias =
-            std::max({st.worst_bin_bias, std::abs(bins[a][b][0] / bin_n[a][b]),
-                      std::abs(bins[a][b][1] / bin_n[a][b])});
+        st.worst_bin_bias = std::max({st.worst_bin_bias, std::abs(bins[a][b][0] / bin_n[a][b]),
+                                      std::abs(bins[a][b][1] / bin_n[a][b])});
   // The bound averaged (in quadrature) over the sub-pixel phase.
   double cu = 0, cv = 0;
   for (int a = 0; a < 4; ++a)
     for (int b = 0; b < 4; ++b) {
-      const Eigen::Vector2d c = testing::numerical_crlb(shape, sensor, (a + 0.5) / 4 - 0.5,
-                                                        (b + 0.5) / 4 - 0.5);
+      const Eigen::Vector2d c =
+          testing::numerical_crlb(shape, sensor, (a + 0.5) / 4 - 0.5, (b + 0.5) / 4 - 0.5);
       cu += c.x() * c.x();
       cv += c.y() * c.y();
     }
@@ -109,8 +108,8 @@ CaseStats run_case(const char* name, const SpotShape& shape, const SensorModel& 
       "[%s] %s: found %d/%d (false %d), rms u/v %.4f/%.4f px, CRLB %.4f/%.4f px, ratio "
       "%.3f/%.3f, bias %+.4f/%+.4f px, worst phase-bin bias %.4f px, reported sigma %.4f/%.4f "
       "px, saturated flagged %d\n",
-      name, to_string(format), st.found, st.spots, st.false_spots, st.rms_u, st.rms_v,
-      st.crlb_u, st.crlb_v, st.rms_u / st.crlb_u, st.rms_v / st.crlb_v, st.bias_u, st.bias_v,
+      name, to_string(format), st.found, st.spots, st.false_spots, st.rms_u, st.rms_v, st.crlb_u,
+      st.crlb_v, st.rms_u / st.crlb_u, st.rms_v / st.crlb_v, st.bias_u, st.bias_v,
       st.worst_bin_bias, st.reported_u, st.reported_v, st.saturated_flagged);
   return st;
 }

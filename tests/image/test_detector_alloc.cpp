@@ -9,24 +9,9 @@
 #include "planepose/image.hpp"
 #include "spot_field.hpp"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
+#include "support/count_allocations.hpp"
 
-// Counting replacements of the global allocation functions, for this test binary only.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+using planepose::testing::g_allocations;
 
 namespace planepose {
 namespace {
@@ -48,7 +33,8 @@ TEST(DetectorAllocation, NoAllocationPerFrameAfterWarmUp) {
     for (int y = 0; y < f.height; ++y)
       for (int x = 0; x < f.width; ++x) {
         const double dx = (x - 200 - 5 * k) / 30.0, dy = (y - 350) / 39.0;
-        f.signal[static_cast<size_t>(y) * f.width + x] += 150 * std::exp(-0.5 * (dx * dx + dy * dy));
+        f.signal[static_cast<size_t>(y) * f.width + x] +=
+            150 * std::exp(-0.5 * (dx * dx + dy * dy));
       }
     f.signal[100 * 640 + 100 + k] += 120;
     testing::expose(f, m, 60 + k);

@@ -48,7 +48,7 @@ TEST(Gates, FalseBlobsAreRejectedWithTheirReason) {
   wide.sigma_major_px = wide.sigma_minor_px = 3.2;
   wide.peak_dn = 90;
   SpotShape streak;
-  streak.blur_px = 30;  // far longer than the centroid window
+  streak.blur_px = 30;   // far longer than the centroid window
   streak.peak_dn = 600;  // about 75 DN along the streak: one solid region
   for (int k = 0; k < 8; ++k) {
     const double y = 40 + 50 * k;
@@ -79,7 +79,8 @@ TEST(Gates, FalseBlobsAreRejectedWithTheirReason) {
       ++spots;
       continue;
     }
-    EXPECT_EQ(s, nullptr) << "accepted a " << to_string(p.expect) << " blob at " << p.at.transpose();
+    EXPECT_EQ(s, nullptr) << "accepted a " << to_string(p.expect) << " blob at "
+                          << p.at.transpose();
     const RejectedBlob* b = rejected_near(r, p.at, 8.0);
     ASSERT_NE(b, nullptr) << p.at.transpose();
     EXPECT_EQ(b->reason, p.expect) << p.at.transpose() << ": " << to_string(b->reason);
@@ -87,7 +88,8 @@ TEST(Gates, FalseBlobsAreRejectedWithTheirReason) {
   for (const Spot& s : r.spots) {
     bool planted_spot = false;
     for (const Planted& p : planted)
-      planted_spot = planted_spot || (p.expect == BlobReason::kSpot && (s.pixel - p.at).norm() < 0.1);
+      planted_spot =
+          planted_spot || (p.expect == BlobReason::kSpot && (s.pixel - p.at).norm() < 0.1);
     EXPECT_TRUE(planted_spot) << "false spot at " << s.pixel.transpose() << " sigma "
                               << s.sigma_minor_px << "/" << s.sigma_major_px;
   }
@@ -129,7 +131,8 @@ TEST(Gates, SpotsOnAFlamePlume) {
       if (!s) continue;
       ++found;
       se += (s->pixel - p).squaredNorm() / 2;
-      const int ix = static_cast<int>(std::lround(p.x())), iy = static_cast<int>(std::lround(p.y()));
+      const int ix = static_cast<int>(std::lround(p.x())),
+                iy = static_cast<int>(std::lround(p.y()));
       SensorModel local = m;
       local.background_dn = f.signal[static_cast<size_t>(iy) * f.width + ix] -
                             testing::spot_signal(SpotShape{}, p.x(), p.y(), ix, iy);

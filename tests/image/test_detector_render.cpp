@@ -57,8 +57,8 @@ TEST(RenderedFrames, SpotsFoundAndCentredNearTheBound) {
         int top = 0;
         for (int y = -7; y <= 7; ++y)
           for (int x = -7; x <= 7; ++x)
-            top = std::max(top, view.at(static_cast<int>(t.pixel.x()) + x,
-                                        static_cast<int>(t.pixel.y()) + y));
+            top = std::max(
+                top, view.at(static_cast<int>(t.pixel.x()) + x, static_cast<int>(t.pixel.y()) + y));
         if (top >= 255) {
           ++in_saturation;
           for (size_t i = 0; i < res.spots.size(); ++i)
@@ -83,8 +83,8 @@ TEST(RenderedFrames, SpotsFoundAndCentredNearTheBound) {
                 (!why || (b.pixel - t.centroid).norm() < (why->pixel - t.centroid).norm()))
               why = &b;
           ADD_FAILURE() << "frame " << k << " camera " << c << ": missed spot at "
-                        << t.centroid.transpose() << " (peak " << t.peak_dn << " DN): "
-                        << (why ? to_string(why->reason) : "not detected")
+                        << t.centroid.transpose() << " (peak " << t.peak_dn
+                        << " DN): " << (why ? to_string(why->reason) : "not detected")
                         << (why ? " sigma " + std::to_string(why->sigma_minor_px) + "/" +
                                       std::to_string(why->sigma_major_px) + " area " +
                                       std::to_string(why->area_px)
@@ -106,8 +106,8 @@ TEST(RenderedFrames, SpotsFoundAndCentredNearTheBound) {
         // of the render (background under it from the detector's local estimate).
         const double s = std::sqrt(t.sigma_major_px * t.sigma_minor_px);
         const double peak = t.flux_dn / (2 * M_PI * t.sigma_major_px * t.sigma_minor_px);
-        const double b = centroid_crlb_px(s, peak, res.spots[best].background_dn,
-                                          ro.read_noise_dn, ro.gain_dn_per_e);
+        const double b = centroid_crlb_px(s, peak, res.spots[best].background_dn, ro.read_noise_dn,
+                                          ro.gain_dn_per_e);
         bound += b * b;
       }
       for (size_t i = 0; i < res.spots.size(); ++i) {
@@ -138,8 +138,11 @@ TEST(RenderedFrames, SpotsFoundAndCentredNearTheBound) {
       "[rendered paper-rig, distractors] %d frames x 2 cameras: found %d/%d visible spots, "
       "rms %.4f px per axis, CRLB %.4f px, ratio %.3f; spot-shaped reflections accepted %d, "
       "false spots %d (glints %d); spots in saturated flames (not counted) %d, of them found %d\n",
-      frames, found, visible, rms, crlb, rms / crlb, reflections, false_spots, glints_accepted, in_saturation, saturated_found);
-  std::printf("truth footprints: minor sigma %.3f..%.3f px, major up to %.3f px, blur up to %.3f px\n", smin_lo, smin_hi, smaj_hi, blur_hi);
+      frames, found, visible, rms, crlb, rms / crlb, reflections, false_spots, glints_accepted,
+      in_saturation, saturated_found);
+  std::printf(
+      "truth footprints: minor sigma %.3f..%.3f px, major up to %.3f px, blur up to %.3f px\n",
+      smin_lo, smin_hi, smaj_hi, blur_hi);
   EXPECT_EQ(found, visible);
   EXPECT_LE(rms, 1.3 * crlb);
   EXPECT_EQ(false_spots, 0);

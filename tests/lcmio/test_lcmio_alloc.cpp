@@ -11,67 +11,12 @@
 
 #include "lcmio_test_util.hpp"
 #include "planepose/lcmio.hpp"
-#include "support/netns.hpp"
+#include "support/live_test.hpp"
 
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-void count() {
-  if (g_counting.load(std::memory_order_relaxed))
-    g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
+#include "support/count_allocations.hpp"
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define PLANEPOSE_COUNT_MALLOC 0
-#else
-#define PLANEPOSE_COUNT_MALLOC 1
-extern "C" {
-void* __libc_malloc(size_t);
-void* __libc_calloc(size_t, size_t);
-void* __libc_realloc(void*, size_t);
-void* malloc(size_t n) noexcept {
-  count();
-  return __libc_malloc(n);
-}
-void* calloc(size_t n, size_t m) noexcept {
-  count();
-  return __libc_calloc(n, m);
-}
-void* realloc(void* p, size_t n) noexcept {
-  count();
-  return __libc_realloc(p, n);
-}
-}
-#endif
-
-// GCC pairs the inlined free() with the new-expression and warns; the pairing is the one
-// intended.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t n) {
-#if !PLANEPOSE_COUNT_MALLOC
-  count();
-#endif
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) {
-  return operator new(n);
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::size_t) noexcept {
-  std::free(p);
-}
+using planepose::testing::g_allocations;
+using planepose::testing::g_counting;
 
 namespace planepose {
 namespace {
@@ -133,8 +78,5 @@ TEST(LcmPublisherAllocation, NoAllocationPerPoseAfterWarmUp) {
 }  // namespace planepose
 
 int main(int argc, char** argv) {
-  ::testing::InitGoogleTest(&argc, argv);
-  if (!GTEST_FLAG_GET(list_tests))
-    planepose::testing::set_netns_problem(planepose::testing::enter_private_netns());
-  return RUN_ALL_TESTS();
+  return planepose::testing::run_tests_in_private_netns(argc, argv);
 }

@@ -25,20 +25,12 @@
 
 #include "lcmio_test_util.hpp"
 #include "planepose/lcmio.hpp"
-#include "support/netns.hpp"
+#include "support/live_test.hpp"
 
 extern char** environ;
 
 namespace planepose {
 namespace {
-
-#define REQUIRE_NETNS()                                                                  \
-  do {                                                                                   \
-    if (!testing::netns_problem().empty())                                               \
-      GTEST_SKIP() << "cannot create the private network namespace LCM multicast needs " \
-                      "(DESIGN.md section 6): "                                          \
-                   << testing::netns_problem();                                          \
-  } while (0)
 
 using Clock = std::chrono::steady_clock;
 constexpr int64_t kPeriodNs = 10'000'000;  // 100 Hz
@@ -569,9 +561,5 @@ TEST(LcmLive, LcmLoggerRecordsOurChannels) {
 }  // namespace planepose
 
 int main(int argc, char** argv) {
-  ::testing::InitGoogleTest(&argc, argv);
-  // Before any thread exists: an unprivileged user namespace needs a single-threaded caller.
-  if (!GTEST_FLAG_GET(list_tests))
-    planepose::testing::set_netns_problem(planepose::testing::enter_private_netns());
-  return RUN_ALL_TESTS();
+  return planepose::testing::run_tests_in_private_netns(argc, argv);
 }

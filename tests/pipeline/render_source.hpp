@@ -30,7 +30,10 @@ class RenderSource final : public FrameSource {
  public:
   RenderSource(const Rig& rig, const RenderOptions& render, Trajectory traj, int frames,
                int64_t period_ns, uint64_t seed, int buffers = 6)
-      : rig_(rig), renderer_(rig, render, seed), traj_(std::move(traj)), frames_(frames),
+      : rig_(rig),
+        renderer_(rig, render, seed),
+        traj_(std::move(traj)),
+        frames_(frames),
         period_ns_(period_ns) {
     for (size_t c = 0; c < rig.cameras.size(); ++c) {
       auto pool = std::make_unique<Pool>();
@@ -120,10 +123,10 @@ class RenderSource final : public FrameSource {
         }
         if (b < 0) return;
         const Camera& cam = rig_.cameras[c];
-        const ImageView view{pool.buffers[b].data(), cam.model.width, cam.model.height,
-                             static_cast<std::ptrdiff_t>(cam.model.width) *
-                                 bytes_per_pixel(cam.pixel_format),
-                             cam.pixel_format};
+        const ImageView view{
+            pool.buffers[b].data(), cam.model.width, cam.model.height,
+            static_cast<std::ptrdiff_t>(cam.model.width) * bytes_per_pixel(cam.pixel_format),
+            cam.pixel_format};
         renderer_.render(c, trigger, pose, view);
         FrameInfo info{c, trigger, exposure, now_realtime_ns(), static_cast<uint64_t>(k)};
         FrameHandle frame(view, info, &give_back, &pool,

@@ -30,7 +30,14 @@ struct Record {
 class CollectSink final : public PoseSink {
  public:
   void on_pose(const PoseOutput& p) override {
-    Record r{p.seq, p.t_ns, p.status, p.reason, p.ground_from_body, p.spots_used, 0, 0,
+    Record r{p.seq,
+             p.t_ns,
+             p.status,
+             p.reason,
+             p.ground_from_body,
+             p.spots_used,
+             0,
+             0,
              (testing::now_realtime_ns() - p.host_received_ns) * 1e-6};
     for (const CameraSpots& c : p.cameras) {
       r.present += c.present;
@@ -78,8 +85,7 @@ TEST(Pipeline, EveryInstantGivesAVerifiedPoseNearTheTruth) {
   const int frames = 300;
   testing::RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), frames,
                                10'000'000, 7);
-  Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, s.options(),
-                    &sink);
+  Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, s.options(), &sink);
   pipeline.start(&source);
   wait_drained(pipeline, 60);
   pipeline.stop();
@@ -93,8 +99,7 @@ TEST(Pipeline, EveryInstantGivesAVerifiedPoseNearTheTruth) {
     if (r.status != PoseStatus::kOk) continue;
     ++ok;
     EXPECT_EQ(r.labelled, r.spots_used);
-    const Rigid3 truth =
-        source.trajectory().ground_from_body((r.t_ns - source.origin_ns()) * 1e-9);
+    const Rigid3 truth = source.trajectory().ground_from_body((r.t_ns - source.origin_ns()) * 1e-9);
     const Mat3 dR = truth.rotation.transpose() * r.ground_from_body.rotation;
     max_att = std::max(max_att, rad_to_deg(log_so3(dR).norm()));
     const Vec3 e = r.ground_from_body.translation - truth.translation;
@@ -102,8 +107,9 @@ TEST(Pipeline, EveryInstantGivesAVerifiedPoseNearTheTruth) {
     max_y = std::max(max_y, std::abs(e.y()));
     max_z = std::max(max_z, std::abs(e.z()));
   }
-  std::printf("[pipeline] %d instants, %d OK; max attitude error %.4f deg, x %.3f y %.3f z %.3f mm\n",
-              frames, ok, max_att, max_x, max_y, max_z);
+  std::printf(
+      "[pipeline] %d instants, %d OK; max attitude error %.4f deg, x %.3f y %.3f z %.3f mm\n",
+      frames, ok, max_att, max_x, max_y, max_z);
   EXPECT_EQ(ok, frames);
   EXPECT_LE(max_att, 0.05);
   EXPECT_LE(max_x, 1.5);
@@ -124,8 +130,7 @@ TEST(Pipeline, MissingFramesAreFlaggedAndNeverPairedAcrossInstants) {
                                10'000'000, 8);
   source.skip(1, 40, 50);  // camera 2 misses ten triggers
   source.skip(0, 80, 81);  // camera 1 one
-  Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, s.options(),
-                    &sink);
+  Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, s.options(), &sink);
   pipeline.start(&source);
   wait_drained(pipeline, 60);
   pipeline.stop();

@@ -30,12 +30,12 @@
 #include <vector>
 
 #include "grab.hpp"
-#include "support/netns.hpp"
 #include "planepose/config.hpp"
 #include "planepose/imageio.hpp"
 #include "planepose/render.hpp"
 #include "planepose/simcam.hpp"
 #include "planepose/truth_t.hpp"
+#include "support/live_test.hpp"
 
 extern char** environ;
 
@@ -48,43 +48,9 @@ using testing::GrabOptions;
 using testing::GrabResult;
 using testing::realtime_ns;
 
-#define SKIP_WITHOUT_NETNS()                                                               \
-  do {                                                                                     \
-    if (!testing::netns_problem().empty())                                                 \
-      GTEST_SKIP() << "cannot create the private network namespace the simulated cameras " \
-                      "need (DESIGN.md section 6): "                                       \
-                   << testing::netns_problem();                                            \
-  } while (0)
-
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-// Sanitized Aravis clients and renderer cost several times the CPU of a release build: at the
-// rig's 100 Hz the 2-core machine, not the simulator, would be measured. Sanitized builds run
-// the same tests on the default rig slowed to kSanitizedRateHz (completeness: see the acceptance
-// test).
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
-constexpr int kSanitizedRateHz = 20;
-
-// config/paper-rig.yaml, or a copy of it at kSanitizedRateHz for sanitized builds.
-std::string test_config_path() {
-  const std::string rig = std::string(PLANEPOSE_SOURCE_DIR) + "/config/paper-rig.yaml";
-  if (!kSanitized) return rig;
-  std::ifstream in(rig);
-  std::ostringstream text;
-  text << in.rdbuf();
-  std::string slowed = text.str();
-  // Every "rate_hz: 100" (the cameras' and the simulation's common grid).
-  const std::string from = "rate_hz: 100", to = "rate_hz: " + std::to_string(kSanitizedRateHz);
-  for (size_t at = slowed.find(from); at != std::string::npos; at = slowed.find(from, at))
-    slowed.replace(at, from.size(), to);
-  const std::string path =
-      ::testing::TempDir() + "paper-rig-" + std::to_string(getpid()) + "-slow.yaml";
-  std::ofstream(path) << slowed;
-  return path;
-}
-const std::string kConfig = test_config_path();
+using testing::kSanitized;
+using testing::kSanitizedRateHz;
+const std::string kConfig = testing::live_rig_config("simcam");
 // Frame period of the rig under test, and a frame count for a window of `seconds`.
 constexpr int64_t kPeriodNs = kSanitized ? 1'000'000'000 / kSanitizedRateHz : 10'000'000;
 constexpr size_t frames_in(double seconds) {
@@ -343,7 +309,7 @@ std::string missing_ranges(const std::vector<std::set<int64_t>>& seen, int64_t k
 }
 
 TEST(SimAcceptance, BothCamerasServeTheRenderedFramesOnOneGridWithTruthPerInstant) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   ASSERT_EQ(config.rig.cameras.size(), 2u);
   const uint64_t seed = 7;
@@ -573,7 +539,7 @@ int grab_child(const std::string& address, double seconds) {
 }
 
 TEST(SimCleanStop, StopWhileStreamingLeavesNoThreadsOrSockets) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   SimOptions o;
   o.seed = 2;
@@ -609,7 +575,7 @@ TEST(SimCleanStop, StopWhileStreamingLeavesNoThreadsOrSockets) {
 }
 
 TEST(SimStart, RefusesAnAddressNoInterfaceHasAndATakenPort) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   Rig rig = config.rig;
   rig.cameras.resize(1);
@@ -636,7 +602,7 @@ TEST(SimStart, RefusesAnAddressNoInterfaceHasAndATakenPort) {
 }
 
 TEST(SimFaults, FreezeRepeatsOneImageAndPauseUnplugsTheCameraForItsWindow) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   SimOptions o;
   o.seed = 3;
@@ -698,7 +664,7 @@ TEST(SimFaults, FreezeRepeatsOneImageAndPauseUnplugsTheCameraForItsWindow) {
 }
 
 TEST(SimFaults, LostPacketsLoseFrames) {
-  SKIP_WITHOUT_NETNS();
+  REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   Rig rig = config.rig;
   rig.cameras.resize(1);
@@ -727,9 +693,5 @@ TEST(SimFaults, LostPacketsLoseFrames) {
 int main(int argc, char** argv) {
   if (argc == 4 && std::strcmp(argv[1], "--grab-child") == 0)
     return planepose::grab_child(argv[2], std::atof(argv[3]));
-  ::testing::InitGoogleTest(&argc, argv);
-  // Before any thread exists: an unprivileged user namespace needs a single-threaded caller.
-  if (!GTEST_FLAG_GET(list_tests))
-    planepose::testing::set_netns_problem(planepose::testing::enter_private_netns());
-  return RUN_ALL_TESTS();
+  return planepose::testing::run_tests_in_private_netns(argc, argv);
 }
