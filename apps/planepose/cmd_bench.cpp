@@ -1,6 +1,7 @@
 // planepose bench: stage benchmarks (Google Benchmark), each beside a baseline measured in the
 // same run, reported as a table or as the JSON of DESIGN §4.
 #include <benchmark/benchmark.h>
+#include <regex.h>
 
 #include <algorithm>
 #include <cmath>
@@ -12,7 +13,6 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
-#include <regex>
 #include <set>
 #include <string>
 #include <vector>
@@ -354,15 +354,18 @@ int cmd_bench(int argc, char** argv) {
   };
   std::vector<Figure> figures;
   if (args.has("filter")) {
-    std::regex re;
-    try {
-      re = std::regex(args.get("filter"));
-    } catch (const std::regex_error& e) {
+    // POSIX extended regex: libstdc++'s std::regex trips GCC 12's -Wmaybe-uninitialized in the
+    // sanitized build.
+    regex_t re;
+    if (const int err = regcomp(&re, args.get("filter").c_str(), REG_EXTENDED | REG_NOSUB)) {
+      char why[256];
+      regerror(err, &re, why, sizeof why);
       throw UsageError("bench: --filter: '" + args.get("filter") +
-                       "' is not a regular expression (" + e.what() + ")");
+                       "' is not a regular expression (" + why + ")");
     }
     for (const Figure& f : all_figures)
-      if (std::regex_search(f.name, re)) figures.push_back(f);
+      if (regexec(&re, f.name.c_str(), 0, nullptr, 0) == 0) figures.push_back(f);
+    regfree(&re);
     if (figures.empty()) {
       std::string names;
       for (const Figure& f : all_figures) names.append(names.empty() ? "" : ", ").append(f.name);

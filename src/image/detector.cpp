@@ -758,17 +758,23 @@ struct SpotDetector::Impl {
     if (static_cast<int>(out->rejected.size()) < max_rejected) out->rejected.push_back(rej);
   }
 
+  // Gaussian window weights along each axis, by recurrence from the window's first pixel: with
+  // w(d) = exp(a d^2), w(d + 1) = w(d) r(d) and r(d + 1) = r(d) exp(2a): two exp() per axis
+  // instead of one per pixel (the window stays within 4 sigma, so the products keep precision).
+  static void axis_weights(double* w, int n, double d0, double a) {
+    double v = std::exp(a * d0 * d0), r = std::exp(a * (2 * d0 + 1));
+    const double rr = std::exp(2 * a);
+    for (int i = 0; i < n; ++i) {
+      w[i] = v;
+      v *= r;
+      r *= rr;
+    }
+  }
   void weights(double ux, double uy) {
     const int W = 2 * R + 1;
-    const double inv = -0.5 / s2;
-    for (int i = 0; i < W; ++i) {
-      const double dx = i - R - ux;
-      wx[i] = std::exp(inv * dx * dx);
-    }
-    for (int j = 0; j < W; ++j) {
-      const double dy = j - R - uy;
-      wy[j] = std::exp(inv * dy * dy);
-    }
+    const double a = -0.5 / s2;
+    axis_weights(wx.data(), W, -R - ux, a);
+    axis_weights(wy.data(), W, -R - uy, a);
   }
 
   // Saturated spot: Gauss-Newton fit of amplitude, centre and width of a Gaussian to the
