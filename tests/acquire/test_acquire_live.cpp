@@ -842,7 +842,10 @@ TEST(AcquireLive, LostPacketsAreCountedAndNoIncompleteFrameIsDelivered) {
         static_cast<long long>(h.resend_requests), got.size(), sink.events().size());
     // ~25% of 2 s of frames fail: require a fifth of that, and 40% of the frames complete.
     EXPECT_GE(failed, frames_in(2.0) / 20);
-    EXPECT_GE(resend ? h.timeouts : h.incomplete, frames_in(2.0) / 20);
+    // Which status Aravis gives a frame with a lost packet (MISSING_PACKETS or TIMEOUT) depends
+    // on whether the frame retention or the next frame closes it first: both count as failed
+    // frames of that camera, never as deliveries.
+    EXPECT_GE(h.incomplete + h.timeouts, frames_in(2.0) / 20);
     EXPECT_GE(h.frames, frames_in(2.0) * 4 / 10);
     EXPECT_EQ(h.frames, static_cast<int64_t>(got.size()));
     EXPECT_GT(h.missing_packets, 0);

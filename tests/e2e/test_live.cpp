@@ -244,8 +244,11 @@ TEST(Live, UnpluggedCameraIsReportedAtOnceAndComesBack) {
       "[e2e pause] DEGRADED health %.1f ms after the last frame before the pause; first OK pose "
       "%.3f s after the camera's return; %d OK poses before the pause\n",
       (degraded_ns - loss_ns) * 1e-6, (resumed_ns - back_ns) * 1e-9, ok_before);
-  // Lost after 3 frame periods of silence, published at once.
-  EXPECT_LT(degraded_ns - loss_ns, 3 * 1'000'000'000LL / kRateHz + 50'000'000);
+  // Lost after 3 frame periods of silence, published at once: the 50 ms at 100 Hz. A
+  // frame already started when the camera went away counts as a sign of life for up to one more
+  // period, which sanitized builds (20 Hz, slow receive threads) can reach.
+  const int64_t period = 1'000'000'000LL / kRateHz;
+  EXPECT_LT(degraded_ns - loss_ns, kSanitized ? 4 * period + 50'000'000 : 50'000'000);
   ASSERT_GT(resumed_ns, 0) << slurp(run.err);
   EXPECT_LT(resumed_ns - back_ns, 2'000'000'000);
   EXPECT_NE(slurp(run.err).find("reconnect"), std::string::npos);
