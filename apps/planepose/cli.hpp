@@ -1,6 +1,8 @@
 // Command-line parsing shared by the subcommands: long options only, each listed in --help.
 #pragma once
 
+#include <signal.h>
+
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -50,6 +52,11 @@ class ArgParser {
 #include "planepose/trajectory.hpp"
 
 namespace planepose::app {
+
+// Blocks SIGINT and SIGTERM in the calling thread and returns them as a set, for a command that
+// takes them synchronously (sigtimedwait). Call it before any thread exists, so that every
+// thread started later inherits the mask.
+sigset_t block_stop_signals();
 
 // Whole file as text; UsageError naming the file when it cannot be read.
 std::string read_file(const std::string& path);

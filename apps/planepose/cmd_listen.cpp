@@ -181,11 +181,7 @@ void print_summary(const ListenSummary& s, bool truth, const std::string& channe
 int cmd_listen(int argc, char** argv) {
   // Signals are taken synchronously here (sigtimedwait): block them before the listener's
   // thread exists so that it inherits the mask.
-  sigset_t stop_signals;
-  sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGINT);
-  sigaddset(&stop_signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  const sigset_t stop_signals = block_stop_signals();
 
   ArgParser args(
       "listen",

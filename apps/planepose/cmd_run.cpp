@@ -100,11 +100,7 @@ int cmd_run(int argc, char** argv) {
 
   // SIGINT/SIGTERM are taken here by sigtimedwait; blocked before any thread exists so that
   // every thread inherits the mask.
-  sigset_t stop_signals;
-  sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGINT);
-  sigaddset(&stop_signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  const sigset_t stop_signals = block_stop_signals();
 
   log_line(kInfo, "planepose run: configuration " + args.get("config") + " (effective):");
   {

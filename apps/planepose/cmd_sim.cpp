@@ -96,11 +96,7 @@ void print_status(double t_s, const std::vector<SimCameraStats>& now,
 int cmd_sim(int argc, char** argv) {
   // Signals are taken synchronously by this thread (sigtimedwait below): block them before any
   // thread exists so that every thread started later inherits the mask.
-  sigset_t stop_signals;
-  sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGINT);
-  sigaddset(&stop_signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  const sigset_t stop_signals = block_stop_signals();
 
   ArgParser args(
       "sim",

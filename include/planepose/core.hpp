@@ -80,6 +80,12 @@ Mat3 exp_so3(const Vec3& w);
 
 Mat3 skew(const Vec3& v);
 
+// Messages of the options' check() functions: "SECTION.KEY: expected WHAT, found V", empty
+// when the value passes (v > 0, or v >= lo).
+std::string check_positive(const char* section, const char* key, double v);
+std::string check_at_least(const char* section, const char* key, double v, double lo,
+                           const std::string& what);
+
 // Status of a measured pose (DESIGN §4; the values also go into pose_t).
 enum class PoseStatus : int8_t { kOk = 0, kDegraded = 1, kInvalid = 2 };
 const char* to_string(PoseStatus s);

@@ -18,13 +18,11 @@ std::string num(double v) {
 }
 
 std::string positive(const char* key, double v) {
-  if (std::isfinite(v) && v > 0) return {};
-  return std::string("association.") + key + ": expected a number > 0, found " + num(v);
+  return check_positive("association", key, v);
 }
 
 std::string at_least(const char* key, double v, double lo, const char* what) {
-  if (std::isfinite(v) && v >= lo) return {};
-  return std::string("association.") + key + ": expected " + what + ", found " + num(v);
+  return check_at_least("association", key, v, lo, what);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 namespace planepose {
 
@@ -104,6 +105,21 @@ const char* to_string(PoseStatus s) {
       return "INVALID";
   }
   return "?";
+}
+
+std::string check_positive(const char* section, const char* key, double v) {
+  if (std::isfinite(v) && v > 0) return {};
+  std::ostringstream s;
+  s << section << '.' << key << ": expected a number > 0, found " << v;
+  return s.str();
+}
+
+std::string check_at_least(const char* section, const char* key, double v, double lo,
+                           const std::string& what) {
+  if (std::isfinite(v) && v >= lo) return {};
+  std::ostringstream s;
+  s << section << '.' << key << ": expected " << what << ", found " << v;
+  return s.str();
 }
 
 }  // namespace planepose
