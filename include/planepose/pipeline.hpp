@@ -275,7 +275,7 @@ struct PipelineOptions {
       500;  // frames of one instant differ by less than this (pairing.tolerance_us)
   // How long after a frame completes the pairing waits for the other cameras' frames of its
   // instant before it solves without them, in frame periods.
-  double max_wait_periods = 1.5;
+  double max_wait_periods = 2.5;  // a late partner (a scheduling hiccup) still pairs
   int64_t frame_period_ns = 10'000'000;  // from the cameras' rate (not a config key)
   bool tracking = true;                  // tracking-window detection around the predicted spots
   double health_period_s = 1.0;

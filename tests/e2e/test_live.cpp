@@ -170,8 +170,13 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
       spawn("sim", {"sim", "--config", cfg, "--trajectory", "paper-5.2", "--duration", "14"});
   ASSERT_GT(sim_origin(sim, 10), 0) << slurp(sim.err);
   Child run = spawn("run", {"run", "--config", cfg, "--duration", "13"});
-  // The daemon's first poses come once both streams run; listen for 10 s after that.
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  // Listen for 10 s of measurement: from once the daemon has started every camera (and their
+  // first frames, ~0.1 s after AcquisitionStart, have come), not its start-up.
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+  while (slurp(run.err).find("run: measuring") == std::string::npos &&
+         std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
   Child listen =
       spawn("listen", {"listen", "--config", cfg, "--truth", "--json", "--duration", "10"});
   ASSERT_EQ(listen.wait_exit(30), 0) << slurp(listen.err);
@@ -198,7 +203,9 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   EXPECT_GE(ok, 0.5 * instants);
   EXPECT_GE(instants, 0.8 * 10 * kRateHz);  // the listener saw most of its 10 s
   // Every pose pairs with the truth of its own instant (no pose from mismatched instants).
-  EXPECT_EQ(j.at("truth_matched").n, j.at("poses").n);
+  // (The truth of an instant goes out at its trigger, its pose a few ms later: a pose at the
+  // window's very start can lack the truth sent before the listener subscribed.)
+  EXPECT_GE(j.at("truth_matched").n, j.at("poses").n - 1);
   EXPECT_LE(mx.at("alpha_deg").n, 0.05);
   EXPECT_LE(mx.at("beta_deg").n, 0.05);
   EXPECT_LE(mx.at("gamma_deg").n, 0.05);
