@@ -29,7 +29,7 @@ planepose_library(study SOURCES study/montecarlo.cpp DEPS planepose::solver plan
 planepose_library(render SOURCES render/options.cpp render/renderer.cpp
                   DEPS planepose::rig planepose::trajectory)
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc)
-planepose_library(imageio SOURCES imageio/image.cpp imageio/folder.cpp
+planepose_library(imageio SOURCES imageio/image.cpp imageio/folder.cpp imageio/pose_csv.cpp
                   DEPS planepose::render opencv_core opencv_imgcodecs)
 # Simulated GigE Vision cameras (planepose sim): threads and sockets, above the pure renderer.
 find_package(Threads REQUIRED)

@@ -3,8 +3,10 @@
 // qy,qz). Readers reject malformed input with the file, the line and what was expected.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <fstream>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -124,5 +126,37 @@ class ImageFolderWriter {
   std::vector<Table> tables_;  // 0 frames.csv, 1 truth.csv (when with_truth), then extras
   int truth_ = -1;
 };
+
+// --- pose CSV (DESIGN §4) ---
+//
+// seq,timestamp_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz,pitch_deg,yaw_deg,roll_deg,rms_px,spots_used,status,
+// reason,sigma_pitch_deg,sigma_yaw_deg,sigma_roll_deg,sigma_x_mm,sigma_y_mm,sigma_z_mm
+//
+// The leading columns are truth.csv's, so a pose file and a truth file join on seq. Numbers are
+// written in the shortest form that reads back to the same double, so that equal poses give
+// byte-identical files. An INVALID pose leaves the pose and angle cells empty; a pose without a
+// covariance leaves the sigma cells empty.
+
+constexpr double kNoSigma = std::numeric_limits<double>::quiet_NaN();
+
+struct PoseRecord {
+  int64_t seq = 0;
+  int64_t timestamp_ns = 0;  // mid-exposure instant
+  Rigid3 ground_from_body;
+  double rms_px = 0.0;
+  int spots_used = 0;
+  PoseStatus status = PoseStatus::kInvalid;
+  std::string reason = "none";  // a PoseReason name (to_string in pipeline.hpp); no commas
+  // 1-sigma of pitch, yaw, roll (deg) and x, y, z (mm), the error keys' order; NaN: none.
+  std::array<double, 6> sigma = {kNoSigma, kNoSigma, kNoSigma, kNoSigma, kNoSigma, kNoSigma};
+  int line = 0;  // in the file it was read from, for messages
+};
+
+const std::string& pose_csv_header();
+std::string format_pose_csv_row(const PoseRecord& pose);
+// Rows in file order; seq strictly increasing; status one of OK, DEGRADED, INVALID.
+std::vector<PoseRecord> parse_pose_csv(const std::string& text, const std::string& source);
+std::vector<PoseRecord> read_pose_csv(const std::string& path);
+std::vector<TruthRecord> read_truth_csv(const std::string& path);
 
 }  // namespace planepose
