@@ -1,11 +1,18 @@
 add_executable(planepose
   planepose/main.cpp
   planepose/cli.cpp
+  planepose/bench_live.cpp
   planepose/cmd_bench.cpp
+  planepose/bench_replay.cpp
+  planepose/cmd_design.cpp
+  planepose/cmd_calibrate.cpp
   planepose/cmd_listen.cpp
   planepose/cmd_montecarlo.cpp
   planepose/cmd_render.cpp
+  planepose/cmd_report.cpp
+  planepose/montecarlo_sweep.cpp
   planepose/cmd_run.cpp
+  planepose/cmd_export.cpp
   planepose/cmd_sim.cpp
   planepose/cmd_spots.cpp
   planepose/daemon.cpp)
@@ -18,5 +25,8 @@ target_link_libraries(planepose PRIVATE planepose::config planepose::study plane
                                         planepose::render planepose::imageio planepose::simcam
                                         planepose::image planepose::associate
                                         planepose::pipeline planepose::acquire planepose::lcmio
-                                        planepose_lcmtypes benchmark::benchmark opencv_imgproc)
+                                        planepose::record
+                                        planepose_lcmtypes benchmark::benchmark opencv_imgproc
+                                        planepose::calib
+                                        planepose::report)
 install(TARGETS planepose RUNTIME DESTINATION bin)

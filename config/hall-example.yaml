@@ -98,7 +98,7 @@ frames:
     euler_deg: [0, 0, 0]
 
 solver:
-  method: pm
+  method: ml                  # PM, then the maximum-likelihood refinement (pose covariance)
   center: least-squares
 
 # HALL: the detector's noise model and levels are the real cameras' (8-bit scale; a Mono16

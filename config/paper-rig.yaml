@@ -107,7 +107,7 @@ frames:
     euler_deg: [0, 0, 0]
 
 solver:
-  method: pm
+  method: ml                  # PM, then the maximum-likelihood refinement (pose covariance)
   center: least-squares       # the paper's 1/d weights cost ~1.5x in position RMS
   min_spots_per_disk: 3
   min_plane_conditioning: 0.001

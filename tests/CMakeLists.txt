@@ -1,16 +1,17 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# planepose_test(NAME SOURCES a.cpp b.cpp DEPS planepose::x ...)
+# planepose_test(NAME SOURCES a.cpp b.cpp DEPS planepose::x ... [LABELS l ...])
+# LABELS threaded: the threaded tests scripts/test also runs under ThreadSanitizer by default.
 function(planepose_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
   # Shared test helpers: "support/rigs.hpp", "support/json.hpp", ...
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE PLANEPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              PLANEPOSE_BINARY="$<TARGET_FILE:planepose>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS "${ARG_LABELS}")
 endfunction()
 
 # A private network namespace for the tests that run GigE Vision or LCM multicast (DESIGN §6).
@@ -26,12 +27,15 @@ add_subdirectory(associate)
 add_subdirectory(config)
 add_subdirectory(trajectory)
 add_subdirectory(study)
+add_subdirectory(report)
 add_subdirectory(render)
 add_subdirectory(imageio)
 add_subdirectory(pipeline)
 add_subdirectory(simcam)
 add_subdirectory(acquire)
+add_subdirectory(calib)
 add_subdirectory(apps)
 add_subdirectory(lcm)
 add_subdirectory(lcmio)
 add_subdirectory(e2e)
+add_subdirectory(record)

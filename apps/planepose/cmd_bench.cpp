@@ -2,10 +2,12 @@
 // same run, reported as a table or as the JSON of DESIGN §4.
 #include <benchmark/benchmark.h>
 #include <regex.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <iostream>
 #include <map>
@@ -17,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "bench_live.hpp"
+#include "bench_replay.hpp"
 #include "cli.hpp"
 #include "commands.hpp"
 #include "planepose/config.hpp"
@@ -24,6 +28,7 @@
 #include "planepose/imageio.hpp"
 #include "planepose/render.hpp"
 #include "planepose/solver.hpp"
+#include "planepose/study.hpp"
 
 namespace planepose::app {
 
@@ -73,6 +78,37 @@ std::vector<std::vector<WorldSpot>> pm_inputs(const Rig& rig, int frames) {
       out[static_cast<size_t>(f)].push_back(
           {s.label, s.wall, s.point_in_world + noise(rng) * r.col(0) + noise(rng) * r.col(1)});
     }
+  }
+  return out;
+}
+
+// The same noisy spots as the ML solver receives them live: centroids in the image (the wall
+// noise carried into the image at the camera's scale) with their covariance, and PM's pose of
+// them as the start (solved here, so that solve_ml times the refinement alone).
+struct MlInput {
+  std::vector<Observation> observations;
+  Rigid3 start;
+};
+std::vector<MlInput> ml_inputs(const Rig& rig, const SolverOptions& solver,
+                               const std::vector<std::vector<WorldSpot>>& spots) {
+  PmSolver pm(rig.target, solver);
+  const double sigma_px = 2.0 / mean_mm_per_px(rig);  // pm_inputs' 2 mm
+  std::vector<MlInput> out;
+  for (const std::vector<WorldSpot>& frame : spots) {
+    MlInput in;
+    in.start = pm.solve(frame, &rig.world_from_ground).world_from_body;
+    for (const WorldSpot& s : frame)
+      for (size_t c = 0; c < rig.cameras.size(); ++c) {
+        const Camera& cam = rig.cameras[c];
+        if (cam.wall != s.wall) continue;
+        const Rigid3& wall = rig.walls[static_cast<size_t>(s.wall)].world_from_wall;
+        const auto px = project_wall_point(cam.model, wall.inverse() * s.point_in_world);
+        if (!px) continue;
+        in.observations.push_back({s.label, s.wall, static_cast<int>(c), ObservationSpace::kImage,
+                                   *px, sigma_px * sigma_px * Mat2::Identity()});
+        break;
+      }
+    out.push_back(std::move(in));
   }
   return out;
 }
@@ -218,6 +254,15 @@ class Workloads {
         i = (i + 1) % inputs_.size();
       };
     }
+    if (bench == "solve_ml") {
+      if (inputs_.empty()) inputs_ = pm_inputs(rig_, 1000);
+      if (ml_inputs_.empty()) ml_inputs_ = ml_inputs(rig_, config_.solver, inputs_);
+      auto solver = std::make_shared<MlSolver>(rig_, config_.solver);
+      return [this, solver, i = size_t{0}]() mutable {
+        benchmark::DoNotOptimize(solver->solve(ml_inputs_[i].observations, ml_inputs_[i].start));
+        i = (i + 1) % ml_inputs_.size();
+      };
+    }
     if (bench == "render_frame" || bench == "render_frame_naive") {
       const RenderOptions render_options = config_.simulation.render_options();
       const Camera& cam = rig_.cameras[0];
@@ -267,7 +312,7 @@ class Workloads {
     }
     throw UsageError("bench: no benchmark named '" + bench +
                      "'; benchmarks: detect_full_frame, detect_opencv, detect_tracking, "
-                     "solve_pm, solve_pm_fresh, render_frame, render_frame_naive");
+                     "solve_pm, solve_pm_fresh, solve_ml, render_frame, render_frame_naive");
   }
 
   // What the detector finds on its bench frame, for the table's footnote.
@@ -294,6 +339,7 @@ class Workloads {
   const Config& config_;
   const Rig& rig_;
   std::vector<std::vector<WorldSpot>> inputs_;
+  std::vector<MlInput> ml_inputs_;
   std::unique_ptr<DetectScene> scene_;
 };
 
@@ -313,8 +359,14 @@ int cmd_bench(int argc, char** argv) {
       "                        against the full-frame detect\n"
       "  solve_pm_us           the paper's method on 16 noisy spots, against a solver built\n"
       "                        afresh per frame\n"
+      "  solve_ml_us           ML refinement from PM's pose of the same 16 spots as image\n"
+      "                        centroids, against PM itself (what the refinement adds)\n"
       "  render_frames_per_s   one camera, 1280 x 1024, one core, against a simulator that\n"
       "                        draws fresh noise per pixel\n"
+      "  live_latency_p50_ms   the whole pipeline in process on the rig's frames, rendered\n"
+      "  live_latency_p99_ms   beforehand and delivered in real time: frame complete on the\n"
+      "  live_cpu_percent      host -> pose at the publisher, and CPU (% of one core), against\n"
+      "                        the same pipeline with full-frame detection of every frame\n"
       "--run BENCH --iterations N runs N iterations of one benchmark's body after its set-up,\n"
       "untimed (for profilers: scripts/callgrind-detect).");
   args.option("config", "FILE", "rig to benchmark on", "config/paper-rig.yaml");
@@ -322,8 +374,9 @@ int cmd_bench(int argc, char** argv) {
   args.option("filter", "REGEX", "only the figures whose name matches (with their baselines)");
   args.option("run", "BENCH",
               "run one benchmark untimed: detect_full_frame, detect_opencv, detect_tracking, "
-              "solve_pm, solve_pm_fresh, render_frame, render_frame_naive");
+              "solve_pm, solve_pm_fresh, solve_ml, render_frame, render_frame_naive");
   args.option("iterations", "N", "iterations of --run", "1");
+  args.option("live-seconds", "S", "measuring time of each live pipeline run", "5");
   args.flag("json", "print one JSON object on stdout instead of the table");
   if (!args.parse(argc, argv, 1)) return kExitOk;
   const Config config = load_config(args.get("config"));
@@ -349,10 +402,12 @@ int cmd_bench(int argc, char** argv) {
       {"detect_tracking_ms", "ms", "detect_tracking", "full_frame_detect", "detect_full_frame",
        false, 1e-6},
       {"solve_pm_us", "us", "solve_pm", "pm_solver_built_per_frame", "solve_pm_fresh", false, 1e-3},
+      {"solve_ml_us", "us", "solve_ml", "pm_on_the_same_spots", "solve_pm", false, 1e-3},
       {"render_frames_per_s", "frames/s", "render_frame", "fresh_noise_point_sampled",
        "render_frame_naive", true, 1e9},
   };
   std::vector<Figure> figures;
+  std::vector<std::string> live_names, replay_names;
   if (args.has("filter")) {
     // POSIX extended regex: libstdc++'s std::regex trips GCC 12's -Wmaybe-uninitialized in the
     // sanitized build.
@@ -365,16 +420,27 @@ int cmd_bench(int argc, char** argv) {
     }
     for (const Figure& f : all_figures)
       if (regexec(&re, f.name.c_str(), 0, nullptr, 0) == 0) figures.push_back(f);
+    for (const std::string& n : live_figure_names())
+      if (regexec(&re, n.c_str(), 0, nullptr, 0) == 0) live_names.push_back(n);
+    for (const std::string& n : replay_figure_names())
+      if (regexec(&re, n.c_str(), 0, nullptr, 0) == 0) replay_names.push_back(n);
     regfree(&re);
-    if (figures.empty()) {
+    if (figures.empty() && live_names.empty() && replay_names.empty()) {
       std::string names;
       for (const Figure& f : all_figures) names.append(names.empty() ? "" : ", ").append(f.name);
+      for (const std::string& n : live_figure_names()) names.append(", ").append(n);
+      for (const std::string& n : replay_figure_names()) names.append(", ").append(n);
       throw UsageError("bench: --filter '" + args.get("filter") +
                        "' matches no figure; figures: " + names);
     }
   } else {
     figures = all_figures;
+    live_names = live_figure_names();
+    replay_names = replay_figure_names();
   }
+  const double live_seconds = args.get_double("live-seconds");
+  if (!(live_seconds > 0))
+    throw UsageError("bench: --live-seconds expects a positive number of seconds");
   std::vector<std::string> benches;
   for (const Figure& f : figures)
     for (const std::string& b : {f.bench, f.baseline_bench})
@@ -391,8 +457,11 @@ int cmd_bench(int argc, char** argv) {
   char name[] = "planepose-bench";
   char* bargv[] = {name, nullptr};
   benchmark::Initialize(&bargc, bargv);
-  benchmark::RunSpecifiedBenchmarks(&collector);
+  if (!benches.empty()) benchmark::RunSpecifiedBenchmarks(&collector);
   benchmark::ClearRegisteredBenchmarks();
+  std::string live_note;
+  const std::vector<BenchRow> live_rows =
+      run_live_figures(config, live_names, live_seconds, &live_note);
   for (const auto& [bench, message] : collector.errors())
     std::cerr << "bench: " << bench << " failed: " << message << "\n";
 
@@ -401,14 +470,24 @@ int cmd_bench(int argc, char** argv) {
     if (it == collector.ns().end()) return std::nan("");
     return f.is_rate ? f.scale / it->second : it->second * f.scale;
   };
+  std::vector<BenchRow> rows;
+  for (const Figure& f : figures)
+    rows.push_back({f.name, f.unit, f.baseline, value_of(f.bench, f), value_of(f.baseline_bench, f),
+                    f.is_rate});
+  rows.insert(rows.end(), live_rows.begin(), live_rows.end());
+  std::string replay_note;
+  const std::vector<BenchRow> replay_rows = run_replay_figures(
+      config, replay_names,
+      (std::filesystem::temp_directory_path() / ("planepose-bench-" + std::to_string(getpid())))
+          .string(),
+      &replay_note);
+  rows.insert(rows.end(), replay_rows.begin(), replay_rows.end());
+  if (!replay_note.empty()) std::cerr << replay_note << "\n";
   if (args.has("json")) {
     std::cout << "{\"results\":[";
-    for (size_t i = 0; i < figures.size(); ++i) {
-      const Figure& f = figures[i];
-      const double v = value_of(f.bench, f), b = value_of(f.baseline_bench, f);
-      // ratio > 1 means better than the baseline: baseline/value for times, value/baseline
-      // for rates.
-      const double ratio = f.is_rate ? v / b : b / v;
+    for (size_t i = 0; i < rows.size(); ++i) {
+      const BenchRow& f = rows[i];
+      const double v = f.value, b = f.baseline_value, ratio = f.ratio();
       // A benchmark that failed has no figure: null, never "nan", keeps the JSON valid.
       const auto number = [](double x) {
         char buf[32];
@@ -424,15 +503,14 @@ int cmd_bench(int argc, char** argv) {
   } else {
     std::printf("%-22s %12s %-10s %-28s %12s %8s\n", "figure", "value", "unit", "baseline",
                 "baseline", "ratio");
-    for (const Figure& f : figures) {
-      const double v = value_of(f.bench, f), b = value_of(f.baseline_bench, f);
-      std::printf("%-22s %12.4g %-10s %-28s %12.4g %8.2f\n", f.name.c_str(), v, f.unit.c_str(),
-                  f.baseline.c_str(), b, f.is_rate ? v / b : b / v);
-    }
+    for (const BenchRow& f : rows)
+      std::printf("%-22s %12.4g %-10s %-28s %12.4g %8.2f\n", f.name.c_str(), f.value,
+                  f.unit.c_str(), f.baseline.c_str(), f.baseline_value, f.ratio());
     std::printf("(ratio > 1: better than the baseline; one core, %s)\n",
                 args.get("config").c_str());
     if (const std::string note = workloads.detect_note(); !note.empty())
       std::printf("%s\n", note.c_str());
+    if (!live_note.empty()) std::printf("%s\n", live_note.c_str());
   }
   return collector.errors().empty() ? kExitOk : kExitRuntime;
 }

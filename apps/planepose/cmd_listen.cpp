@@ -6,15 +6,21 @@
 #include <time.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <string>
 
 #include "cli.hpp"
 #include "commands.hpp"
 #include "planepose/config.hpp"
+#include "planepose/imageio.hpp"
 #include "planepose/lcmio.hpp"
+#include "planepose/record.hpp"
+#include "planepose/report.hpp"
 
 namespace planepose::app {
 
@@ -34,49 +40,6 @@ bool plain_channel_name(const std::string& c) {
           ch == '_' || ch == '-'))
       return false;
   return true;
-}
-
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
-std::string json_string(const std::string& s) {
-  std::string o = "\"";
-  for (const char c : s) {
-    switch (c) {
-      case '"':
-        o += "\\\"";
-        break;
-      case '\\':
-        o += "\\\\";
-        break;
-      case '\n':
-        o += "\\n";
-        break;
-      case '\t':
-        o += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
-          o += buf;
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o + "\"";
-}
-
-std::string json_errors(const ErrorVector& e) {
-  std::string o = "{";
-  for (int k = 0; k < kNumErrorKeys; ++k)
-    o += std::string(k ? "," : "") + "\"" + kErrorKeyNames[k] + "\":" + json_number(e[k]);
-  return o + "}";
 }
 
 // The keys of DESIGN §4 first, in its order, then the extras (missing poses by seq, truths
@@ -106,6 +69,74 @@ void print_json(const ListenSummary& s, bool truth, const std::string& channel, 
   std::fputs(o.c_str(), stdout);
   std::fflush(stdout);
 }
+
+// listen --poses-csv / --truth-csv: every pose and truth received, in the files `planepose
+// report` reads (a pose's sigma columns from its covariance; empty when it has none).
+class CsvTap : public ListenTap {
+ public:
+  void open(std::ofstream* out, std::string* path_out, const std::string& path,
+            const std::string& header) {
+    out->open(path, std::ios::binary | std::ios::trunc);
+    if (!*out) throw UsageError("listen: cannot create " + path + ": " + std::strerror(errno));
+    *path_out = path;
+    *out << header << '\n';
+  }
+  void open_poses(const std::string& path) { open(&poses_, &poses_path_, path, pose_csv_header()); }
+  void open_truth(const std::string& path) {
+    open(&truth_, &truth_path_, path, truth_csv_header());
+  }
+
+  void on_pose(const pose_t& msg) override {
+    if (!poses_.is_open()) return;
+    from_lcm(msg, &pose_);
+    const PoseRecord r = pose_record(pose_);  // sigma columns from the covariance
+    // The seq of the pose CSV increases strictly (a restarted publisher starts again low).
+    if (have_pose_ && r.seq <= last_seq_) {
+      ++skipped_;
+      return;
+    }
+    have_pose_ = true;
+    last_seq_ = r.seq;
+    poses_ << format_pose_csv_row(r) << '\n';
+  }
+  void on_truth(const truth_t& msg) override {
+    if (!truth_.is_open()) return;
+    if (have_truth_ && msg.seq <= last_truth_seq_) {
+      ++skipped_;
+      return;
+    }
+    have_truth_ = true;
+    last_truth_seq_ = msg.seq;
+    // utime in ns, as the pose rows' timestamp (from_lcm): the instants listen pairs by match
+    // exactly in the report's time join.
+    truth_ << format_truth_csv_row(msg.seq, msg.utime * 1000, ground_from_body(msg)) << '\n';
+  }
+  // Flushes and closes; false with `error` when a write failed (disk full).
+  bool close(std::string* error) {
+    for (auto [out, path] : {std::pair{&poses_, &poses_path_}, std::pair{&truth_, &truth_path_}}) {
+      if (!out->is_open()) continue;
+      out->close();
+      if (!*out) {
+        *error = "listen: writing " + *path + " failed";
+        return false;
+      }
+      std::fprintf(stderr, "planepose listen: wrote %s\n", path->c_str());
+    }
+    if (skipped_ > 0)
+      std::fprintf(stderr,
+                   "planepose listen: %lld messages with a seq not after the previous one "
+                   "left out of the CSV files\n",
+                   static_cast<long long>(skipped_));
+    return true;
+  }
+
+ private:
+  std::ofstream poses_, truth_;
+  std::string poses_path_, truth_path_;
+  PoseOutput pose_;
+  bool have_pose_ = false, have_truth_ = false;
+  int64_t last_seq_ = 0, last_truth_seq_ = 0, skipped_ = 0;
+};
 
 void print_line(FILE* out, double t_s, const ListenInterval& i, const ListenSummary& s,
                 const std::string& channel) {
@@ -186,7 +217,7 @@ int cmd_listen(int argc, char** argv) {
   ArgParser args(
       "listen",
       "planepose listen [--config FILE] [--channel C] [--truth] [--duration S] [--json] "
-      "[--quiet]",
+      "[--quiet] [--poses-csv FILE] [--truth-csv FILE]",
       "Subscribes to the pose channel over LCM and prints, once a second, the rate, the poses\n"
       "OK / DEGRADED / INVALID, the gaps (a seq jump, or a utime step above 1.5 median\n"
       "periods), the latency from mid-exposure to publication (p50, p99) and the last pose\n"
@@ -196,13 +227,17 @@ int cmd_listen(int argc, char** argv) {
       "beta, gamma in deg and x, y, z in mm; the keys of montecarlo --json). --json prints one\n"
       "JSON object on stdout at the end (the per-second lines go to stderr). Runs until\n"
       "--duration or SIGINT/SIGTERM. The LCM URL and channels come from --config's lcm\n"
-      "section, else the defaults (udpm://239.255.76.67:7667?ttl=0, PLANEPOSE_*).");
+      "section, else the defaults (udpm://239.255.76.67:7667?ttl=0, PLANEPOSE_*).\n"
+      "--poses-csv and --truth-csv write what arrives as the pose CSV and truth.csv that\n"
+      "`planepose report` reads (--truth-csv implies --truth).");
   args.option("config", "FILE", "rig configuration (YAML) whose lcm section is used");
   args.option("channel", "C", "pose channel (default: lcm.pose_channel, PLANEPOSE_POSE)");
   args.flag("truth", "pair the poses with the truth channel's truth_t and report the errors");
   args.option("duration", "S", "seconds to listen (default: until SIGINT/SIGTERM)");
   args.flag("json", "print one JSON object on stdout at the end");
   args.flag("quiet", "no per-second lines");
+  args.option("poses-csv", "FILE", "write every pose received to FILE (pose CSV, DESIGN §4)");
+  args.option("truth-csv", "FILE", "write every truth received to FILE (truth.csv format)");
   if (!args.parse(argc, argv, 1)) return kExitOk;
 
   LcmOptions lcm;
@@ -215,7 +250,7 @@ int cmd_listen(int argc, char** argv) {
           "listen: --channel expects a channel name (letters, digits, _ and -), got '" + channel +
           "'");
   }
-  const bool truth = args.has("truth");
+  const bool truth = args.has("truth") || args.has("truth-csv");
   if (channel == lcm.health_channel || (truth && channel == lcm.truth_channel))
     throw UsageError("listen: --channel " + channel + " is the " +
                      (channel == lcm.health_channel ? "health" : "truth") +
@@ -231,7 +266,11 @@ int cmd_listen(int argc, char** argv) {
   const bool quiet = args.has("quiet");
   FILE* lines = json ? stderr : stdout;
 
+  CsvTap csv;
+  if (args.has("poses-csv")) csv.open_poses(args.get("poses-csv"));
+  if (args.has("truth-csv")) csv.open_truth(args.get("truth-csv"));
   PoseListener listener(lcm, channel, truth);
+  listener.set_tap(&csv);
   listener.start();
   std::fprintf(stderr, "planepose listen: %s on %s%s%s\n", channel.c_str(), lcm.url.c_str(),
                truth ? ", truth on " : "", truth ? lcm.truth_channel.c_str() : "");
@@ -260,6 +299,8 @@ int cmd_listen(int argc, char** argv) {
     }
   }
   listener.stop();
+  std::string csv_error;
+  const bool csv_ok = csv.close(&csv_error);
   const double elapsed_s = static_cast<double>(monotonic_ns() - start) / 1e9;
   const ListenSummary s = listener.summary();
   if (!quiet)
@@ -269,6 +310,10 @@ int cmd_listen(int argc, char** argv) {
     print_json(s, truth, channel, elapsed_s);
   else
     print_summary(s, truth, channel, elapsed_s);
+  if (!csv_ok) {
+    std::fprintf(stderr, "planepose %s\n", csv_error.c_str());
+    return kExitRuntime;
+  }
   return kExitOk;
 }
 

@@ -4,6 +4,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "montecarlo_sweep.hpp"
 #include "planepose/config.hpp"
 #include "planepose/study.hpp"
 
@@ -35,7 +36,9 @@ void print_json(const MonteCarloResult& r) {
             << ",\"extrinsic_deg\":" << json_number(o.extrinsic_deg)
             << ",\"extrinsic_mm\":" << json_number(o.extrinsic_mm)
             << ",\"straightness_deg\":" << json_number(o.straightness_deg)
-            << ",\"tm_noise_mm\":" << json_number(r.tm_noise_mm) << ",\"methods\":{";
+            << ",\"tm_noise_mm\":" << json_number(r.tm_noise_mm);
+  if (r.has_crlb) std::cout << ",\"crlb_rms\":" << json_errors(r.crlb_rms);
+  std::cout << ",\"methods\":{";
   bool first = true;
   for (const MethodResult& m : r.methods) {
     std::cout << (first ? "" : ",") << "\"" << m.name << "\":{\"max\":" << json_errors(m.errors.max)
@@ -43,6 +46,9 @@ void print_json(const MonteCarloResult& r) {
               << ",\"mean\":" << json_errors(m.errors.mean)
               << ",\"std\":" << json_errors(m.errors.std);
     if (m.has_prediction) std::cout << ",\"predicted_rms\":" << json_errors(m.predicted_rms);
+    if (m.has_covariance)
+      std::cout << ",\"nees_mean\":" << json_number(m.nees_mean)
+                << ",\"within_3sigma\":" << json_errors(m.within_3sigma);
     std::cout << ",\"samples\":" << m.errors.samples << ",\"failures\":" << m.errors.failures
               << "}";
     first = false;
@@ -75,17 +81,23 @@ void print_table(const std::string& config_path, const MonteCarloResult& r) {
     print_row(m.name.c_str(), "max", m.errors.max);
     print_row("", "rms", m.errors.rms);
     if (m.has_prediction) print_row("", "pred. rms", m.predicted_rms);
+    if (m.has_covariance) {
+      print_row("", "in 3 sigma", m.within_3sigma);
+      std::printf("%-7s NEES mean %.3f (6 when the covariance is honest)\n", "", m.nees_mean);
+    }
     if (m.errors.failures > 0)
       std::printf("%-7s %lld of %lld poses INVALID\n", "",
                   static_cast<long long>(m.errors.failures),
                   static_cast<long long>(m.errors.failures + m.errors.samples));
   }
+  if (r.has_crlb) print_row("CRLB", "rms", r.crlb_rms);
   std::printf("\npaper Table 2 (max, 2 mm 3D noise):\n");
   print_row("TM", "max", {0.321, 0.262, 0.272, 1.615, 1.833, 1.677});
   print_row("PM", "max", {0.112, 0.133, 0.072, 1.653, 2.095, 1.756});
   std::printf(
       "PM = eq. 26-27 centre (1/d weights), PM-LS = least-squares centre, "
-      "TM = stereo feature points (Horn)\n");
+      "ML = maximum likelihood from PM-LS, TM = stereo feature points (Horn); CRLB = Cramer-Rao "
+      "bound of the spot noise (sqrt of the mean per-pose variance)\n");
 }
 
 }  // namespace
@@ -114,6 +126,7 @@ int cmd_montecarlo(int argc, char** argv) {
   args.option("straightness-deg", "DEG", "beam direction error, in and out of the fan plane", "0");
   args.flag("no-predict", "skip the first-order error propagation");
   args.flag("json", "print one JSON object on stdout instead of the table");
+  add_sweep_options(args);  // --sweep: the error study of Figs. 9-11 (montecarlo_sweep.cpp)
   if (!args.parse(argc, argv, 1)) return kExitOk;
   if (!args.has("config")) throw UsageError("montecarlo: --config FILE is required");
   const Config config = load_config(args.get("config"));
@@ -136,6 +149,7 @@ int cmd_montecarlo(int argc, char** argv) {
     throw UsageError("montecarlo: image noise and extrinsic errors need cameras in " +
                      args.get("config"));
 
+  if (args.has("sweep")) return run_montecarlo_sweep(args, config, o);
   const MonteCarloResult r = run_montecarlo(config.rig, config.solver, o);
   if (args.has("json"))
     print_json(r);

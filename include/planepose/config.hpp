@@ -30,6 +30,17 @@ struct LcmOptions {
   std::string check() const;
 };
 
+// Recording (`planepose run --record DIR`, record.hpp): the writer's budget and pace.
+struct RecordOptions {
+  int64_t max_bytes = 0;                   // all files of a recording together; 0: no limit
+  int64_t min_free_bytes = 1'073'741'824;  // free space the recording leaves on the disk
+  int64_t rotate_bytes = 1'073'741'824;    // a new file once the current one is this big
+  int queue_frames = 32;                   // frame buffers per camera in the writer's queue
+  int queue_messages = 1024;               // outputs (poses, spots, health) waiting
+  double flush_period_s = 0.5;             // written data reaches the kernel this often
+  std::string check() const;
+};
+
 // What the simulated rig renders and what the Monte Carlo study perturbs by default.
 struct SimulationOptions {
   double spot_sigma_px = 1.5;
@@ -66,6 +77,7 @@ struct Config {
   AcquisitionOptions acquisition;
   PairingOptions pairing;
   LcmOptions lcm;
+  RecordOptions record;
   SimulationOptions simulation;
   // Tolerances of the target checks, kept for the effective-config print.
   double coplanarity_tolerance_deg = 0.01;

@@ -87,6 +87,10 @@ struct TruthRecord {
 // timestamps increasing per camera. truth.csv rows: unique increasing seq, non-zero quaternion.
 std::vector<FrameRecord> parse_frames_csv(const std::string& text, const std::string& source);
 std::vector<TruthRecord> parse_truth_csv(const std::string& text, const std::string& source);
+// truth.csv's header line and one row of it (numbers in the shortest form that reads back the
+// same), as ImageFolderWriter and `listen --truth-csv` write them.
+const std::string& truth_csv_header();
+std::string format_truth_csv_row(int64_t seq, int64_t timestamp_ns, const Rigid3& ground_from_body);
 
 struct ImageFolder {
   std::string dir;

@@ -43,7 +43,8 @@ void to_lcm(const CameraSpots& spots, int64_t seq, int64_t t_ns, const std::stri
             spots_t* out);
 
 // The health snapshot as health_t: at most MAX_CAMERAS cameras and MAX_STAGES stages, strings
-// cut to their limits at a UTF-8 character boundary; no recording fields yet (false / 0).
+// cut to their limits at a UTF-8 character boundary; the recording state from
+// HealthSnapshot::recording (its failure is in state and message).
 void to_lcm(const HealthSnapshot& health, health_t* out);
 
 // The inverse, as far as a subscriber needs it: seq, t_ns (utime * 1000), status, reason,
@@ -110,19 +111,6 @@ class LatencyHistogram {
   std::vector<int64_t> bins_;
   int64_t count_ = 0;
   int64_t max_ = 0;
-};
-
-// Running max |e|, RMS, mean and sample std of the six error components (the figures and the
-// meaning of montecarlo's ErrorStats).
-class ErrorAccumulator {
- public:
-  void add(const ErrorVector& e);
-  ErrorStats stats() const;
-  int64_t samples() const { return n_; }
-
- private:
-  ErrorVector sum_{}, sumsq_{}, maxabs_{};
-  int64_t n_ = 0;
 };
 
 // Estimated minus true, from the messages: Euler angle differences wrapped to (-180, 180] deg
@@ -209,6 +197,15 @@ class ListenStats {
   std::vector<int64_t> interval_latency_;
 };
 
+// Sees every decoded pose and truth on the listener's thread, in arrival order (the CSV
+// writers of `listen --poses-csv / --truth-csv`). Must not block for long.
+class ListenTap {
+ public:
+  virtual ~ListenTap() = default;
+  virtual void on_pose(const pose_t& msg) = 0;
+  virtual void on_truth(const truth_t& msg) = 0;
+};
+
 // Subscribes to the pose channel (and the truth and health channels) and feeds a ListenStats,
 // on its own thread between start() and stop(), or on the caller's with handle().
 class PoseListener {
@@ -221,6 +218,8 @@ class PoseListener {
   PoseListener(const PoseListener&) = delete;
   PoseListener& operator=(const PoseListener&) = delete;
 
+  // Messages go to `tap` too (nullptr: none); set it before start(). The tap outlives stop().
+  void set_tap(ListenTap* tap);
   void start();
   void stop();
   // Handles the messages that arrive within timeout_ms (not while started): 1 when one or more

@@ -96,6 +96,13 @@ struct FrameInfo {
   int64_t exposure_ns = 0;       // the pose refers to timestamp + exposure / 2 (DESIGN §2)
   int64_t host_complete_ns = 0;  // CLOCK_REALTIME when the frame was complete on the host
   uint64_t frame_id = 0;         // the camera's counter; never used for pairing
+  // Set by the replay of a recording: what the live pipeline decided for this frame where
+  // timing decided it (FrameRecorder), so that the replay decides the same way. The instant
+  // whose tracking windows detection tried (-1: full frame), and the cameras solved together in
+  // the frame's instant (bit c = camera c; 0: it came late and was dropped); -1: no record, and
+  // a replay that is not real-time then detects the full frame (deterministic).
+  int64_t replay_windows_instant_ns = -1;
+  int32_t replay_instant_cameras = -1;
 };
 
 // A frame lent by a source. The pixels stay valid until release() (or destruction), which gives
@@ -170,6 +177,13 @@ class FrameSink {
   virtual ~FrameSink() = default;
   virtual bool on_frame(FrameHandle&& frame) = 0;
   virtual void on_camera_event(int camera, CameraEvent event) = 0;
+  // A source of detections instead of frames (a spots-only log, record.hpp): one camera
+  // frame's spots go to pairing and solve directly, as if detection had found them. Same
+  // contract as on_frame; a source uses one or the other. This default takes nothing.
+  virtual bool on_spots(const FrameInfo& /*info*/, const std::vector<Spot>& /*spots*/,
+                        bool /*full_frame*/) {
+    return false;
+  }
 };
 
 // Aravis cameras, a recording, an image folder: the pipeline cannot tell them apart.
@@ -190,6 +204,29 @@ class FrameSource {
   // until a deadline on the host clock. A source that is not real-time (a replay at full
   // speed) is waited for instead, so that its pairing does not depend on the machine's load.
   virtual bool realtime() const { return true; }
+};
+
+// Keeps what the pipeline accepted, for a recording (record.hpp). Never blocks: a recorder
+// that cannot keep up leaves the frame out and counts it.
+struct RecordingHealth {
+  bool active = false;         // recording now
+  bool failed = false;         // stopped by an error, the disk budget or a full disk (see message)
+  int64_t bytes = 0;           // written so far, all files
+  int64_t dropped_frames = 0;  // left out of the recording (writer queue full), all cameras
+  std::string message;
+};
+
+class FrameRecorder {
+ public:
+  virtual ~FrameRecorder() = default;
+  // On the frame's detection thread, after detection and before its buffer goes back;
+  // windows_instant_ns: the instant whose tracking windows were tried (-1: full frame).
+  virtual void on_frame(const FrameHandle& frame, int64_t windows_instant_ns) = 0;
+  // On the solve thread, for every frame given to on_frame, in order per camera: solved in an
+  // instant with the cameras of `instant_cameras` (bit c = camera c), or 0: dropped as late.
+  virtual void on_paired(int camera, int64_t timestamp_ns, uint32_t instant_cameras) = 0;
+  // Any thread.
+  virtual void health(RecordingHealth* out) const = 0;
 };
 
 // --- outputs ---
@@ -256,6 +293,7 @@ struct HealthSnapshot {
   HealthState state = HealthState::kOk;
   std::string message;
   bool final = false;  // the last snapshot, at stop
+  RecordingHealth recording;
 };
 
 // Where poses and health go (LCM publisher, CSV writer, a test). Called on the pipeline's output
@@ -275,7 +313,7 @@ struct PipelineOptions {
       500;  // frames of one instant differ by less than this (pairing.tolerance_us)
   // How long after a frame completes the pairing waits for the other cameras' frames of its
   // instant before it solves without them, in frame periods.
-  double max_wait_periods = 2.5;  // a late partner (a scheduling hiccup) still pairs
+  double max_wait_periods = 2.5;         // a late partner (a scheduling hiccup) still pairs
   int64_t frame_period_ns = 10'000'000;  // from the cameras' rate (not a config key)
   bool tracking = true;                  // tracking-window detection around the predicted spots
   double health_period_s = 1.0;
@@ -291,6 +329,8 @@ class Pipeline {
   Pipeline(const Pipeline&) = delete;
   Pipeline& operator=(const Pipeline&) = delete;
 
+  // A recorder to hand every accepted frame and its pairing to (before start; may be null).
+  void set_recorder(FrameRecorder* recorder);
   // Starts the stage threads, then the source.
   void start(FrameSource* source);
   // Stops the source, drains what is queued, publishes a final health snapshot, joins.

@@ -63,6 +63,24 @@ struct WallOcclusion {
   }
 };
 
+// Dark calibration marks on a lit wall, as `planepose calibrate camera` reads them (issue 8).
+// With marks set, the whole image gets the lit wall's level (with its shot noise) and each mark
+// is a disc of lower reflectance, anti-aliased by supersampling; without (the default) a frame
+// is unchanged.
+struct CalibrationMark {
+  int wall = -1;                       // index into Rig::walls
+  Vec3 center_in_wall = Vec3::Zero();  // mm; z may be off the surface (a disc parallel to it)
+  double radius_mm = 25.0;
+};
+
+struct MarkRenderOptions {
+  std::vector<CalibrationMark> marks;
+  double wall_dn = 150.0;                   // lit wall, added to the background
+  double mark_reflectance = 0.1;            // a mark's level relative to the lit wall's
+  int supersample = 4;                      // sub-samples per pixel axis for the disc edges
+  std::string check(const Rig& rig) const;  // "marks...: ...", empty when fine
+};
+
 struct RenderOptions {
   // Spots.
   double spot_sigma_px = 1.5;     // footprint at normal incidence, image centre
@@ -81,6 +99,7 @@ struct RenderOptions {
   GlintOptions glints;
   ReflectionOptions reflections;
   std::vector<WallOcclusion> occlusions;
+  MarkRenderOptions marks;  // calibration images only
   // Accuracy and cost of the render (not config keys: they change the output bytes).
   double window_sigmas = 4.5;  // spot window half-size, in footprint sigmas (tail < 1e-5 of flux)
   double blur_step_sigmas = 0.5;  // largest motion between exposure sub-samples

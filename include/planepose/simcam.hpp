@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "planepose/core.hpp"
+#include "planepose/pipeline.hpp"
 #include "planepose/render.hpp"
 #include "planepose/rig.hpp"
 #include "planepose/trajectory.hpp"
@@ -132,6 +133,54 @@ class Simulator {
   struct Impl;
 
  private:
+  std::unique_ptr<Impl> impl_;
+};
+
+// A FrameSource without a network: renders the rig's frames with the project's renderer on its
+// own thread and hands them to the pipeline directly, as if the cameras had delivered them (the
+// pipeline tests, and the live latency of `planepose bench`). Instant k triggers at
+// origin + k * period, the origin being the first period boundary after start(); its frames are
+// rendered for trajectory time k * period (their noise keyed by that, so a run's images do not
+// depend on when it started). Not real-time (the default), it delivers as fast as the pipeline
+// takes frames from a small pool per camera, waiting for a free buffer rather than dropping (a
+// replay does the same); real-time, it delivers each instant when its exposure has ended on the
+// host clock and a full queue drops the frame, as a camera's would.
+class RenderSource final : public FrameSource {
+ public:
+  RenderSource(const Rig& rig, const RenderOptions& render, Trajectory trajectory, int frames,
+               int64_t period_ns, uint64_t seed, int buffers = 6);
+  ~RenderSource() override;  // stop()
+  RenderSource(const RenderSource&) = delete;
+  RenderSource& operator=(const RenderSource&) = delete;
+
+  // Frames k of `camera` in [first, last) are not delivered (a camera that missed triggers).
+  void skip(int camera, int first, int last);  // before start()
+  void set_realtime(bool on);                  // before start()
+  // Renders every frame now (one thread per camera) and keeps them, so that delivering costs
+  // no rendering: what a real-time run then measures is the pipeline, not the renderer. Needs
+  // frames x cameras x image size of memory. Before start(); every start() delivers them.
+  void prerender();
+  void set_disconnected(int camera, bool disconnected);  // health's `connected`; any time
+
+  int64_t origin_ns() const;  // after start()
+  const Trajectory& trajectory() const;
+  FrameSink* sink() const;
+  // CPU time its delivering thread has used since start(), for separating the source's cost
+  // from the pipeline's (any thread; updated once per instant).
+  int64_t thread_cpu_ns() const;
+  // The host clock of FrameInfo::host_complete_ns and PoseOutput's times (CLOCK_REALTIME).
+  static int64_t clock_ns();
+
+  int camera_count() const override;
+  // Starts delivering from instant 0; after a stop() it starts over (with a new origin).
+  void start(FrameSink* sink) override;
+  void stop() override;
+  void health(std::vector<CameraHealth>* out) const override;
+  bool finished() const override;
+  bool realtime() const override;
+
+ private:
+  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 

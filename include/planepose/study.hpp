@@ -1,7 +1,9 @@
 // The paper's simulation study (section 5.1, Table 2, Figs. 9-11): vehicle trajectories, the
 // perturbation model (spot noise in 3D or in the image, camera extrinsic error, beam
-// straightness error), Monte Carlo trials of PM / PM-LS / TM, and the first-order error
-// propagation that predicts their spread. Pure computation; the apps print the results.
+// straightness error), Monte Carlo trials of PM / PM-LS / ML / TM, the first-order error
+// propagation that predicts their spread, and the Cramer-Rao bound of the spot noise through
+// the rig (the yardstick of every method, and what `planepose design` predicts). Pure
+// computation; the apps print the results.
 #pragma once
 
 #include "planepose/core.hpp"
@@ -12,6 +14,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -27,6 +30,72 @@ using ErrorVector = std::array<double, kNumErrorKeys>;
 // differences (mm).
 ErrorVector pose_error(const Rigid3& estimate_ground_from_body,
                        const Rigid3& truth_ground_from_body);
+
+// The ML/CRLB pose error as a 6-vector in the ground-frame perturbation convention of
+// solver.hpp: log(R_est R_true^T) (rad, ground frame) and p_est - p_true (mm).
+Vec6 pose_error_vector(const Rigid3& estimate_ground_from_body,
+                       const Rigid3& truth_ground_from_body);
+
+// Variances of the error keys (deg^2 for alpha, beta, gamma; mm^2 for x, y, z) that a
+// ground-frame pose covariance implies at `ground_from_body` (first order: the Euler angles'
+// Jacobian with respect to the left rotation perturbation). Infinite angle variances at the
+// Euler singularity.
+ErrorVector error_variances(const Mat6& covariance_ground, const Rigid3& ground_from_body);
+
+// Measurement noise of the spots as the bound sees it: in-wall (per wall axis, mm) and in the
+// image (per pixel axis, through the cameras). Calibration and beam errors are systematic per
+// rig and not part of the bound.
+struct SpotNoise {
+  double noise_3d_mm = 0.0;
+  double noise_px = 0.0;
+};
+
+// The noise-free observations of the spots the rig sees at a pose (every beam end on its
+// wall; with noise_px > 0 only those a camera images), each with its covariance: image
+// observations when the noise is in the image only, else in-wall observations with the
+// in-wall noise plus the image noise carried onto the wall. Into `out` (cleared).
+void nominal_observations(const Rig& rig, const Rigid3& world_from_body, const SpotNoise& noise,
+                          std::vector<Observation>* out);
+
+// Cramer-Rao bound of the error keys over a trajectory, averaged the way an RMS is: sqrt of
+// the mean over the instants of the per-instant variances. `failures` counts instants where
+// the pose is not observable (too few spots).
+struct CrlbSummary {
+  ErrorVector rms{};    // deg, mm
+  ErrorVector worst{};  // largest per-instant 1-sigma
+  int64_t instants = 0;
+  int64_t failures = 0;
+};
+CrlbSummary trajectory_crlb(const Rig& rig, const Trajectory& trajectory, double rate_hz,
+                            double duration_s, const SpotNoise& noise);
+// The same over any set of ground_from_body poses (a motion envelope's grid).
+CrlbSummary poses_crlb(const Rig& rig, std::span<const Rigid3> ground_from_body,
+                       const SpotNoise& noise);
+
+// A rig design over a motion envelope (`planepose design`): the bound above, and where each
+// beam end's spot is lost: off its wall's rectangle (which edge, by how much) or on the wall
+// but outside every camera's image.
+enum class SpotLoss : int8_t { kXMin = 0, kXMax, kYMin, kYMax, kNoWall, kNoCamera };
+const char* to_string(SpotLoss l);
+struct SpotCoverage {
+  SpotLabel label;
+  int64_t lost = 0;  // poses of the envelope without this spot
+  struct Where {
+    SpotLoss loss = SpotLoss::kNoWall;
+    int wall = -1;  // the wall whose plane the beam end meets (-1: none)
+    int64_t poses = 0;
+    double beyond_mm = 0;  // edges: the furthest the spot lands beyond the edge
+  };
+  std::vector<Where> where;
+};
+struct DesignResult {
+  CrlbSummary crlb;
+  int64_t poses = 0;
+  int64_t all_spots_poses = 0;      // poses where every beam end's spot is seen
+  std::vector<SpotCoverage> spots;  // every beam end of the target
+};
+DesignResult design_study(const Rig& rig, std::span<const Rigid3> ground_from_body,
+                          const SpotNoise& noise);
 
 struct MonteCarloOptions {
   int trials = 20;
@@ -52,11 +121,32 @@ struct ErrorStats {
   int64_t failures = 0;  // poses the method could not produce (INVALID)
 };
 
+// Running max |e|, RMS, mean and sample std (n - 1) of the error keys, and the failures: the
+// one accumulation behind montecarlo, listen --truth and report.
+class ErrorAccumulator {
+ public:
+  void add(const ErrorVector& e);
+  void add_failure() { ++failures_; }
+  ErrorStats stats() const;
+  int64_t samples() const { return n_; }
+  int64_t failures() const { return failures_; }
+
+ private:
+  ErrorVector sum_{}, sumsq_{}, maxabs_{};
+  int64_t n_ = 0, failures_ = 0;
+};
+
 struct MethodResult {
-  std::string name;  // "PM", "PM-LS", "TM"
+  std::string name;  // "PM", "PM-LS", "ML", "TM"
   ErrorStats errors;
   bool has_prediction = false;
   ErrorVector predicted_rms{};
+  // Methods that report a covariance per pose (ML): mean normalised estimation error squared
+  // (6 when the covariance is honest) and per error key the fraction of errors inside its
+  // 3-sigma bound.
+  bool has_covariance = false;
+  double nees_mean = 0.0;
+  ErrorVector within_3sigma{};
 };
 
 struct MonteCarloResult {
@@ -64,6 +154,9 @@ struct MonteCarloResult {
   int64_t instants = 0;      // per trial
   double tm_noise_mm = 0.0;  // what TM got
   std::vector<MethodResult> methods;
+  // The Cramer-Rao bound of the spot noise (SpotNoise of the options) over the trajectory.
+  bool has_crlb = false;
+  ErrorVector crlb_rms{};
 };
 
 // Runs the study on `rig` (its target is the true and the modelled one; perturbations make the

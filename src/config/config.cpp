@@ -173,16 +173,21 @@ class Reader {
     fail(it, "expected true or false, found " + describe(it.node));
   }
   int integer(const Item& it) const {
+    const long long v = integer64(it);
+    if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max())
+      fail(it, "integer " + it.node.Scalar() + " is out of range");
+    return static_cast<int>(v);
+  }
+  // Byte counts (record.max_bytes) exceed int.
+  long long integer64(const Item& it) const {
     if (it.node.IsScalar() && it.node.Tag() == "?") {
       std::string_view s = it.node.Scalar();
       if (!s.empty() && s.front() == '+') s.remove_prefix(1);
       long long v = 0;
       const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-      if (r.ec == std::errc() && r.ptr == s.data() + s.size() && !s.empty()) {
-        if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max())
-          fail(it, "integer " + std::string(s) + " is out of range");
-        return static_cast<int>(v);
-      }
+      if (r.ec == std::errc() && r.ptr == s.data() + s.size() && !s.empty()) return v;
+      if (r.ec == std::errc::result_out_of_range)
+        fail(it, "integer " + std::string(s) + " is out of range");
     }
     fail(it, "expected an integer, found " + describe(it.node));
   }
@@ -665,6 +670,10 @@ void read_solver(const Reader& r, const Map& m, Config& cfg) {
   if (const auto v = m.get("min_plane_conditioning")) s.min_plane_conditioning = r.number(*v);
   if (const auto v = m.get("min_normals_angle_deg")) s.min_normals_angle_deg = r.number(*v);
   if (const auto v = m.get("max_plane_rms_mm")) s.max_plane_rms_mm = r.number(*v);
+  if (const auto v = m.get("ml_max_iterations")) s.ml_max_iterations = r.integer(*v);
+  if (const auto v = m.get("ml_robust_sigma")) s.ml_robust_sigma = r.number(*v);
+  if (const auto v = m.get("ml_outlier_p")) s.ml_outlier_p = r.number(*v);
+  if (const auto v = m.get("ml_consistency_p")) s.ml_consistency_p = r.number(*v);
   if (const std::string e = s.check(); !e.empty()) fail_check(r, m, e);
 
   // Settings the target can never satisfy would leave every frame without a pose.
@@ -787,6 +796,16 @@ void read_acquisition(const Reader& r, const Map& m, AcquisitionOptions& o) {
   if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
 }
 
+void read_record(const Reader& r, const Map& m, RecordOptions& o) {
+  if (const auto v = m.get("max_bytes")) o.max_bytes = r.integer64(*v);
+  if (const auto v = m.get("min_free_bytes")) o.min_free_bytes = r.integer64(*v);
+  if (const auto v = m.get("rotate_bytes")) o.rotate_bytes = r.integer64(*v);
+  if (const auto v = m.get("queue_frames")) o.queue_frames = static_cast<int>(r.integer(*v));
+  if (const auto v = m.get("queue_messages")) o.queue_messages = static_cast<int>(r.integer(*v));
+  if (const auto v = m.get("flush_period_s")) o.flush_period_s = r.number(*v);
+  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
+}
+
 void read_lcm(const Reader& r, const Map& m, LcmOptions& o) {
   if (const auto v = m.get("url")) o.url = r.string(*v);
   if (const auto v = m.get("pose_channel")) o.pose_channel = r.string(*v);
@@ -876,9 +895,9 @@ void read_simulation(const Reader& r, const Map& m, const std::vector<Wall>& wal
   if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
 }
 
-const std::vector<std::string> kTopKeys = {"walls",    "cameras",     "target",      "frames",
-                                           "solver",   "detector",    "association", "pairing",
-                                           "pipeline", "acquisition", "lcm",         "simulation"};
+const std::vector<std::string> kTopKeys = {
+    "walls",   "cameras",  "target",      "frames", "solver",     "detector", "association",
+    "pairing", "pipeline", "acquisition", "lcm",    "simulation", "record"};
 
 // A section that may be left out reads as an empty map at the line of its key (0 if absent).
 Item section(const Map& root, const std::string& name) {
@@ -939,6 +958,24 @@ ConfigError::ConfigError(std::string file, int line, std::string key, const std:
 
 std::string PairingOptions::check() const {
   return expect_positive("pairing.tolerance_us", tolerance_us);
+}
+
+std::string RecordOptions::check() const {
+  std::ostringstream e;
+  if (max_bytes < 0)
+    e << "record.max_bytes: expected an integer >= 0 (0: no limit), found " << max_bytes;
+  else if (min_free_bytes < 0)
+    e << "record.min_free_bytes: expected an integer >= 0, found " << min_free_bytes;
+  else if (rotate_bytes < (int64_t{1} << 20))
+    e << "record.rotate_bytes: expected an integer >= 1048576 (1 MiB), found " << rotate_bytes;
+  else if (queue_frames < 2 || queue_frames > 4096)
+    e << "record.queue_frames: expected an integer in [2, 4096], found " << queue_frames;
+  else if (queue_messages < 16 || queue_messages > 1 << 20)
+    e << "record.queue_messages: expected an integer in [16, 1048576], found " << queue_messages;
+  else if (!(flush_period_s > 0) || flush_period_s > 0.5)
+    e << "record.flush_period_s: expected a number in (0, 0.5] (crash safety), found "
+      << flush_period_s;
+  return e.str();
 }
 
 std::string LcmOptions::check() const {
@@ -1050,7 +1087,8 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
   read_solver(r,
               Map(r, section(top, "solver"),
                   {"method", "center", "min_spots_per_disk", "min_plane_conditioning",
-                   "min_normals_angle_deg", "max_plane_rms_mm"}),
+                   "min_normals_angle_deg", "max_plane_rms_mm", "ml_max_iterations",
+                   "ml_robust_sigma", "ml_outlier_p", "ml_consistency_p"}),
               cfg);
   read_detector(r,
                 Map(r, section(top, "detector"),
@@ -1081,6 +1119,11 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
            Map(r, section(top, "lcm"),
                {"url", "pose_channel", "spots_channel", "health_channel", "truth_channel"}),
            cfg.lcm);
+  read_record(r,
+              Map(r, section(top, "record"),
+                  {"max_bytes", "min_free_bytes", "rotate_bytes", "queue_frames", "queue_messages",
+                   "flush_period_s"}),
+              cfg.record);
   read_simulation(r,
                   Map(r, section(top, "simulation"),
                       {"spot_sigma_px", "spot_peak_dn", "background_dn", "read_noise_dn",
@@ -1172,6 +1215,10 @@ std::string effective_config_yaml(const Config& c) {
   w.put(2, "min_plane_conditioning: " + num(s.min_plane_conditioning));
   w.put(2, "min_normals_angle_deg: " + num(s.min_normals_angle_deg));
   w.put(2, "max_plane_rms_mm: " + num(s.max_plane_rms_mm));
+  w.put(2, "ml_max_iterations: " + std::to_string(s.ml_max_iterations));
+  w.put(2, "ml_robust_sigma: " + num(s.ml_robust_sigma));
+  w.put(2, "ml_outlier_p: " + num(s.ml_outlier_p));
+  w.put(2, "ml_consistency_p: " + num(s.ml_consistency_p));
 
   const DetectorOptions& det = c.detector;
   w.put(0, "detector:");
@@ -1235,6 +1282,14 @@ std::string effective_config_yaml(const Config& c) {
   w.put(2, "spots_channel: " + quote(c.lcm.spots_channel));
   w.put(2, "health_channel: " + quote(c.lcm.health_channel));
   w.put(2, "truth_channel: " + quote(c.lcm.truth_channel));
+
+  w.put(0, "record:");
+  w.put(2, "max_bytes: " + std::to_string(c.record.max_bytes));
+  w.put(2, "min_free_bytes: " + std::to_string(c.record.min_free_bytes));
+  w.put(2, "rotate_bytes: " + std::to_string(c.record.rotate_bytes));
+  w.put(2, "queue_frames: " + std::to_string(c.record.queue_frames));
+  w.put(2, "queue_messages: " + std::to_string(c.record.queue_messages));
+  w.put(2, "flush_period_s: " + num(c.record.flush_period_s));
 
   const SimulationOptions& sim = c.simulation;
   w.put(0, "simulation:");

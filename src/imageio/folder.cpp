@@ -63,6 +63,30 @@ std::vector<FrameRecord> parse_frames_csv(const std::string& text, const std::st
   return out;
 }
 
+const std::string& truth_csv_header() {
+  static const std::string header = [] {
+    std::string h;
+    for (const char* c : kTruthColumns) {
+      if (!h.empty()) h += ',';
+      h += c;
+    }
+    return h;
+  }();
+  return header;
+}
+
+std::string format_truth_csv_row(int64_t seq, int64_t timestamp_ns,
+                                 const Rigid3& ground_from_body) {
+  const Vec3& t = ground_from_body.translation;
+  const Quat q = ground_from_body.quaternion();
+  std::string row = std::to_string(seq) + ',' + std::to_string(timestamp_ns);
+  for (double v : {t.x(), t.y(), t.z(), q.w(), q.x(), q.y(), q.z()}) {
+    row += ',';
+    row += shortest(v);
+  }
+  return row;
+}
+
 std::vector<TruthRecord> parse_truth_csv(const std::string& text, const std::string& source) {
   std::vector<TruthRecord> out;
   bool header = false;
@@ -132,7 +156,7 @@ ImageFolderWriter::ImageFolderWriter(const std::string& dir, bool with_truth) : 
   if (ec) throw ImageIoError(dir, 0, "cannot create the folder: " + ec.message());
   if (!fs::is_directory(dir, ec)) throw ImageIoError(dir, 0, "exists and is not a folder");
   add_table("frames.csv", "seq,camera,timestamp_ns,file");
-  if (with_truth) truth_ = add_table("truth.csv", "seq,timestamp_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz");
+  if (with_truth) truth_ = add_table("truth.csv", truth_csv_header());
 }
 
 int ImageFolderWriter::add_table(const std::string& name, const std::string& header) {
@@ -169,12 +193,8 @@ void ImageFolderWriter::add_frame(int64_t seq, const std::string& camera, int64_
 void ImageFolderWriter::add_truth(int64_t seq, int64_t timestamp_ns,
                                   const Rigid3& ground_from_body) {
   if (truth_ < 0) throw ImageIoError(dir_, 0, "this folder was opened without truth.csv");
-  const Vec3& t = ground_from_body.translation;
-  const Quat q = ground_from_body.quaternion();
   write_line(tables_[static_cast<size_t>(truth_)],
-             std::to_string(seq) + "," + std::to_string(timestamp_ns) + "," + shortest(t.x()) +
-                 "," + shortest(t.y()) + "," + shortest(t.z()) + "," + shortest(q.w()) + "," +
-                 shortest(q.x()) + "," + shortest(q.y()) + "," + shortest(q.z()));
+             format_truth_csv_row(seq, timestamp_ns, ground_from_body));
 }
 
 void ImageFolderWriter::close() {

@@ -55,6 +55,8 @@ void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t
   out->euler_deg[2] = rad_to_deg(e.roll);
   out->euler_singular = e.singular || kPi / 2 - std::abs(e.yaw) <= kEulerSingularTolerance;
 
+  // Already in pose_t's frame: the pipeline converts ML's world-frame covariance to the ground
+  // frame of ground_from_body (covariance_in_ground, solver.hpp), rotation rad then mm.
   for (int i = 0; i < 36; ++i) out->covariance[i] = pose.covariance[static_cast<size_t>(i)];
   out->rms_px = pose.rms_px;
   out->spots_used = saturate<int16_t>(pose.spots_used);
@@ -83,6 +85,8 @@ void to_lcm(const CameraSpots& spots, int64_t seq, int64_t t_ns, const std::stri
     out->sigma_v[i] = static_cast<float>(s.sigma_v_px);
     out->flux[i] = static_cast<float>(s.flux_dn);
     out->peak[i] = static_cast<float>(s.peak_dn);
+    out->cov_uv[i] = static_cast<float>(s.cov_uv_px2);
+    out->snr[i] = static_cast<float>(s.snr);
     out->saturated[i] = s.saturated;
     const bool labelled = i < spots.labels.size() && spots.labels[i].disk >= 0;
     if (labelled) {
@@ -98,6 +102,7 @@ void to_lcm(const CameraSpots& spots, int64_t seq, int64_t t_ns, const std::stri
   for (size_t i = n; i < static_cast<size_t>(spots_t::MAX_SPOTS); ++i) {
     out->u[i] = out->v[i] = 0.0;
     out->sigma_u[i] = out->sigma_v[i] = out->flux[i] = out->peak[i] = 0.0f;
+    out->cov_uv[i] = out->snr[i] = 0.0f;
     out->saturated[i] = false;
     out->disk[i] = out->beam[i] = out->end[i] = spots_t::UNASSIGNED;
   }
@@ -152,9 +157,9 @@ void to_lcm(const HealthSnapshot& h, health_t* out) {
   out->latency_p99_ms = static_cast<float>(h.latency_p99_ms);
   out->latency_max_ms = static_cast<float>(h.latency_max_ms);
   out->cpu_percent = static_cast<float>(h.cpu_percent);
-  out->recording = false;
-  out->recording_bytes = 0;
-  out->recording_dropped_frames = 0;
+  out->recording = h.recording.active;
+  out->recording_bytes = h.recording.bytes;
+  out->recording_dropped_frames = h.recording.dropped_frames;
   out->state = static_cast<int8_t>(h.state);
   lcmio_detail::assign_truncated(&out->message, h.message, kLcmMaxMessageLength);
 }

@@ -101,32 +101,6 @@ double LatencyHistogram::percentile_us(double p) const {
   return static_cast<double>(max_);
 }
 
-// --- ErrorAccumulator ---
-
-void ErrorAccumulator::add(const ErrorVector& e) {
-  for (int k = 0; k < kNumErrorKeys; ++k) {
-    sum_[k] += e[k];
-    sumsq_[k] += e[k] * e[k];
-    maxabs_[k] = std::max(maxabs_[k], std::abs(e[k]));
-  }
-  ++n_;
-}
-
-ErrorStats ErrorAccumulator::stats() const {
-  ErrorStats s;
-  s.samples = n_;
-  if (n_ == 0) return s;
-  const double n = static_cast<double>(n_);
-  for (int k = 0; k < kNumErrorKeys; ++k) {
-    s.max[k] = maxabs_[k];
-    s.mean[k] = sum_[k] / n;
-    s.rms[k] = std::sqrt(sumsq_[k] / n);
-    const double var = sumsq_[k] / n - s.mean[k] * s.mean[k];
-    s.std[k] = n_ > 1 ? std::sqrt(std::max(0.0, var) * n / (n - 1.0)) : 0.0;
-  }
-  return s;
-}
-
 ErrorVector pose_error(const pose_t& pose, const truth_t& truth) {
   return error_of(arr3(pose.euler_deg), arr3(pose.position_mm), arr3(truth.euler_deg),
                   arr3(truth.position_mm));
@@ -307,6 +281,7 @@ struct PoseListener::Impl {
   pose_t pose_msg{};
   truth_t truth_msg{};
   health_t health_msg{};
+  ListenTap* tap = nullptr;
   std::atomic<bool> running{false};
   std::thread thread;
 
@@ -326,10 +301,14 @@ struct PoseListener::Impl {
     if constexpr (std::is_same_v<Msg, health_t>) msg = &self->health_msg;
     const int n = msg->decode(rbuf->data, 0, static_cast<int>(rbuf->data_size));
     std::lock_guard<std::mutex> lock(self->mu);
-    if (n < 0)
+    if (n < 0) {
       self->stats.add_decode_error();
-    else
-      (self->stats.*Add)(*msg);
+      return;
+    }
+    (self->stats.*Add)(*msg);
+    if (self->tap == nullptr) return;
+    if constexpr (std::is_same_v<Msg, pose_t>) self->tap->on_pose(*msg);
+    if constexpr (std::is_same_v<Msg, truth_t>) self->tap->on_truth(*msg);
   }
 
   template <class Msg, void (ListenStats::*Add)(const Msg&)>
@@ -360,6 +339,11 @@ PoseListener::PoseListener(const LcmOptions& lcm, const std::string& pose_channe
 
 PoseListener::~PoseListener() {
   stop();
+}
+
+void PoseListener::set_tap(ListenTap* tap) {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->tap = tap;
 }
 
 void PoseListener::start() {

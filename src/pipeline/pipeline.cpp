@@ -203,6 +203,8 @@ struct Pipeline::Impl final : FrameSink {
         opt(o),
         sink(k),
         associator(rig, s, a),
+        use_ml(s.method == SolverMethod::kMl),
+        ml(rig, s),
         motion(rig.world_from_ground),
         outq(static_cast<size_t>(o.queue_capacity)) {
     if (const std::string e = o.check(); !e.empty()) throw std::invalid_argument(e);
@@ -214,6 +216,7 @@ struct Pipeline::Impl final : FrameSink {
     take.resize(n);
     results.resize(n);
     predicted.reserve(static_cast<size_t>(rig.spots_expected()) * n);
+    ml_obs.reserve(static_cast<size_t>(rig.spots_expected()) * n);
     latencies.reserve(65536);
     scratch.reserve(65536);
     tolerance_ns = static_cast<int64_t>(o.tolerance_us * 1e3);
@@ -233,6 +236,21 @@ struct Pipeline::Impl final : FrameSink {
     *slot = std::move(frame);
     cam.in.publish();
     cam.waker.wake();
+    return true;
+  }
+
+  bool on_spots(const FrameInfo& info, const std::vector<Spot>& spots, bool full_frame) override {
+    const int c = info.camera;
+    if (c < 0 || c >= static_cast<int>(cams.size())) return false;
+    Camera& cam = *cams[c];
+    DetectedFrame* d = cam.out.claim();  // the source stands in for the detection thread
+    if (!d) return false;
+    d->info = info;
+    d->detections.clear();
+    d->detections.spots.assign(spots.begin(), spots.end());
+    d->full_frame = full_frame;
+    cam.out.publish();
+    solve_waker.wake();
     return true;
   }
 
@@ -261,6 +279,16 @@ struct Pipeline::Impl final : FrameSink {
       cam.busy.store(true, std::memory_order_release);
       FrameHandle frame = std::move(*f);
       cam.in.release();
+      const int64_t recorded_windows = frame.info().replay_windows_instant_ns;
+      const bool recorded = frame.info().replay_instant_cameras >= 0 && !source_realtime;
+      if (recorded && frame.info().replay_instant_cameras == 0) {
+        // The live run had solved this frame's instant without it: dropped alike.
+        cam.late_drops.fetch_add(1, std::memory_order_relaxed);
+        frame.release();
+        cam.busy.store(false, std::memory_order_release);
+        solve_waker.wake();
+        continue;
+      }
       DetectedFrame* d = cam.out.claim();
       // A replay is never dropped for speed: it waits for the solve stage.
       while (!d && !source_realtime && !stop_detection.load(std::memory_order_acquire)) {
@@ -274,10 +302,17 @@ struct Pipeline::Impl final : FrameSink {
       }
       d->info = frame.info();
       cam.prediction.update();
+      bool try_windows = false;
+      if (recorded) {
+        // The windows the live run tried; they come with the solve of the instant before.
+        if (recorded_windows >= 0) try_windows = await_prediction(cam, recorded_windows);
+      } else if (source_realtime) {
+        const Prediction& p = cam.prediction.front();
+        try_windows = std::llabs(p.instant_ns - frame.info().timestamp_ns) <= tolerance_ns;
+      }  // else a replay without a record: the full frame, whatever the solve stage's pace
       const Prediction& p = cam.prediction.front();
       bool full = true;
-      if (opt.tracking && p.count > 0 &&
-          std::llabs(p.instant_ns - frame.info().timestamp_ns) <= tolerance_ns) {
+      if (opt.tracking && p.count > 0 && try_windows) {
         cam.detector.detect_windows(frame.image(), std::span(p.windows.data(), p.count),
                                     &d->detections);
         // Every predicted spot found near its window's centre: tracking holds; else the
@@ -295,12 +330,30 @@ struct Pipeline::Impl final : FrameSink {
       }
       if (full) cam.detector.detect(frame.image(), &d->detections);
       d->full_frame = full;
+      if (recorder)
+        recorder->on_frame(frame, opt.tracking && p.count > 0 && try_windows ? p.instant_ns : -1);
       (full ? cam.full_frames : cam.tracked_frames).fetch_add(1, std::memory_order_relaxed);
       frame.release();  // the buffer goes back to the camera as soon as its spots are out
       cam.out.publish();
       cam.busy.store(false, std::memory_order_release);
       solve_waker.wake();
     }
+  }
+
+  // A replay's wait for the prediction of `instant_ns` (published by the solve of the instant
+  // before); false when it does not come (a recording with a gap), which makes a full frame.
+  bool await_prediction(Camera& cam, int64_t instant_ns) {
+    for (int i = 0; i < 20000 && !stop_detection.load(std::memory_order_acquire); ++i) {
+      // The solve stage waiting at this instant or later has solved every instant before it:
+      // a prediction for this one that is not there now never comes.
+      const bool passed =
+          replay_waiting_ns.load(std::memory_order_acquire) >= instant_ns - tolerance_ns;
+      cam.prediction.update();
+      if (cam.prediction.front().instant_ns == instant_ns) return true;
+      if (cam.prediction.front().instant_ns > instant_ns || passed) return false;
+      std::this_thread::sleep_for(std::chrono::microseconds(50));
+    }
+    return false;
   }
 
   // --- pairing, association and solve ---
@@ -315,10 +368,12 @@ struct Pipeline::Impl final : FrameSink {
       // The oldest frame at the head of any camera's ring sets the instant.
       int64_t t_min = INT64_MAX;
       int64_t host_min = 0;
+      int32_t recorded_cameras = -1;  // the live run's pairing of this instant (a replay)
       for (int c = 0; c < n; ++c)
         if (const DetectedFrame* d = cams[c]->out.front(); d && d->info.timestamp_ns < t_min) {
           t_min = d->info.timestamp_ns;
           host_min = d->info.host_complete_ns;
+          recorded_cameras = source_realtime ? -1 : d->info.replay_instant_cameras;
         }
       if (t_min == INT64_MAX) {
         if (draining) return;
@@ -331,6 +386,7 @@ struct Pipeline::Impl final : FrameSink {
         for (int c = 0; c < n; ++c)
           if (const DetectedFrame* d = cams[c]->out.front();
               d && d->info.timestamp_ns <= last_trigger + tolerance_ns) {
+            if (recorder) recorder->on_paired(c, d->info.timestamp_ns, 0);
             cams[c]->late_drops.fetch_add(1, std::memory_order_relaxed);
             cams[c]->out.release();
           }
@@ -345,7 +401,9 @@ struct Pipeline::Impl final : FrameSink {
         empty_[c] = d == nullptr;
         if (take[c]) continue;
         complete = false;
-        if (!d && !cams[c]->lost.load(std::memory_order_acquire) && !draining) waiting = true;
+        if (!d && !cams[c]->lost.load(std::memory_order_acquire) && !draining &&
+            (recorded_cameras < 0 || (recorded_cameras >> c & 1)))
+          waiting = true;
       }
       if (!complete && waiting) {
         if (!source_realtime) {
@@ -357,6 +415,7 @@ struct Pipeline::Impl final : FrameSink {
                       (cams[c]->in.size() > 0 || cams[c]->busy.load(std::memory_order_acquire) ||
                        cams[c]->out.front() != nullptr);  // published after the look
           if (pending) {
+            replay_waiting_ns.store(t_min, std::memory_order_release);
             solve_waker.wait(ticket, 1'000'000);
             continue;
           }
@@ -387,6 +446,12 @@ struct Pipeline::Impl final : FrameSink {
       host_last = std::max(host_last, d->info.host_complete_ns);
       cams[c]->out.release();
     }
+    if (recorder) {
+      uint32_t together = 0;
+      for (int c = 0; c < n; ++c) together |= take[c] ? 1u << c : 0u;
+      for (int c = 0; c < n; ++c)
+        if (take[c]) recorder->on_paired(c, infos_[c].timestamp_ns, together);
+    }
     if (first_trigger < 0) first_trigger = t_trigger;
     last_trigger = t_trigger;
     const int64_t seq = static_cast<int64_t>(
@@ -396,9 +461,31 @@ struct Pipeline::Impl final : FrameSink {
     const Rigid3 predicted_pose = motion.predict(t_mid);
     AssociationStatus st = associator.track(results, predicted_pose, &assoc);
     if (st == AssociationStatus::kLost) st = associator.reacquire(results, motion.last(), &assoc);
+    // ML from the verified PM pose. Spots that do not fit it (the chi-square test fails) mean a
+    // wrong assignment: a tracked one is rejected and re-acquired once from the spot pattern;
+    // where ML still fails or finds them inconsistent, the PM pose stands (no covariance).
+    const MlSolution* ml_sol = nullptr;
+    const auto refine = [&]() -> MlStatus {
+      ml_obs.clear();
+      for (const AssignedSpot& a : assoc.assigned)
+        if (a.camera >= 0 && a.camera < n && a.index >= 0 &&
+            a.index < static_cast<int>(results[a.camera].spots.size()))
+          ml_obs.push_back(
+              image_observation(results[a.camera].spots[a.index], a.label, a.camera, a.wall));
+      if (ml_obs.size() != assoc.assigned.size()) return MlStatus::kFailed;
+      const MlSolution& sol = ml.solve(ml_obs, assoc.pose.world_from_body);
+      ml_sol = sol.status == MlStatus::kOk || sol.status == MlStatus::kOutliers ? &sol : nullptr;
+      return sol.status;
+    };
+    if (st != AssociationStatus::kLost && use_ml && refine() == MlStatus::kInconsistent &&
+        st == AssociationStatus::kTracked) {
+      st = associator.reacquire(results, motion.last(), &assoc);
+      if (st != AssociationStatus::kLost) refine();
+    }
     const bool verified = st != AssociationStatus::kLost;
+    const Rigid3& solved_pose = ml_sol ? ml_sol->world_from_body : assoc.pose.world_from_body;
     if (verified) {
-      motion.update(assoc.pose.world_from_body, t_mid);
+      motion.update(solved_pose, t_mid);
     } else if (++lost_streak >= associator.options().lost_frames_before_reacquire) {
       motion.reset();
     }
@@ -418,6 +505,11 @@ struct Pipeline::Impl final : FrameSink {
     }
 
     PoseOutput* out = outq.claim();
+    // A replay is never dropped for speed: it waits for the output stage.
+    while (!out && !source_realtime && !stop_output.load(std::memory_order_acquire)) {
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+      out = outq.claim();
+    }
     if (!out) {
       output_drops.fetch_add(1, std::memory_order_relaxed);
       return;
@@ -425,13 +517,21 @@ struct Pipeline::Impl final : FrameSink {
     out->seq = seq;
     out->t_ns = t_mid;
     out->host_received_ns = host_last;
-    out->solver = SolverMethod::kPm;
+    out->solver = ml_sol ? SolverMethod::kMl : SolverMethod::kPm;
     out->association = st;
     out->covariance.fill(0.0);
-    out->rms_px = assoc.rms_px;
-    out->spots_used = verified ? static_cast<int>(assoc.assigned.size()) : 0;
+    out->rms_px = ml_sol ? ml_sol->rms : assoc.rms_px;
+    out->spots_used = !verified ? 0
+                      : ml_sol  ? ml_sol->used
+                                : static_cast<int>(assoc.assigned.size());
+    if (ml_sol) {
+      // Row-major, in the ground frame of ground_from_body (solver.hpp's convention).
+      const Mat6 cov = covariance_in_ground(rig, ml_sol->covariance_world);
+      for (int i = 0; i < 6; ++i)
+        for (int j = 0; j < 6; ++j) out->covariance[static_cast<size_t>(6 * i + j)] = cov(i, j);
+    }
     if (verified) {
-      out->ground_from_body = ground_from_body(rig, assoc.pose.world_from_body);
+      out->ground_from_body = ground_from_body(rig, solved_pose);
       out->status = assoc.pose.status;
       out->reason = pose_reason(assoc.pose.reason);
       if (missing > 0 && out->status == PoseStatus::kOk) {
@@ -456,10 +556,15 @@ struct Pipeline::Impl final : FrameSink {
       cs.rejected = static_cast<int>(results[c].rejected.size());
     }
     if (verified)
-      for (const AssignedSpot& a : assoc.assigned)
+      for (size_t k = 0; k < assoc.assigned.size(); ++k) {
+        const AssignedSpot& a = assoc.assigned[k];
+        // ML's outliers leave the solution: they go out unlabelled. (ml_obs follows assigned
+        // one for one: every assigned spot indexes its camera's detections.)
+        if (ml_sol && k < ml_sol->outlier.size() && ml_sol->outlier[k]) continue;
         if (a.camera >= 0 && a.camera < n && a.index >= 0 &&
             a.index < static_cast<int>(out->cameras[a.camera].labels.size()))
           out->cameras[a.camera].labels[a.index] = a.label;
+      }
     out->solved_ns = realtime_ns();
     outq.publish();
     output_waker.wake();
@@ -527,6 +632,7 @@ struct Pipeline::Impl final : FrameSink {
     h->stages.push_back({"solve", queued, detect_drops});
     h->stages.push_back(
         {"output", static_cast<int>(outq.size()), output_drops.load(std::memory_order_relaxed)});
+    if (recorder) recorder->health(&h->recording);
     {
       std::lock_guard<std::mutex> lock(stats_mutex);
       h->poses = counts.poses;
@@ -543,6 +649,10 @@ struct Pipeline::Impl final : FrameSink {
         last_wall > 0 ? 100.0 * (cpu - last_cpu) / std::max(wall - last_wall, 1e-9) : 0;
     h->state = HealthState::kOk;
     h->message.clear();
+    if (h->recording.failed) {
+      h->state = HealthState::kDegraded;
+      h->message = "recording stopped: " + h->recording.message;
+    }
     for (const CameraHealth& c : h->cameras)
       if (!c.connected) {
         h->state = HealthState::kDegraded;
@@ -578,12 +688,13 @@ struct Pipeline::Impl final : FrameSink {
   void start(FrameSource* s) {
     source = s;
     source_realtime = s->realtime();
+    // Before the threads: the output thread's health reads them.
+    last_cpu = process_cpu_s();
+    last_wall = realtime_ns() * 1e-9;
     for (size_t c = 0; c < cams.size(); ++c)
       cams[c]->thread = std::thread([this, c] { detection_loop(static_cast<int>(c)); });
     solve_thread = std::thread([this] { solve_loop(); });
     output_thread = std::thread([this] { output_loop(); });
-    last_cpu = process_cpu_s();
-    last_wall = realtime_ns() * 1e-9;
     started = true;
     source->start(this);
   }
@@ -617,10 +728,15 @@ struct Pipeline::Impl final : FrameSink {
   const Rig rig;
   const PipelineOptions opt;
   PoseSink* sink;
+  FrameRecorder* recorder = nullptr;
   FrameSource* source = nullptr;
   bool source_realtime = true;
   std::vector<std::unique_ptr<Camera>> cams;
   Associator associator;
+  // solver.method ml: the verified assignment's PM pose refined by ML from the centroids.
+  bool use_ml = false;
+  MlSolver ml;
+  std::vector<Observation> ml_obs;  // sized at start-up: one per beam end
   MotionPredictor motion;
   SpscRing<PoseOutput> outq;
   std::thread solve_thread, output_thread;
@@ -628,6 +744,7 @@ struct Pipeline::Impl final : FrameSink {
   std::atomic<bool> stop_detection{false}, stop_solve{false}, stop_output{false};
   std::atomic<bool> urgent_health{false};
   std::atomic<int64_t> output_drops{0};
+  std::atomic<int64_t> replay_waiting_ns{INT64_MIN};  // the instant a replay's pairing waits at
   bool started = false, stopped = false;
   int64_t tolerance_ns = 0;
   // Solve thread state.
@@ -660,6 +777,9 @@ Pipeline::Pipeline(const Rig& rig, const DetectorOptions& detector, const Solver
 }
 Pipeline::~Pipeline() {
   stop();
+}
+void Pipeline::set_recorder(FrameRecorder* recorder) {
+  impl_->recorder = recorder;
 }
 void Pipeline::start(FrameSource* source) {
   impl_->start(source);

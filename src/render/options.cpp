@@ -74,6 +74,22 @@ std::string ReflectionOptions::check() const {
                      expect_positive("reflections.widen", widen));
 }
 
+std::string MarkRenderOptions::check(const Rig& rig) const {
+  std::string e = first_error(expect_non_negative("marks.wall_dn", wall_dn),
+                              expect_fraction("marks.mark_reflectance", mark_reflectance),
+                              expect_count("marks.supersample", supersample, 16));
+  if (!e.empty()) return e;
+  if (supersample < 1) return "marks.supersample: expected an integer in [1, 16], found 0";
+  for (size_t i = 0; i < marks.size(); ++i) {
+    const std::string key = "marks[" + std::to_string(i) + "]";
+    if (marks[i].wall < 0 || marks[i].wall >= static_cast<int>(rig.walls.size()))
+      return key + ".wall: expected the index of a wall of the rig, found " +
+             std::to_string(marks[i].wall);
+    if (e = expect_positive(key + ".radius_mm", marks[i].radius_mm); !e.empty()) return e;
+  }
+  return {};
+}
+
 std::string RenderOptions::check(const Rig& rig) const {
   std::string e = first_error(expect_positive("spot_sigma_px", spot_sigma_px),
                               expect_non_negative("spot_peak_dn", spot_peak_dn),
@@ -100,6 +116,7 @@ std::string RenderOptions::check(const Rig& rig) const {
       return key + ".y_range_mm: expected [min, max] with min < max, found [" + num(o.y_min_mm) +
              ", " + num(o.y_max_mm) + "]";
   }
+  if (e = marks.check(rig); !e.empty()) return e;
   e = first_error(expect_positive("window_sigmas", window_sigmas),
                   expect_positive("blur_step_sigmas", blur_step_sigmas),
                   expect_count("max_subsamples", max_subsamples, 4096),

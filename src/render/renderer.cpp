@@ -189,6 +189,7 @@ struct Renderer::Impl {
   void glints(CameraState& cs, int c, uint64_t frame_key, FrameTruth* truth) const;
   void plumes(CameraState& cs, int c, int64_t t_ns, FrameTruth* truth) const;
   void compose(CameraState& cs, const ImageView& out) const;
+  void lit_wall(CameraState& cs, uint64_t frame_key, const ImageView& out) const;
 };
 
 namespace {
@@ -877,6 +878,74 @@ void Renderer::Impl::compose(CameraState& cs, const ImageView& out) const {
   cs.rects.clear();
 }
 
+// The lit wall with its calibration marks over the finished frame: each pixel gains the wall's
+// level times (1 - coverage * (1 - reflectance)), with shot noise from a row offset of its own.
+void Renderer::Impl::lit_wall(CameraState& cs, uint64_t frame_key, const ImageView& out) const {
+  const MarkRenderOptions& mo = options.marks;
+  const CameraModel& cam = rig.cameras[static_cast<size_t>(cs.index)].model;
+  const int w = cs.width, h = cs.height, ss = mo.supersample;
+  float* cover = cs.window.data();  // free between frames' footprints: no allocation here
+  std::fill_n(cover, static_cast<size_t>(w) * static_cast<size_t>(h), 0.0f);
+  const Rigid3 wall_from_camera = cam.camera_from_wall.inverse();
+  const Intrinsics& k = cam.intrinsics;
+  for (const CalibrationMark& m : mo.marks) {
+    if (m.wall != cs.wall) continue;
+    // Pixel box of the disc from its rim.
+    double u0 = 1e300, u1 = -1e300, v0 = 1e300, v1 = -1e300;
+    bool seen = true;
+    for (int i = 0; i < 32 && seen; ++i) {
+      const double a = kTwoPi * i / 32;
+      const auto p = project_wall_point(
+          cam, m.center_in_wall + m.radius_mm * Vec3(std::cos(a), std::sin(a), 0.0));
+      if (!p)
+        seen = false;
+      else
+        u0 = std::min(u0, p->x()), u1 = std::max(u1, p->x()), v0 = std::min(v0, p->y()),
+        v1 = std::max(v1, p->y());
+    }
+    if (!seen) continue;
+    const int x0 = std::max(0, static_cast<int>(std::floor(u0)) - 2);
+    const int x1 = std::min(w, static_cast<int>(std::ceil(u1)) + 3);
+    const int y0 = std::max(0, static_cast<int>(std::floor(v0)) - 2);
+    const int y1 = std::min(h, static_cast<int>(std::ceil(v1)) + 3);
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x) {
+        int inside = 0;
+        for (int j = 0; j < ss; ++j)
+          for (int i = 0; i < ss; ++i) {
+            const Vec2 px(x + (i + 0.5) / ss - 0.5, y + (j + 0.5) / ss - 0.5);
+            const auto xn =
+                undistort(cam.distortion, Vec2((px.x() - k.cx) / k.fx, (px.y() - k.cy) / k.fy));
+            if (!xn) continue;
+            // The ray met with the disc's plane, parallel to the wall at the mark's z.
+            const Vec3 d = wall_from_camera.rotation * Vec3(xn->x(), xn->y(), 1.0);
+            const Vec3& o = wall_from_camera.translation;
+            if (std::abs(d.z()) < 1e-12) continue;
+            const double t = (m.center_in_wall.z() - o.z()) / d.z();
+            if (t <= 0) continue;
+            const Vec3 q = o + t * d;
+            inside += (q.head<2>() - m.center_in_wall.head<2>()).norm() <= m.radius_mm;
+          }
+        float& c = cover[static_cast<size_t>(y) * w + x];
+        c = std::min(1.0f, c + static_cast<float>(inside) / static_cast<float>(ss * ss));
+      }
+  }
+  const auto lit = static_cast<float>(cs.level_gain * mo.wall_dn);
+  const auto dim = static_cast<float>(1.0 - mo.mark_reflectance);
+  const auto shot_k = static_cast<float>(cs.shot_k);
+  for (int y = 0; y < h; ++y) {
+    const int16_t* z =
+        bank.data() + hash(frame_key, cs.offsets.size() + static_cast<size_t>(y)) % bank_span;
+    for (int x = 0; x < w; ++x) {
+      const int32_t v = out.format == PixelFormat::kMono8
+                            ? static_cast<int32_t>(out.row(y)[x]) << 8
+                            : reinterpret_cast<const uint16_t*>(out.row(y))[x];
+      const float signal = lit * (1.0f - dim * cover[static_cast<size_t>(y) * w + x]);
+      store(out, x, y, with_signal(v, signal, z[x], shot_k));
+    }
+  }
+}
+
 RenderStatus Renderer::Impl::render(int c, int64_t t0, int64_t t1, const PoseFunction& pose,
                                     const ImageView& out, FrameTruth* truth) {
   if (c < 0 || c >= static_cast<int>(cams.size())) return RenderStatus::kBadCamera;
@@ -899,6 +968,7 @@ RenderStatus Renderer::Impl::render(int c, int64_t t0, int64_t t1, const PoseFun
   glints(cs, c, key, truth);
   plumes(cs, c, t0 + (t1 - t0) / 2, truth);
   compose(cs, out);
+  if (!options.marks.marks.empty()) lit_wall(cs, key, out);
   return RenderStatus::kOk;
 }
 

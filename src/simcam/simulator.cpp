@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <arv.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <sched.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
@@ -17,16 +18,21 @@
 #include <climits>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <cstring>
 #include <mutex>
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "planepose/simcam.hpp"
+#include "simcam_internal.hpp"
 
 namespace planepose {
+
+using simcam_internal::realtime_ns;
 
 namespace {
 
@@ -41,12 +47,6 @@ constexpr int64_t kRestartRetryNs = 1'000'000'000;
 constexpr int kCameraRtPriority = 20;
 // The wake-up datagram goes out this long after each grid instant (see run_waker).
 constexpr int64_t kWakeDelayNs = 500'000;
-
-int64_t realtime_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 int64_t floor_div(int64_t a, int64_t b) {
   const int64_t q = a / b;
@@ -95,6 +95,58 @@ std::string gvcp_port_problem(const std::string& address) {
   if (bind(fd, reinterpret_cast<const sockaddr*>(&sa), sizeof sa) != 0)
     problem = "GVCP port " + std::to_string(kGvcpPort) + " on " + address + " is not free (" +
               std::strerror(errno) + "; another planepose sim or arv-fake-gv-camera?)";
+  close(fd);
+  return problem;
+}
+
+// Writes registers of the fake camera at `address` with GVCP WRITEREG commands, one at a time,
+// each acknowledged. Empty when all were, else what went wrong.
+std::string write_registers_over_gvcp(const std::string& address,
+                                      const std::vector<std::pair<guint32, guint32>>& registers) {
+  const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return std::string("cannot create a UDP socket: ") + std::strerror(errno);
+  sockaddr_in sa{};
+  sa.sin_family = AF_INET;
+  sa.sin_port = htons(kGvcpPort);
+  inet_pton(AF_INET, address.c_str(), &sa.sin_addr);
+  std::string problem;
+  if (connect(fd, reinterpret_cast<const sockaddr*>(&sa), sizeof sa) != 0)
+    problem = std::string("cannot reach its GVCP port: ") + std::strerror(errno);
+  uint16_t id = 0;
+  for (const auto& [reg, value] : registers) {
+    if (!problem.empty()) break;
+    ++id;
+    // WRITEREG_CMD: key 0x42, ack wanted, command 0x0082, 8 bytes, request id; address, value.
+    uint8_t cmd[16] = {0x42,
+                       0x01,
+                       0x00,
+                       0x82,
+                       0x00,
+                       0x08,
+                       static_cast<uint8_t>(id >> 8),
+                       static_cast<uint8_t>(id)};
+    const uint32_t be[2] = {htonl(reg), htonl(value)};
+    std::memcpy(cmd + 8, be, sizeof be);
+    bool acked = false;
+    // Loopback does not lose datagrams, but the camera's thread may be busy for a while.
+    for (int attempt = 0; attempt < 5 && !acked; ++attempt) {
+      if (send(fd, cmd, sizeof cmd, 0) != static_cast<ssize_t>(sizeof cmd)) break;
+      pollfd pfd{fd, POLLIN, 0};
+      while (!acked && poll(&pfd, 1, 200) > 0) {
+        uint8_t ack[64];
+        const ssize_t n = recv(fd, ack, sizeof ack, 0);
+        // WRITEREG_ACK (0x0083) with our request id.
+        acked = n >= 8 && ack[2] == 0x00 && ack[3] == 0x83 && ack[6] == cmd[6] && ack[7] == cmd[7];
+      }
+    }
+    if (!acked) {
+      char what[96];
+      std::snprintf(what, sizeof what,
+                    "it did not acknowledge the write of register 0x%04x over GVCP",
+                    static_cast<unsigned>(reg));
+      problem = what;
+    }
+  }
   close(fd);
   return problem;
 }
@@ -277,23 +329,29 @@ ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
   }
   ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(gv);
   arv_fake_camera_set_fill_pattern(fake, &Impl::fill_pattern, slots[static_cast<size_t>(c)].get());
-  arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_WIDTH,
-                                 static_cast<guint32>(cam.model.width));
-  arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_HEIGHT,
-                                 static_cast<guint32>(cam.model.height));
-  arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT,
-                                 cam.pixel_format == PixelFormat::kMono16
-                                     ? ARV_PIXEL_FORMAT_MONO_16
-                                     : ARV_PIXEL_FORMAT_MONO_8);
-  // Free-running at the rig rate: AcquisitionFrameRate is this period register.
-  arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, 0);
-  arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
-                                 static_cast<guint32>(period / 1000));
-  arv_fake_camera_set_trigger_frequency(fake, cam.rate_hz);
-  arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_EXPOSURE_TIME_US,
-                                 static_cast<guint32>(std::llround(cam.exposure_us)));
-  // Large packets halve the loopback cost (DESIGN section 6); a client may renegotiate.
-  arv_fake_camera_write_register(fake, kRegStreamPacketSize, static_cast<guint32>(cam.packet_size));
+  arv_fake_camera_set_trigger_frequency(fake, cam.rate_hz);  // read only while triggered
+  // The camera's thread already runs and answers GVCP from its register memory, which has no
+  // lock: writing it from here would race with any client's reads (a client reconnecting
+  // after --pause reads Width at once). Its own GVCP handler writes them instead, on its
+  // thread, as any GigE Vision client's writes are.
+  const std::vector<std::pair<guint32, guint32>> registers = {
+      {ARV_FAKE_CAMERA_REGISTER_WIDTH, static_cast<guint32>(cam.model.width)},
+      {ARV_FAKE_CAMERA_REGISTER_HEIGHT, static_cast<guint32>(cam.model.height)},
+      {ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT, cam.pixel_format == PixelFormat::kMono16
+                                                  ? ARV_PIXEL_FORMAT_MONO_16
+                                                  : ARV_PIXEL_FORMAT_MONO_8},
+      // Free-running at the rig rate: AcquisitionFrameRate is this period register.
+      {ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, 0},
+      {ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US, static_cast<guint32>(period / 1000)},
+      {ARV_FAKE_CAMERA_REGISTER_EXPOSURE_TIME_US,
+       static_cast<guint32>(std::llround(cam.exposure_us))},
+      // Large packets halve the loopback cost (DESIGN section 6); a client may renegotiate.
+      {kRegStreamPacketSize, static_cast<guint32>(cam.packet_size)},
+  };
+  if (const std::string p = write_registers_over_gvcp(cam.address, registers); !p.empty()) {
+    g_object_unref(gv);
+    throw std::runtime_error("camera " + cam.id + ": " + p);
+  }
   return gv;
 }
 

@@ -39,8 +39,6 @@ const char* to_string(SolveReason r) {
 }
 
 std::string SolverOptions::check() const {
-  if (method == SolverMethod::kMl)
-    return "solver.method: 'ml' (maximum-likelihood refinement) is not in this build; use 'pm'";
   if (min_spots_per_disk < 3)
     return "solver.min_spots_per_disk: a plane needs at least 3 spots, got " +
            std::to_string(min_spots_per_disk);
@@ -49,6 +47,14 @@ std::string SolverOptions::check() const {
   if (!(min_normals_angle_deg > 0.0 && min_normals_angle_deg < 90.0))
     return "solver.min_normals_angle_deg: expected an angle in (0, 90) degrees";
   if (!(max_plane_rms_mm > 0.0)) return "solver.max_plane_rms_mm: expected a positive length";
+  if (ml_max_iterations < 1)
+    return "solver.ml_max_iterations: expected at least 1, found " +
+           std::to_string(ml_max_iterations);
+  if (!(ml_robust_sigma > 0.0)) return "solver.ml_robust_sigma: expected a positive number";
+  if (!(ml_outlier_p > 0.0 && ml_outlier_p < 1.0))
+    return "solver.ml_outlier_p: expected a probability in (0, 1)";
+  if (!(ml_consistency_p > 0.0 && ml_consistency_p < 1.0))
+    return "solver.ml_consistency_p: expected a probability in (0, 1)";
   return {};
 }
 

@@ -1,5 +1,7 @@
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <optional>
 #include <random>
 
 #include "planepose/study.hpp"
@@ -30,6 +32,218 @@ ErrorVector pose_error(const Rigid3& est, const Rigid3& truth) {
           dp.x(),
           dp.y(),
           dp.z()};
+}
+
+Vec6 pose_error_vector(const Rigid3& est, const Rigid3& truth) {
+  Vec6 e;
+  e.head<3>() = log_so3(est.rotation * truth.rotation.transpose());
+  e.tail<3>() = est.translation - truth.translation;
+  return e;
+}
+
+ErrorVector error_variances(const Mat6& cov, const Rigid3& ground_from_body) {
+  // R = Rz(a) Ry(b) Rx(g): a left rotation dtheta = E (da, db, dg) with the columns of E the
+  // Euler axes in the ground frame: z, Rz(a) y, Rz(a) Ry(b) x. det E = cos b.
+  const Euler eu = euler_from_rotation(ground_from_body.rotation);
+  Mat3 e;
+  e.col(0) = Vec3::UnitZ();
+  e.col(1) = rot_z(eu.pitch) * Vec3::UnitY();
+  e.col(2) = rot_z(eu.pitch) * rot_y(eu.yaw) * Vec3::UnitX();
+  ErrorVector v{};
+  const double inf = std::numeric_limits<double>::infinity();
+  if (std::abs(std::cos(eu.yaw)) < kEulerSingularTolerance) {
+    v[kAlphaDeg] = v[kBetaDeg] = v[kGammaDeg] = inf;
+  } else {
+    const Mat3 ei = e.inverse();
+    const Mat3 ce = ei * cov.topLeftCorner<3, 3>() * ei.transpose();
+    for (int k = 0; k < 3; ++k) v[kAlphaDeg + k] = ce(k, k) * kDegPerRad * kDegPerRad;
+  }
+  for (int k = 0; k < 3; ++k) v[kXmm + k] = cov(3 + k, 3 + k);
+  return v;
+}
+
+namespace {
+
+// The in-wall covariance of a spot whose centroid has pixel noise sigma_px per axis: the
+// pixel covariance carried onto the wall by the inverse of d pixel / d wall point (from the
+// two observation Jacobians: J_image = P J_wall, J_wall of full row rank).
+std::optional<Mat2> image_noise_on_wall(const Rig& rig, const Observation& image_obs,
+                                        const Rigid3& world_from_body, double sigma_px) {
+  Observation wall_obs = image_obs;
+  wall_obs.space = ObservationSpace::kWall;
+  Vec2 p;
+  Mat26 ji, jw;
+  if (!predict_observation(rig, image_obs, world_from_body, &p, &ji) ||
+      !predict_observation(rig, wall_obs, world_from_body, &p, &jw))
+    return std::nullopt;
+  const Mat2 pixel_from_wall = ji * jw.transpose() * (jw * jw.transpose()).inverse();
+  const Mat2 a = pixel_from_wall.inverse();
+  return Mat2(sigma_px * sigma_px * a * a.transpose());
+}
+
+// The camera that images a spot inside its sensor, and the pixel (rig calibration); -1 if none.
+int imaging_camera(const Rig& rig, const PredictedSpot& s, Vec2* pixel) {
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    const Camera& cam = rig.cameras[c];
+    if (cam.wall != s.wall) continue;
+    const auto px = project_wall_point(cam.model, s.point_in_wall);
+    if (!px || !in_image(cam.model, *px)) continue;
+    *pixel = *px;
+    return static_cast<int>(c);
+  }
+  return -1;
+}
+
+}  // namespace
+
+void nominal_observations(const Rig& rig, const Rigid3& world_from_body, const SpotNoise& noise,
+                          std::vector<Observation>* out) {
+  out->clear();
+  const Mat2 wall_cov = noise.noise_3d_mm * noise.noise_3d_mm * Mat2::Identity();
+  for (const PredictedSpot& s : predict_spots(rig, world_from_body)) {
+    Observation o;
+    o.label = s.label;
+    o.wall = s.wall;
+    o.space = ObservationSpace::kWall;
+    o.value = s.point_in_wall.head<2>();
+    o.covariance = wall_cov;
+    if (noise.noise_px > 0) {
+      Vec2 px;
+      const int c = imaging_camera(rig, s, &px);
+      if (c < 0) continue;
+      Observation img = o;
+      img.space = ObservationSpace::kImage;
+      img.camera = c;
+      img.value = px;
+      img.covariance = noise.noise_px * noise.noise_px * Mat2::Identity();
+      if (noise.noise_3d_mm > 0) {
+        const auto on_wall = image_noise_on_wall(rig, img, world_from_body, noise.noise_px);
+        if (!on_wall) continue;
+        o.covariance += *on_wall;
+      } else {
+        o = img;
+      }
+    }
+    out->push_back(o);
+  }
+}
+
+CrlbSummary poses_crlb(const Rig& rig, std::span<const Rigid3> poses, const SpotNoise& noise) {
+  CrlbSummary out;
+  ErrorVector sum{};
+  std::vector<Observation> obs;
+  for (const Rigid3& truth : poses) {
+    const Rigid3 w = world_from_body(rig, truth);
+    nominal_observations(rig, w, noise, &obs);
+    const PoseCrlb b = pose_crlb(rig, w, obs);
+    ++out.instants;
+    if (!b.ok) {
+      ++out.failures;
+      continue;
+    }
+    const ErrorVector v = error_variances(covariance_in_ground(rig, b.covariance), truth);
+    for (int k = 0; k < kNumErrorKeys; ++k) {
+      sum[k] += v[k];
+      out.worst[k] = std::max(out.worst[k], std::sqrt(v[k]));
+    }
+  }
+  const int64_t good = out.instants - out.failures;
+  for (int k = 0; k < kNumErrorKeys; ++k)
+    out.rms[k] = good > 0 ? std::sqrt(sum[k] / static_cast<double>(good)) : 0.0;
+  return out;
+}
+
+CrlbSummary trajectory_crlb(const Rig& rig, const Trajectory& trajectory, double rate_hz,
+                            double duration_s, const SpotNoise& noise) {
+  const int64_t instants = std::max<int64_t>(1, std::llround(duration_s * rate_hz));
+  std::vector<Rigid3> poses;
+  poses.reserve(static_cast<size_t>(instants));
+  for (int64_t i = 0; i < instants; ++i)
+    poses.push_back(trajectory.ground_from_body(static_cast<double>(i) / rate_hz));
+  return poses_crlb(rig, poses, noise);
+}
+
+const char* to_string(SpotLoss l) {
+  switch (l) {
+    case SpotLoss::kXMin:
+      return "x_min";
+    case SpotLoss::kXMax:
+      return "x_max";
+    case SpotLoss::kYMin:
+      return "y_min";
+    case SpotLoss::kYMax:
+      return "y_max";
+    case SpotLoss::kNoWall:
+      return "no-wall";
+    case SpotLoss::kNoCamera:
+      return "no-camera";
+  }
+  return "?";
+}
+
+DesignResult design_study(const Rig& rig, std::span<const Rigid3> poses, const SpotNoise& noise) {
+  DesignResult out;
+  out.crlb = poses_crlb(rig, poses, noise);
+  out.poses = static_cast<int64_t>(poses.size());
+  for (size_t d = 0; d < rig.target.disks.size(); ++d)
+    for (size_t b = 0; b < rig.target.disks[d].beam_directions_in_body.size(); ++b)
+      for (int end : {+1, -1})
+        out.spots.push_back({{static_cast<int>(d), static_cast<int>(b), end}, 0, {}});
+  const auto note = [](SpotCoverage& c, SpotLoss loss, int wall, double beyond) {
+    ++c.lost;
+    for (SpotCoverage::Where& w : c.where)
+      if (w.loss == loss && w.wall == wall) {
+        ++w.poses;
+        w.beyond_mm = std::max(w.beyond_mm, beyond);
+        return;
+      }
+    c.where.push_back({loss, wall, 1, beyond});
+  };
+  // The rig with unbounded walls: where a ray that leaves its wall's rectangle meets the plane.
+  Rig unbounded = rig;
+  for (Wall& wall : unbounded.walls) {
+    wall.x_min_mm = wall.y_min_mm = -std::numeric_limits<double>::infinity();
+    wall.x_max_mm = wall.y_max_mm = std::numeric_limits<double>::infinity();
+  }
+  for (const Rigid3& ground : poses) {
+    const Rigid3 w = world_from_body(rig, ground);
+    bool all = true;
+    for (SpotCoverage& c : out.spots) {
+      const Line3 beam =
+          beam_in_world(rig.target.disks[static_cast<size_t>(c.label.disk)], c.label.beam, w);
+      const Vec3 dir = c.label.end > 0 ? beam.direction : Vec3(-beam.direction);
+      const auto hit = first_wall_hit(unbounded, beam.point, dir);
+      if (!hit) {
+        note(c, SpotLoss::kNoWall, -1, 0.0);
+        all = false;
+        continue;
+      }
+      const Wall& wall = rig.walls[static_cast<size_t>(hit->wall)];
+      const Vec3& p = hit->point_in_wall;
+      if (!wall.contains(p)) {
+        // The edge it is furthest beyond names the loss.
+        const double over[4] = {wall.x_min_mm - p.x(), p.x() - wall.x_max_mm, wall.y_min_mm - p.y(),
+                                p.y() - wall.y_max_mm};
+        const int side = static_cast<int>(std::max_element(over, over + 4) - over);
+        note(c, static_cast<SpotLoss>(side), hit->wall, over[side]);
+        all = false;
+        continue;
+      }
+      Vec2 px;
+      if (!rig.cameras.empty() &&
+          imaging_camera(rig, {c.label, hit->wall, p, Vec3::Zero()}, &px) < 0) {
+        note(c, SpotLoss::kNoCamera, hit->wall, 0.0);
+        all = false;
+      }
+    }
+    if (all) ++out.all_spots_poses;
+  }
+  for (SpotCoverage& c : out.spots)
+    std::stable_sort(c.where.begin(), c.where.end(),
+                     [](const SpotCoverage::Where& a, const SpotCoverage::Where& b) {
+                       return a.poses > b.poses;
+                     });
+  return out;
 }
 
 double mean_mm_per_px(const Rig& rig) {
@@ -110,13 +324,22 @@ class PerturbationModel {
   }
 
   // Spots of one instant as the solvers receive them.
+  // With `ml`, the same spots as the ML solver's observations: the noisy centroids when the
+  // noise is in the image only, else the noisy points on their walls, each with the covariance
+  // of the noise model (the image noise carried onto the wall at first order).
   void observe(const Rigid3& world_from_body, const std::vector<double>& xi,
-               std::vector<WorldSpot>& out) const {
+               std::vector<WorldSpot>& out, std::vector<Observation>* ml = nullptr) const {
     out.clear();
+    if (ml) ml->clear();
     for (const PredictedSpot& s : predict_spots(truth_, world_from_body)) {
       const int slot = 2 * (beam_offset_[static_cast<size_t>(s.label.disk)] + s.label.beam) +
                        (s.label.end > 0 ? 0 : 1);
       Vec3 p = s.point_in_world;
+      Observation o;
+      o.label = s.label;
+      o.wall = s.wall;
+      o.space = ObservationSpace::kWall;
+      o.covariance = opt_.noise_3d_mm * opt_.noise_3d_mm * Mat2::Identity();
       if (image_path_) {
         bool seen = false;
         for (size_t c = 0; c < truth_.cameras.size() && !seen; ++c) {
@@ -131,6 +354,19 @@ class PerturbationModel {
           if (!q) continue;
           p = *q;
           seen = true;
+          if (ml && opt_.noise_px > 0) {
+            Observation img = o;
+            img.space = ObservationSpace::kImage;
+            img.camera = static_cast<int>(c);
+            img.value = noisy;
+            img.covariance = opt_.noise_px * opt_.noise_px * Mat2::Identity();
+            if (opt_.noise_3d_mm > 0) {
+              const auto on_wall = image_noise_on_wall(rig_, img, world_from_body, opt_.noise_px);
+              if (on_wall) o.covariance += *on_wall;
+            } else {
+              o = img;
+            }
+          }
         }
         if (!seen) continue;
       }
@@ -138,6 +374,13 @@ class PerturbationModel {
       p += xi[static_cast<size_t>(spot3d_ + 2 * slot)] * wall_rotation.col(0) +
            xi[static_cast<size_t>(spot3d_ + 2 * slot + 1)] * wall_rotation.col(1);
       out.push_back({s.label, s.wall, p});
+      if (ml) {
+        if (o.space == ObservationSpace::kWall) {
+          const Rigid3& wall = rig_.walls[static_cast<size_t>(s.wall)].world_from_wall;
+          o.value = (wall.rotation.transpose() * (p - wall.translation)).head<2>();
+        }
+        ml->push_back(o);
+      }
     }
   }
 
@@ -151,44 +394,39 @@ class PerturbationModel {
   bool image_path_ = false;
 };
 
-struct Accumulator {
-  ErrorVector sum{}, sumsq{}, maxabs{};
-  int64_t n = 0, failures = 0;
-  void add(const ErrorVector& e) {
-    for (int k = 0; k < kNumErrorKeys; ++k) {
-      sum[k] += e[k];
-      sumsq[k] += e[k] * e[k];
-      maxabs[k] = std::max(maxabs[k], std::abs(e[k]));
-    }
-    ++n;
-  }
-  ErrorStats stats() const {
-    ErrorStats s;
-    s.samples = n;
-    s.failures = failures;
-    if (n == 0) return s;
-    for (int k = 0; k < kNumErrorKeys; ++k) {
-      s.max[k] = maxabs[k];
-      s.mean[k] = sum[k] / static_cast<double>(n);
-      s.rms[k] = std::sqrt(sumsq[k] / static_cast<double>(n));
-      const double var = sumsq[k] / static_cast<double>(n) - s.mean[k] * s.mean[k];
-      s.std[k] =
-          n > 1
-              ? std::sqrt(std::max(0.0, var) * static_cast<double>(n) / static_cast<double>(n - 1))
-              : 0.0;
-    }
-    return s;
-  }
-};
-
 // One method of the study: a function from (instant truth, perturbation) to a pose error.
 struct PmMethod {
   PmSolver solver;
+  const PoseSolution* last = nullptr;  // the solver's buffer: the last solve's pose
   std::optional<ErrorVector> error(const Rig& rig, const std::vector<WorldSpot>& spots,
                                    const Rigid3& truth_ground_from_body) {
-    const PoseSolution sol = solver.solve(spots, &rig.world_from_ground);
+    const PoseSolution& sol = solver.solve(spots, &rig.world_from_ground);
+    last = &sol;
     if (sol.status == PoseStatus::kInvalid) return std::nullopt;
     return pose_error(ground_from_body(rig, sol.world_from_body), truth_ground_from_body);
+  }
+};
+
+// ML from PM-LS's pose, with the NEES and 3-sigma containment of its covariance.
+struct MlMethod {
+  MlSolver solver;
+  double nees_sum = 0.0;
+  ErrorVector inside{};
+  std::optional<ErrorVector> error(const Rig& rig, const std::vector<Observation>& obs,
+                                   const PoseSolution& start,
+                                   const Rigid3& truth_ground_from_body) {
+    if (start.status == PoseStatus::kInvalid) return std::nullopt;
+    const MlSolution& sol = solver.solve(obs, start.world_from_body);
+    if (sol.status == MlStatus::kFailed) return std::nullopt;
+    const Rigid3 est = ground_from_body(rig, sol.world_from_body);
+    const Mat6 cov = covariance_in_ground(rig, sol.covariance_world);
+    const Vec6 e6 = pose_error_vector(est, truth_ground_from_body);
+    nees_sum += e6.dot(cov.ldlt().solve(e6));
+    const ErrorVector e = pose_error(est, truth_ground_from_body);
+    const ErrorVector var = error_variances(cov, est);
+    for (int k = 0; k < kNumErrorKeys; ++k)
+      if (std::abs(e[k]) <= 3.0 * std::sqrt(var[k])) inside[k] += 1.0;
+    return e;
   }
 };
 
@@ -243,15 +481,20 @@ MonteCarloResult run_montecarlo(const Rig& rig, const SolverOptions& solver,
   ls.center = CenterMethod::kLeastSquares;
   PmMethod pm{PmSolver(rig.target, paper)};
   PmMethod pmls{PmSolver(rig.target, ls)};
+  MlMethod ml{MlSolver(rig, solver)};
+  // ML needs a noise model to weigh the spots by; calibration or beam errors alone give none.
+  const bool has_ml = opt.noise_3d_mm > 0 || opt.noise_px > 0;
+  const SpotNoise noise{opt.noise_3d_mm, opt.noise_px};
   const bool has_tm = rig.target.tm_points_in_body.size() >= 3;
 
   PerturbationModel model(rig, opt);
   const std::vector<double>& sigma = model.sigma();
   std::vector<double> tm_sigma(3 * rig.target.tm_points_in_body.size(), result.tm_noise_mm);
 
-  Accumulator acc_pm, acc_ls, acc_tm;
+  ErrorAccumulator acc_pm, acc_ls, acc_tm, acc_ml;
   std::vector<double> xi(sigma.size(), 0.0), xi_tm(tm_sigma.size(), 0.0);
   std::vector<WorldSpot> spots;
+  std::vector<Observation> observations;
   std::vector<Vec3> tm_points;
   std::normal_distribution<double> gauss(0.0, 1.0);
 
@@ -272,13 +515,21 @@ MonteCarloResult run_montecarlo(const Rig& rig, const SolverOptions& solver,
           xi[static_cast<size_t>(j)] = sigma[static_cast<size_t>(j)] * gauss(rng);
       const Rigid3 truth = truth_at(i);
       const Rigid3 w = world_from_body(rig, truth);
-      model.observe(w, xi, spots);
+      model.observe(w, xi, spots, has_ml ? &observations : nullptr);
       for (auto [method, acc] : {std::pair{&pm, &acc_pm}, std::pair{&pmls, &acc_ls}}) {
         const auto e = method->error(rig, spots, truth);
         if (e)
           acc->add(*e);
         else
-          ++acc->failures;
+          acc->add_failure();
+      }
+      if (has_ml) {
+        // PM-LS's pose of this instant is the start.
+        const auto e = ml.error(rig, observations, *pmls.last, truth);
+        if (e)
+          acc_ml.add(*e);
+        else
+          acc_ml.add_failure();
       }
       if (has_tm) {
         for (size_t j = 0; j < xi_tm.size(); ++j) xi_tm[j] = tm_sigma[j] * gauss(rng);
@@ -286,7 +537,7 @@ MonteCarloResult run_montecarlo(const Rig& rig, const SolverOptions& solver,
         if (e)
           acc_tm.add(*e);
         else
-          ++acc_tm.failures;
+          acc_tm.add_failure();
       }
     }
   }
@@ -318,7 +569,8 @@ MonteCarloResult run_montecarlo(const Rig& rig, const SolverOptions& solver,
     }
   }
 
-  auto make = [&](const char* name, const Accumulator& acc, const ErrorVector& var, int64_t n) {
+  auto make = [&](const char* name, const ErrorAccumulator& acc, const ErrorVector& var,
+                  int64_t n) {
     MethodResult m;
     m.name = name;
     m.errors = acc.stats();
@@ -329,6 +581,20 @@ MonteCarloResult run_montecarlo(const Rig& rig, const SolverOptions& solver,
   };
   result.methods.push_back(make("PM", acc_pm, var_pm, n_pm));
   result.methods.push_back(make("PM-LS", acc_ls, var_ls, n_ls));
+  if (has_ml) {
+    // No first-order prediction for ML: the Cramer-Rao bound below is its prediction.
+    MethodResult m = make("ML", acc_ml, ErrorVector{}, 0);
+    m.has_covariance = acc_ml.samples() > 0;
+    if (acc_ml.samples() > 0) {
+      m.nees_mean = ml.nees_sum / static_cast<double>(acc_ml.samples());
+      for (int k = 0; k < kNumErrorKeys; ++k)
+        m.within_3sigma[k] = ml.inside[k] / static_cast<double>(acc_ml.samples());
+    }
+    result.methods.push_back(m);
+    const CrlbSummary b = trajectory_crlb(rig, opt.trajectory, opt.rate_hz, opt.duration_s, noise);
+    result.has_crlb = b.failures < b.instants;
+    result.crlb_rms = b.rms;
+  }
   if (has_tm) result.methods.push_back(make("TM", acc_tm, var_tm, n_tm));
   return result;
 }

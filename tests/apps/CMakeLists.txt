@@ -51,7 +51,7 @@ add_dependencies(test_spots_cli planepose)
 # bench: the JSON of DESIGN §4 with a baseline beside every figure (values are not asserted).
 add_test(NAME app_bench_json COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --json --min-time 0.01)
 set_tests_properties(app_bench_json PROPERTIES PASS_REGULAR_EXPRESSION
-  "^\\{\"results\":\\[\\{\"name\":\"detect_full_frame_ms\",\"value\":[0-9.e+-]+,\"unit\":\"ms\",\"baseline\":\"opencv_threshold_ccl_moments\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"detect_tracking_ms\",\"value\":[0-9.e+-]+,\"unit\":\"ms\",\"baseline\":\"full_frame_detect\",[^}]*\\},\\{\"name\":\"solve_pm_us\",\"value\":[0-9.e+-]+,\"unit\":\"us\",\"baseline\":\"[a-z_]+\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"render_frames_per_s\".*\\]\\}\n$")
+  "^\\{\"results\":\\[\\{\"name\":\"detect_full_frame_ms\",\"value\":[0-9.e+-]+,\"unit\":\"ms\",\"baseline\":\"opencv_threshold_ccl_moments\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"detect_tracking_ms\",\"value\":[0-9.e+-]+,\"unit\":\"ms\",\"baseline\":\"full_frame_detect\",[^}]*\\},\\{\"name\":\"solve_pm_us\",\"value\":[0-9.e+-]+,\"unit\":\"us\",\"baseline\":\"[a-z_]+\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"solve_ml_us\",\"value\":[0-9.e+-]+,\"unit\":\"us\",\"baseline\":\"pm_on_the_same_spots\",[^}]*\\},\\{\"name\":\"render_frames_per_s\".*\\]\\}\n$")
 # --filter picks figures (each with its baseline); --run runs one benchmark untimed (callgrind).
 add_test(NAME app_bench_filter
          COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --json --min-time 0.01 --filter detect_tracking)
@@ -63,3 +63,18 @@ add_test(NAME app_exit2_bench_bad_filter
          COMMAND sh -c "${PP} bench --config ${SRC}/config/paper-rig.yaml --filter nothing_like_it; test $? -eq 2")
 add_test(NAME app_exit2_bench_bad_run
          COMMAND sh -c "${PP} bench --config ${SRC}/config/paper-rig.yaml --run frobnicate; test $? -eq 2")
+
+# montecarlo's ML row and the bound (issue 7); design: JSON shape and exit 2 on a bad range.
+add_test(NAME app_montecarlo_ml_json
+         COMMAND ${PP} montecarlo --config ${SRC}/config/paper-sim.yaml --trials 1 --duration 1 --no-predict --json)
+set_tests_properties(app_montecarlo_ml_json PROPERTIES PASS_REGULAR_EXPRESSION
+  "\"crlb_rms\":\\{\"alpha_deg\":[0-9.e+-]+,.*\"ML\":\\{\"max\":.*\"nees_mean\":[0-9.e+-]+,\"within_3sigma\":\\{\"alpha_deg\":")
+add_test(NAME app_help_design COMMAND ${PP} design --help)
+set_tests_properties(app_help_design PROPERTIES PASS_REGULAR_EXPRESSION "--config FILE")
+add_test(NAME app_design_json
+         COMMAND ${PP} design --config ${SRC}/config/paper-rig.yaml --alpha-deg -30:30 --beta-deg -40:40 --steps 3 --json)
+set_tests_properties(app_design_json PROPERTIES PASS_REGULAR_EXPRESSION
+  "^\\{\"config\":\"[^\"]+\",\"poses\":9,\"noise_px\":[0-9.e+-]+,\"noise_3d_mm\":0,\"crlb\":\\{\"rms\":\\{\"alpha_deg\":[0-9.e+-]+,[^}]*\\},\"worst\":\\{[^}]*\\},\"unobservable\":[0-9]+\\},\"spots_expected\":16,\"all_spots_fraction\":[0-9.e+-]+,\"spots\":\\[\\{\"label\":\"[AB][0-9][+-]\",\"lost_fraction\":[0-9.e+-]+,\"where\":\\[\\{\"loss\":\"[a-z_-]+\",.*\\]\\}\n$")
+add_test(NAME app_exit2_design_bad_range
+         COMMAND sh -c "${PP} design --config ${SRC}/config/paper-rig.yaml --alpha-deg 10:x 2>&1; test $? -eq 2")
+set_tests_properties(app_exit2_design_bad_range PROPERTIES PASS_REGULAR_EXPRESSION "--alpha-deg: expected LO:HI")

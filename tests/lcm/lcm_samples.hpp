@@ -5,8 +5,11 @@
 #include <cstdint>
 #include <string>
 
+#include "planepose/frame_t.hpp"
 #include "planepose/health_t.hpp"
 #include "planepose/pose_t.hpp"
+#include "planepose/record_config_t.hpp"
+#include "planepose/record_gap_t.hpp"
 #include "planepose/spots_t.hpp"
 #include "planepose/truth_t.hpp"
 
@@ -119,6 +122,49 @@ inline truth_t make_truth() {
   m.euler_deg[0] = 0.0;
   m.euler_deg[1] = 45.0;
   m.euler_deg[2] = 0.0;
+  return m;
+}
+
+// The recording's own types (lcm_types/frame_t.lcm, record_*.lcm): a small frame, a config
+// text and a gap of two cameras.
+inline frame_t make_frame() {
+  frame_t m{};
+  m.utime = kUtime;
+  m.camera = 1;
+  m.camera_id = filled('a', kMaxIdChars);
+  m.timestamp_ns = kUtime * 1000 + 500;
+  m.exposure_ns = 5'000'000;
+  m.host_complete_ns = kUtime * 1000 + 7'000'000;
+  m.frame_id = 65401;
+  m.pixel_format = frame_t::MONO16;
+  m.width = 4;
+  m.height = 3;
+  m.stride = 8;
+  m.windows_instant_ns = m.timestamp_ns - 10'000'000;
+  m.instant_cameras = 3;
+  m.data_size = m.stride * m.height;
+  for (int i = 0; i < m.data_size; ++i) m.data.push_back(static_cast<uint8_t>(i * 7));
+  m.checksum = 0x0123456789abcdef;
+  return m;
+}
+
+inline record_config_t make_record_config() {
+  record_config_t m{};
+  m.utime = kUtime;
+  m.file_index = 2;
+  m.yaml = "walls: []\n";
+  m.source_text = "walls: []  # as written\n";
+  m.checksum = 1;
+  return m;
+}
+
+inline record_gap_t make_record_gap() {
+  record_gap_t m{};
+  m.utime = kUtime;
+  m.num_cameras = 2;
+  m.camera_id = {"cam1", "cam2"};
+  m.dropped = {3, 0};
+  m.checksum = 2;
   return m;
 }
 

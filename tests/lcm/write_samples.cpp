@@ -43,6 +43,8 @@ int main(int argc, char** argv) {
     return 3;
   }
   const bool ok = write(dir, s::make_pose()) && write(dir, s::make_spots()) &&
-                  write(dir, s::make_health()) && write(dir, s::make_truth());
+                  write(dir, s::make_health()) && write(dir, s::make_truth()) &&
+                  write(dir, s::make_frame()) && write(dir, s::make_record_config()) &&
+                  write(dir, s::make_record_gap());
   return ok ? 0 : 3;
 }

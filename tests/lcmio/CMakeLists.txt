@@ -14,21 +14,23 @@ if(NOT PLANEPOSE_LCM_LOGGER)
 endif()
 add_executable(test_lcmio_live test_lcmio_live.cpp)
 target_include_directories(test_lcmio_live PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(test_lcmio_live PRIVATE planepose::lcmio planepose_test_netns GTest::gtest
-                                              GTest::gmock)
+target_link_libraries(test_lcmio_live PRIVATE planepose::lcmio planepose::report
+                                              planepose_test_netns GTest::gtest GTest::gmock)
 target_compile_definitions(test_lcmio_live PRIVATE
                            PLANEPOSE_BINARY="$<TARGET_FILE:planepose>"
                            LCM_LOGGER="${PLANEPOSE_LCM_LOGGER}")
 add_dependencies(test_lcmio_live planepose)
 gtest_discover_tests(test_lcmio_live DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+                     PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
+                                LABELS threaded)
 
 # Replaces the global allocation functions to count them.
 add_executable(test_lcmio_alloc test_lcmio_alloc.cpp)
 target_include_directories(test_lcmio_alloc PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(test_lcmio_alloc PRIVATE planepose::lcmio planepose_test_netns GTest::gtest)
 gtest_discover_tests(test_lcmio_alloc DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+                     PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
+                                LABELS threaded)
 
 # Usage errors exit 2 with a message naming the option, before LCM is touched.
 set(_listen $<TARGET_FILE:planepose>)

@@ -24,7 +24,9 @@
 #include <vector>
 
 #include "lcmio_test_util.hpp"
+#include "planepose/imageio.hpp"
 #include "planepose/lcmio.hpp"
+#include "planepose/report.hpp"
 #include "support/live_test.hpp"
 
 extern char** environ;
@@ -502,6 +504,60 @@ TEST(LcmLive, ListenCommandTableForADuration) {
   EXPECT_NE(out.find("alpha_deg"), std::string::npos);
   EXPECT_NE(err.find("stopped by --duration"), std::string::npos);
   EXPECT_EQ(run.poses, 100);
+}
+
+// listen --poses-csv / --truth-csv write what arrives in the files `planepose report` reads:
+// every pose (sigma columns from its covariance) and every truth, and the report's join and
+// errors from them are listen's own.
+TEST(LcmLive, ListenWritesThePoseAndTruthCsvThatReportReads) {
+  REQUIRE_NETNS();
+  const Rig rig = testing::make_rig();
+  const LcmOptions lcm;
+  const std::filesystem::path dir =
+      std::filesystem::path(::testing::TempDir()) / ("pp_listen_csv_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string poses_csv = (dir / "poses.csv").string(),
+                    truth_csv = (dir / "truth.csv").string();
+  Child c = spawn({PLANEPOSE_BINARY, "listen", "--duration", "2.5", "--quiet", "--poses-csv",
+                   poses_csv, "--truth-csv", truth_csv});
+  std::string err;
+  ASSERT_TRUE(read_until(c.err, "planepose listen: PLANEPOSE_POSE on", 20.0, &err)) << err;
+  LcmPublisher pub(lcm, rig);
+  lcm_t* truth_lcm = lcm_create(lcm.url.c_str());
+  ASSERT_NE(truth_lcm, nullptr);
+  RunPlan plan;
+  plan.instants = 100;
+  plan.lost_first = 60;
+  plan.lost_count = 3;
+  const RunResult run = publish_run(plan, &pub, truth_lcm, lcm.truth_channel);
+  lcm_destroy(truth_lcm);
+  const std::string out = read_all(c.out);
+  EXPECT_EQ(wait_exit(c.pid, 10.0), 0);
+  err += read_all(c.err);
+  close(c.out);
+  close(c.err);
+  SCOPED_TRACE("stdout: " + out + "\nstderr: " + err);
+  EXPECT_NE(err.find("wrote " + poses_csv), std::string::npos);
+
+  const std::vector<PoseRecord> poses = read_pose_csv(poses_csv);
+  const std::vector<TruthRecord> truth = read_truth_csv(truth_csv);
+  ASSERT_EQ(static_cast<int64_t>(poses.size()), run.poses);
+  ASSERT_EQ(truth.size(), 100u);
+  EXPECT_EQ(poses.front().seq, 1000);  // the publisher's seq, not the truth's
+  for (const PoseRecord& p : poses) {
+    if (p.status == PoseStatus::kInvalid) continue;
+    EXPECT_NEAR(p.sigma[kXmm], 0.002, 1e-12);  // sqrt of covariance(3, 3) = 4e-6 mm^2
+  }
+  const ReportSummary s = summarize_report(poses, truth, ReportOptions{});
+  EXPECT_EQ(s.join.used, ReportJoin::kTime);  // the seqs differ, the utimes agree
+  EXPECT_EQ(static_cast<int64_t>(s.join.pairs.size()), run.poses);
+  EXPECT_EQ(s.join.missing_poses, 3);
+  const ErrorStats want = run.errors.stats();
+  ASSERT_EQ(s.errors.samples, want.samples);
+  for (int k = 0; k < kNumErrorKeys; ++k) {
+    EXPECT_NEAR(s.errors.rms[k], want.rms[k], 1e-7) << kErrorKeyNames[k];
+    EXPECT_NEAR(s.errors.max[k], want.max[k], 1e-7) << kErrorKeyNames[k];
+  }
 }
 
 // lcm-logger (liblcm-bin) records our channels; lcm::LogFile reads them back and they decode.

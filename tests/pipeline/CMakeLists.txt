@@ -1,3 +1,7 @@
-# The live pipeline (issue 5) on rendered frames through a test frame source.
+# The live pipeline (issue 5) on rendered frames through simcam's RenderSource.
 planepose_test(test_pipeline SOURCES test_pipeline.cpp
-               DEPS planepose::pipeline planepose::render planepose::config planepose::trajectory)
+               DEPS planepose::pipeline planepose::simcam planepose::config planepose::trajectory
+               LABELS threaded)
+# Issue 7 end to end: the ML solver on rendered paper-5.2 frames against the Cramer-Rao bound.
+planepose_test(test_pipeline_ml SOURCES test_pipeline_ml.cpp
+               DEPS planepose::pipeline planepose::simcam planepose::config planepose::study)

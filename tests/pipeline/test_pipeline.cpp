@@ -11,7 +11,7 @@
 
 #include "planepose/config.hpp"
 #include "planepose/pipeline.hpp"
-#include "render_source.hpp"
+#include "planepose/simcam.hpp"
 
 namespace planepose {
 namespace {
@@ -38,7 +38,7 @@ class CollectSink final : public PoseSink {
              p.spots_used,
              0,
              0,
-             (testing::now_realtime_ns() - p.host_received_ns) * 1e-6};
+             (RenderSource::clock_ns() - p.host_received_ns) * 1e-6};
     for (const CameraSpots& c : p.cameras) {
       r.present += c.present;
       for (const SpotLabel& l : c.labels) r.labelled += l.disk >= 0;
@@ -49,7 +49,7 @@ class CollectSink final : public PoseSink {
   void on_health(const HealthSnapshot& h) override {
     std::lock_guard<std::mutex> lock(mutex);
     health.push_back(h);
-    health_at.push_back(testing::now_realtime_ns());
+    health_at.push_back(RenderSource::clock_ns());
   }
   std::mutex mutex;
   std::vector<Record> poses;
@@ -73,6 +73,10 @@ struct RigSetup {
   }
 };
 
+// A guard only (the wait ends as soon as everything is out): the sanitized builds render and
+// detect many times slower than the release build.
+constexpr double kDrainTimeoutS = 600;
+
 void wait_drained(const Pipeline& p, double timeout_s) {
   const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   while (!p.drained() && std::chrono::steady_clock::now() < until)
@@ -83,11 +87,11 @@ TEST(Pipeline, EveryInstantGivesAVerifiedPoseNearTheTruth) {
   RigSetup s;
   CollectSink sink;
   const int frames = 300;
-  testing::RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), frames,
-                               10'000'000, 7);
+  RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), frames,
+                      10'000'000, 7);
   Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, s.options(), &sink);
   pipeline.start(&source);
-  wait_drained(pipeline, 60);
+  wait_drained(pipeline, kDrainTimeoutS);
   pipeline.stop();
   ASSERT_EQ(static_cast<int>(sink.poses.size()), frames);
   double max_att = 0, max_x = 0, max_y = 0, max_z = 0;
@@ -126,13 +130,13 @@ TEST(Pipeline, MissingFramesAreFlaggedAndNeverPairedAcrossInstants) {
   RigSetup s;
   CollectSink sink;
   const int frames = 120;
-  testing::RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), frames,
-                               10'000'000, 8);
+  RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), frames,
+                      10'000'000, 8);
   source.skip(1, 40, 50);  // camera 2 misses ten triggers
   source.skip(0, 80, 81);  // camera 1 one
   Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, s.options(), &sink);
   pipeline.start(&source);
-  wait_drained(pipeline, 60);
+  wait_drained(pipeline, kDrainTimeoutS);
   pipeline.stop();
   ASSERT_EQ(static_cast<int>(sink.poses.size()), frames);
   int after_ok = 0;
@@ -153,8 +157,8 @@ TEST(Pipeline, MissingFramesAreFlaggedAndNeverPairedAcrossInstants) {
 TEST(Pipeline, CameraLossReportsDegradedHealthAtOnce) {
   RigSetup s;
   CollectSink sink;
-  testing::RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), 100,
-                               10'000'000, 9);
+  RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), 100, 10'000'000,
+                      9);
   source.set_realtime(true);
   PipelineOptions o = s.options();
   o.health_period_s = 5.0;  // only the event can make a snapshot in time
@@ -162,7 +166,7 @@ TEST(Pipeline, CameraLossReportsDegradedHealthAtOnce) {
   pipeline.start(&source);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   source.set_disconnected(1, true);
-  const int64_t lost_at = testing::now_realtime_ns();
+  const int64_t lost_at = RenderSource::clock_ns();
   source.sink()->on_camera_event(1, CameraEvent::kLost);
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   pipeline.stop();
@@ -186,9 +190,14 @@ TEST(SpscRing, OrderAndCapacityAcrossThreads) {
   SpscRing<int64_t> ring(8);
   EXPECT_EQ(ring.capacity(), 8u);
   const int64_t n = 200000;
+  // Each side yields when it must wait: on a loaded machine (or under TSan) a spinning side
+  // would otherwise hold the core the other one needs.
   std::thread producer([&] {
     for (int64_t i = 0; i < n;) {
-      if (ring.try_push(int64_t{i})) ++i;
+      if (ring.try_push(int64_t{i}))
+        ++i;
+      else
+        std::this_thread::yield();
     }
   });
   int64_t expect = 0;
@@ -197,6 +206,8 @@ TEST(SpscRing, OrderAndCapacityAcrossThreads) {
       ASSERT_EQ(*v, expect);
       ++expect;
       ring.release();
+    } else {
+      std::this_thread::yield();
     }
   }
   producer.join();

@@ -2,6 +2,9 @@
 # GigE Vision inside a private network namespace, then `planepose sim`'s usage errors.
 planepose_test(test_simcam_options SOURCES test_simcam_options.cpp
                DEPS planepose::simcam planepose::config)
+# The network-free RenderSource of the pipeline tests and bench's live figures.
+planepose_test(test_render_source SOURCES test_render_source.cpp
+               DEPS planepose::simcam planepose::config LABELS threaded)
 
 # Its own main(): it enters a private network namespace (DESIGN.md section 6) while still
 # single-threaded, so each test process (gtest_discover_tests runs one per test) gets its own

@@ -238,8 +238,8 @@ TEST(SolverOptions, CheckNamesTheOption) {
   o.min_spots_per_disk = 2;
   EXPECT_NE(o.check().find("solver.min_spots_per_disk"), std::string::npos);
   o = {};
-  o.method = SolverMethod::kMl;
-  EXPECT_NE(o.check().find("solver.method"), std::string::npos);
+  o.ml_outlier_p = 0.0;
+  EXPECT_NE(o.check().find("solver.ml_outlier_p"), std::string::npos);
 }
 
 }  // namespace

@@ -31,7 +31,13 @@ constexpr bool kSanitized = true;
 #else
 constexpr bool kSanitized = false;
 #endif
-constexpr int kSanitizedRateHz = 20;
+#if defined(__SANITIZE_THREAD__)
+// Under ThreadSanitizer a simulated camera renders a 1280 x 1024 frame in about 55 ms (planepose
+// sim's own figure in SimAcceptance), more than a 20 Hz period: 10 Hz leaves it time.
+constexpr int kSanitizedRateHz = 10;
+#else
+constexpr int kSanitizedRateHz = 20;  // ASan + UBSan
+#endif
 constexpr int kLiveRateHz = kSanitized ? kSanitizedRateHz : 100;
 constexpr int64_t kLivePeriodNs = 1'000'000'000 / kLiveRateHz;
 

@@ -1,0 +1,30 @@
+# libFuzzer targets (issue 6): the recording reader and the image-folder reader. libFuzzer needs
+# clang: configure a build of its own, e.g.
+#   cmake -S . -B build/fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
+#         -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPLANEPOSE_FUZZ=ON -DPLANEPOSE_BUILD_TESTS=OFF \
+#         -DPLANEPOSE_WERROR=OFF
+#   ninja -C build/fuzz fuzz_recording_reader fuzz_image_folder
+# The code under test is compiled into each target with the fuzzer's instrumentation and
+# AddressSanitizer; the libraries below it are linked as they are.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "PLANEPOSE_FUZZ=ON needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+endif()
+set(_fuzz_flags -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
+
+add_executable(fuzz_recording_reader fuzz_recording_reader.cpp
+                                     ${PROJECT_SOURCE_DIR}/src/record/reader.cpp)
+target_include_directories(fuzz_recording_reader PRIVATE ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(fuzz_recording_reader PRIVATE planepose_lcmtypes Eigen3::Eigen)
+
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc)
+add_executable(fuzz_image_folder fuzz_image_folder.cpp ${PROJECT_SOURCE_DIR}/src/imageio/folder.cpp
+                                 ${PROJECT_SOURCE_DIR}/src/imageio/image.cpp)
+target_include_directories(fuzz_image_folder PRIVATE ${PROJECT_SOURCE_DIR}/include
+                                                     ${PROJECT_SOURCE_DIR}/src/imageio)
+target_link_libraries(fuzz_image_folder PRIVATE planepose::image opencv_core opencv_imgcodecs
+                                                opencv_imgproc)
+
+foreach(_t fuzz_recording_reader fuzz_image_folder)
+  target_compile_options(${_t} PRIVATE ${_fuzz_flags})
+  target_link_options(${_t} PRIVATE ${_fuzz_flags})
+endforeach()

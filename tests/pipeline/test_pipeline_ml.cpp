@@ -1,0 +1,111 @@
+// Issue 7's end-to-end numbers: the pipeline with the ML solver (config/paper-rig.yaml,
+// method ml) on rendered frames of the paper-5.2 motion (10 s at 100 Hz): ML's RMS within 25%
+// of the Cramer-Rao bound per axis (the bound from the detector's own centroid covariances of
+// each frame's spots, at the true pose), attitude max <= 0.03 deg, position max <= 1 mm (x, y)
+// and <= 2.5 mm (z), and the published covariance honest (NEES).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <mutex>
+#include <thread>
+
+#include "planepose/config.hpp"
+#include "planepose/pipeline.hpp"
+#include "planepose/simcam.hpp"
+#include "planepose/study.hpp"
+
+namespace planepose {
+namespace {
+
+struct MlRecord {
+  int64_t t_ns = 0;
+  PoseStatus status = PoseStatus::kInvalid;
+  SolverMethod solver = SolverMethod::kPm;
+  Rigid3 ground_from_body;
+  Mat6 covariance = Mat6::Zero();
+  std::vector<Observation> observations;  // the labelled spots, with their covariances
+};
+
+class MlSink final : public PoseSink {
+ public:
+  void on_pose(const PoseOutput& p) override {
+    MlRecord r;
+    r.t_ns = p.t_ns;
+    r.status = p.status;
+    r.solver = p.solver;
+    r.ground_from_body = p.ground_from_body;
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j) r.covariance(i, j) = p.covariance[static_cast<size_t>(6 * i + j)];
+    for (size_t c = 0; c < p.cameras.size(); ++c)
+      for (size_t k = 0; k < p.cameras[c].spots.size(); ++k)
+        if (p.cameras[c].labels[k].disk >= 0)
+          r.observations.push_back(image_observation(p.cameras[c].spots[k], p.cameras[c].labels[k],
+                                                     static_cast<int>(c), -1));
+    std::lock_guard<std::mutex> lock(mutex);
+    poses.push_back(std::move(r));
+  }
+  void on_health(const HealthSnapshot&) override {}
+  std::mutex mutex;
+  std::vector<MlRecord> poses;
+};
+
+TEST(PipelineMl, PaperMotionReachesTheBound) {
+  const Config cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
+  ASSERT_EQ(cfg.solver.method, SolverMethod::kMl);
+  PipelineOptions o;
+  o.frame_period_ns = 10'000'000;
+  o.tolerance_us = cfg.pairing.tolerance_us;
+  RenderOptions render = cfg.simulation.render_options();
+  render.noise_bank_log2 = 20;
+  const int frames = 1000;
+  MlSink sink;
+  RenderSource source(cfg.rig, render, Trajectory(TrajectoryKind::kPaper52), frames, 10'000'000,
+                      11);
+  Pipeline pipeline(cfg.rig, cfg.detector, cfg.solver, cfg.association, o, &sink);
+  pipeline.start(&source);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (!pipeline.drained() && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  pipeline.stop();
+  ASSERT_EQ(static_cast<int>(sink.poses.size()), frames);
+
+  ErrorVector sumsq{}, maxabs{}, bound_var{};
+  double nees = 0.0;
+  int ml = 0;
+  for (MlRecord& r : sink.poses) {
+    ASSERT_EQ(r.status, PoseStatus::kOk);
+    ASSERT_EQ(r.solver, SolverMethod::kMl);
+    ++ml;
+    const Rigid3 truth = source.trajectory().ground_from_body((r.t_ns - source.origin_ns()) * 1e-9);
+    const ErrorVector e = pose_error(r.ground_from_body, truth);
+    const Vec6 e6 = pose_error_vector(r.ground_from_body, truth);
+    nees += e6.dot(r.covariance.ldlt().solve(e6));
+    for (Observation& ob : r.observations)
+      ob.wall = cfg.rig.cameras[static_cast<size_t>(ob.camera)].wall;
+    const PoseCrlb b = pose_crlb(cfg.rig, world_from_body(cfg.rig, truth), r.observations);
+    ASSERT_TRUE(b.ok);
+    const ErrorVector v = error_variances(covariance_in_ground(cfg.rig, b.covariance), truth);
+    for (int k = 0; k < kNumErrorKeys; ++k) {
+      sumsq[k] += e[k] * e[k];
+      maxabs[k] = std::max(maxabs[k], std::abs(e[k]));
+      bound_var[k] += v[k];
+    }
+  }
+  std::printf("[pipeline-ml] %d ML poses, NEES mean %.3f\n", ml, nees / ml);
+  EXPECT_NEAR(nees / ml, 6.0, 0.6);
+  std::printf("[pipeline-ml] %-10s %10s %10s %10s\n", "key", "rms", "crlb", "max");
+  for (int k = 0; k < kNumErrorKeys; ++k) {
+    const double rms = std::sqrt(sumsq[k] / ml), crlb = std::sqrt(bound_var[k] / ml);
+    std::printf("[pipeline-ml] %-10s %10.5f %10.5f %10.5f\n", kErrorKeyNames[k], rms, crlb,
+                maxabs[k]);
+    EXPECT_NEAR(rms / crlb, 1.0, 0.25) << kErrorKeyNames[k];
+  }
+  for (int k : {kAlphaDeg, kBetaDeg, kGammaDeg}) EXPECT_LE(maxabs[k], 0.03) << kErrorKeyNames[k];
+  EXPECT_LE(maxabs[kXmm], 1.0);
+  EXPECT_LE(maxabs[kYmm], 1.0);
+  EXPECT_LE(maxabs[kZmm], 2.5);
+}
+
+}  // namespace
+}  // namespace planepose

@@ -1,0 +1,607 @@
+// Recording and replay in process (issue 6): a real-time pipeline run on rendered frames of the
+// default rig, recorded; its replay gives the same pose CSV rows (twice); damaged recordings
+// (truncation at many offsets, bit flips, an unknown channel, a frame of the wrong size) replay
+// everything intact with the damage named by file and byte offset; an image folder with a missing
+// and an unreadable image; a spots-only log re-solved; SIGKILL while recording; the disk budget.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <lcm/lcm-cpp.hpp>
+#include <mutex>
+#include <random>
+#include <thread>
+
+#include "planepose/config.hpp"
+#include "planepose/record.hpp"
+#include "planepose/simcam.hpp"
+
+namespace planepose {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string temp_dir(const std::string& name) {
+  const std::string d = ::testing::TempDir() + "record-" + std::to_string(getpid()) + "-" + name;
+  fs::remove_all(d);
+  return d;
+}
+
+// The pose CSV rows of a run, in order.
+class RowSink final : public PoseSink {
+ public:
+  void on_pose(const PoseOutput& p) override {
+    std::lock_guard<std::mutex> lock(mutex);
+    rows.push_back(format_pose_csv_row(pose_record(p)));
+    poses.push_back(pose_record(p));
+  }
+  void on_health(const HealthSnapshot& h) override {
+    std::lock_guard<std::mutex> lock(mutex);
+    last_health = h;
+  }
+  std::mutex mutex;
+  std::vector<std::string> rows;
+  std::vector<PoseRecord> poses;
+  HealthSnapshot last_health;
+};
+
+class TeeSink final : public PoseSink {
+ public:
+  TeeSink(PoseSink* a, PoseSink* b) : a_(a), b_(b) {}
+  void on_pose(const PoseOutput& p) override {
+    a_->on_pose(p);
+    b_->on_pose(p);
+  }
+  void on_health(const HealthSnapshot& h) override {
+    a_->on_health(h);
+    b_->on_health(h);
+  }
+
+ private:
+  PoseSink *a_, *b_;
+};
+
+Config rig_config() {
+  Config cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
+  cfg.pipeline.health_period_s = 0.2;
+  return cfg;
+}
+
+void wait_drained(const Pipeline& p, double timeout_s) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (!p.drained() && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+}
+
+// Replays `path` through a fresh pipeline; the rows, and the problems the source found.
+struct ReplayResult {
+  std::vector<std::string> rows;
+  std::vector<PoseRecord> poses;
+  std::vector<ReplayProblem> problems;
+  ReplaySource::Kind kind = ReplaySource::Kind::kRecording;
+  int64_t frames = 0;
+};
+ReplayResult replay(const std::string& path, const Config& cfg, ReplayOptions ro = {}) {
+  ReplayResult r;
+  RowSink sink;
+  ro.buffers = cfg.pipeline.queue_capacity + 2;
+  ReplaySource source(path, cfg.rig, cfg.lcm, ro, nullptr);
+  Pipeline pipeline(cfg.rig, cfg.detector, cfg.solver, cfg.association, cfg.pipeline, &sink);
+  pipeline.start(&source);
+  wait_drained(pipeline, 120);
+  pipeline.stop();
+  r.rows = sink.rows;
+  r.poses = sink.poses;
+  r.problems = source.problems();
+  r.kind = source.kind();
+  r.frames = source.progress().frames;
+  return r;
+}
+
+// One real-time run of the pipeline on prerendered frames (tracking windows, the pairing's
+// host-clock deadline), recorded: the "live" run of these tests.
+struct LiveRun {
+  Config cfg = rig_config();
+  std::string dir = temp_dir("live");
+  std::vector<std::string> rows;
+  std::vector<PoseRecord> poses;
+  RecordWriter::Stats stats;
+  std::string file;
+  std::vector<uint8_t> bytes;  // the recording file
+
+  LiveRun() {
+    RenderOptions ro = cfg.simulation.render_options();
+    ro.noise_bank_log2 = 20;
+    RenderSource source(cfg.rig, ro, Trajectory(TrajectoryKind::kPaper52), 60,
+                        cfg.pipeline.frame_period_ns, 11);
+    source.set_realtime(true);
+    source.prerender();
+    RowSink rows_sink;
+    RecordWriter writer(dir, cfg.record, cfg.rig, cfg.lcm, effective_config_yaml(cfg), nullptr);
+    TeeSink tee(&rows_sink, &writer);
+    Pipeline pipeline(cfg.rig, cfg.detector, cfg.solver, cfg.association, cfg.pipeline, &tee);
+    pipeline.set_recorder(&writer);
+    pipeline.start(&source);
+    wait_drained(pipeline, 60);
+    while (rows_sink.rows.size() < 60 && !source.finished())
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    pipeline.stop();
+    writer.stop();
+    stats = writer.stats();
+    rows = rows_sink.rows;
+    poses = rows_sink.poses;
+    file = recording_files(dir).at(0);
+    std::ifstream in(file, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+};
+
+const LiveRun& live() {
+  static const LiveRun run;
+  return run;
+}
+
+// The frame events of a recording in memory: (offset, end) of each, in order.
+struct Event {
+  int64_t offset, end;
+  std::string channel;
+  int64_t timestamp_ns = 0;  // frames
+};
+std::vector<Event> events_of(const std::vector<uint8_t>& bytes) {
+  std::vector<Event> out;
+  EventLogReader r(bytes.data(), bytes.size(), "mem");
+  LogEventView ev;
+  std::vector<ReplayProblem> problems;
+  while (r.next(&ev, &problems)) {
+    Event e{ev.offset, r.position(), ev.channel};
+    if (ev.channel == kFrameChannel) {
+      frame_t f;
+      if (f.decode(ev.data, 0, static_cast<int>(ev.size)) > 0) e.timestamp_ns = f.timestamp_ns;
+    }
+    out.push_back(e);
+  }
+  EXPECT_TRUE(problems.empty());
+  return out;
+}
+
+// Frames read from a recording in memory (timestamp and camera), and the problems.
+struct ReadResult {
+  std::vector<std::pair<int, int64_t>> frames;
+  std::vector<ReplayProblem> problems;
+};
+ReadResult read_frames(const std::vector<uint8_t>& bytes, const LcmOptions& lcm) {
+  ReadResult out;
+  RecordingReader r(bytes.data(), bytes.size(), "rec.lcmlog",
+                    {lcm.pose_channel, lcm.spots_channel, lcm.health_channel, lcm.truth_channel});
+  for (RecordingReader::Item item; (item = r.next()) != RecordingReader::Item::kEnd;)
+    if (item == RecordingReader::Item::kFrame)
+      out.frames.push_back({r.frame().camera, r.frame().timestamp_ns});
+  out.problems = r.problems();
+  return out;
+}
+
+TEST(Record, TheLiveRunIsRecordedCompletely) {
+  const LiveRun& run = live();
+  ASSERT_EQ(run.rows.size(), 60u);
+  EXPECT_FALSE(run.stats.failed);
+  for (size_t c = 0; c < run.stats.frames.size(); ++c) {
+    EXPECT_EQ(run.stats.dropped[c], 0) << c;
+    EXPECT_GE(run.stats.frames[c], 59) << c;
+  }
+  EXPECT_EQ(run.stats.messages_dropped, 0);
+  // The configuration first, then frames and outputs; each file readable on its own.
+  const std::vector<Event> ev = events_of(run.bytes);
+  ASSERT_FALSE(ev.empty());
+  EXPECT_EQ(ev[0].channel, kRecordConfigChannel);
+  int64_t poses = 0;
+  for (const Event& e : ev) poses += e.channel == run.cfg.lcm.pose_channel;
+  EXPECT_EQ(poses, 60);
+  EXPECT_EQ(ReplaySource::recorded_config(run.dir), effective_config_yaml(run.cfg));
+}
+
+TEST(Record, ReplayGivesTheLivePosesTwiceOver) {
+  const LiveRun& run = live();
+  const ReplayResult a = replay(run.dir, run.cfg);
+  const ReplayResult b = replay(run.dir, run.cfg);
+  EXPECT_TRUE(a.problems.empty());
+  ASSERT_EQ(a.rows.size(), run.rows.size());
+  for (size_t i = 0; i < a.rows.size(); ++i) EXPECT_EQ(a.rows[i], run.rows[i]) << "pose " << i;
+  EXPECT_EQ(a.rows, b.rows);
+  // And at a paced speed (pacing changes the timing, never the poses).
+  ReplayOptions paced;
+  paced.speed = 4;
+  EXPECT_EQ(replay(run.dir, run.cfg, paced).rows, run.rows);
+}
+
+TEST(Record, FromAndToCutTheReplay) {
+  const LiveRun& run = live();
+  ReplayOptions ro;
+  ro.from = ReplayBound::parse("0.1", "--from");
+  ro.to = ReplayBound::parse("0.3s", "--to");
+  const ReplayResult r = replay(run.dir, run.cfg, ro);
+  // Instants 10 .. 30 of the 10 ms grid.
+  EXPECT_EQ(r.rows.size(), 21u);
+  EXPECT_THROW(ReplayBound::parse("soon", "--from"), RecordError);
+  EXPECT_FALSE(ReplayBound::parse("1765000000123456789", "--from").relative);
+}
+
+TEST(Record, TruncationAtManyOffsetsKeepsEveryWholeFrame) {
+  const LiveRun& run = live();
+  const std::vector<Event> ev = events_of(run.bytes);
+  std::mt19937_64 rng(5);
+  std::vector<int64_t> cuts;
+  for (int i = 0; i < 40; ++i) cuts.push_back(static_cast<int64_t>(rng() % run.bytes.size()));
+  for (size_t i = 1; i < ev.size(); i += ev.size() / 8) {
+    cuts.push_back(ev[i].offset);       // at an event boundary: nothing lost
+    cuts.push_back(ev[i].offset + 3);   // inside the sync word
+    cuts.push_back(ev[i].offset + 27);  // inside the header
+  }
+  for (const int64_t cut : cuts) {
+    const std::vector<uint8_t> part(run.bytes.begin(), run.bytes.begin() + cut);
+    const ReadResult r = read_frames(part, run.cfg.lcm);
+    size_t whole = 0;
+    bool boundary = cut == 0;
+    for (const Event& e : ev) {
+      whole += e.channel == kFrameChannel && e.end <= cut;
+      boundary = boundary || e.end == cut;
+    }
+    EXPECT_EQ(r.frames.size(), whole) << "cut at " << cut;
+    if (boundary) {
+      EXPECT_TRUE(r.problems.empty()) << "cut at " << cut;
+    } else {
+      ASSERT_EQ(r.problems.size(), 1u) << "cut at " << cut;
+      EXPECT_EQ(r.problems[0].kind, ReplayProblem::Kind::kTruncated) << r.problems[0].message();
+      EXPECT_NE(r.problems[0].message().find("rec.lcmlog: byte "), std::string::npos);
+    }
+  }
+}
+
+TEST(Record, BitFlipsLoseOnlyTheEventTheyHit) {
+  const LiveRun& run = live();
+  const std::vector<Event> ev = events_of(run.bytes);
+  size_t frames = 0;
+  for (const Event& e : ev) frames += e.channel == kFrameChannel;
+  std::mt19937_64 rng(6);
+  for (int i = 0; i < 30; ++i) {
+    std::vector<uint8_t> damaged = run.bytes;
+    // Half in frame events, half in their headers.
+    const Event* hit = nullptr;
+    while (!hit || hit->channel != kFrameChannel) hit = &ev[rng() % ev.size()];
+    const int64_t at =
+        i % 2 ? hit->offset + static_cast<int64_t>(rng() % 28)
+              : hit->offset + 28 + static_cast<int64_t>(rng() % (hit->end - hit->offset - 28));
+    damaged[static_cast<size_t>(at)] ^= static_cast<uint8_t>(1u << (rng() % 8));
+    const ReadResult r = read_frames(damaged, run.cfg.lcm);
+    // The event number and the timestamp of the header (bytes 4..19) are not checked: the frame
+    // carries its own times; everything else of the event is.
+    const int64_t in_header = at - hit->offset;
+    const bool harmless = in_header >= 4 && in_header < 20;
+    EXPECT_EQ(r.frames.size(), harmless ? frames : frames - 1) << "flip at " << at;
+    bool named = harmless;
+    for (const ReplayProblem& p : r.problems) named = named || p.offset == hit->offset;
+    EXPECT_TRUE(named) << "flip at " << at << ": "
+                       << (r.problems.empty() ? "no problem" : r.problems[0].message());
+    // The frames that are read are the recorded ones, none invented.
+    for (const auto& f : r.frames) {
+      bool known = false;
+      for (const Event& e : ev)
+        known = known || (e.channel == kFrameChannel && e.timestamp_ns == f.second);
+      EXPECT_TRUE(known);
+    }
+  }
+}
+
+void copy_event(const LogEventView& ev, lcm::LogFile* out) {
+  lcm::LogEvent e;
+  e.timestamp = ev.timestamp_us;
+  e.channel = ev.channel;
+  e.datalen = static_cast<int32_t>(ev.size);
+  e.data = const_cast<uint8_t*>(ev.data);
+  out->writeEvent(&e);
+}
+
+// A copy of the live recording with an event of an unknown channel and a frame of the wrong
+// size inserted after event `after`.
+std::string damaged_copy(const LiveRun& run, size_t after) {
+  const std::string dir = temp_dir("inserted");
+  fs::create_directories(dir);
+  const std::string out_path = dir + "/rec-000000.lcmlog";
+  lcm::LogFile out(out_path, "w");
+  EventLogReader in(run.file);
+  LogEventView ev;
+  std::vector<ReplayProblem> problems;
+  for (size_t i = 0; in.next(&ev, &problems); ++i) {
+    copy_event(ev, &out);
+    if (i != after) continue;
+    std::vector<uint8_t> junk(100, 0x5a);
+    lcm::LogEvent u;
+    u.timestamp = ev.timestamp_us;
+    u.channel = "SOMEONE_ELSES_CHANNEL";
+    u.datalen = static_cast<int32_t>(junk.size());
+    u.data = junk.data();
+    out.writeEvent(&u);
+    frame_t f{};
+    f.camera_id = run.cfg.rig.cameras[0].id;
+    f.width = 64;
+    f.height = 32;
+    f.stride = 64;
+    f.data_size = 64 * 32;
+    f.data.assign(64 * 32, 7);
+    f.instant_cameras = frame_t::UNDECIDED;
+    std::vector<uint8_t> buf(static_cast<size_t>(f.getEncodedSize()));
+    f.encode(buf.data(), 0, static_cast<int>(buf.size()));
+    const uint64_t h = record_checksum(buf.data(), buf.size() - 8);
+    for (int k = 0; k < 8; ++k) buf[buf.size() - 1 - k] = static_cast<uint8_t>(h >> (8 * k));
+    lcm::LogEvent w;
+    w.timestamp = ev.timestamp_us;
+    w.channel = kFrameChannel;
+    w.datalen = static_cast<int32_t>(buf.size());
+    w.data = buf.data();
+    out.writeEvent(&w);
+  }
+  return dir;
+}
+
+TEST(Record, UnknownChannelAndWrongSizeFrameAreSkippedAndNamed) {
+  const LiveRun& run = live();
+  const std::string dir = damaged_copy(run, 40);
+  const ReplayResult r = replay(dir, run.cfg);
+  ASSERT_EQ(r.problems.size(), 2u);
+  EXPECT_EQ(r.problems[0].kind, ReplayProblem::Kind::kUnknownChannel) << r.problems[0].message();
+  EXPECT_NE(r.problems[0].message().find("SOMEONE_ELSES_CHANNEL"), std::string::npos);
+  EXPECT_EQ(r.problems[1].kind, ReplayProblem::Kind::kBadFrame) << r.problems[1].message();
+  EXPECT_NE(r.problems[1].message().find("64 x 32"), std::string::npos) << r.problems[1].message();
+  EXPECT_NE(r.problems[1].message().find("rec-000000.lcmlog: byte "), std::string::npos);
+  // Everything intact before and after replays as recorded.
+  EXPECT_EQ(r.rows, run.rows);
+  EXPECT_NE(problem_summary(r.problems).find("1 unknown channel"), std::string::npos);
+}
+
+TEST(Record, ImageFolderWithMissingAndUnreadableImages) {
+  const LiveRun& run = live();
+  const std::string dir = temp_dir("folder");
+  {
+    ImageFolderWriter w(dir, false);
+    RecordingReader r(run.file, {});
+    int n = 0;
+    for (RecordingReader::Item item; n < 20 && (item = r.next()) != RecordingReader::Item::kEnd;) {
+      if (item != RecordingReader::Item::kFrame) continue;
+      frame_t& f = r.frame();
+      ImageView v;
+      v.data = f.data.data();
+      v.width = f.width;
+      v.height = f.height;
+      v.stride = f.stride;
+      w.add_frame(n, f.camera_id, f.timestamp_ns, "f" + std::to_string(n) + ".png", v);
+      ++n;
+    }
+    w.close();
+  }
+  fs::remove(dir + "/f3.png");
+  std::ofstream(dir + "/f7.png") << "not a png";
+  const ReplayResult r = replay(dir, run.cfg);
+  EXPECT_EQ(r.kind, ReplaySource::Kind::kImageFolder);
+  ASSERT_EQ(r.problems.size(), 2u);
+  for (const ReplayProblem& p : r.problems) {
+    EXPECT_EQ(p.kind, ReplayProblem::Kind::kMissingFile);
+    EXPECT_NE(p.message().find("frames.csv:"), std::string::npos) << p.message();
+  }
+  EXPECT_EQ(r.problems[0].line, 5);  // header, then rows of f0 ...
+  EXPECT_EQ(r.problems[1].line, 9);
+  EXPECT_EQ(r.frames, 18);
+  EXPECT_GE(r.rows.size(), 9u);
+}
+
+TEST(Record, SpotsOnlyLogIsResolvedToTheLivePoses) {
+  const LiveRun& run = live();
+  const std::string dir = temp_dir("spots");
+  fs::create_directories(dir);
+  {
+    lcm::LogFile out(dir + "/spots.lcmlog", "w");
+    EventLogReader in(run.file);
+    LogEventView ev;
+    while (in.next(&ev, nullptr)) {
+      if (ev.channel == run.cfg.lcm.spots_channel) copy_event(ev, &out);
+    }
+  }
+  const ReplayResult r = replay(dir, run.cfg);
+  EXPECT_EQ(r.kind, ReplaySource::Kind::kSpots);
+  EXPECT_TRUE(r.problems.empty());
+  ASSERT_EQ(r.poses.size(), run.poses.size());
+  double worst_mm = 0, worst_deg = 0;
+  for (size_t i = 0; i < r.poses.size(); ++i) {
+    const PoseRecord &a = r.poses[i], &b = run.poses[i];
+    EXPECT_EQ(a.seq, b.seq);
+    EXPECT_EQ(a.timestamp_ns, b.timestamp_ns);
+    EXPECT_EQ(a.status, b.status) << "seq " << a.seq;
+    EXPECT_EQ(a.spots_used, b.spots_used) << "seq " << a.seq;
+    if (b.status == PoseStatus::kInvalid) continue;
+    worst_mm = std::max(worst_mm,
+                        (a.ground_from_body.translation - b.ground_from_body.translation).norm());
+    worst_deg = std::max(
+        worst_deg,
+        rad_to_deg(
+            log_so3(a.ground_from_body.rotation.transpose() * b.ground_from_body.rotation).norm()));
+  }
+  std::printf(
+      "[record] spots-only re-solve: largest difference to the live poses %.3g mm, %.3g deg\n",
+      worst_mm, worst_deg);
+  // spots_t keeps the centroids as doubles and their sigmas as floats: the poses agree to far
+  // below the measurement's own noise (~0.1 mm, 0.003 deg).
+  EXPECT_LE(worst_mm, 1e-4);
+  EXPECT_LE(worst_deg, 1e-6);
+}
+
+// A frame lent by this test (the writer copies it).
+FrameHandle test_frame(std::vector<uint8_t>& pixels, const Camera& cam, int c, int64_t t) {
+  ImageView v;
+  v.data = pixels.data();
+  v.width = cam.model.width;
+  v.height = cam.model.height;
+  v.stride = cam.model.width;
+  FrameInfo info;
+  info.camera = c;
+  info.timestamp_ns = t;
+  info.host_complete_ns = t;
+  return FrameHandle(v, info, nullptr, nullptr, nullptr);
+}
+
+TEST(Record, SigkillWhileRecordingLeavesEverythingUpToTheLastFlush) {
+  const Config cfg = rig_config();
+  const std::string dir = temp_dir("killed");
+  fs::create_directories(dir);
+  const pid_t child = fork();
+  if (child == 0) {
+    // Two cameras at 100 Hz, each frame decided at once, until killed.
+    RecordWriter w(dir, cfg.record, cfg.rig, cfg.lcm, effective_config_yaml(cfg), nullptr);
+    std::vector<uint8_t> pixels(
+        static_cast<size_t>(cfg.rig.cameras[0].model.width) * cfg.rig.cameras[0].model.height, 9);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int64_t k = 0;; ++k) {
+      std::this_thread::sleep_until(t0 + std::chrono::milliseconds(10 * k));
+      for (int c = 0; c < 2; ++c) {
+        w.on_frame(test_frame(pixels, cfg.rig.cameras[c], c, 1'000'000'000 + k * 10'000'000), -1);
+        w.on_paired(c, 1'000'000'000 + k * 10'000'000, 3);
+      }
+    }
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1600));
+  kill(child, SIGKILL);
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  const std::vector<std::string> files = recording_files(dir);
+  ASSERT_EQ(files.size(), 1u);
+  std::ifstream in(files[0], std::ios::binary);
+  const std::vector<uint8_t> bytes(std::istreambuf_iterator<char>(in), {});
+  const ReadResult r = read_frames(bytes, cfg.lcm);
+  // Flushed at least every 0.5 s: the first second at least (200 frames) is there, whole.
+  std::printf("[record] SIGKILL after 1.6 s: %zu whole frames on disk, %zu problems\n",
+              r.frames.size(), r.problems.size());
+  EXPECT_GE(r.frames.size(), 200u);
+  ASSERT_LE(r.problems.size(), 1u);
+  if (!r.problems.empty()) {
+    EXPECT_EQ(r.problems[0].kind, ReplayProblem::Kind::kTruncated);
+  }
+  // In order and without holes: frame k of each camera.
+  for (size_t i = 0; i < r.frames.size(); ++i)
+    EXPECT_EQ(r.frames[i].second, 1'000'000'000 + static_cast<int64_t>(i / 2) * 10'000'000);
+}
+
+TEST(Record, DiskBudgetAndFreeSpaceReserveEndTheRecordingNotTheCaller) {
+  Config cfg = rig_config();
+  std::vector<uint8_t> pixels(
+      static_cast<size_t>(cfg.rig.cameras[0].model.width) * cfg.rig.cameras[0].model.height, 3);
+  const int64_t frame_bytes = static_cast<int64_t>(pixels.size());
+  {
+    cfg.record.max_bytes = 10 * frame_bytes;
+    const std::string dir = temp_dir("budget");
+    RecordWriter w(dir, cfg.record, cfg.rig, cfg.lcm, effective_config_yaml(cfg), nullptr);
+    for (int k = 0; k < 40; ++k) {
+      w.on_frame(test_frame(pixels, cfg.rig.cameras[0], 0, 1'000'000'000 + k * 10'000'000), -1);
+      w.on_paired(0, 1'000'000'000 + k * 10'000'000, 1);
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    w.stop();
+    RecordingHealth h;
+    w.health(&h);
+    EXPECT_TRUE(h.failed);
+    EXPECT_FALSE(h.active);
+    EXPECT_NE(h.message.find("record.max_bytes"), std::string::npos) << h.message;
+    const RecordWriter::Stats s = w.stats();
+    EXPECT_LE(s.bytes, cfg.record.max_bytes);
+    EXPECT_EQ(s.frames[0], 9);  // the config event takes the room of the tenth
+    // What was written replays without a problem.
+    std::ifstream in(recording_files(dir)[0], std::ios::binary);
+    const std::vector<uint8_t> bytes(std::istreambuf_iterator<char>(in), {});
+    const ReadResult r = read_frames(bytes, cfg.lcm);
+    EXPECT_EQ(static_cast<int64_t>(r.frames.size()), s.frames[0]);
+    EXPECT_TRUE(r.problems.empty());
+  }
+  {
+    cfg.record.max_bytes = 0;
+    cfg.record.min_free_bytes = int64_t{1} << 60;  // more than any disk here has
+    RecordWriter w(temp_dir("reserve"), cfg.record, cfg.rig, cfg.lcm, "", nullptr);
+    w.on_frame(test_frame(pixels, cfg.rig.cameras[0], 0, 1'000'000'000), -1);
+    w.on_paired(0, 1'000'000'000, 1);
+    w.stop();
+    RecordingHealth h;
+    w.health(&h);
+    EXPECT_TRUE(h.failed);
+    EXPECT_NE(h.message.find("record.min_free_bytes"), std::string::npos) << h.message;
+  }
+}
+
+TEST(Record, RotatedFilesEachStartWithTheConfiguration) {
+  Config cfg = rig_config();
+  cfg.record.rotate_bytes = 4 * 1'310'720 + 100'000;
+  const std::string dir = temp_dir("rotate");
+  std::vector<uint8_t> pixels(
+      static_cast<size_t>(cfg.rig.cameras[0].model.width) * cfg.rig.cameras[0].model.height, 5);
+  {
+    RecordWriter w(dir, cfg.record, cfg.rig, cfg.lcm, effective_config_yaml(cfg), nullptr);
+    for (int k = 0; k < 12; ++k) {
+      w.on_frame(test_frame(pixels, cfg.rig.cameras[1], 1, 5'000'000'000 + k * 10'000'000), -1);
+      w.on_paired(1, 5'000'000'000 + k * 10'000'000, 2);
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  }
+  const std::vector<std::string> files = recording_files(dir);
+  ASSERT_EQ(files.size(), 3u);
+  int64_t frames = 0;
+  for (const std::string& f : files) {
+    RecordingReader r(f, {});
+    ASSERT_EQ(r.next(), RecordingReader::Item::kConfig) << f;
+    EXPECT_EQ(r.config().yaml, effective_config_yaml(cfg));
+    for (RecordingReader::Item item; (item = r.next()) != RecordingReader::Item::kEnd;)
+      frames += item == RecordingReader::Item::kFrame;
+    for (const ReplayProblem& p : r.problems()) ADD_FAILURE() << p.message();
+  }
+  EXPECT_EQ(frames, 12);
+}
+
+// The fuzzer's findings stay fixed: a forged frame whose array length is negative once made
+// lcm-gen's decoder throw; the reader checks the checksum before it decodes.
+TEST(Record, FuzzCorpusReadsWithoutCrashing) {
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(PLANEPOSE_SOURCE_DIR "/fuzz/corpus/recording")) {
+    std::ifstream in(e.path(), std::ios::binary);
+    const std::vector<uint8_t> bytes(std::istreambuf_iterator<char>(in), {});
+    const ReadResult r = read_frames(bytes, LcmOptions{});
+    if (e.path().filename() == "seed.lcmlog") {
+      EXPECT_EQ(r.frames.size(), 1u);  // a 4 x 3 frame
+      EXPECT_TRUE(r.problems.empty()) << r.problems[0].message();
+    } else {
+      EXPECT_FALSE(r.problems.empty()) << e.path();
+    }
+    ++files;
+  }
+  EXPECT_GE(files, 2);
+}
+
+TEST(RecordOptions, CheckNamesTheKey) {
+  RecordOptions o;
+  EXPECT_EQ(o.check(), "");
+  o.flush_period_s = 2;
+  EXPECT_NE(o.check().find("record.flush_period_s"), std::string::npos);
+  std::ifstream in(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
+  const std::string rig((std::istreambuf_iterator<char>(in)), {});
+  try {
+    parse_config(rig + "record:\n  queue_frames: 1\n", "x.yaml");
+    ADD_FAILURE() << "accepted record.queue_frames: 1";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("record.queue_frames"), std::string::npos) << e.what();
+  }
+  const Config c = parse_config(rig + "record:\n  max_bytes: 5000000000\n", "x.yaml");
+  EXPECT_EQ(c.record.max_bytes, 5'000'000'000);
+  EXPECT_EQ(parse_config(effective_config_yaml(c), "y.yaml").record.max_bytes, 5'000'000'000);
+}
+
+}  // namespace
+}  // namespace planepose

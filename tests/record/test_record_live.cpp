@@ -1,0 +1,132 @@
+// Recording and replay end to end, as on a test stand (issue 6): `planepose sim` serves the
+// default rig's cameras, `planepose run --record DIR --poses-csv live.csv` measures and records;
+// `planepose run --replay DIR --poses-csv replay.csv` must give the byte-identical pose CSV, twice;
+// `lcm-logplayer` plays the recording onto LCM and `planepose listen` sees its poses. Real
+// processes inside a private network namespace (DESIGN §6).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "planepose/imageio.hpp"
+#include "support/json.hpp"
+#include "support/live_test.hpp"
+
+namespace planepose {
+namespace {
+
+const std::string kBinary = PLANEPOSE_BINARY;
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string work_dir() {
+  const std::string d = ::testing::TempDir() + "record-live-" + std::to_string(getpid());
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+// Runs a shell command line; its exit code.
+int sh(const std::string& line) {
+  const int st = std::system(line.c_str());
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+}
+
+// sim for `seconds`, and run --record for less, once per process; the recording's folder.
+const std::string& live_recording() {
+  static const std::string dir = [] {
+    const std::string w = work_dir();
+    const std::string cfg = testing::live_rig_config("record");
+    std::filesystem::remove_all(w + "/rec");
+    const std::string line = kBinary + " sim --config " + cfg + " --duration 7 >" + w +
+                             "/sim.out 2>" + w + "/sim.err & SIM=$!; " + kBinary +
+                             " run --config " + cfg + " --duration 3 --record " + w +
+                             "/rec --poses-csv " + w + "/live.csv >" + w + "/run.out 2>" + w +
+                             "/run.err; RC=$?; " + "kill $SIM 2>/dev/null; wait $SIM; exit $RC";
+    const int rc = sh(line);
+    EXPECT_EQ(rc, 0) << slurp(w + "/run.err");
+    return w;
+  }();
+  return dir;
+}
+
+TEST(LiveRecord, ReplayOfALiveRecordingGivesTheLivePosesExactly) {
+  REQUIRE_NETNS();
+  const std::string w = live_recording();
+  const std::string live = slurp(w + "/live.csv");
+  const std::vector<PoseRecord> poses = parse_pose_csv(live, "live.csv");
+  ASSERT_GE(poses.size(), testing::kSanitized ? 20u : 150u) << slurp(w + "/run.err");
+  const std::string cfg = testing::live_rig_config("record");
+  for (const char* tag : {"1", "2"}) {
+    const std::string out = w + "/replay" + tag + ".csv";
+    ASSERT_EQ(sh(kBinary + " run --config " + cfg + " --replay " + w + "/rec --no-publish " +
+                 "--poses-csv " + out + " 2>" + w + "/replay" + tag + ".err"),
+              0)
+        << slurp(w + "/replay" + tag + ".err");
+    const std::string replayed = slurp(out);
+    EXPECT_EQ(replayed.size(), live.size());
+    EXPECT_TRUE(replayed == live) << "replay " << tag << " differs from the live poses";
+  }
+  // Without --config: the recording's own configuration.
+  ASSERT_EQ(sh(kBinary + " run --replay " + w + "/rec --no-publish --poses-csv " + w +
+               "/replay3.csv 2>" + w + "/replay3.err"),
+            0)
+      << slurp(w + "/replay3.err");
+  EXPECT_TRUE(slurp(w + "/replay3.csv") == live);
+}
+
+TEST(LiveRecord, LcmLogplayerPlaysTheRecordingToListen) {
+  REQUIRE_NETNS();
+  const std::string w = live_recording();
+  const std::string cfg = testing::live_rig_config("record");
+  // Outputs only (frames are far beyond a datagram: never on the network at frame rate).
+  const std::string line = kBinary + " listen --config " + cfg + " --duration 4 --json >" + w +
+                           "/listen.json 2>" + w + "/listen.err & L=$!; sleep 0.5; " + "for f in " +
+                           w + "/rec/*.lcmlog; do lcm-logplayer -s 2 -e " +
+                           "'^PLANEPOSE_(POSE|SPOTS|HEALTH)$' $f; done; wait $L";
+  ASSERT_EQ(sh(line), 0) << slurp(w + "/listen.err");
+  const std::string json = slurp(w + "/listen.json");
+  const size_t live_poses = parse_pose_csv(slurp(w + "/live.csv"), "live.csv").size();
+  const size_t at = json.find("\"poses\":");
+  ASSERT_NE(at, std::string::npos) << json;
+  const long heard = std::atol(json.c_str() + at + 8);
+  std::printf("[record] lcm-logplayer -> listen: %ld of %zu recorded poses\n", heard, live_poses);
+  // UDP on loopback: nearly all of them.
+  EXPECT_GE(heard, static_cast<long>(live_poses * 9 / 10));
+}
+
+TEST(LiveRecord, ExportWritesAnImageFolderThatReplays) {
+  REQUIRE_NETNS();
+  const std::string w = live_recording();
+  std::filesystem::remove_all(w + "/exported");
+  ASSERT_EQ(sh(kBinary + " export --replay " + w + "/rec --out " + w + "/exported 2>" + w +
+               "/export.err"),
+            0)
+      << slurp(w + "/export.err");
+  const ImageFolder folder = ImageFolder::open(w + "/exported");
+  const size_t live_poses = parse_pose_csv(slurp(w + "/live.csv"), "live.csv").size();
+  // Every pose but the first few (one camera still starting) had both cameras' frames.
+  EXPECT_GE(folder.frames.size(), 2 * live_poses - 10);
+  EXPECT_FALSE(folder.truth.empty());  // the simulator's truth, recorded beside the frames
+  const std::string cfg = testing::live_rig_config("record");
+  ASSERT_EQ(sh(kBinary + " run --config " + cfg + " --replay " + w + "/exported --no-publish " +
+               "--poses-csv " + w + "/folder.csv 2>" + w + "/folder.err"),
+            0)
+      << slurp(w + "/folder.err");
+  EXPECT_EQ(parse_pose_csv(slurp(w + "/folder.csv"), "folder.csv").size(), live_poses);
+}
+
+}  // namespace
+}  // namespace planepose
+
+int main(int argc, char** argv) {
+  return planepose::testing::run_tests_in_private_netns(argc, argv);
+}
