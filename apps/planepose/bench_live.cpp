@@ -31,9 +31,7 @@ constexpr double kWarmupS = 0.5;  // tracking acquired, caches and branch predic
 constexpr int kPasses = 2;
 
 int64_t process_cpu_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+  return clock_ns(CLOCK_PROCESS_CPUTIME_ID);
 }
 
 // Where `run` hands each pose to its LCM publisher: the latency of the poses after the warm-up

@@ -185,7 +185,7 @@ std::vector<BenchRow> run_replay_figures(const Config& config,
                   tracked.seconds, 1e3 / read_rate, read_rate,
                   1e3 / full.pairs_per_s - 1e3 / tracked.pairs_per_s, full.pairs_per_s);
     text += buf;
-    if (!getenv("KEEPREC")) fs::remove_all(rec);
+    fs::remove_all(rec);
   }
   if (write) {
     const std::string rec = dir + "/write";

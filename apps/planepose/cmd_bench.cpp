@@ -349,7 +349,7 @@ int cmd_bench(int argc, char** argv) {
   ArgParser args(
       "bench",
       "planepose bench [--config FILE] [--json] [--min-time S] [--filter REGEX] "
-      "[--run BENCH --iterations N]",
+      "[--live-seconds S] [--run BENCH --iterations N]",
       "Benchmarks of the pipeline's stages on the default rig, each beside a baseline run in\n"
       "the same process (DESIGN §4):\n"
       "  detect_full_frame_ms  SpotDetector::detect on camera 0's frame at the zero pose with\n"
@@ -363,6 +363,10 @@ int cmd_bench(int argc, char** argv) {
       "                        centroids, against PM itself (what the refinement adds)\n"
       "  render_frames_per_s   one camera, 1280 x 1024, one core, against a simulator that\n"
       "                        draws fresh noise per pixel\n"
+      "  replay_pairs_per_s    run --replay --speed max of a 1000-pair recording from page\n"
+      "                        cache, against the same replay detecting every frame in full\n"
+      "  record_write_mb_per_s the recording writer fed both cameras at the rig's rate for\n"
+      "                        2 s (temporary folder), against the MB/s offered\n"
       "  live_latency_p50_ms   the whole pipeline in process on the rig's frames, rendered\n"
       "  live_latency_p99_ms   beforehand and delivered in real time: frame complete on the\n"
       "  live_cpu_percent      host -> pose at the publisher, and CPU (% of one core), against\n"
@@ -376,7 +380,8 @@ int cmd_bench(int argc, char** argv) {
               "run one benchmark untimed: detect_full_frame, detect_opencv, detect_tracking, "
               "solve_pm, solve_pm_fresh, solve_ml, render_frame, render_frame_naive");
   args.option("iterations", "N", "iterations of --run", "1");
-  args.option("live-seconds", "S", "measuring time of each live pipeline run", "5");
+  args.option("live-seconds", "S",
+              "live figures: measuring time per configuration (two alternating passes)", "5");
   args.flag("json", "print one JSON object on stdout instead of the table");
   if (!args.parse(argc, argv, 1)) return kExitOk;
   const Config config = load_config(args.get("config"));
@@ -482,7 +487,6 @@ int cmd_bench(int argc, char** argv) {
           .string(),
       &replay_note);
   rows.insert(rows.end(), replay_rows.begin(), replay_rows.end());
-  if (!replay_note.empty()) std::cerr << replay_note << "\n";
   if (args.has("json")) {
     std::cout << "{\"results\":[";
     for (size_t i = 0; i < rows.size(); ++i) {
@@ -511,6 +515,7 @@ int cmd_bench(int argc, char** argv) {
     if (const std::string note = workloads.detect_note(); !note.empty())
       std::printf("%s\n", note.c_str());
     if (!live_note.empty()) std::printf("%s\n", live_note.c_str());
+    if (!replay_note.empty()) std::printf("%s\n", replay_note.c_str());
   }
   return collector.errors().empty() ? kExitOk : kExitRuntime;
 }

@@ -27,9 +27,7 @@ namespace planepose::app {
 namespace {
 
 int64_t monotonic_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+  return clock_ns(CLOCK_MONOTONIC);
 }
 
 // What lcm_subscribe takes as a literal (it matches channel names as regular expressions).

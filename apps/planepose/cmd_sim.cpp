@@ -58,12 +58,6 @@ SplitArgs split_repeated(int argc, char** argv, const std::vector<std::string>& 
   return out;
 }
 
-int64_t realtime_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
 void print_status(double t_s, const std::vector<SimCameraStats>& now,
                   const std::vector<SimCameraStats>& before, int64_t truth_now,
                   int64_t truth_before, double dt_s, int64_t publish_failures) {

@@ -5,10 +5,23 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <time.h>
+
 #include <cstdint>
 #include <string>
 
 namespace planepose {
+
+// A host clock in int64 ns (CLOCK_REALTIME for frame and pose times, DESIGN §2; the monotonic
+// and CPU-time clocks for intervals and CPU use).
+inline int64_t clock_ns(clockid_t clock) {
+  timespec ts{};
+  clock_gettime(clock, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+inline int64_t realtime_ns() {
+  return clock_ns(CLOCK_REALTIME);
+}
 
 using Vec2 = Eigen::Vector2d;
 using Vec3 = Eigen::Vector3d;

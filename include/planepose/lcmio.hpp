@@ -32,7 +32,7 @@ constexpr size_t kLcmMaxMessageLength = 1024;
 // convention of DESIGN §2 (euler_from_rotation), euler_singular when |beta| is within
 // kEulerSingularTolerance rad of 90 deg, latency_us = published_utime - utime. spots_expected
 // falls back to the rig's count when the pose has none. The reason code is PoseReason's value
-// (kNotVerified = 9 has no constant in pose_t.lcm yet).
+// (pose_t.lcm has the same constants).
 void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t* out);
 
 // One camera's spots of the instant (seq, mid-exposure t_ns) as spots_t: at most

@@ -253,6 +253,8 @@ enum class PoseReason : int8_t {
   kNoOrientation = 7,
   kCameraMissing = 8,  // a camera's frame is missing for the instant
   kNotVerified = 9,    // no assignment of the spots verified (tracking lost, re-acquiring)
+  kInconsistent = 10,  // DEGRADED: the verified spots fail ML's chi-square test even after a
+                       // re-acquisition (a spot or the noise model is wrong): PM's pose, PM
 };
 const char* to_string(PoseReason r);
 PoseReason pose_reason(SolveReason r);

@@ -59,12 +59,6 @@ constexpr int kProbeTeardownMs = 100;
 constexpr int kProbeReconnectMs = 100;
 constexpr int64_t kProbeIntervalNs = 20'000'000;  // between two unanswered probes
 
-int64_t realtime_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
 int64_t mono_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::steady_clock::now().time_since_epoch())

@@ -4,8 +4,8 @@
 #include <cstdio>
 #include <set>
 
-#include "../imageio/csv.hpp"  // the project's CSV line splitter and number parsers
 #include "planepose/calib.hpp"
+#include "planepose/csv.hpp"  // the project's CSV line splitter and number parsers
 
 namespace planepose {
 

@@ -8,7 +8,7 @@
 #include <set>
 #include <sstream>
 
-#include "csv.hpp"
+#include "planepose/csv.hpp"
 #include "planepose/imageio.hpp"
 
 namespace planepose {

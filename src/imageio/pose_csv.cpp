@@ -2,7 +2,7 @@
 // `report` reads.
 #include <cmath>
 
-#include "csv.hpp"
+#include "planepose/csv.hpp"
 #include "planepose/imageio.hpp"
 
 namespace planepose {

@@ -235,8 +235,10 @@ const char* lcm_reason_name(int8_t r) {
       return "NO_ORIENTATION";
     case pose_t::CAMERA_MISSING:
       return "CAMERA_MISSING";
-    case static_cast<int8_t>(PoseReason::kNotVerified):
+    case pose_t::NOT_VERIFIED:
       return "NOT_VERIFIED";
+    case pose_t::INCONSISTENT:
+      return "INCONSISTENT";
     default:
       return "?";
   }

@@ -16,7 +16,4 @@ void assign_truncated(std::string* out, const std::string& in, size_t max_bytes)
 // multicast route.
 lcm_t* create_lcm(const std::string& url, const char* who);
 
-// CLOCK_REALTIME in ns.
-int64_t realtime_ns();
-
 }  // namespace planepose::lcmio_detail

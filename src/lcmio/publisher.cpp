@@ -27,12 +27,6 @@ lcm_t* create_lcm(const std::string& url, const char* who) {
   throw std::runtime_error(msg);
 }
 
-int64_t realtime_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
 }  // namespace lcmio_detail
 
 namespace {
@@ -121,7 +115,7 @@ LcmPublisher::~LcmPublisher() = default;
 
 void LcmPublisher::on_pose(const PoseOutput& pose) {
   Impl& m = *impl_;
-  to_lcm(pose, m.rig, lcmio_detail::realtime_ns(), &m.pose_msg);
+  to_lcm(pose, m.rig, realtime_ns(), &m.pose_msg);
   if (m.publish(m.options.pose_channel, m.pose_msg, &m.pose_buf))
     m.poses.fetch_add(1, std::memory_order_relaxed);
   for (size_t c = 0; c < pose.cameras.size(); ++c) {

@@ -54,6 +54,8 @@ const char* to_string(PoseReason r) {
       return "camera-missing";
     case PoseReason::kNotVerified:
       return "not-verified";
+    case PoseReason::kInconsistent:
+      return "inconsistent";
   }
   return "?";
 }
@@ -94,12 +96,6 @@ std::string PipelineOptions::check() const {
 }
 
 namespace {
-
-int64_t realtime_ns() {
-  timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 // A consumer's sleep: the producer bumps the word and wakes; the consumer reads the word before
 // it looks at its rings, so a wake between the look and the sleep is not lost.
@@ -465,6 +461,7 @@ struct Pipeline::Impl final : FrameSink {
     // wrong assignment: a tracked one is rejected and re-acquired once from the spot pattern;
     // where ML still fails or finds them inconsistent, the PM pose stands (no covariance).
     const MlSolution* ml_sol = nullptr;
+    MlStatus ml_status = MlStatus::kFailed;
     const auto refine = [&]() -> MlStatus {
       ml_obs.clear();
       for (const AssignedSpot& a : assoc.assigned)
@@ -475,6 +472,7 @@ struct Pipeline::Impl final : FrameSink {
       if (ml_obs.size() != assoc.assigned.size()) return MlStatus::kFailed;
       const MlSolution& sol = ml.solve(ml_obs, assoc.pose.world_from_body);
       ml_sol = sol.status == MlStatus::kOk || sol.status == MlStatus::kOutliers ? &sol : nullptr;
+      ml_status = sol.status;
       return sol.status;
     };
     if (st != AssociationStatus::kLost && use_ml && refine() == MlStatus::kInconsistent &&
@@ -483,6 +481,7 @@ struct Pipeline::Impl final : FrameSink {
       if (st != AssociationStatus::kLost) refine();
     }
     const bool verified = st != AssociationStatus::kLost;
+    const bool ml_inconsistent = verified && use_ml && ml_status == MlStatus::kInconsistent;
     const Rigid3& solved_pose = ml_sol ? ml_sol->world_from_body : assoc.pose.world_from_body;
     if (verified) {
       motion.update(solved_pose, t_mid);
@@ -537,6 +536,10 @@ struct Pipeline::Impl final : FrameSink {
       if (missing > 0 && out->status == PoseStatus::kOk) {
         out->status = PoseStatus::kDegraded;
         out->reason = PoseReason::kCameraMissing;
+      } else if (ml_inconsistent && out->status == PoseStatus::kOk) {
+        // Not silently OK: the spots that gave this pose do not fit one rigid pose.
+        out->status = PoseStatus::kDegraded;
+        out->reason = PoseReason::kInconsistent;
       }
       out->spots_expected = static_cast<int>(predicted.size());
     } else {

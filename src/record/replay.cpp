@@ -12,15 +12,12 @@
 #include <mutex>
 #include <thread>
 
-#include "clock.hpp"
 #include "planepose/lcmio.hpp"
 #include "planepose/record.hpp"
 
 namespace planepose {
 
 namespace {
-
-using record_detail::realtime_ns;
 
 bool is_image_folder(const std::string& path) {
   std::error_code ec;

@@ -17,7 +17,6 @@
 #include <mutex>
 #include <thread>
 
-#include "clock.hpp"
 #include "planepose/lcmio.hpp"
 #include "planepose/record.hpp"
 #include "planepose/study.hpp"
@@ -25,8 +24,6 @@
 namespace planepose {
 
 namespace {
-
-using record_detail::realtime_ns;
 
 void put_be64(uint8_t* p, uint64_t v) {
   for (int i = 7; i >= 0; --i, v >>= 8) p[i] = static_cast<uint8_t>(v);

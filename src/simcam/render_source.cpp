@@ -14,18 +14,13 @@
 #include <vector>
 
 #include "planepose/simcam.hpp"
-#include "simcam_internal.hpp"
 
 namespace planepose {
-
-using simcam_internal::realtime_ns;
 
 namespace {
 
 int64_t thread_cpu_now_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+  return clock_ns(CLOCK_THREAD_CPUTIME_ID);
 }
 
 // Sleeps until `t_ns` on CLOCK_REALTIME or until `stop` is set, checking it at least every

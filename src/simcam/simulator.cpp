@@ -28,11 +28,8 @@
 #include <vector>
 
 #include "planepose/simcam.hpp"
-#include "simcam_internal.hpp"
 
 namespace planepose {
-
-using simcam_internal::realtime_ns;
 
 namespace {
 
@@ -82,15 +79,21 @@ void atomic_max(std::atomic<int64_t>& a, int64_t v) {
   }
 }
 
+// The GVCP port of the camera at `address`.
+sockaddr_in gvcp_address(const std::string& address) {
+  sockaddr_in sa{};
+  sa.sin_family = AF_INET;
+  sa.sin_port = htons(kGvcpPort);
+  inet_pton(AF_INET, address.c_str(), &sa.sin_addr);
+  return sa;
+}
+
 // The fake camera reports no bind failure (arv_gv_fake_camera_is_running() only says that the
 // interface was found), so check beforehand that the GVCP port on the address is free.
 std::string gvcp_port_problem(const std::string& address) {
   const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return std::string("cannot create a UDP socket: ") + std::strerror(errno);
-  sockaddr_in sa{};
-  sa.sin_family = AF_INET;
-  sa.sin_port = htons(kGvcpPort);
-  inet_pton(AF_INET, address.c_str(), &sa.sin_addr);
+  const sockaddr_in sa = gvcp_address(address);
   std::string problem;
   if (bind(fd, reinterpret_cast<const sockaddr*>(&sa), sizeof sa) != 0)
     problem = "GVCP port " + std::to_string(kGvcpPort) + " on " + address + " is not free (" +
@@ -105,10 +108,7 @@ std::string write_registers_over_gvcp(const std::string& address,
                                       const std::vector<std::pair<guint32, guint32>>& registers) {
   const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return std::string("cannot create a UDP socket: ") + std::strerror(errno);
-  sockaddr_in sa{};
-  sa.sin_family = AF_INET;
-  sa.sin_port = htons(kGvcpPort);
-  inet_pton(AF_INET, address.c_str(), &sa.sin_addr);
+  const sockaddr_in sa = gvcp_address(address);
   std::string problem;
   if (connect(fd, reinterpret_cast<const sockaddr*>(&sa), sizeof sa) != 0)
     problem = std::string("cannot reach its GVCP port: ") + std::strerror(errno);
@@ -457,12 +457,8 @@ void Simulator::Impl::run_waker() {
     set_error(std::string("waker: cannot create a UDP socket: ") + std::strerror(errno));
     return;
   }
-  std::vector<sockaddr_in> targets(rig.cameras.size());
-  for (size_t c = 0; c < targets.size(); ++c) {
-    targets[c].sin_family = AF_INET;
-    targets[c].sin_port = htons(kGvcpPort);
-    inet_pton(AF_INET, rig.cameras[c].address.c_str(), &targets[c].sin_addr);
-  }
+  std::vector<sockaddr_in> targets;
+  for (const Camera& cam : rig.cameras) targets.push_back(gvcp_address(cam.address));
   // GVCP READREG_CMD (key 0x42, ack wanted, command 0x0080, 4 bytes, request id 1), register 0.
   const uint8_t read_version[12] = {0x42, 0x01, 0x00, 0x80, 0x00, 0x04, 0x00, 0x01, 0, 0, 0, 0};
   const int64_t delay = std::min(kWakeDelayNs, period / 10);

@@ -49,7 +49,8 @@ planepose_test(test_spots_cli SOURCES test_spots_cli.cpp DEPS planepose::imageio
 add_dependencies(test_spots_cli planepose)
 
 # bench: the JSON of DESIGN §4 with a baseline beside every figure (values are not asserted).
-add_test(NAME app_bench_json COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --json --min-time 0.01)
+add_test(NAME app_bench_json COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --json --min-time 0.01
+         --live-seconds 1)
 set_tests_properties(app_bench_json PROPERTIES PASS_REGULAR_EXPRESSION
   "^\\{\"results\":\\[\\{\"name\":\"detect_full_frame_ms\",\"value\":[0-9.e+-]+,\"unit\":\"ms\",\"baseline\":\"opencv_threshold_ccl_moments\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"detect_tracking_ms\",\"value\":[0-9.e+-]+,\"unit\":\"ms\",\"baseline\":\"full_frame_detect\",[^}]*\\},\\{\"name\":\"solve_pm_us\",\"value\":[0-9.e+-]+,\"unit\":\"us\",\"baseline\":\"[a-z_]+\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"solve_ml_us\",\"value\":[0-9.e+-]+,\"unit\":\"us\",\"baseline\":\"pm_on_the_same_spots\",[^}]*\\},\\{\"name\":\"render_frames_per_s\".*\\]\\}\n$")
 # --filter picks figures (each with its baseline); --run runs one benchmark untimed (callgrind).

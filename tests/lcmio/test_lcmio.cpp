@@ -110,7 +110,8 @@ TEST(PoseToLcm, StatusReasonAndSolverCodes) {
                         {PoseReason::kSingleCenter, pose_t::SINGLE_CENTER},
                         {PoseReason::kNoOrientation, pose_t::NO_ORIENTATION},
                         {PoseReason::kCameraMissing, pose_t::CAMERA_MISSING},
-                        {PoseReason::kNotVerified, 9}};
+                        {PoseReason::kNotVerified, pose_t::NOT_VERIFIED},
+                        {PoseReason::kInconsistent, pose_t::INCONSISTENT}};
   PoseOutput p = make_pose(1, 1, kT0);
   for (const Case& c : cases) {
     p.reason = c.reason;
@@ -122,6 +123,7 @@ TEST(PoseToLcm, StatusReasonAndSolverCodes) {
     EXPECT_EQ(back.reason, c.reason);
   }
   EXPECT_STREQ(lcm_reason_name(9), "NOT_VERIFIED");
+  EXPECT_STREQ(lcm_reason_name(10), "INCONSISTENT");
   const std::pair<PoseStatus, int8_t> statuses[] = {{PoseStatus::kOk, pose_t::OK},
                                                     {PoseStatus::kDegraded, pose_t::DEGRADED},
                                                     {PoseStatus::kInvalid, pose_t::INVALID}};

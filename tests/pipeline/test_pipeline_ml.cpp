@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <memory>
 #include <mutex>
 #include <thread>
 
@@ -21,6 +22,7 @@ namespace {
 struct MlRecord {
   int64_t t_ns = 0;
   PoseStatus status = PoseStatus::kInvalid;
+  PoseReason reason = PoseReason::kNone;
   SolverMethod solver = SolverMethod::kPm;
   Rigid3 ground_from_body;
   Mat6 covariance = Mat6::Zero();
@@ -33,6 +35,7 @@ class MlSink final : public PoseSink {
     MlRecord r;
     r.t_ns = p.t_ns;
     r.status = p.status;
+    r.reason = p.reason;
     r.solver = p.solver;
     r.ground_from_body = p.ground_from_body;
     for (int i = 0; i < 6; ++i)
@@ -50,30 +53,68 @@ class MlSink final : public PoseSink {
   std::vector<MlRecord> poses;
 };
 
-TEST(PipelineMl, PaperMotionReachesTheBound) {
-  const Config cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
-  ASSERT_EQ(cfg.solver.method, SolverMethod::kMl);
+// The rendered spots run through the pipeline with the default rig; `configure` may change the
+// solver options. Returns the sink's poses (one per instant) and the source for the truth.
+std::vector<MlRecord> run_rendered(const Config& cfg, const SolverOptions& solver, int frames,
+                                   std::unique_ptr<RenderSource>* source_out) {
   PipelineOptions o;
   o.frame_period_ns = 10'000'000;
   o.tolerance_us = cfg.pairing.tolerance_us;
   RenderOptions render = cfg.simulation.render_options();
   render.noise_bank_log2 = 20;
-  const int frames = 1000;
   MlSink sink;
-  RenderSource source(cfg.rig, render, Trajectory(TrajectoryKind::kPaper52), frames, 10'000'000,
-                      11);
-  Pipeline pipeline(cfg.rig, cfg.detector, cfg.solver, cfg.association, o, &sink);
-  pipeline.start(&source);
+  auto source = std::make_unique<RenderSource>(
+      cfg.rig, render, Trajectory(TrajectoryKind::kPaper52), frames, 10'000'000, 11);
+  Pipeline pipeline(cfg.rig, cfg.detector, solver, cfg.association, o, &sink);
+  pipeline.start(source.get());
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
   while (!pipeline.drained() && std::chrono::steady_clock::now() < until)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   pipeline.stop();
-  ASSERT_EQ(static_cast<int>(sink.poses.size()), frames);
+  *source_out = std::move(source);
+  return std::move(sink.poses);
+}
+
+// Spots that fail ML's chi-square test never go out as a silent OK: the pose is DEGRADED with
+// reason kInconsistent, from PM, without a covariance. A consistency threshold of 1 - 1e-6
+// makes practically every instant fail the test (the p-value of a consistent frame is uniform).
+TEST(PipelineMl, SpotsThatFailTheChiSquareTestDegradeThePose) {
+  const Config cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
+  SolverOptions solver = cfg.solver;
+  solver.ml_consistency_p = 1.0 - 1e-6;
+  std::unique_ptr<RenderSource> source;
+  const std::vector<MlRecord> poses = run_rendered(cfg, solver, 100, &source);
+  ASSERT_EQ(poses.size(), 100u);
+  int inconsistent = 0;
+  for (const MlRecord& r : poses) {
+    if (r.reason != PoseReason::kInconsistent) continue;
+    ++inconsistent;
+    EXPECT_EQ(r.status, PoseStatus::kDegraded);
+    EXPECT_EQ(r.solver, SolverMethod::kPm);
+    EXPECT_EQ(r.covariance, Mat6::Zero());
+    // PM's pose still stands: within PM's accuracy of the truth.
+    const Rigid3 truth =
+        source->trajectory().ground_from_body((r.t_ns - source->origin_ns()) * 1e-9);
+    const ErrorVector e = pose_error(r.ground_from_body, truth);
+    for (int k : {kAlphaDeg, kBetaDeg, kGammaDeg}) EXPECT_LE(std::abs(e[k]), 0.05);
+    for (int k : {kXmm, kYmm, kZmm}) EXPECT_LE(std::abs(e[k]), 5.0);
+  }
+  EXPECT_GE(inconsistent, 99);
+}
+
+TEST(PipelineMl, PaperMotionReachesTheBound) {
+  const Config cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
+  ASSERT_EQ(cfg.solver.method, SolverMethod::kMl);
+  const int frames = 1000;
+  std::unique_ptr<RenderSource> source_ptr;
+  std::vector<MlRecord> poses = run_rendered(cfg, cfg.solver, frames, &source_ptr);
+  const RenderSource& source = *source_ptr;
+  ASSERT_EQ(static_cast<int>(poses.size()), frames);
 
   ErrorVector sumsq{}, maxabs{}, bound_var{};
   double nees = 0.0;
   int ml = 0;
-  for (MlRecord& r : sink.poses) {
+  for (MlRecord& r : poses) {
     ASSERT_EQ(r.status, PoseStatus::kOk);
     ASSERT_EQ(r.solver, SolverMethod::kMl);
     ++ml;

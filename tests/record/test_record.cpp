@@ -4,7 +4,9 @@
 // everything intact with the damage named by file and byte offset; an image folder with a missing
 // and an unreadable image; a spots-only log re-solved; SIGKILL while recording; the disk budget.
 #include <gtest/gtest.h>
+#include <sched.h>
 #include <signal.h>
+#include <sys/mount.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -536,6 +538,45 @@ TEST(Record, DiskBudgetAndFreeSpaceReserveEndTheRecordingNotTheCaller) {
     EXPECT_TRUE(h.failed);
     EXPECT_NE(h.message.find("record.min_free_bytes"), std::string::npos) << h.message;
   }
+}
+
+// A really full disk: an 8 MiB tmpfs in a private mount namespace (unprivileged through a user
+// namespace, as `unshare -rm` does; skipped where the machine refuses one).
+TEST(Record, FullDiskEndsTheRecordingWithTheReason) {
+  Config cfg = rig_config();
+  cfg.record.min_free_bytes = 0;  // only the disk's own end
+  const std::string dir = temp_dir("full");
+  fs::create_directories(dir);
+  const uid_t uid = getuid();
+  const gid_t gid = getgid();
+  const pid_t child = fork();
+  if (child == 0) {
+    if (unshare(CLONE_NEWUSER | CLONE_NEWNS) != 0) _exit(77);
+    std::ofstream("/proc/self/setgroups") << "deny";
+    std::ofstream("/proc/self/uid_map") << "0 " << uid << " 1";
+    std::ofstream("/proc/self/gid_map") << "0 " << gid << " 1";
+    if (mount("none", "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0 ||
+        mount("tmpfs", dir.c_str(), "tmpfs", 0, "size=8m") != 0)
+      _exit(77);
+    std::vector<uint8_t> pixels(
+        static_cast<size_t>(cfg.rig.cameras[0].model.width) * cfg.rig.cameras[0].model.height, 1);
+    RecordWriter w(dir + "/rec", cfg.record, cfg.rig, cfg.lcm, "", nullptr);
+    for (int k = 0; k < 20; ++k) {
+      w.on_frame(test_frame(pixels, cfg.rig.cameras[0], 0, 1'000'000'000 + k * 10'000'000), -1);
+      w.on_paired(0, 1'000'000'000 + k * 10'000'000, 1);
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    w.stop();
+    RecordingHealth h;
+    w.health(&h);
+    std::fprintf(stderr, "[record] full disk: %s\n", h.message.c_str());
+    _exit(h.failed && h.message.find("the disk is full") != std::string::npos ? 0 : 1);
+  }
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  if (WEXITSTATUS(status) == 77) GTEST_SKIP() << "no private mount namespace here";
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "the recording did not stop with 'the disk is full'";
 }
 
 TEST(Record, RotatedFilesEachStartWithTheConfiguration) {

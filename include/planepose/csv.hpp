@@ -1,4 +1,5 @@
-// CSV helpers shared by the image-folder and pose-CSV readers/writers (internal to imageio).
+// CSV helpers of the imageio library (image folders, pose CSV) and of the calibration inputs:
+// strict line splitting and number parsing that throw ImageIoError with the file and line.
 #pragma once
 
 #include <cerrno>
