@@ -40,7 +40,7 @@ struct AcquisitionOptions {
   // than one burst-sent frame (a 8000-byte datagram takes a 16 kB slab) and lost ~90% of the
   // frames of two cameras, where 16 MiB (clamped to rmem_max = 4 MiB here) lost none.
   int socket_buffer_bytes = 16 << 20;
-  bool packet_resend = true;         // ask the camera to resend missing packets
+  bool packet_resend = true;  // ask the camera to resend missing packets
   // Aravis completes frames in order: a frame that waits for resent packets holds back every
   // frame after it. A gap is asked for again after packet_timeout_ms, and an incomplete frame is
   // given up after frame_retention_ms: about two frame periods at 100 Hz.

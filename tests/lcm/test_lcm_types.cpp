@@ -140,10 +140,18 @@ void check_rejects_bad_input(const Msg& sent) {
 
 }  // namespace
 
-TEST(LcmTypes, PoseRoundTrip) { check_round_trip(samples::make_pose()); }
-TEST(LcmTypes, SpotsRoundTrip) { check_round_trip(samples::make_spots()); }
-TEST(LcmTypes, HealthRoundTrip) { check_round_trip(samples::make_health()); }
-TEST(LcmTypes, TruthRoundTrip) { check_round_trip(samples::make_truth()); }
+TEST(LcmTypes, PoseRoundTrip) {
+  check_round_trip(samples::make_pose());
+}
+TEST(LcmTypes, SpotsRoundTrip) {
+  check_round_trip(samples::make_spots());
+}
+TEST(LcmTypes, HealthRoundTrip) {
+  check_round_trip(samples::make_health());
+}
+TEST(LcmTypes, TruthRoundTrip) {
+  check_round_trip(samples::make_truth());
+}
 
 TEST(LcmTypes, DefaultMessagesRoundTrip) {
   check_round_trip(pp::pose_t{});
@@ -219,8 +227,8 @@ TEST(LcmTypes, HealthConstants) {
 }
 
 TEST(LcmTypes, DistinctFingerprintsAndNames) {
-  const int64_t hashes[] = {pp::pose_t::getHash(), pp::spots_t::getHash(),
-                            pp::health_t::getHash(), pp::truth_t::getHash()};
+  const int64_t hashes[] = {pp::pose_t::getHash(), pp::spots_t::getHash(), pp::health_t::getHash(),
+                            pp::truth_t::getHash()};
   for (std::size_t i = 0; i < 4; ++i) {
     EXPECT_NE(hashes[i], 0);
     for (std::size_t j = i + 1; j < 4; ++j) EXPECT_NE(hashes[i], hashes[j]) << i << " vs " << j;

@@ -1,5 +1,6 @@
-// Writes the encoded sample messages to DIR/<type>.bin (DIR is created), for the Java decode check that stands in
-// for lcm-spy (the C++ bytes must decode with the classes of planepose_lcmtypes.jar).
+// Writes the encoded sample messages to DIR/<type>.bin (DIR is created), for the Java decode check
+// that stands in for lcm-spy (the C++ bytes must decode with the classes of
+// planepose_lcmtypes.jar).
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -39,7 +40,8 @@ int main(int argc, char** argv) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) {
-    std::fprintf(stderr, "write_samples: cannot create %s: %s\n", dir.c_str(), ec.message().c_str());
+    std::fprintf(stderr, "write_samples: cannot create %s: %s\n", dir.c_str(),
+                 ec.message().c_str());
     return 3;
   }
   const bool ok = write(dir, s::make_pose()) && write(dir, s::make_spots()) &&
