@@ -156,6 +156,20 @@ RunResult publish_run(const RunPlan& plan, LcmPublisher* pub, lcm_t* truth_lcm,
   return r;
 }
 
+// publish_run with a publisher and a truth LCM of its own (what a CLI test publishes to the
+// listen process it spawned).
+RunResult publish_run(const RunPlan& plan, const LcmOptions& lcm, const Rig& rig) {
+  LcmPublisher pub(lcm, rig);
+  lcm_t* truth_lcm = lcm_create(lcm.url.c_str());
+  if (!truth_lcm) {
+    ADD_FAILURE() << "lcm_create(" << lcm.url << ") failed";
+    return {};
+  }
+  RunResult run = publish_run(plan, &pub, truth_lcm, lcm.truth_channel);
+  lcm_destroy(truth_lcm);
+  return run;
+}
+
 TEST(LcmLive, PublisherToListenerWithTruth) {
   REQUIRE_NETNS();
   const Rig rig = testing::make_rig();
@@ -420,15 +434,11 @@ TEST(LcmLive, ListenCommandJsonWithTruthUntilSigint) {
   std::string err;
   ASSERT_TRUE(read_until(c.err, "planepose listen: PLANEPOSE_POSE on", 20.0, &err)) << err;
 
-  LcmPublisher pub(lcm, rig);
-  lcm_t* truth_lcm = lcm_create(lcm.url.c_str());
-  ASSERT_NE(truth_lcm, nullptr);
   RunPlan plan;
   plan.instants = 120;
   plan.lost_first = 60;
   plan.lost_count = 3;
-  const RunResult run = publish_run(plan, &pub, truth_lcm, lcm.truth_channel);
-  lcm_destroy(truth_lcm);
+  const RunResult run = publish_run(plan, lcm, rig);
   // A per-second line on stderr (stdout holds the JSON only).
   EXPECT_TRUE(read_until(c.err, " Hz  ok ", 3.0, &err)) << err;
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -481,14 +491,10 @@ TEST(LcmLive, ListenCommandTableForADuration) {
   Child c = spawn({PLANEPOSE_BINARY, "listen", "--truth", "--duration", "2.5"});
   std::string err;
   ASSERT_TRUE(read_until(c.err, "planepose listen: PLANEPOSE_POSE on", 20.0, &err)) << err;
-  LcmPublisher pub(lcm, rig);
-  lcm_t* truth_lcm = lcm_create(lcm.url.c_str());
-  ASSERT_NE(truth_lcm, nullptr);
   RunPlan plan;
   plan.instants = 100;
   plan.lost_count = 0;
-  const RunResult run = publish_run(plan, &pub, truth_lcm, lcm.truth_channel);
-  lcm_destroy(truth_lcm);
+  const RunResult run = publish_run(plan, lcm, rig);
   const std::string out = read_all(c.out);  // EOF when it exits after 2.5 s
   EXPECT_EQ(wait_exit(c.pid, 10.0), 0);
   err += read_all(c.err);
@@ -522,15 +528,11 @@ TEST(LcmLive, ListenWritesThePoseAndTruthCsvThatReportReads) {
                    poses_csv, "--truth-csv", truth_csv});
   std::string err;
   ASSERT_TRUE(read_until(c.err, "planepose listen: PLANEPOSE_POSE on", 20.0, &err)) << err;
-  LcmPublisher pub(lcm, rig);
-  lcm_t* truth_lcm = lcm_create(lcm.url.c_str());
-  ASSERT_NE(truth_lcm, nullptr);
   RunPlan plan;
   plan.instants = 100;
   plan.lost_first = 60;
   plan.lost_count = 3;
-  const RunResult run = publish_run(plan, &pub, truth_lcm, lcm.truth_channel);
-  lcm_destroy(truth_lcm);
+  const RunResult run = publish_run(plan, lcm, rig);
   const std::string out = read_all(c.out);
   EXPECT_EQ(wait_exit(c.pid, 10.0), 0);
   err += read_all(c.err);
