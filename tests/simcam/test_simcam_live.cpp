@@ -672,7 +672,9 @@ TEST(SimFaults, LostPacketsLoseFrames) {
   o.lost_packets_permil = 5;  // 1 - 0.995^166 packets: ~57% of the frames lose one
   Simulator sim(rig, config.simulation.render_options(), o);
   sim.start();
-  std::atomic<int64_t> stop_at{sim.origin_ns() + 1'800'000'000};
+  // 3.5 s: the lost packets are random (not seeded), and the sanitized builds' 20 Hz gives only
+  // ~35 frames in 1.8 s, too few for the two counts below to be safe from chance.
+  std::atomic<int64_t> stop_at{sim.origin_ns() + 3'500'000'000};
   GrabOptions g;
   g.address = rig.cameras[0].address;
   const GrabResult r = testing::grab(g, nullptr, &stop_at);
