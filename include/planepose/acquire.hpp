@@ -9,8 +9,10 @@
 // first_frame_timeout_s (a stall) is back without a reconnect (kReconnected, reconnects
 // unchanged); otherwise the keeper tears its Aravis objects down off the stream thread and opens
 // the camera again, with exponential backoff between attempts and a cheap GVCP probe every
-// ~0.1 s before them, until it answers (kReconnected, reconnects + 1). After start() the source
-// never throws and never gives up on a camera.
+// ~0.1 s before them, until it answers (kReconnected, reconnects + 1); a camera configured by
+// serial that stays silent at its address is looked for by serial every rediscover_after_s and
+// reopened wherever it answers. After start() the source never throws and never gives up on a
+// camera.
 //
 // Threads: per camera a stream thread (pops buffers; raised priority where permitted) and a
 // keeper thread (reconnects); one watchdog; one software-trigger thread when a camera is
@@ -52,6 +54,11 @@ struct AcquisitionOptions {
   double first_frame_timeout_s = 1.0;
   double reconnect_initial_s = 0.2;  // backoff of the reconnect attempts: doubles per attempt
   double reconnect_max_s = 5.0;      // ... up to this
+  // A camera configured by serial that has not answered at its last address for this long is
+  // looked for by its serial (an Aravis discovery, ~1 s, repeated every rediscover_after_s):
+  // one that comes back at another address (a DHCP lease, a replaced switch) is reopened there.
+  // Not sooner: a cable that is only briefly out comes back faster through the address probe.
+  double rediscover_after_s = 5.0;
   // A camera that sends nothing (no complete frame, no frame start, no underrun) for this many
   // frame periods (1 / Camera::rate_hz) is lost.
   double lost_after_periods = 3.0;
@@ -103,7 +110,8 @@ class AravisSource : public FrameSource {
     std::string device_id;  // Aravis device id the camera was opened with
     std::string address;    // its IPv4 address (reconnects go there)
     std::string opened_by;  // "serial", "user id" or "address"
-    int width = 0, height = 0, offset_x = 0, offset_y = 0;
+    int width = 0, height = 0, offset_x = 0, offset_y = 0;  // delivered (binned) pixels
+    int binning_x = 1, binning_y = 1;
     std::string pixel_format;
     std::string trigger_mode;  // TriggerMode readback ("Off", "On")
     double exposure_us = 0, gain_db = 0, frame_rate_hz = 0;

@@ -23,6 +23,25 @@ inline int64_t realtime_ns() {
   return clock_ns(CLOCK_REALTIME);
 }
 
+// For a thread of a library built without -fsanitize=thread (Aravis' stream receive thread),
+// called on that thread from its start to its end: ThreadSanitizer does not check its memory
+// accesses, which it cannot order against ours (the library hands memory over through futexes
+// TSan does not see). It still sees the thread's synchronisation; our own threads stay fully
+// checked. No-ops in other builds.
+#if defined(__SANITIZE_THREAD__)
+extern "C" void __tsan_ignore_thread_begin();
+extern "C" void __tsan_ignore_thread_end();
+inline void tsan_ignore_this_thread() {
+  __tsan_ignore_thread_begin();
+}
+inline void tsan_check_this_thread() {
+  __tsan_ignore_thread_end();
+}
+#else
+inline void tsan_ignore_this_thread() {}
+inline void tsan_check_this_thread() {}
+#endif
+
 using Vec2 = Eigen::Vector2d;
 using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;

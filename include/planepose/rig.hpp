@@ -44,6 +44,9 @@ struct Camera {
   double link_speed_mbps = 1000.0;
   int packet_size = 1500;  // bytes, GVSP
   int buffers = 64;        // Aravis buffer pool
+  // Sensor pixels summed into one delivered pixel along each axis (BinningHorizontal and
+  // BinningVertical). `model` describes the delivered, binned image, as it was calibrated.
+  int binning = 1;
   // Payload rate the acquisition needs, in MB/s (1e6 bytes per second).
   double payload_mb_per_s() const {
     return static_cast<double>(model.width) * model.height * bytes_per_pixel(pixel_format) *

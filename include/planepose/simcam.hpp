@@ -93,7 +93,7 @@ struct SimCameraStats {
   int64_t frames = 0;         // fill-pattern callbacks (frames handed to the GVSP sender)
   int64_t frozen = 0;         // of these, repeated images of a freeze
   int64_t skipped = 0;        // grid instants passed over between two frames while streaming
-  int64_t bad_geometry = 0;   // frames a client asked in another size/format: sent black
+  int64_t bad_geometry = 0;   // frames a client asked in another size/format/binning: black
   int64_t render_ns = 0;      // total render time
   int64_t render_max_ns = 0;  // slowest render
   bool paused = false;        // unplugged now

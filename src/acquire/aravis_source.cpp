@@ -90,6 +90,29 @@ std::mutex& arv_open_mutex() {
   return mu;
 }
 
+// One Aravis discovery (~1 s): the device id and address of the camera with this serial number,
+// empty when none answered with it; `devices` is how many did answer.
+struct Discovered {
+  std::string device_id, address;
+  unsigned devices = 0;
+};
+Discovered discover_serial(const std::string& serial) {
+  Discovered d;
+  std::lock_guard<std::mutex> lock(arv_open_mutex());
+  arv_update_device_list();
+  d.devices = arv_get_n_devices();
+  for (unsigned i = 0; i < d.devices; ++i) {
+    const char* s = arv_get_device_serial_nbr(i);
+    if (s == nullptr || serial != s) continue;
+    const char* id = arv_get_device_id(i);
+    const char* a = arv_get_device_address(i);
+    d.device_id = id != nullptr ? id : "";
+    d.address = a != nullptr ? a : "";
+    break;
+  }
+  return d;
+}
+
 // One GVCP READREG of bootstrap register 0 to address:3956, acknowledged within timeout_ms:
 // "does anything answer there" without Aravis' 2.5 s of retries.
 bool gvcp_answers(const std::string& address, int timeout_ms) {
@@ -235,6 +258,8 @@ std::string AcquisitionOptions::check() const {
     o << "reconnect_initial_s must be > 0";
   else if (!(reconnect_max_s >= reconnect_initial_s))
     o << "reconnect_max_s must be >= reconnect_initial_s (" << reconnect_initial_s << ")";
+  else if (!(rediscover_after_s > 0))
+    o << "rediscover_after_s must be > 0";
   else if (!(lost_after_periods >= 1.0))
     o << "lost_after_periods must be >= 1 (got " << lost_after_periods << ")";
   else if (thread_priority < 0 || thread_priority > 99)
@@ -366,25 +391,13 @@ ArvCamera* AravisSource::Impl::open_at_start(CameraState& c, int64_t deadline) {
   for (;;) {
     GError* error = nullptr;
     if (!cam.serial.empty() && deadline - mono_ns() >= kDiscoveryNs) {
-      std::string id;
-      unsigned n = 0;
-      {
-        std::lock_guard<std::mutex> lock(arv_open_mutex());
-        arv_update_device_list();
-        n = arv_get_n_devices();
-        for (unsigned i = 0; i < n; ++i) {
-          const char* s = arv_get_device_serial_nbr(i);
-          if (s != nullptr && cam.serial == s) {
-            id = arv_get_device_id(i) != nullptr ? arv_get_device_id(i) : "";
-            const char* a = arv_get_device_address(i);
-            if (a != nullptr && !cam.address.empty() && cam.address != a)
-              log(kLogWarning, c.label + ": serial " + cam.serial + " found at " + a +
-                                   ", not at the configured address " + cam.address +
-                                   "; using the serial's");
-            break;
-          }
-        }
-      }
+      const Discovered found = discover_serial(cam.serial);
+      const std::string& id = found.device_id;
+      if (!id.empty() && !found.address.empty() && !cam.address.empty() &&
+          cam.address != found.address)
+        log(kLogWarning, c.label + ": serial " + cam.serial + " found at " + found.address +
+                             ", not at the configured address " + cam.address +
+                             "; using the serial's");
       if (!id.empty()) {
         ArvCamera* camera = nullptr;
         {
@@ -400,7 +413,7 @@ ArvCamera* AravisSource::Impl::open_at_start(CameraState& c, int64_t deadline) {
         serial_note = "serial " + cam.serial + ": device " + id +
                       " found but not opened: " + take_error(&error);
       } else {
-        serial_note = "serial " + cam.serial + ": not among the " + std::to_string(n) +
+        serial_note = "serial " + cam.serial + ": not among the " + std::to_string(found.devices) +
                       " devices Aravis discovered";
       }
     }
@@ -514,6 +527,41 @@ void AravisSource::Impl::configure(CameraState& c, ArvCamera* camera) {
            (e.empty() ? a.pixel_format : "nothing (" + e + ")"));
   }
 
+  // Binning, before the ROI: it sets how many delivered pixels the sensor has (SFNC: Width's
+  // bounds and the offsets count binned pixels). A camera left binned by an earlier client is
+  // reset to the configured binning, 1 included.
+  {
+    const std::string want = std::to_string(cam.binning);
+    const bool has_binning = arv_camera_is_binning_available(camera, &error);
+    g_clear_error(&error);
+    if (!has_binning) {
+      if (cam.binning != 1)
+        fail("binning " + want + " refused: the camera has no BinningHorizontal/BinningVertical");
+    } else {
+      for (int axis = 0; axis < 2; ++axis) {
+        gint lo = 0, hi = 0;
+        if (axis == 0)
+          arv_camera_get_x_binning_bounds(camera, &lo, &hi, &error);
+        else
+          arv_camera_get_y_binning_bounds(camera, &lo, &hi, &error);
+        const std::string be = take_error(&error);
+        if (be.empty() && (cam.binning < lo || cam.binning > hi))
+          fail(std::string(axis == 0 ? "BinningHorizontal " : "BinningVertical ") + want +
+               " refused: the camera allows " + std::to_string(lo) + ".." + std::to_string(hi));
+      }
+      arv_camera_set_binning(camera, cam.binning, cam.binning, &error);
+      if (std::string e = take_error(&error); !e.empty())
+        fail("binning " + want + " refused: " + e);
+      gint bx = 0, by = 0;
+      arv_camera_get_binning(camera, &bx, &by, &error);
+      const std::string e = take_error(&error);
+      if (!e.empty() || bx != cam.binning || by != cam.binning)
+        fail("binning: expected " + want + " x " + want + ", the camera reports " +
+             (e.empty() ? std::to_string(bx) + " x " + std::to_string(by) : "nothing (" + e + ")"));
+    }
+    a.binning_x = a.binning_y = cam.binning;
+  }
+
   // Size: the sensor ROI is the configured resolution.
   const bool has_offsets = arv_camera_is_region_offset_available(camera, &error);
   g_clear_error(&error);
@@ -555,6 +603,9 @@ void AravisSource::Impl::configure(CameraState& c, ArvCamera* camera) {
       g_clear_error(&error);
       ix = std::max(ix, 1);
       iy = std::max(iy, 1);
+      // The sensor in delivered (binned) pixels.
+      sw /= a.binning_x;
+      sh /= a.binning_y;
       const int ox = std::max(0, (sw - cam.model.width) / 2) / ix * ix;
       const int oy = std::max(0, (sh - cam.model.height) / 2) / iy * iy;
       arv_camera_set_integer(camera, "OffsetX", ox, &error);
@@ -900,7 +951,13 @@ void AravisSource::Impl::stream_callback(void* user_data, ArvStreamCallbackType 
   auto* c = static_cast<CameraState*>(user_data);
   if (type == ARV_STREAM_CALLBACK_TYPE_START_BUFFER) {
     c->last_activity_mono.store(mono_ns(), std::memory_order_relaxed);
+  } else if (type == ARV_STREAM_CALLBACK_TYPE_EXIT) {
+    tsan_check_this_thread();
   } else if (type == ARV_STREAM_CALLBACK_TYPE_INIT) {
+    // Aravis' receive thread copies every packet into our buffers and hands them over through
+    // a GAsyncQueue (futexes TSan cannot see): unordered, each packet's copy would be reported
+    // (and suppressed, at milliseconds each). TSan builds leave this thread's accesses unchecked.
+    tsan_ignore_this_thread();
     bool raised = false;
     const int priority = c->impl->options.thread_priority;
     std::string text = raise_thread_priority(priority, &raised);
@@ -1105,21 +1162,37 @@ void AravisSource::Impl::run_keeper(CameraState* cp) {
     }
     c.watch_stream.store(nullptr);
     teardown(c, old, alive ? Liveness::kAlive : Liveness::kDead);
-    const std::string address = c.address;
+    const int64_t rediscover_ns = static_cast<int64_t>(options.rediscover_after_s * 1e9);
+    int64_t next_discovery = t_lost + rediscover_ns;
     int attempts = 0;
     for (;;) {
       // A full attempt (open, configure, stream) at most every backoff_s, doubling per failure;
       // before it, a GVCP READREG every ~0.1 s says when the camera answers again, so that a
-      // camera that comes back is reopened within about 0.1 s whatever the backoff.
+      // camera that comes back is reopened within about 0.1 s whatever the backoff. A camera
+      // with a serial that stays silent there is looked for by its serial now and then.
       if (wait_stopping(static_cast<int64_t>(c.backoff_s * 1e9))) return;
-      if (!address.empty()) {
-        const int64_t probing_since = mono_ns();
-        int64_t next_note = probing_since + 10'000'000'000;
-        while (!gvcp_answers(address, kProbeReconnectMs)) {
+      if (!c.address.empty()) {
+        int64_t next_note = mono_ns() + 10'000'000'000;
+        while (!gvcp_answers(c.address, kProbeReconnectMs)) {
           if (stopping.load()) return;
-          if (mono_ns() >= next_note) {
-            log(kLogInfo, c.label + ": still no answer at " + address + " after " +
-                              fmt("%.0f", static_cast<double>(mono_ns() - t_lost) / 1e9) + " s");
+          const int64_t now = mono_ns();
+          if (!c.cfg.serial.empty() && now >= next_discovery) {
+            const Discovered found = discover_serial(c.cfg.serial);
+            next_discovery = mono_ns() + rediscover_ns;
+            if (!found.address.empty() && found.address != c.address) {
+              log(kLogNotice, c.label + ": serial " + c.cfg.serial + " answers at " +
+                                  found.address + ", no longer at " + c.address +
+                                  "; reopening it there");
+              c.address = found.address;
+              break;
+            }
+            if (found.address.empty())
+              log(kLogDebug, c.label + ": serial " + c.cfg.serial + " not among the " +
+                                 std::to_string(found.devices) + " devices Aravis discovered");
+          }
+          if (now >= next_note) {
+            log(kLogInfo, c.label + ": still no answer at " + c.address + " after " +
+                              fmt("%.0f", static_cast<double>(now - t_lost) / 1e9) + " s");
             next_note += 10'000'000'000;
           }
           if (wait_stopping(kProbeIntervalNs)) return;
@@ -1249,8 +1322,11 @@ void AravisSource::start(FrameSink* sink) {
             c.label + ": opened by " + a.opened_by + " (" + a.device_id + " at " + a.address +
                 ") in " + fmt("%.2f", static_cast<double>(mono_ns() - t0) / 1e9) +
                 " s: " + std::to_string(a.width) + "x" + std::to_string(a.height) + "+" +
-                std::to_string(a.offset_x) + "+" + std::to_string(a.offset_y) + " " +
-                a.pixel_format + ", TriggerMode " + a.trigger_mode + ", exposure " +
+                std::to_string(a.offset_x) + "+" + std::to_string(a.offset_y) +
+                (a.binning_x > 1 || a.binning_y > 1
+                     ? " binned " + std::to_string(a.binning_x) + "x" + std::to_string(a.binning_y)
+                     : std::string()) +
+                " " + a.pixel_format + ", TriggerMode " + a.trigger_mode + ", exposure " +
                 fmt("%g", a.exposure_us) + " us, gain " + fmt("%g", a.gain_db) + ", " +
                 (a.frame_rate_hz > 0 ? fmt("%g", a.frame_rate_hz) + " Hz, " : std::string()) +
                 "packets " + std::to_string(a.packet_size) + " B, delay " +

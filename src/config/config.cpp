@@ -416,7 +416,7 @@ Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& w
   const Map m(r, item,
               {"id", "wall", "address", "serial", "user_id", "resolution", "pixel_format",
                "rate_hz", "exposure_us", "gain_db", "trigger", "link_speed_mbps", "packet_size",
-               "buffers", "intrinsics", "distortion", "camera_from_wall"});
+               "buffers", "binning", "intrinsics", "distortion", "camera_from_wall"});
   Camera c;
   const Item id = m.need("id", "a camera name");
   c.id = r.name(id);
@@ -469,6 +469,7 @@ Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& w
   c.link_speed_mbps = r.positive(m.need("link_speed_mbps", "the link speed in Mb/s"));
   if (const auto p = m.get("packet_size")) c.packet_size = r.integer_in(*p, 576, 16384);
   if (const auto b = m.get("buffers")) c.buffers = r.integer_in(*b, 4, 1 << 16);
+  if (const auto b = m.get("binning")) c.binning = r.integer_in(*b, 1, 64);
 
   const Map k(r, m.need("intrinsics", "{fx, fy, cx, cy} in px"), {"fx", "fy", "cx", "cy"});
   c.model.intrinsics.fx = r.positive(k.need("fx", "the focal length in px"));
@@ -789,6 +790,7 @@ void read_acquisition(const Reader& r, const Map& m, AcquisitionOptions& o) {
   if (const auto v = m.get("first_frame_timeout_s")) o.first_frame_timeout_s = r.number(*v);
   if (const auto v = m.get("reconnect_initial_s")) o.reconnect_initial_s = r.number(*v);
   if (const auto v = m.get("reconnect_max_s")) o.reconnect_max_s = r.number(*v);
+  if (const auto v = m.get("rediscover_after_s")) o.rediscover_after_s = r.number(*v);
   if (const auto v = m.get("lost_after_periods")) o.lost_after_periods = r.number(*v);
   if (const auto v = m.get("thread_priority")) o.thread_priority = r.integer(*v);
   if (const auto v = m.get("packet_socket")) o.packet_socket = r.boolean(*v);
@@ -1108,13 +1110,14 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
                 Map(r, section(top, "pipeline"),
                     {"queue_capacity", "max_wait_periods", "tracking", "health_period_s"}),
                 cfg, cfg.pipeline);
-  read_acquisition(r,
-                   Map(r, section(top, "acquisition"),
-                       {"packet_delay_ns", "socket_buffer_bytes", "packet_resend",
-                        "packet_timeout_ms", "frame_retention_ms", "open_timeout_s",
-                        "first_frame_timeout_s", "reconnect_initial_s", "reconnect_max_s",
-                        "lost_after_periods", "thread_priority", "packet_socket", "center_roi"}),
-                   cfg.acquisition);
+  read_acquisition(
+      r,
+      Map(r, section(top, "acquisition"),
+          {"packet_delay_ns", "socket_buffer_bytes", "packet_resend", "packet_timeout_ms",
+           "frame_retention_ms", "open_timeout_s", "first_frame_timeout_s", "reconnect_initial_s",
+           "reconnect_max_s", "rediscover_after_s", "lost_after_periods", "thread_priority",
+           "packet_socket", "center_roi"}),
+      cfg.acquisition);
   read_lcm(r,
            Map(r, section(top, "lcm"),
                {"url", "pose_channel", "spots_channel", "health_channel", "truth_channel"}),
@@ -1182,6 +1185,7 @@ std::string effective_config_yaml(const Config& c) {
     w.put(4, "link_speed_mbps: " + num(cam.link_speed_mbps));
     w.put(4, "packet_size: " + std::to_string(cam.packet_size));
     w.put(4, "buffers: " + std::to_string(cam.buffers));
+    w.put(4, "binning: " + std::to_string(cam.binning));
     w.put(4, "intrinsics: {fx: " + num(m.intrinsics.fx) + ", fy: " + num(m.intrinsics.fy) +
                  ", cx: " + num(m.intrinsics.cx) + ", cy: " + num(m.intrinsics.cy) + "}");
     const Distortion& d = m.distortion;
@@ -1271,6 +1275,7 @@ std::string effective_config_yaml(const Config& c) {
   w.put(2, "first_frame_timeout_s: " + num(aq.first_frame_timeout_s));
   w.put(2, "reconnect_initial_s: " + num(aq.reconnect_initial_s));
   w.put(2, "reconnect_max_s: " + num(aq.reconnect_max_s));
+  w.put(2, "rediscover_after_s: " + num(aq.rediscover_after_s));
   w.put(2, "lost_after_periods: " + num(aq.lost_after_periods));
   w.put(2, "thread_priority: " + std::to_string(aq.thread_priority));
   w.put(2, std::string("packet_socket: ") + (aq.packet_socket ? "true" : "false"));

@@ -194,14 +194,31 @@ struct Renderer::Impl {
 
 namespace {
 
+// The flat-field pass (below) under ThreadSanitizer: not instrumented. It reads the immutable
+// noise bank and writes the caller's rows, nothing another thread can touch during render();
+// the hand-over of those rows to other threads happens outside it and is checked. Instrumented,
+// its 2.6 M accesses per frame made one render cost ~55 ms, too slow for the simulated cameras
+// of the live tests. GCC inlines only between functions of the same sanitizer attributes, so
+// the whole call chain of the pass carries it.
+#if defined(__SANITIZE_THREAD__)
+#define PLANEPOSE_PIXEL_KERNEL __attribute__((no_sanitize("thread")))
+#else
+#define PLANEPOSE_PIXEL_KERNEL
+#endif
+
+// std::clamp, which would not be inlined into the kernels above (different attributes).
+PLANEPOSE_PIXEL_KERNEL inline int32_t clamp_to(int32_t v, int32_t lo, int32_t hi) {
+  return v < lo ? lo : (v > hi ? hi : v);
+}
+
 // Pixel value in 1/256 DN of the flat field; the compose pass recomputes exactly this number, so
 // a pixel without signal is bit-identical whichever pass wrote it.
 // Background of a pixel in 1/256 DN, from the fixed-point plane of CameraState.
-inline int32_t background16(int32_t row_level, int32_t dx, int x) {
-  return std::clamp((row_level + x * dx + 128) >> 8, 0, 65535);
+PLANEPOSE_PIXEL_KERNEL inline int32_t background16(int32_t row_level, int32_t dx, int x) {
+  return clamp_to((row_level + x * dx + 128) >> 8, 0, 65535);
 }
 
-inline int32_t flat_value(int32_t base, int16_t z, int32_t sigma) {
+PLANEPOSE_PIXEL_KERNEL inline int32_t flat_value(int32_t base, int16_t z, int32_t sigma) {
   constexpr int32_t kHalf = 1 << (kZShift - 1);  // round, not floor: no bias in the mean
   return base + ((static_cast<int32_t>(z) * sigma + kHalf) >> kZShift);
 }
@@ -211,11 +228,11 @@ inline int32_t with_signal(int32_t flat, float signal, int16_t z, float shot_k) 
   return flat + static_cast<int32_t>(std::floor(static_cast<float>(kDn16) * noisy + 0.5f));
 }
 
-inline uint8_t to_mono8(int32_t v) {
-  return static_cast<uint8_t>(std::clamp((v + 128) >> 8, 0, 255));
+PLANEPOSE_PIXEL_KERNEL inline uint8_t to_mono8(int32_t v) {
+  return static_cast<uint8_t>(clamp_to((v + 128) >> 8, 0, 255));
 }
-inline uint16_t to_mono16(int32_t v) {
-  return static_cast<uint16_t>(std::clamp(v, 0, 65535));
+PLANEPOSE_PIXEL_KERNEL inline uint16_t to_mono16(int32_t v) {
+  return static_cast<uint16_t>(clamp_to(v, 0, 65535));
 }
 
 inline void store(const ImageView& out, int x, int y, int32_t v) {
@@ -235,7 +252,7 @@ inline void store(const ImageView& out, int x, int y, int32_t v) {
 #endif
 
 template <class Pixel>
-inline void store_flat(int32_t v, Pixel* out) {
+PLANEPOSE_PIXEL_KERNEL inline void store_flat(int32_t v, Pixel* out) {
   if constexpr (sizeof(Pixel) == 1)
     *out = to_mono8(v);
   else
@@ -243,8 +260,8 @@ inline void store_flat(int32_t v, Pixel* out) {
 }
 
 template <class Pixel>
-inline void flat_row_impl(int32_t row_level, int32_t dx, const int16_t* z, const int32_t* sigma,
-                          int w, Pixel* out) {
+PLANEPOSE_PIXEL_KERNEL inline void flat_row_impl(int32_t row_level, int32_t dx, const int16_t* z,
+                                                 const int32_t* sigma, int w, Pixel* out) {
   int x0 = 0, s = 0;
   // Whole segments with a constant trip count: the compiler unrolls them into full vectors with
   // no remainder handling (twice as fast as a variable bound, measured).
@@ -259,12 +276,14 @@ inline void flat_row_impl(int32_t row_level, int32_t dx, const int16_t* z, const
     store_flat(flat_value(background16(row_level, dx, x), z[x], sigma[s]), out + x);
 }
 
-PLANEPOSE_FLAT_CLONES void flat_row(int32_t row_level, int32_t dx, const int16_t* z,
-                                    const int32_t* sigma, int w, uint8_t* out) {
+PLANEPOSE_FLAT_CLONES PLANEPOSE_PIXEL_KERNEL void flat_row(int32_t row_level, int32_t dx,
+                                                           const int16_t* z, const int32_t* sigma,
+                                                           int w, uint8_t* out) {
   flat_row_impl(row_level, dx, z, sigma, w, out);
 }
-PLANEPOSE_FLAT_CLONES void flat_row(int32_t row_level, int32_t dx, const int16_t* z,
-                                    const int32_t* sigma, int w, uint16_t* out) {
+PLANEPOSE_FLAT_CLONES PLANEPOSE_PIXEL_KERNEL void flat_row(int32_t row_level, int32_t dx,
+                                                           const int16_t* z, const int32_t* sigma,
+                                                           int w, uint16_t* out) {
   flat_row_impl(row_level, dx, z, sigma, w, out);
 }
 

@@ -157,6 +157,8 @@ struct CameraSlot {
   Simulator::Impl* sim = nullptr;
   int index = 0;
   ArvGvFakeCamera* gv = nullptr;  // start()/stop() and the control thread only
+  // Its register memory, for the fill callback (set before the callback is installed).
+  std::atomic<ArvFakeCamera*> fake{nullptr};
 
   // The camera's Aravis thread only (the fill-pattern callback).
   int64_t last_k = INT64_MIN;
@@ -259,8 +261,17 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   const size_t bytes = static_cast<size_t>(width) * static_cast<size_t>(height) *
                        static_cast<size_t>(ARV_PIXEL_FORMAT_BIT_PER_PIXEL(format) / 8);
 
+  // The rig's model is the binned image: a client that asked for other binning would get a
+  // different image, which the renderer cannot draw. (The callback runs on the camera's thread,
+  // the one that writes its registers.)
+  guint32 bin_x = 1, bin_y = 1;
+  if (ArvFakeCamera* fake = slot.fake.load(std::memory_order_acquire); fake != nullptr) {
+    arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_BINNING_HORIZONTAL, &bin_x);
+    arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_BINNING_VERTICAL, &bin_y);
+  }
+  const auto binning = static_cast<guint32>(cam.binning);
   if (data != nullptr && width == cam.model.width && height == cam.model.height &&
-      format == wanted) {
+      format == wanted && bin_x == binning && bin_y == binning) {
     const ImageView view{data, width, height, static_cast<std::ptrdiff_t>(width) * bpp,
                          cam.pixel_format};
     // A client may change ExposureTime: render what the camera would then expose.
@@ -290,8 +301,8 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
       slot.frozen.fetch_add(1, std::memory_order_relaxed);
     }
   } else {
-    // A client asked for another size or format than the rig's camera has: no rendering fits,
-    // send black rather than garbage, and count it.
+    // A client asked for another size, format or binning than the rig's camera has: no
+    // rendering fits, send black rather than garbage, and count it.
     if (data != nullptr) std::memset(data, 0, bytes);
     slot.bad_geometry.fetch_add(1, std::memory_order_relaxed);
   }
@@ -328,6 +339,7 @@ ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
                              cam.address + "/8 dev lo)");
   }
   ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(gv);
+  slots[static_cast<size_t>(c)]->fake.store(fake, std::memory_order_release);
   arv_fake_camera_set_fill_pattern(fake, &Impl::fill_pattern, slots[static_cast<size_t>(c)].get());
   arv_fake_camera_set_trigger_frequency(fake, cam.rate_hz);  // read only while triggered
   // The camera's thread already runs and answers GVCP from its register memory, which has no
@@ -361,6 +373,7 @@ void Simulator::Impl::destroy_camera(int c) {
   // Finalising joins the camera's thread and closes its sockets.
   g_object_unref(slot.gv);
   slot.gv = nullptr;
+  slot.fake.store(nullptr, std::memory_order_release);
 }
 
 void Simulator::Impl::emit_truth(int64_t k, bool* sink_ok) {

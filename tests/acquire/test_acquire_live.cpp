@@ -19,6 +19,7 @@
 #include <deque>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -543,6 +544,9 @@ TEST(AcquireLive, ASettingTheCameraRefusesFailsStartNamingCameraAndSetting) {
       {"exposure below the minimum",
        [](Camera& c) { c.exposure_us = 5; },
        {"cam2", "ExposureTime 5 us refused"}},
+      {"binning beyond the camera's",
+       [](Camera& c) { c.binning = 32; },
+       {"cam2", "BinningHorizontal 32 refused", "1..16"}},
   };
   LogLines log;
   for (const Case& k : cases) {
@@ -567,6 +571,55 @@ TEST(AcquireLive, ASettingTheCameraRefusesFailsStartNamingCameraAndSetting) {
   sink.finish();
   EXPECT_GT(sink.count(0) + sink.count(1), 10);
   sim.stop();
+}
+
+TEST(AcquireLive, BinningIsSetAndReadBackAndTheCameraSendsTheBinnedImage) {
+  REQUIRE_NETNS();
+  const Config config = load_config(kConfig);
+  Rig rig = by_address(config.rig);
+  for (Camera& c : rig.cameras) c.binning = 2;  // the model is the binned image
+  Simulator sim(rig, config.simulation.render_options(), SimOptions{});
+  sim.start();
+  LogLines log;
+  auto grab = [&](const Rig& client, std::vector<AravisSource::Applied>* applied) {
+    AravisSource source(client, test_options(), log.fn());
+    TestSink sink(TestSink::Options{});
+    source.start(&sink);
+    std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    for (size_t i = 0; i < client.cameras.size(); ++i)
+      applied->push_back(source.applied(static_cast<int>(i)));
+    source.stop();
+    sink.finish();
+    return sink.count(0) + sink.count(1);
+  };
+  // A client that leaves binning at 1 gets no image of the rig (the simulated camera sends
+  // black and counts it): the simulated camera really checks what the client set.
+  std::vector<AravisSource::Applied> unbinned, binned;
+  grab(by_address(config.rig), &unbinned);
+  const int64_t wrong = sim.stats()[0].bad_geometry + sim.stats()[1].bad_geometry;
+  const int64_t frames = grab(rig, &binned);
+  const int64_t wrong_after = sim.stats()[0].bad_geometry + sim.stats()[1].bad_geometry;
+  sim.stop();
+  std::printf(
+      "binning 1 against a 2x2-binned camera: %lld black frames; binning 2: %lld frames, "
+      "%lld black\n",
+      static_cast<long long>(wrong), static_cast<long long>(frames),
+      static_cast<long long>(wrong_after - wrong));
+  ASSERT_EQ(unbinned.size(), 2u);
+  ASSERT_EQ(binned.size(), 2u);
+  EXPECT_EQ(unbinned[0].binning_x, 1);
+  EXPECT_GT(wrong, 0);
+  for (const AravisSource::Applied& a : binned) {
+    EXPECT_EQ(a.binning_x, 2);
+    EXPECT_EQ(a.binning_y, 2);
+    EXPECT_EQ(a.width, 1280);
+  }
+  EXPECT_GT(frames, 2 * frames_in(0.3));
+  EXPECT_EQ(wrong_after, wrong) << "frames of the binned client were not the rig's image";
+  bool logged = false;
+  for (const std::string& line : log.lines)
+    logged = logged || line.find("binned 2x2") != std::string::npos;
+  EXPECT_TRUE(logged) << "the start-up line does not say the camera is binned";
 }
 
 TEST(AcquireLive, AnUnpluggedCameraIsLostWithinThreePeriodsAndReconnectsAfterItReturns) {
@@ -711,6 +764,72 @@ TEST(AcquireLive, ACameraThatStallsButAnswersIsBackWithoutAReconnect) {
   EXPECT_EQ(health[0].reconnects, 0) << "a camera that answered was reconnected";
   EXPECT_TRUE(health[0].connected);
   (void)origin;
+}
+
+TEST(AcquireLive, ACameraThatReturnsAtAnotherAddressIsFoundAgainByItsSerial) {
+  REQUIRE_NETNS();
+  const Config config = load_config(kConfig);
+  Rig rig = config.rig;
+  rig.cameras.resize(1);
+  rig.cameras[0].address = "127.0.0.2";  // the namespace's two addresses: .2, then .1
+  if (kSanitized) rig.cameras[0].buffers = 16;
+  Rig opened = rig;
+  opened.cameras[0].address.clear();  // by serial only
+  AcquisitionOptions o = test_options();
+  o.rediscover_after_s = 1.0;
+  auto sim = std::make_unique<Simulator>(rig, config.simulation.render_options(), SimOptions{});
+  sim->start();
+  LogLines log;
+  AravisSource source(opened, o, log.fn());
+  TestSink sink(TestSink::Options{});
+  source.start(&sink);
+  const std::string first_address = source.applied(0).address;
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  // The camera goes away and comes back with the same serial at another address (a new DHCP
+  // lease): the old address never answers again.
+  sim->stop();
+  sim.reset();
+  const int64_t t_gone = realtime_ns();
+  Rig moved = rig;
+  moved.cameras[0].address = "127.0.0.1";
+  sim = std::make_unique<Simulator>(moved, config.simulation.render_options(), SimOptions{});
+  sim->start();
+  const int64_t t_moved = realtime_ns();
+  const int64_t give_up = t_moved + (kSanitized ? 20'000'000'000 : 10'000'000'000);
+  std::vector<CameraHealth> health;
+  for (;;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    source.health(&health);
+    if (health[0].reconnects >= 1 || realtime_ns() > give_up) break;
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));  // frames from the new address
+  source.health(&health);
+  const std::string second_address = source.applied(0).address;
+  source.stop();
+  sink.finish();
+  sim->stop();
+  print_health(health);
+  const std::vector<Event> events = sink.events();
+  int64_t after = 0;
+  for (const Received& f : sink.frames())
+    if (events.size() >= 2 && f.host_ns > events[1].t_ns) ++after;
+  std::printf("opened at %s; reopened at %s %.3f s after the camera moved; %lld frames since\n",
+              first_address.c_str(), second_address.c_str(),
+              events.size() >= 2 ? static_cast<double>(events[1].t_ns - t_moved) / 1e9 : -1.0,
+              static_cast<long long>(after));
+  EXPECT_EQ(first_address, "127.0.0.2");
+  ASSERT_GE(events.size(), 2u) << "expected kLost then kReconnected";
+  EXPECT_EQ(events[0].event, CameraEvent::kLost);
+  EXPECT_EQ(events[1].event, CameraEvent::kReconnected);
+  EXPECT_GT(events[0].t_ns, t_gone - 3 * kPeriodNs);
+  EXPECT_EQ(second_address, "127.0.0.1");
+  EXPECT_EQ(health[0].reconnects, 1);
+  EXPECT_TRUE(health[0].connected);
+  EXPECT_GE(after, frames_in(0.3)) << "too few frames from the camera at its new address";
+  bool noted = false;
+  for (const std::string& line : log.lines)
+    noted = noted || line.find("answers at 127.0.0.1, no longer at 127.0.0.2") != std::string::npos;
+  EXPECT_TRUE(noted) << "the log does not say where the camera went";
 }
 
 TEST(AcquireLive, ASoftwareTriggeredCameraIsTriggeredAtTheRate) {

@@ -22,6 +22,7 @@ TEST(AcquisitionOptions, DefaultsAreValid) {
   EXPECT_TRUE(o.packet_socket);
   EXPECT_DOUBLE_EQ(o.reconnect_initial_s, 0.2);
   EXPECT_DOUBLE_EQ(o.reconnect_max_s, 5.0);
+  EXPECT_DOUBLE_EQ(o.rediscover_after_s, 5.0);
   EXPECT_DOUBLE_EQ(o.lost_after_periods, 3.0);
 }
 
@@ -39,6 +40,7 @@ TEST(AcquisitionOptions, CheckNamesTheField) {
       {[](AcquisitionOptions& o) { o.first_frame_timeout_s = 0; }, "first_frame_timeout_s"},
       {[](AcquisitionOptions& o) { o.reconnect_initial_s = 0; }, "reconnect_initial_s"},
       {[](AcquisitionOptions& o) { o.reconnect_max_s = 0.1; }, "reconnect_max_s"},
+      {[](AcquisitionOptions& o) { o.rediscover_after_s = 0; }, "rediscover_after_s"},
       {[](AcquisitionOptions& o) { o.lost_after_periods = 0.5; }, "lost_after_periods"},
       {[](AcquisitionOptions& o) { o.thread_priority = 100; }, "thread_priority"},
   };

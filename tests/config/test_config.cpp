@@ -132,6 +132,7 @@ TEST(Config, BaseIsValid) {
   EXPECT_EQ(c.rig.cameras[1].trigger, TriggerMode::kLine0);
   EXPECT_EQ(c.rig.cameras[1].packet_size, 1500);  // default
   EXPECT_EQ(c.rig.cameras[1].buffers, 64);        // default
+  EXPECT_EQ(c.rig.cameras[1].binning, 1);         // default
   EXPECT_EQ(c.solver.center, CenterMethod::kPaper);
   EXPECT_EQ(c.lcm.pose_channel, "MY_POSE");
   EXPECT_EQ(c.lcm.spots_channel, "PLANEPOSE_SPOTS");
@@ -186,13 +187,15 @@ TEST(Config, LinkCheckAcceptsAFastEnoughLink) {
 }
 
 TEST(Config, AwkwardValuesRoundTrip) {
-  std::string text = edited("  - id: cam1\n", "  - id: \"cam \\\"one\\\": #1\"\n");
+  std::string text = edited("  - id: cam1\n", "  - id: \"cam \\\"one\\\": #1\"\n    binning: 2\n");
   text += "detector:\n  spot_sigma_px: 0.30000000000000004\n";
   text += "simulation:\n  noise_px: 1.5e-30\n  duration_s: 1e+22\n";
   const Config a = parse_config(text, "awkward.yaml");
   EXPECT_EQ(a.rig.cameras[0].id, "cam \"one\": #1");
   const Config b = parse_config(effective_config_yaml(a), "effective.yaml");
   EXPECT_EQ(b.rig.cameras[0].id, a.rig.cameras[0].id);
+  EXPECT_EQ(a.rig.cameras[0].binning, 2);
+  EXPECT_EQ(b.rig.cameras[0].binning, 2);
   EXPECT_EQ(b.detector.spot_sigma_px, 0.1 + 0.2);
   EXPECT_EQ(b.simulation.noise_px, 1.5e-30);
   EXPECT_EQ(b.simulation.duration_s, 1e22);
@@ -366,6 +369,7 @@ void expect_same_config(const Config& a, const Config& b) {
     EXPECT_EQ(x.link_speed_mbps, y.link_speed_mbps);
     EXPECT_EQ(x.packet_size, y.packet_size);
     EXPECT_EQ(x.buffers, y.buffers);
+    EXPECT_EQ(x.binning, y.binning);
     EXPECT_EQ(x.model.width, y.model.width);
     EXPECT_EQ(x.model.height, y.model.height);
     EXPECT_EQ(x.model.intrinsics.fx, y.model.intrinsics.fx);
@@ -587,6 +591,8 @@ const BadCase kBadCases[] = {
     {"too_few_buffers", "    link_speed_mbps: 1000\n",
      "    link_speed_mbps: 1000\n    buffers: 2\n", "cameras[1].buffers", "buffers: 2",
      "[4, 65536]"},
+    {"binning_zero", "    link_speed_mbps: 1000\n", "    link_speed_mbps: 1000\n    binning: 0\n",
+     "cameras[1].binning", "binning: 0", "[1, 64]"},
     {"bad_resolution", "resolution: [640, 512]", "resolution: [640, -512]",
      "cameras[1].resolution[1]", "resolution: [640", "found -512"},
     {"bad_address", "address: 127.0.0.1", "address: 127.0.0.300", "cameras[0].address",

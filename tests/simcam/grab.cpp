@@ -15,6 +15,8 @@
 #include <fstream>
 #include <string>
 
+#include "planepose/core.hpp"
+
 namespace planepose::testing {
 
 namespace {
@@ -28,8 +30,12 @@ constexpr int kSocketBufferBytes = 16 << 20;
 // What GigE Vision clients do (arv-viewer, arv-camera-test): the stream thread realtime, else
 // high priority, where the process may (root); otherwise it stays as it is. Direct calls, not
 // arv_make_thread_realtime(), whose rtkit fallback starts a D-Bus connection and its thread.
+// Also leaves the receive thread's accesses unchecked by TSan, as AravisSource does (see
+// tsan_ignore_this_thread in core.hpp).
 void stream_thread_priority(void*, ArvStreamCallbackType type, ArvBuffer*) {
+  if (type == ARV_STREAM_CALLBACK_TYPE_EXIT) tsan_check_this_thread();
   if (type != ARV_STREAM_CALLBACK_TYPE_INIT) return;
+  tsan_ignore_this_thread();
   const pid_t tid = static_cast<pid_t>(syscall(SYS_gettid));
   sched_param p{};
   p.sched_priority = 10;

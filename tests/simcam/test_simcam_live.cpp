@@ -543,6 +543,9 @@ TEST(SimCleanStop, StopWhileStreamingLeavesNoThreadsOrSockets) {
   const Config config = load_config(kConfig);
   SimOptions o;
   o.seed = 2;
+  // ThreadSanitizer starts a background thread of its own with the process' first
+  // pthread_create: start it before counting.
+  std::thread([] {}).join();
   const int tasks0 = count_tasks(), sockets0 = count_sockets();
   {
     Simulator sim(config.rig, config.simulation.render_options(), o);

@@ -31,13 +31,9 @@ constexpr bool kSanitized = true;
 #else
 constexpr bool kSanitized = false;
 #endif
-#if defined(__SANITIZE_THREAD__)
-// Under ThreadSanitizer a simulated camera renders a 1280 x 1024 frame in about 55 ms (planepose
-// sim's own figure in SimAcceptance), more than a 20 Hz period: 10 Hz leaves it time.
-constexpr int kSanitizedRateHz = 10;
-#else
-constexpr int kSanitizedRateHz = 20;  // ASan + UBSan
-#endif
+// Both sanitizers (a simulated camera renders a 1280 x 1024 frame in ~8 ms under TSan, whose
+// build leaves the renderer's flat-field pass uninstrumented; see renderer.cpp).
+constexpr int kSanitizedRateHz = 20;
 constexpr int kLiveRateHz = kSanitized ? kSanitizedRateHz : 100;
 constexpr int64_t kLivePeriodNs = 1'000'000'000 / kLiveRateHz;
 
