@@ -46,6 +46,11 @@ class RowSink final : public PoseSink {
     std::lock_guard<std::mutex> lock(mutex);
     last_health = h;
   }
+  // While the pipeline runs (its output thread appends); the fields once it has stopped.
+  size_t count() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return rows.size();
+  }
   std::mutex mutex;
   std::vector<std::string> rows;
   std::vector<PoseRecord> poses;
@@ -130,7 +135,7 @@ struct LiveRun {
     pipeline.set_recorder(&writer);
     pipeline.start(&source);
     wait_drained(pipeline, 60);
-    while (rows_sink.rows.size() < 60 && !source.finished())
+    while (rows_sink.count() < 60 && !source.finished())
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     pipeline.stop();
