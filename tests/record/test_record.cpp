@@ -28,11 +28,27 @@ namespace {
 
 namespace fs = std::filesystem;
 
+std::string temp_prefix() {
+  return ::testing::TempDir() + "record-" + std::to_string(getpid()) + "-";
+}
 std::string temp_dir(const std::string& name) {
-  const std::string d = ::testing::TempDir() + "record-" + std::to_string(getpid()) + "-" + name;
+  const std::string d = temp_prefix() + name;
   fs::remove_all(d);
   return d;
 }
+
+// Removes this process' recordings (a live run alone is ~160 MB) once its tests are done.
+class TempDirCleanup : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    const std::string prefix = temp_prefix();
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(::testing::TempDir(), ec))
+      if (e.path().string().rfind(prefix, 0) == 0) fs::remove_all(e.path(), ec);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kCleanup =
+    ::testing::AddGlobalTestEnvironment(new TempDirCleanup);
 
 // The pose CSV rows of a run, in order.
 class RowSink final : public PoseSink {
@@ -73,8 +89,24 @@ class TeeSink final : public PoseSink {
   PoseSink *a_, *b_;
 };
 
+// ThreadSanitizer builds do not keep the rig's 100 Hz in real time on 2 cores (the detection
+// alone costs several times the period there): they run the same scenarios on a 20 Hz grid.
+#if defined(__SANITIZE_THREAD__)
+constexpr int kRateHz = 20;
+#else
+constexpr int kRateHz = 100;
+#endif
+constexpr int64_t kPeriodNs = 1'000'000'000 / kRateHz;
+
+// config/paper-rig.yaml at kRateHz.
 Config rig_config() {
-  Config cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
+  const std::string path = PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml";
+  std::ifstream in(path);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string from = "rate_hz: 100", to = "rate_hz: " + std::to_string(kRateHz);
+  for (size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size()))
+    text.replace(at, from.size(), to);
+  Config cfg = parse_config(text, path);
   cfg.pipeline.health_period_s = 0.2;
   return cfg;
 }
@@ -232,8 +264,9 @@ TEST(Record, FromAndToCutTheReplay) {
   ro.from = ReplayBound::parse("0.1", "--from");
   ro.to = ReplayBound::parse("0.3s", "--to");
   const ReplayResult r = replay(run.dir, run.cfg, ro);
-  // Instants 10 .. 30 of the 10 ms grid.
-  EXPECT_EQ(r.rows.size(), 21u);
+  // The instants of the grid from 0.1 s to 0.3 s, both included (10 .. 30 of the 10 ms grid).
+  const int64_t first = (100'000'000 + kPeriodNs - 1) / kPeriodNs, last = 300'000'000 / kPeriodNs;
+  EXPECT_EQ(static_cast<int64_t>(r.rows.size()), last - first + 1);
   EXPECT_THROW(ReplayBound::parse("soon", "--from"), RecordError);
   EXPECT_FALSE(ReplayBound::parse("1765000000123456789", "--from").relative);
 }
@@ -465,16 +498,16 @@ TEST(Record, SigkillWhileRecordingLeavesEverythingUpToTheLastFlush) {
   fs::create_directories(dir);
   const pid_t child = fork();
   if (child == 0) {
-    // Two cameras at 100 Hz, each frame decided at once, until killed.
+    // Two cameras at kRateHz, each frame decided at once, until killed.
     RecordWriter w(dir, cfg.record, cfg.rig, cfg.lcm, effective_config_yaml(cfg), nullptr);
     std::vector<uint8_t> pixels(
         static_cast<size_t>(cfg.rig.cameras[0].model.width) * cfg.rig.cameras[0].model.height, 9);
     const auto t0 = std::chrono::steady_clock::now();
     for (int64_t k = 0;; ++k) {
-      std::this_thread::sleep_until(t0 + std::chrono::milliseconds(10 * k));
+      std::this_thread::sleep_until(t0 + std::chrono::nanoseconds(kPeriodNs * k));
       for (int c = 0; c < 2; ++c) {
-        w.on_frame(test_frame(pixels, cfg.rig.cameras[c], c, 1'000'000'000 + k * 10'000'000), -1);
-        w.on_paired(c, 1'000'000'000 + k * 10'000'000, 3);
+        w.on_frame(test_frame(pixels, cfg.rig.cameras[c], c, 1'000'000'000 + k * kPeriodNs), -1);
+        w.on_paired(c, 1'000'000'000 + k * kPeriodNs, 3);
       }
     }
   }
@@ -488,17 +521,18 @@ TEST(Record, SigkillWhileRecordingLeavesEverythingUpToTheLastFlush) {
   std::ifstream in(files[0], std::ios::binary);
   const std::vector<uint8_t> bytes(std::istreambuf_iterator<char>(in), {});
   const ReadResult r = read_frames(bytes, cfg.lcm);
-  // Flushed at least every 0.5 s: the first second at least (200 frames) is there, whole.
+  // Flushed at least every 0.5 s: the first second at least (2 x kRateHz frames) is there,
+  // whole.
   std::printf("[record] SIGKILL after 1.6 s: %zu whole frames on disk, %zu problems\n",
               r.frames.size(), r.problems.size());
-  EXPECT_GE(r.frames.size(), 200u);
+  EXPECT_GE(r.frames.size(), static_cast<size_t>(2 * kRateHz));
   ASSERT_LE(r.problems.size(), 1u);
   if (!r.problems.empty()) {
     EXPECT_EQ(r.problems[0].kind, ReplayProblem::Kind::kTruncated);
   }
   // In order and without holes: frame k of each camera.
   for (size_t i = 0; i < r.frames.size(); ++i)
-    EXPECT_EQ(r.frames[i].second, 1'000'000'000 + static_cast<int64_t>(i / 2) * 10'000'000);
+    EXPECT_EQ(r.frames[i].second, 1'000'000'000 + static_cast<int64_t>(i / 2) * kPeriodNs);
 }
 
 TEST(Record, DiskBudgetAndFreeSpaceReserveEndTheRecordingNotTheCaller) {
