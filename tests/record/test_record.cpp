@@ -89,9 +89,10 @@ class TeeSink final : public PoseSink {
   PoseSink *a_, *b_;
 };
 
-// ThreadSanitizer builds do not keep the rig's 100 Hz in real time on 2 cores (the detection
-// alone costs several times the period there): they run the same scenarios on a 20 Hz grid.
-#if defined(__SANITIZE_THREAD__)
+// Sanitized builds do not keep the rig's 100 Hz in real time on 2 cores (ASan's live run lost
+// frames from instant 17 on in a clean-clone run; TSan's detection alone costs several periods):
+// they run the same scenarios on a 20 Hz grid, as the live tests do.
+#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
 constexpr int kRateHz = 20;
 #else
 constexpr int kRateHz = 100;
