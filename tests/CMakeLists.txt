@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # planepose_test(NAME SOURCES a.cpp b.cpp DEPS planepose::x ... [LABELS l ...])
-# LABELS threaded: the threaded tests scripts/test also runs under ThreadSanitizer by default.
+# LABELS threaded: the threaded tests (scripts/test --threaded runs only these under TSan).
 function(planepose_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})

@@ -158,11 +158,14 @@ struct CameraHealth {
   int64_t other_failures = 0;   // every other non-SUCCESS status
   int64_t underruns = 0;        // no free buffer when a frame arrived
   int64_t queue_drops = 0;      // complete frames the pipeline could not take (it fell behind)
+  int64_t missed_triggers = 0;  // software-trigger instants not triggered (a frame never taken)
   int64_t missing_packets = 0;  // stream statistics
   int64_t resend_requests = 0;
   int32_t reconnects = 0;
   int64_t last_frame_ns = 0;  // host time of the last complete frame
-  int64_t drops() const { return incomplete + timeouts + other_failures + underruns + queue_drops; }
+  int64_t drops() const {
+    return incomplete + timeouts + other_failures + underruns + queue_drops + missed_triggers;
+  }
 };
 
 enum class CameraEvent : int8_t { kLost = 0, kReconnected = 1 };

@@ -276,7 +276,7 @@ struct CameraState {
   int64_t lost_after_ns = 0;
 
   // The connection: built and torn down by start(), the keeper and stop(); the camera pointer
-  // is also read by the software-trigger thread under control_mu.
+  // is also read by the camera's software-trigger thread under control_mu.
   Connection conn;
   std::mutex control_mu;
   std::string address;  // where reconnects go (the address it was found at)
@@ -289,6 +289,10 @@ struct CameraState {
 
   std::thread stream_thread;
   std::atomic<bool> stream_run{false};
+  // Software trigger: its own thread per camera, so that one camera's slow acknowledgement
+  // never costs another camera its instants.
+  std::thread trigger_thread;
+  std::atomic<int64_t> missed_triggers{0};
   std::thread keeper;
   std::mutex keeper_mu;
   std::condition_variable keeper_cv;
@@ -310,6 +314,7 @@ struct CameraState {
   // Health.
   std::atomic<bool> connected{false};
   std::atomic<int64_t> frames{0}, incomplete{0}, timeouts{0}, other_failures{0}, queue_drops{0};
+  // (missed_triggers, above, also counts as a drop.)
   std::atomic<int64_t> underruns{0}, missing_packets{0}, resend_requests{0};
   std::atomic<int64_t> last_frame_ns{0};
   std::atomic<int32_t> reconnects{0};
@@ -339,8 +344,7 @@ struct AravisSource::Impl {
   std::mutex watchdog_mu;
   std::condition_variable watchdog_cv;
 
-  std::thread trigger_thread;
-  std::mutex trigger_mu;
+  std::mutex trigger_mu;  // the software-trigger threads' sleeps (stop wakes them)
   std::condition_variable trigger_cv;
 
   std::mutex event_mu;  // one event at a time to the sink
@@ -379,7 +383,7 @@ struct AravisSource::Impl {
   void update_stats(CameraState& c, ArvStream* stream, const InfoIds& info);
   void run_keeper(CameraState* c);
   void run_watchdog();
-  void run_triggers();
+  void run_trigger(CameraState* c);
   void reap(ArvStream* stream, ArvCamera* camera, const std::string& label);
 };
 
@@ -1216,30 +1220,59 @@ void AravisSource::Impl::run_keeper(CameraState* cp) {
   }
 }
 
-void AravisSource::Impl::run_triggers() {
-  std::vector<int64_t> next(cams.size(), 0);
-  std::unique_lock<std::mutex> lock(trigger_mu);
+void AravisSource::Impl::run_trigger(CameraState* cp) {
+  CameraState& c = *cp;
+  // Instants on the epoch grid, as a trigger line fires them. An instant whose command cannot
+  // go within half a period (the previous command still waited for its acknowledgement, or
+  // the thread was not scheduled) is not triggered late, which would expose a frame off the
+  // grid and out of pairing tolerance: it is counted as missed, as is a refused command.
+  // Triggers go to whatever connection is installed, also while the watchdog counts the
+  // camera as lost: a stalled camera can only send frames again if it is triggered.
+  const int64_t period = c.period_ns;
+  int64_t next = (realtime_ns() / period + 1) * period;
+  int64_t missed_logged = 0, last_log_mono = 0;
+  std::string refused;
   while (!stopping.load()) {
     const int64_t now = realtime_ns();
-    int64_t wake = now + 100'000'000;
-    for (size_t i = 0; i < cams.size(); ++i) {
-      CameraState& c = *cams[i];
-      if (c.cfg.trigger != TriggerMode::kSoftware) continue;
-      if (next[i] == 0) next[i] = (now / c.period_ns + 1) * c.period_ns;  // the epoch grid
-      if (now >= next[i]) {
-        if (c.streaming.load()) {
-          std::lock_guard<std::mutex> cl(c.control_mu);
-          if (c.conn.camera != nullptr) {
+    if (now >= next) {
+      const int64_t passed = (now - next) / period;  // instants after `next` gone as well
+      const bool in_time = now - next - passed * period < period / 2;
+      int64_t missed = 0;
+      {
+        std::lock_guard<std::mutex> cl(c.control_mu);
+        if (c.conn.camera != nullptr) {
+          missed = in_time ? passed : passed + 1;
+          if (in_time) {
             GError* error = nullptr;
             arv_camera_software_trigger(c.conn.camera, &error);
+            if (error != nullptr) {
+              refused = error->message;
+              ++missed;
+            }
             g_clear_error(&error);
           }
         }
-        next[i] = (now / c.period_ns + 1) * c.period_ns;
       }
-      wake = std::min(wake, next[i]);
+      if (missed > 0) c.missed_triggers.fetch_add(missed, std::memory_order_relaxed);
+      next += (passed + 1) * period;
     }
-    const int64_t d = wake - realtime_ns();
+    // At most one line a second, however many instants go.
+    const int64_t missed = c.missed_triggers.load(std::memory_order_relaxed);
+    if (missed != missed_logged && mono_ns() - last_log_mono >= 1'000'000'000) {
+      last_log_mono = mono_ns();
+      log(kLogWarning, c.label + ": " + std::to_string(missed - missed_logged) +
+                           " software-trigger instant(s) missed, " + std::to_string(missed) +
+                           " in all (" +
+                           (refused.empty() ? "the previous TriggerSoftware was still unanswered"
+                                            : "TriggerSoftware: " + refused) +
+                           ")");
+      missed_logged = missed;
+      refused.clear();
+    }
+    // The lock orders this wait with stop()'s notify; the trigger itself runs unlocked.
+    std::unique_lock<std::mutex> lock(trigger_mu);
+    if (stopping.load()) break;
+    const int64_t d = next - realtime_ns();
     if (d > 0) trigger_cv.wait_for(lock, std::chrono::nanoseconds(d));
   }
 }
@@ -1352,15 +1385,14 @@ void AravisSource::start(FrameSink* sink) {
     throw;
   }
   m.started = true;
-  bool any_software = false;
   for (size_t i = 0; i < m.cams.size(); ++i) {
     CameraState& c = *m.cams[i];
-    any_software = any_software || c.cfg.trigger == TriggerMode::kSoftware;
     m.install(c, conns[i]);
     c.keeper = std::thread(&Impl::run_keeper, &m, &c);
+    if (c.cfg.trigger == TriggerMode::kSoftware)
+      c.trigger_thread = std::thread(&Impl::run_trigger, &m, &c);
   }
   m.watchdog = std::thread(&Impl::run_watchdog, &m);
-  if (any_software) m.trigger_thread = std::thread(&Impl::run_triggers, &m);
 }
 
 void AravisSource::stop() {
@@ -1373,7 +1405,8 @@ void AravisSource::stop() {
   m.watchdog_cv.notify_all();
   m.trigger_cv.notify_all();
   if (m.watchdog.joinable()) m.watchdog.join();
-  if (m.trigger_thread.joinable()) m.trigger_thread.join();
+  for (auto& cp : m.cams)
+    if (cp->trigger_thread.joinable()) cp->trigger_thread.join();
   for (auto& cp : m.cams) {
     { std::lock_guard<std::mutex> lock(cp->keeper_mu); }
     cp->keeper_cv.notify_all();
@@ -1419,6 +1452,7 @@ void AravisSource::health(std::vector<CameraHealth>* out) const {
     h.other_failures = c.other_failures.load();
     h.underruns = c.underruns.load();
     h.queue_drops = c.queue_drops.load();
+    h.missed_triggers = c.missed_triggers.load();
     h.missing_packets = c.missing_packets.load();
     h.resend_requests = c.resend_requests.load();
     h.reconnects = c.reconnects.load();

@@ -233,12 +233,14 @@ void print_health(const std::vector<CameraHealth>& hs) {
   for (const CameraHealth& h : hs)
     std::printf(
         "health %s: connected %d frames %lld incomplete %lld timeouts %lld other %lld underruns "
-        "%lld queue_drops %lld missing_packets %lld resend_requests %lld reconnects %d\n",
+        "%lld queue_drops %lld missed_triggers %lld missing_packets %lld resend_requests %lld "
+        "reconnects %d\n",
         h.id.c_str(), h.connected ? 1 : 0, static_cast<long long>(h.frames),
         static_cast<long long>(h.incomplete), static_cast<long long>(h.timeouts),
         static_cast<long long>(h.other_failures), static_cast<long long>(h.underruns),
-        static_cast<long long>(h.queue_drops), static_cast<long long>(h.missing_packets),
-        static_cast<long long>(h.resend_requests), h.reconnects);
+        static_cast<long long>(h.queue_drops), static_cast<long long>(h.missed_triggers),
+        static_cast<long long>(h.missing_packets), static_cast<long long>(h.resend_requests),
+        h.reconnects);
 }
 
 int count_packet_sockets() {
@@ -693,8 +695,9 @@ TEST(AcquireLive, AnUnpluggedCameraIsLostWithinThreePeriodsAndReconnectsAfterItR
   EXPECT_TRUE(health[0].connected);
 }
 
-TEST(AcquireLive, ACameraThatStallsButAnswersIsBackWithoutAReconnect) {
-  REQUIRE_NETNS();
+// A camera that stops sending for longer than the watchdog's deadline, but answers the
+// keeper's probe: lost, then found again without a reconnect.
+void stall_and_continue(TriggerMode trigger) {
   const Config config = load_config(kConfig);
   Rig rig = config.rig;
   rig.cameras.resize(1);
@@ -725,7 +728,9 @@ TEST(AcquireLive, ACameraThatStallsButAnswersIsBackWithoutAReconnect) {
     FAIL() << "the simulator child did not start";
   }
   LogLines log;
-  AravisSource source(by_address(rig), test_options(), log.fn());
+  Rig opened = by_address(rig);
+  opened.cameras[0].trigger = trigger;
+  AravisSource source(opened, test_options(), log.fn());
   TestSink sink(TestSink::Options{});
   source.start(&sink);
   std::this_thread::sleep_for(std::chrono::milliseconds(800));
@@ -745,25 +750,54 @@ TEST(AcquireLive, ACameraThatStallsButAnswersIsBackWithoutAReconnect) {
   waitpid(child, nullptr, 0);
   print_health(health);
   const std::vector<Event> events = sink.events();
-  ASSERT_EQ(events.size(), 2u) << "expected one kLost and one kReconnected";
-  EXPECT_EQ(events[0].event, CameraEvent::kLost);
-  EXPECT_EQ(events[1].event, CameraEvent::kReconnected);
+  // Lost and found again, in turn. Under a sanitizer the software-triggered fake camera also
+  // stalls by itself now and then (see ASoftwareTriggeredCameraIsTriggeredAtTheRate): more
+  // pairs may come, and the one around the stop is the one checked.
+  if (!kSanitized || trigger != TriggerMode::kSoftware) {
+    ASSERT_EQ(events.size(), 2u) << "expected one kLost and one kReconnected";
+  }
+  ASSERT_TRUE(events.size() >= 2 && events.size() % 2 == 0) << events.size() << " events";
+  for (size_t i = 0; i < events.size(); ++i)
+    EXPECT_EQ(events[i].event, i % 2 == 0 ? CameraEvent::kLost : CameraEvent::kReconnected) << i;
+  size_t at = 0;  // the first event after SIGSTOP
+  while (at < events.size() && events[at].t_ns <= t_stop) ++at;
+  ASSERT_LT(at + 1, events.size()) << "no kLost and kReconnected after SIGSTOP";
+  const Event& lost = events[at];
+  const Event& found = events[at + 1];
   int64_t last_before = 0, first_after = 0;
   for (const Received& f : sink.frames()) {
-    if (f.host_ns < events[0].t_ns) last_before = std::max(last_before, f.host_ns);
+    if (f.host_ns < lost.t_ns) last_before = std::max(last_before, f.host_ns);
     if (f.host_ns > t_cont && first_after == 0) first_after = f.host_ns;
   }
   std::printf(
       "camera stopped %.0f ms: kLost %.1f ms after its last frame, kReconnected %.1f ms "
       "after SIGCONT, first frame %.1f ms after SIGCONT; reconnects %d\n",
-      static_cast<double>(stop_ns) / 1e6, static_cast<double>(events[0].t_ns - last_before) / 1e6,
-      static_cast<double>(events[1].t_ns - t_cont) / 1e6,
+      static_cast<double>(stop_ns) / 1e6, static_cast<double>(lost.t_ns - last_before) / 1e6,
+      static_cast<double>(found.t_ns - t_cont) / 1e6,
       static_cast<double>(first_after - t_cont) / 1e6, health[0].reconnects);
-  EXPECT_GT(events[0].t_ns, t_stop);
-  EXPECT_GT(events[1].t_ns, t_cont);
+  EXPECT_EQ(lost.event, CameraEvent::kLost);
+  EXPECT_EQ(found.event, CameraEvent::kReconnected);
+  EXPECT_GT(found.t_ns, t_cont);
   EXPECT_EQ(health[0].reconnects, 0) << "a camera that answered was reconnected";
   EXPECT_TRUE(health[0].connected);
+  // A software-triggered camera is triggered on while it counts as lost (else it could never
+  // send again); the instants its stop spanned cannot all have been triggered, and are counted.
+  if (trigger == TriggerMode::kSoftware) {
+    EXPECT_GE(health[0].missed_triggers, 1);
+  } else {
+    EXPECT_EQ(health[0].missed_triggers, 0);
+  }
   (void)origin;
+}
+
+TEST(AcquireLive, ACameraThatStallsButAnswersIsBackWithoutAReconnect) {
+  REQUIRE_NETNS();
+  stall_and_continue(TriggerMode::kFreeRun);
+}
+
+TEST(AcquireLive, ASoftwareTriggeredCameraThatStallsIsTriggeredOnAndBackWithoutAReconnect) {
+  REQUIRE_NETNS();
+  stall_and_continue(TriggerMode::kSoftware);
 }
 
 TEST(AcquireLive, ACameraThatReturnsAtAnotherAddressIsFoundAgainByItsSerial) {
@@ -853,19 +887,34 @@ TEST(AcquireLive, ASoftwareTriggeredCameraIsTriggeredAtTheRate) {
   source.health(&health);
   source.stop();
   sink.finish();
+  const SimCameraStats sim_stats = sim.stats()[0];
   sim.stop();
   print_health(health);
+  std::printf("simulated camera: %lld frames, %lld instants skipped\n",
+              static_cast<long long>(sim_stats.frames), static_cast<long long>(sim_stats.skipped));
   std::set<int64_t> seen;
   for (const Received& f : sink.frames())
     if (f.timestamp_ns >= t0 && f.timestamp_ns < t1)
       seen.insert((f.timestamp_ns - origin) / period);
   const int64_t instants = (t1 - t0) / period;
-  std::printf("software trigger: %zu of %lld instants, TriggerMode %s; events %zu\n", seen.size(),
-              static_cast<long long>(instants), source.applied(0).trigger_mode.c_str(),
-              sink.events().size());
+  std::printf(
+      "software trigger: %zu of %lld instants, TriggerMode %s; missed triggers %lld; events "
+      "%zu\n",
+      seen.size(), static_cast<long long>(instants), source.applied(0).trigger_mode.c_str(),
+      static_cast<long long>(health[0].missed_triggers), sink.events().size());
   EXPECT_EQ(source.applied(0).trigger_mode, "On");
-  EXPECT_GE(static_cast<int64_t>(seen.size()) * 100, instants * 90);
-  EXPECT_TRUE(sink.events().empty());
+  EXPECT_EQ(health[0].reconnects, 0);
+  if (!kSanitized) {
+    EXPECT_GE(static_cast<int64_t>(seen.size()) * 100, instants * 90);
+    EXPECT_TRUE(sink.events().empty());
+  } else {
+    // The fake camera answers GVCP on the thread that renders, and under a sanitizer it
+    // stalls now and then for 200-300 ms: a TriggerSoftware waits that long for its
+    // acknowledgement and the instants it spans are counted as missed triggers. That is longer
+    // than the watchdog's three periods, so the camera may be lost and found again, but it is
+    // triggered throughout and never reconnected.
+    EXPECT_GE(static_cast<int64_t>(seen.size()) * 100, instants * 75);
+  }
 }
 
 TEST(AcquireLive, ALine0CameraWithoutTriggersIsLostAndReopenedWithBackoff) {

@@ -152,6 +152,7 @@ class Subscriber {
       h.drops += m->drops[c];
       h.frames += m->frames[c];
     }
+    for (int s = 0; s < m->num_stages; ++s) h.stage_drops += m->stage_drops[s];
     std::lock_guard<std::mutex> l(mu_);
     health_.push_back(h);
   }
@@ -239,23 +240,32 @@ TEST(Live, UnpluggedCameraIsReportedAtOnceAndComesBack) {
       break;
     }
   ASSERT_GT(degraded_ns, 0);
-  // The first OK pose after the camera's return.
-  int64_t resumed_ns = -1;
+  // The loss, as the daemon saw it: the last instant both cameras made a pose of. (The
+  // simulated camera can still send a frame or two after the pause's start: its thread
+  // finishes the frame it is waiting for before it ends.) The first OK pose after the
+  // camera's return.
+  int64_t last_ok_ns = -1, resumed_ns = -1;
   int ok_before = 0;
   for (const Subscriber::Pose& p : sub.poses()) {
     if (p.status == pose_t::OK && p.utime * 1000 < loss_ns) ++ok_before;
+    if (p.status == pose_t::OK && p.utime * 1000 < degraded_ns)
+      last_ok_ns = std::max(last_ok_ns, p.utime * 1000);
     if (p.status == pose_t::OK && p.utime * 1000 > back_ns && resumed_ns < 0)
       resumed_ns = p.utime * 1000;
   }
+  ASSERT_GT(last_ok_ns, 0);
   std::printf(
-      "[e2e pause] DEGRADED health %.1f ms after the last frame before the pause; first OK pose "
-      "%.3f s after the camera's return; %d OK poses before the pause\n",
-      (degraded_ns - loss_ns) * 1e-6, (resumed_ns - back_ns) * 1e-9, ok_before);
+      "[e2e pause] DEGRADED health %.1f ms after the mid-exposure of the last pose with both "
+      "cameras (%.1f ms after the pause began); first OK pose %.3f s after the camera's return; "
+      "%d OK poses before the pause\n",
+      (degraded_ns - last_ok_ns) * 1e-6, (degraded_ns - loss_ns) * 1e-6,
+      (resumed_ns - back_ns) * 1e-9, ok_before);
   // Lost after 3 frame periods of silence, published at once: the 50 ms at 100 Hz. A
   // frame already started when the camera went away counts as a sign of life for up to one more
   // period, which sanitized builds (20 Hz, slow receive threads) can reach.
   const int64_t period = 1'000'000'000LL / kRateHz;
-  EXPECT_LT(degraded_ns - loss_ns, kSanitized ? 4 * period + 50'000'000 : 50'000'000);
+  EXPECT_LT(degraded_ns - last_ok_ns, kSanitized ? 4 * period + 50'000'000 : 50'000'000)
+      << slurp(run.err);
   ASSERT_GT(resumed_ns, 0) << slurp(run.err);
   EXPECT_LT(resumed_ns - back_ns, 2'000'000'000);
   EXPECT_NE(slurp(run.err).find("reconnect"), std::string::npos);
@@ -275,10 +285,12 @@ TEST(Live, LostPacketsAreCountedAndNeverMakeAPose) {
   const auto health = sub.health();
   ASSERT_FALSE(health.empty());
   const Subscriber::Health& last = health.back();
+  // From the first pose both cameras made: the daemon starts its cameras one after the
+  // other, so the first instants can lack the second camera without any frame lost.
   int missing_camera = 0, ok = 0;
   for (const Subscriber::Pose& p : sub.poses()) {
-    missing_camera += p.reason == pose_t::CAMERA_MISSING;
     ok += p.status == pose_t::OK;
+    missing_camera += ok > 0 && p.reason == pose_t::CAMERA_MISSING;
   }
   std::printf(
       "[e2e lost packets] frames %lld complete, %lld dropped by the cameras' streams (%lld "
@@ -291,7 +303,10 @@ TEST(Live, LostPacketsAreCountedAndNeverMakeAPose) {
   // and every such instant is accounted for by a counted drop (of the stream, or of a frame
   // that came after its instant was solved).
   EXPECT_GE(missing_camera, 1);
-  EXPECT_LE(missing_camera, last.drops + last.stage_drops + 5);
+  // (+2: at the stop, each camera's last instant may go without the other's frame.)
+  EXPECT_LE(missing_camera, last.drops + last.stage_drops + 2) << "run:\n"
+                                                               << slurp(run.err) << "sim:\n"
+                                                               << slurp(sim.err);
 }
 
 TEST(Live, SigtermDrainsAndPublishesAFinalHealth) {
