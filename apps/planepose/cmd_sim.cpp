@@ -244,6 +244,11 @@ int cmd_sim(int argc, char** argv) {
                        st[c].priority == static_cast<int>(ThreadPriority::kNormal)
                            ? " (no CAP_SYS_NICE: frames may come late on a busy machine)"
                            : "");
+      for (size_t c = 0; c < st.size(); ++c)
+        if (st[c].unplugged_ns != last[c].unplugged_ns)
+          std::fprintf(stderr, "planepose sim: %s unplugged at %+.3f s unplugged_ns=%lld\n",
+                       st[c].id.c_str(), static_cast<double>(st[c].unplugged_ns - origin) / 1e9,
+                       static_cast<long long>(st[c].unplugged_ns));
       const int64_t truth = sim.truth_count();
       const double dt = static_cast<double>(t - last_status) / 1e9;
       print_status(static_cast<double>(t - origin) / 1e9, st, last, truth, last_truth, dt,

@@ -97,8 +97,9 @@ struct SimCameraStats {
   int64_t render_ns = 0;      // total render time
   int64_t render_max_ns = 0;  // slowest render
   bool paused = false;        // unplugged now
-  int64_t restarts = 0;       // times it came back after a pause
-  int priority = -1;          // ThreadPriority its thread got; -1 before its first frame
+  int64_t unplugged_ns = 0;  // host time its latest pause had closed it (no packet after); 0: never
+  int64_t restarts = 0;      // times it came back after a pause
+  int priority = -1;         // ThreadPriority its thread got; -1 before its first frame
 };
 
 class Simulator {

@@ -1072,13 +1072,16 @@ void AravisSource::Impl::run_watchdog() {
       int64_t deadline = c.got_frame.load()
                              ? last + c.lost_after_ns
                              : std::max(c.grace_until_mono.load(), last + c.lost_after_ns);
+      // No frame and no frame start: an underrun (every buffer lent out) since the last look
+      // is a sign of life. The count is taken at every look, so that underruns from long ago
+      // (start-up, say) do not keep a camera that has just gone alive for another deadline.
+      ArvStream* s = c.watch_stream.load();
+      guint64 completed = 0, failures = 0, underruns = 0;
+      if (s != nullptr) arv_stream_get_statistics(s, &completed, &failures, &underruns);
+      const bool underran = static_cast<int64_t>(underruns) != c.watch_underruns;
+      c.watch_underruns = static_cast<int64_t>(underruns);
       if (now >= deadline) {
-        // No frame and no frame start: an underrun (every buffer lent out) is a sign of life.
-        ArvStream* s = c.watch_stream.load();
-        guint64 completed = 0, failures = 0, underruns = 0;
-        if (s != nullptr) arv_stream_get_statistics(s, &completed, &failures, &underruns);
-        if (static_cast<int64_t>(underruns) != c.watch_underruns) {
-          c.watch_underruns = static_cast<int64_t>(underruns);
+        if (underran) {
           c.last_activity_mono.store(now);
           deadline = now + c.lost_after_ns;
         } else {

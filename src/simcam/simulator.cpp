@@ -169,6 +169,7 @@ struct CameraSlot {
   std::atomic<int64_t> frames{0}, frozen{0}, skipped{0}, bad_geometry{0};
   std::atomic<int64_t> render_ns{0}, render_max_ns{0}, restarts{0};
   std::atomic<bool> paused{false};
+  std::atomic<int64_t> unplugged_ns{0};
   std::atomic<int> priority{-1};  // ThreadPriority of its thread; -1 before its first frame
 };
 
@@ -427,6 +428,8 @@ void Simulator::Impl::run_control() {
       CameraSlot& slot = *slots[static_cast<size_t>(p.camera)];
       if (!p.down && !p.done && now >= p.down_ns) {
         destroy_camera(p.camera);
+        // Its thread has ended: whatever it was sending when the pause came has gone out.
+        slot.unplugged_ns.store(realtime_ns());
         slot.paused.store(true);
         p.down = true;
       }
@@ -598,6 +601,7 @@ std::vector<SimCameraStats> Simulator::stats() const {
     st.render_ns = s->render_ns.load();
     st.render_max_ns = s->render_max_ns.load();
     st.paused = s->paused.load();
+    st.unplugged_ns = s->unplugged_ns.load();
     st.restarts = s->restarts.load();
     st.priority = s->priority.load();
     out.push_back(st);

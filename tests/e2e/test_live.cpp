@@ -224,13 +224,15 @@ TEST(Live, UnpluggedCameraIsReportedAtOnceAndComesBack) {
   const std::string cfg = testing::live_rig_config("e2e");
   Subscriber sub;
   ASSERT_TRUE(sub.good());
-  Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "10", "--pause", "cam2:3:3"});
+  // The pause comes ~2.5 s after the daemon has started measuring: a loss in steady operation,
+  // not in the daemon's first second (its first frames, buffers and detections).
+  Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "12", "--pause", "cam2:5:3"});
   const int64_t t0 = sim_origin(sim, 10);
   ASSERT_GT(t0, 0) << slurp(sim.err);
-  Child run = spawn("run", {"run", "--config", cfg, "--duration", "9"});
+  Child run = spawn("run", {"run", "--config", cfg, "--duration", "11"});
   EXPECT_EQ(run.wait_exit(30), 0) << slurp(run.err);
   EXPECT_EQ(sim.wait_exit(30), 0);
-  const int64_t loss_ns = t0 + 3'000'000'000LL, back_ns = t0 + 6'000'000'000LL;
+  const int64_t loss_ns = t0 + 5'000'000'000LL, back_ns = t0 + 8'000'000'000LL;
   // DEGRADED health naming camera 2 disconnected, after the loss.
   int64_t degraded_ns = -1;
   for (const Subscriber::Health& h : sub.health())
@@ -240,31 +242,33 @@ TEST(Live, UnpluggedCameraIsReportedAtOnceAndComesBack) {
       break;
     }
   ASSERT_GT(degraded_ns, 0);
-  // The loss, as the daemon saw it: the last instant both cameras made a pose of. (The
-  // simulated camera can still send a frame or two after the pause's start: its thread
-  // finishes the frame it is waiting for before it ends.) The first OK pose after the
-  // camera's return.
-  int64_t last_ok_ns = -1, resumed_ns = -1;
+  // The loss: when the simulator had closed the camera, its thread ended (the thread finishes
+  // the frame it is on when the pause comes, so the last packets can go out a little after
+  // the pause's start). The first OK pose after the camera's return.
+  const std::string sim_log = slurp(sim.err);
+  const size_t at = sim_log.find("cam2 unplugged at ");
+  ASSERT_NE(at, std::string::npos) << sim_log;
+  const int64_t unplugged_ns = std::atoll(sim_log.c_str() + sim_log.find("unplugged_ns=", at) +
+                                          std::strlen("unplugged_ns="));
+  ASSERT_GE(unplugged_ns, loss_ns);
+  ASSERT_GT(degraded_ns, unplugged_ns - 1'000'000) << "DEGRADED before the camera went";
+  int64_t resumed_ns = -1;
   int ok_before = 0;
   for (const Subscriber::Pose& p : sub.poses()) {
     if (p.status == pose_t::OK && p.utime * 1000 < loss_ns) ++ok_before;
-    if (p.status == pose_t::OK && p.utime * 1000 < degraded_ns)
-      last_ok_ns = std::max(last_ok_ns, p.utime * 1000);
     if (p.status == pose_t::OK && p.utime * 1000 > back_ns && resumed_ns < 0)
       resumed_ns = p.utime * 1000;
   }
-  ASSERT_GT(last_ok_ns, 0);
   std::printf(
-      "[e2e pause] DEGRADED health %.1f ms after the mid-exposure of the last pose with both "
-      "cameras (%.1f ms after the pause began); first OK pose %.3f s after the camera's return; "
-      "%d OK poses before the pause\n",
-      (degraded_ns - last_ok_ns) * 1e-6, (degraded_ns - loss_ns) * 1e-6,
+      "[e2e pause] DEGRADED health %.1f ms after the camera was gone (%.1f ms after the pause "
+      "began); first OK pose %.3f s after the camera's return; %d OK poses before the pause\n",
+      (degraded_ns - unplugged_ns) * 1e-6, (degraded_ns - loss_ns) * 1e-6,
       (resumed_ns - back_ns) * 1e-9, ok_before);
   // Lost after 3 frame periods of silence, published at once: the 50 ms at 100 Hz. A
   // frame already started when the camera went away counts as a sign of life for up to one more
   // period, which sanitized builds (20 Hz, slow receive threads) can reach.
   const int64_t period = 1'000'000'000LL / kRateHz;
-  EXPECT_LT(degraded_ns - last_ok_ns, kSanitized ? 4 * period + 50'000'000 : 50'000'000)
+  EXPECT_LT(degraded_ns - unplugged_ns, kSanitized ? 4 * period + 50'000'000 : 50'000'000)
       << slurp(run.err);
   ASSERT_GT(resumed_ns, 0) << slurp(run.err);
   EXPECT_LT(resumed_ns - back_ns, 2'000'000'000);

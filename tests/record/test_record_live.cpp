@@ -112,9 +112,15 @@ TEST(LiveRecord, ExportWritesAnImageFolderThatReplays) {
             0)
       << slurp(w + "/export.err");
   const ImageFolder folder = ImageFolder::open(w + "/exported");
-  const size_t live_poses = parse_pose_csv(slurp(w + "/live.csv"), "live.csv").size();
-  // Every pose but the first few (one camera still starting) had both cameras' frames.
-  EXPECT_GE(folder.frames.size(), 2 * live_poses - 10);
+  const std::vector<PoseRecord> live = parse_pose_csv(slurp(w + "/live.csv"), "live.csv");
+  const size_t live_poses = live.size();
+  // Every frame a pose was made of: both cameras' for an OK pose (one missing makes it
+  // DEGRADED at best), at least one for any other.
+  size_t ok = 0;
+  for (const PoseRecord& p : live) ok += p.status == PoseStatus::kOk;
+  std::printf("[record] export: %zu frames for %zu live poses (%zu OK)\n", folder.frames.size(),
+              live_poses, ok);
+  EXPECT_GE(folder.frames.size(), 2 * ok + (live_poses - ok));
   EXPECT_FALSE(folder.truth.empty());  // the simulator's truth, recorded beside the frames
   const std::string cfg = testing::live_rig_config("record");
   ASSERT_EQ(sh(kBinary + " run --config " + cfg + " --replay " + w + "/exported --no-publish " +
