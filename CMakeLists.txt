@@ -21,7 +21,12 @@ endif()
 if(PLANEPOSE_SANITIZE)
   string(REPLACE ";" "," _san "${PLANEPOSE_SANITIZE}")
   # -O1: Eigen at -O0 runs the Monte Carlo tests tens of times slower; -O1 keeps stacks exact.
-  add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -fno-sanitize-recover=all -O1)
+  # -g1: line tables, all a sanitizer report needs for function, file and line; full -g (Eigen,
+  # Ceres, OpenCV templates in every test binary) made the two sanitizer builds ~7 GB, and
+  # filled a CI machine's disk. PLANEPOSE_SANITIZE_DEBUG=-g for a debugger's locals.
+  set(PLANEPOSE_SANITIZE_DEBUG "-g1" CACHE STRING "Debug-info flag of the sanitizer builds")
+  add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -fno-sanitize-recover=all -O1
+                      ${PLANEPOSE_SANITIZE_DEBUG})
   add_link_options(-fsanitize=${_san})
   if("undefined" IN_LIST PLANEPOSE_SANITIZE)
     # GCC 12 miscompiles calls through pointers to member functions under -fsanitize=vptr

@@ -204,6 +204,8 @@ std::vector<BenchRow> run_replay_figures(const Config& config,
     text += buf;
     fs::remove_all(rec);
   }
+  std::error_code ec;
+  fs::remove(dir, ec);  // the folder itself, where it is empty now
   if (note) *note = text;
   return rows;
 }

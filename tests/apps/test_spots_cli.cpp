@@ -18,6 +18,8 @@
 
 #include "planepose/imageio.hpp"
 #include "support/json.hpp"
+#include "support/run_binary.hpp"
+#include "support/scratch.hpp"
 
 namespace planepose {
 namespace {
@@ -34,30 +36,11 @@ using testing::JsonParser;
 
 // --- running the binary ---
 
-struct Outcome {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream o;
-  o << in.rdbuf();
-  return o.str();
-}
+using testing::Outcome;
+using testing::slurp;
 
 Outcome run(const std::string& args) {
-  // ctest runs each test in a process of its own, several at once: a folder per process.
-  const fs::path dir =
-      fs::path(::testing::TempDir()) / ("planepose_spots_run_" + std::to_string(getpid()));
-  fs::create_directories(dir);
-  const std::string out = (dir / "stdout").string(), err = (dir / "stderr").string();
-  const int status = std::system((kBinary + " " + args + " > " + out + " 2> " + err).c_str());
-  Outcome r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(out);
-  r.err = slurp(err);
-  return r;
+  return testing::run_planepose(args);
 }
 
 // Truth of the rendered spots of one camera: spots.csv columns u_px, v_px (mid-exposure) and
@@ -91,8 +74,7 @@ std::vector<TruthSpot> truth_spots(const fs::path& folder) {
 class SpotsCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ = new fs::path(fs::path(::testing::TempDir()) /
-                         ("planepose_spots_cli_" + std::to_string(getpid())));
+    root_ = new fs::path(testing::scratch_dir() / "spots_cli");
     fs::remove_all(*root_);
     fs::create_directories(*root_);
     // The default rig at the zero pose: 16 spots, 8 per camera.
@@ -118,8 +100,6 @@ class SpotsCli : public ::testing::Test {
   }
   static void TearDownTestSuite() {
     fs::remove_all(*root_);
-    fs::remove_all(fs::path(::testing::TempDir()) /
-                   ("planepose_spots_run_" + std::to_string(getpid())));
     delete root_;
   }
   static fs::path root() { return *root_; }

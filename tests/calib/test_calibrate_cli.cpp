@@ -11,6 +11,7 @@
 
 #include "calib_fixture.hpp"
 #include "support/run_binary.hpp"
+#include "support/scratch.hpp"
 
 namespace planepose {
 namespace {
@@ -21,9 +22,7 @@ using ::testing::HasSubstr;
 const std::string kRig = std::string(PLANEPOSE_SOURCE_DIR) + "/config/paper-rig.yaml";
 
 fs::path work_dir() {
-  // ctest runs the tests in processes of their own, several at once: a folder per process.
-  const fs::path d = fs::path(::testing::TempDir()) /
-                     ("planepose_calibrate_" + std::to_string(static_cast<long>(getpid())));
+  const fs::path d = testing::scratch_dir() / "calibrate";
   fs::create_directories(d);
   return d;
 }

@@ -1,6 +1,7 @@
 // Tests of the YAML loader: the shipped configs, the effective-config round trip, and one
 // malformed config per mistake a user makes, each checked for file, line, key and wording.
 #include "planepose/config.hpp"
+#include "support/scratch.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -116,7 +117,7 @@ int line_of(const std::string& text, const std::string& marker) {
 
 // Writes `text` to a file of its own, so that load_config is what the cases exercise.
 std::string write_temp(const std::string& name, const std::string& text) {
-  const std::string path = testing::TempDir() + "planepose_" + name + ".yaml";
+  const std::string path = testing::scratch_path(name + ".yaml");
   std::ofstream(path, std::ios::binary) << text;
   return path;
 }
@@ -450,7 +451,7 @@ void expect_same_config(const Config& a, const Config& b) {
   EXPECT_EQ(a.min_disk_angle_deg, b.min_disk_angle_deg);
 }
 
-class RoundTrip : public testing::TestWithParam<std::string> {};
+class RoundTrip : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(RoundTrip, EffectiveConfigLoadsBackToTheSameConfig) {
   const std::string name = GetParam();
@@ -472,9 +473,9 @@ TEST_P(RoundTrip, EffectiveConfigLoadsBackToTheSameConfig) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Configs, RoundTrip,
-                         testing::Values("base", "paper-rig.yaml", "paper-sim.yaml",
+                         ::testing::Values("base", "paper-rig.yaml", "paper-sim.yaml",
                                          "hall-example.yaml"),
-                         [](const testing::TestParamInfo<std::string>& info) {
+                         [](const ::testing::TestParamInfo<std::string>& info) {
                            std::string n = info.param.substr(0, info.param.find('.'));
                            std::replace(n.begin(), n.end(), '-', '_');
                            return n;
@@ -656,7 +657,7 @@ const BadCase kBadCases[] = {
      "tm_points_mm", "not all on one line"},
 };
 
-class BadConfig : public testing::TestWithParam<BadCase> {};
+class BadConfig : public ::testing::TestWithParam<BadCase> {};
 
 TEST_P(BadConfig, FailsWithFileLineKeyAndExpectation) {
   const BadCase& c = GetParam();
@@ -677,8 +678,8 @@ TEST_P(BadConfig, FailsWithFileLineKeyAndExpectation) {
   std::remove(path.c_str());
 }
 
-INSTANTIATE_TEST_SUITE_P(Cases, BadConfig, testing::ValuesIn(kBadCases),
-                         [](const testing::TestParamInfo<BadCase>& info) {
+INSTANTIATE_TEST_SUITE_P(Cases, BadConfig, ::testing::ValuesIn(kBadCases),
+                         [](const ::testing::TestParamInfo<BadCase>& info) {
                            return std::string(info.param.name);
                          });
 
@@ -693,7 +694,7 @@ ConfigError error_of(const std::string& text, const std::string& name = "bad.yam
 }
 
 TEST(BadConfigFile, NotFound) {
-  const std::string path = testing::TempDir() + "planepose_no_such_config.yaml";
+  const std::string path = testing::scratch_path("no_such_config.yaml");
   try {
     load_config(path);
     ADD_FAILURE();
@@ -708,7 +709,7 @@ TEST(BadConfigFile, Directory) {
   EXPECT_THROW(
       {
         try {
-          load_config(testing::TempDir());
+          load_config(testing::scratch_dir().string());
         } catch (const ConfigError& e) {
           EXPECT_THAT(std::string(e.what()), HasSubstr("directory"));
           throw;

@@ -26,6 +26,7 @@
 #include "planepose/pose_t.hpp"
 #include "support/json.hpp"
 #include "support/live_test.hpp"
+#include "support/scratch.hpp"
 
 namespace planepose {
 namespace {
@@ -74,8 +75,7 @@ struct Child {
 Child spawn(const std::string& tag, const std::vector<std::string>& args) {
   Child c;
   const std::string test = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-  const std::string base =
-      ::testing::TempDir() + "e2e-" + std::to_string(getpid()) + "-" + test + "-" + tag;
+  const std::string base = testing::scratch_path(test + "-" + tag);
   c.out = base + ".out";
   c.err = base + ".err";
   c.pid = fork();

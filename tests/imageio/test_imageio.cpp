@@ -13,6 +13,7 @@
 #include "planepose/imageio.hpp"
 #include "planepose/render.hpp"
 #include "support/rigs.hpp"
+#include "support/scratch.hpp"
 
 namespace planepose {
 namespace {
@@ -20,8 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path temp_dir(const std::string& name) {
-  const fs::path p =
-      fs::temp_directory_path() / ("planepose_imageio_" + name + "_" + std::to_string(::getpid()));
+  const fs::path p = testing::scratch_dir() / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p;

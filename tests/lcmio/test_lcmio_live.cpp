@@ -28,6 +28,7 @@
 #include "planepose/lcmio.hpp"
 #include "planepose/report.hpp"
 #include "support/live_test.hpp"
+#include "support/scratch.hpp"
 
 extern char** environ;
 
@@ -519,8 +520,7 @@ TEST(LcmLive, ListenWritesThePoseAndTruthCsvThatReportReads) {
   REQUIRE_NETNS();
   const Rig rig = testing::make_rig();
   const LcmOptions lcm;
-  const std::filesystem::path dir =
-      std::filesystem::path(::testing::TempDir()) / ("pp_listen_csv_" + std::to_string(getpid()));
+  const std::filesystem::path dir = testing::scratch_dir() / "listen_csv";
   std::filesystem::create_directories(dir);
   const std::string poses_csv = (dir / "poses.csv").string(),
                     truth_csv = (dir / "truth.csv").string();
@@ -568,7 +568,7 @@ TEST(LcmLive, LcmLoggerRecordsOurChannels) {
   if (std::string(LCM_LOGGER).empty()) GTEST_SKIP() << "lcm-logger not found (liblcm-bin)";
   const Rig rig = testing::make_rig();
   const LcmOptions lcm;
-  const std::string dir = ::testing::TempDir() + "lcmio_logger_" + std::to_string(getpid());
+  const std::string dir = testing::scratch_path("logger");
   std::filesystem::create_directories(dir);
   const std::string log = dir + "/run.lcmlog";
   Child c = spawn({LCM_LOGGER, "-f", "-q", "--flush-interval=20", "-c", "PLANEPOSE_.*", log});

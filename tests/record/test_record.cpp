@@ -22,33 +22,19 @@
 #include "planepose/config.hpp"
 #include "planepose/record.hpp"
 #include "planepose/simcam.hpp"
+#include "support/scratch.hpp"
 
 namespace planepose {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string temp_prefix() {
-  return ::testing::TempDir() + "record-" + std::to_string(getpid()) + "-";
-}
+// A fresh folder (a live run alone is ~160 MB; support/scratch.hpp removes them all at exit).
 std::string temp_dir(const std::string& name) {
-  const std::string d = temp_prefix() + name;
+  const std::string d = testing::scratch_path(name);
   fs::remove_all(d);
   return d;
 }
-
-// Removes this process' recordings (a live run alone is ~160 MB) once its tests are done.
-class TempDirCleanup : public ::testing::Environment {
- public:
-  void TearDown() override {
-    const std::string prefix = temp_prefix();
-    std::error_code ec;
-    for (const auto& e : fs::directory_iterator(::testing::TempDir(), ec))
-      if (e.path().string().rfind(prefix, 0) == 0) fs::remove_all(e.path(), ec);
-  }
-};
-[[maybe_unused]] ::testing::Environment* const kCleanup =
-    ::testing::AddGlobalTestEnvironment(new TempDirCleanup);
 
 // The pose CSV rows of a run, in order.
 class RowSink final : public PoseSink {
@@ -153,6 +139,7 @@ struct LiveRun {
   RecordWriter::Stats stats;
   std::string file;
   std::vector<uint8_t> bytes;  // the recording file
+  std::string log;             // the writer's log lines (why a recording stopped)
 
   LiveRun() {
     RenderOptions ro = cfg.simulation.render_options();
@@ -162,7 +149,12 @@ struct LiveRun {
     source.set_realtime(true);
     source.prerender();
     RowSink rows_sink;
-    RecordWriter writer(dir, cfg.record, cfg.rig, cfg.lcm, effective_config_yaml(cfg), nullptr);
+    std::mutex log_mutex;
+    RecordWriter writer(dir, cfg.record, cfg.rig, cfg.lcm, effective_config_yaml(cfg),
+                        [&](int, const std::string& line) {
+                          std::lock_guard<std::mutex> lock(log_mutex);
+                          log += line + "\n";
+                        });
     TeeSink tee(&rows_sink, &writer);
     Pipeline pipeline(cfg.rig, cfg.detector, cfg.solver, cfg.association, cfg.pipeline, &tee);
     pipeline.set_recorder(&writer);
@@ -229,7 +221,7 @@ ReadResult read_frames(const std::vector<uint8_t>& bytes, const LcmOptions& lcm)
 TEST(Record, TheLiveRunIsRecordedCompletely) {
   const LiveRun& run = live();
   ASSERT_EQ(run.rows.size(), 60u);
-  EXPECT_FALSE(run.stats.failed);
+  EXPECT_FALSE(run.stats.failed) << run.log;
   for (size_t c = 0; c < run.stats.frames.size(); ++c) {
     EXPECT_EQ(run.stats.dropped[c], 0) << c;
     EXPECT_GE(run.stats.frames[c], 59) << c;

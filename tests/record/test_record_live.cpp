@@ -15,6 +15,7 @@
 #include "planepose/imageio.hpp"
 #include "support/json.hpp"
 #include "support/live_test.hpp"
+#include "support/scratch.hpp"
 
 namespace planepose {
 namespace {
@@ -29,7 +30,7 @@ std::string slurp(const std::string& path) {
 }
 
 std::string work_dir() {
-  const std::string d = ::testing::TempDir() + "record-live-" + std::to_string(getpid());
+  const std::string d = testing::scratch_path("live");
   std::filesystem::create_directories(d);
   return d;
 }

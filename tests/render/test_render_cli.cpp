@@ -13,6 +13,7 @@
 #include "planepose/config.hpp"
 #include "planepose/imageio.hpp"
 #include "planepose/render.hpp"
+#include "support/scratch.hpp"
 
 namespace planepose {
 namespace {
@@ -145,8 +146,7 @@ int run(const std::string& args) {
 }
 
 std::string output(const std::string& args) {
-  const std::string tmp =
-      (fs::temp_directory_path() / ("planepose_cli_out_" + std::to_string(::getpid()))).string();
+  const std::string tmp = testing::scratch_path("cli_out");
   std::system((kBinary + " " + args + " > " + tmp + " 2>&1").c_str());
   const std::string text = read(tmp);
   fs::remove(tmp);
@@ -154,8 +154,7 @@ std::string output(const std::string& args) {
 }
 
 fs::path temp(const std::string& name) {
-  const fs::path p =
-      fs::temp_directory_path() / ("planepose_render_" + name + "_" + std::to_string(::getpid()));
+  const fs::path p = testing::scratch_dir() / name;
   fs::remove_all(p);
   return p;
 }

@@ -14,6 +14,7 @@
 #include "planepose/report.hpp"
 #include "support/json.hpp"
 #include "support/run_binary.hpp"
+#include "support/scratch.hpp"
 
 namespace planepose {
 namespace {
@@ -168,7 +169,7 @@ TEST(ReportJoin, NoOverlapSaysWhatEachFileSpans) {
 }
 
 TEST(ReportPng, SizeOfACompletePngOnly) {
-  const fs::path dir = fs::path(::testing::TempDir()) / ("pp_png_" + std::to_string(getpid()));
+  const fs::path dir = testing::scratch_dir() / "png";
   fs::create_directories(dir);
   const std::string png = (dir / "a.png").string();
   ASSERT_TRUE(cv::imwrite(png, cv::Mat(37, 53, CV_8UC3, cv::Scalar(1, 2, 3))));
@@ -197,7 +198,7 @@ TEST(ReportScript, QuotesTitlesAndFallsBackToPlainPng) {
 // --- the report's files ---
 
 fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / (name + "_" + std::to_string(getpid()));
+  const fs::path d = testing::scratch_dir() / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

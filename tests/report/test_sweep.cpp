@@ -13,6 +13,7 @@
 #include "planepose/report.hpp"
 #include "planepose/sweep.hpp"
 #include "support/run_binary.hpp"
+#include "support/scratch.hpp"
 
 namespace planepose {
 namespace {
@@ -63,7 +64,7 @@ TEST(Sweep, NoisePxCurvesGrowAndFollowThePrediction) {
   const SweepResult r = run_sweep(config.rig, config.solver, tiny_study(), sw);
   ASSERT_EQ(r.points.size(), 3u);
 
-  const fs::path dir = fs::path(::testing::TempDir()) / ("pp_sweep_" + std::to_string(getpid()));
+  const fs::path dir = testing::scratch_dir() / "sweep";
   fs::remove_all(dir);
   const std::vector<std::string> files = write_sweep(r, dir.string());
   ASSERT_EQ(files.front(), (dir / "sweep_noise_px.csv").string());
@@ -135,8 +136,7 @@ TEST(Sweep, StraightnessAndExtrinsicGrowWithTheirError) {
 }
 
 TEST(SweepCli, WritesTheCsvAndThePngs) {
-  const fs::path dir =
-      fs::path(::testing::TempDir()) / ("pp_sweep_cli_" + std::to_string(getpid()));
+  const fs::path dir = testing::scratch_dir() / "sweep_cli";
   fs::remove_all(dir);
   const std::string study = "montecarlo --config " + kSim + " --trials 1 --rate 10";
   auto o = testing::run_planepose(study + " --sweep straightness --sweep-values 0.05,0.1 --out " +

@@ -36,6 +36,7 @@
 #include "planepose/simcam.hpp"
 #include "planepose/truth_t.hpp"
 #include "support/live_test.hpp"
+#include "support/scratch.hpp"
 
 extern char** environ;
 
@@ -318,8 +319,7 @@ TEST(SimAcceptance, BothCamerasServeTheRenderedFramesOnOneGridWithTruthPerInstan
   TruthListener truth(config.lcm.url, config.lcm.truth_channel);
   ASSERT_TRUE(truth.good()) << "LCM " << config.lcm.url << " (multicast route in the namespace?)";
   // --duration bounds the run should the test die; the test ends it with SIGTERM.
-  const std::string csv_path =
-      ::testing::TempDir() + "simcam_truth_" + std::to_string(getpid()) + ".csv";
+  const std::string csv_path = testing::scratch_path("truth.csv");
   Child sim({PLANEPOSE_BINARY, "sim", "--config", kConfig, "--duration", "60", "--seed",
              std::to_string(seed), "--trajectory", trajectory_name, "--truth-csv", csv_path});
   ASSERT_TRUE(sim.ok());
@@ -409,7 +409,7 @@ TEST(SimAcceptance, BothCamerasServeTheRenderedFramesOnOneGridWithTruthPerInstan
       return e.second.size() == config.rig.cameras.size();
     });
     ASSERT_NE(it, full.end()) << "no instant with a full copy from every camera";
-    const std::string dir = ::testing::TempDir() + "simcam_render_" + std::to_string(getpid());
+    const std::string dir = testing::scratch_path("render");
     std::filesystem::remove_all(dir);
     char start[64];
     std::snprintf(start, sizeof start, "%.9f",

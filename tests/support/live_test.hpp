@@ -11,6 +11,7 @@
 #include <string>
 
 #include "support/netns.hpp"
+#include "support/scratch.hpp"
 
 // Skips the test, with the reason, where this machine refuses a private network namespace.
 #define REQUIRE_NETNS()                                                               \
@@ -51,8 +52,7 @@ inline std::string live_rig_config(const std::string& tag) {
   const std::string from = "rate_hz: 100", to = "rate_hz: " + std::to_string(kSanitizedRateHz);
   for (size_t at = slowed.find(from); at != std::string::npos; at = slowed.find(from, at))
     slowed.replace(at, from.size(), to);
-  const std::string path =
-      ::testing::TempDir() + "paper-rig-" + tag + "-" + std::to_string(getpid()) + "-slow.yaml";
+  const std::string path = scratch_path("paper-rig-" + tag + "-slow.yaml");
   std::ofstream(path) << slowed;
   return path;
 }

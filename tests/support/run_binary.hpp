@@ -12,6 +12,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include "support/scratch.hpp"
 
 namespace planepose::testing {
 
@@ -30,8 +31,7 @@ inline std::string slurp(const std::filesystem::path& p) {
 // `env` (e.g. "PATH=/nowhere") goes before the binary on the shell's command line.
 inline Outcome run_planepose(const std::string& args, const std::string& env = "") {
   // ctest runs each test in a process of its own, several at once: a folder per process.
-  const std::filesystem::path dir =
-      std::filesystem::path(::testing::TempDir()) / ("planepose_run_" + std::to_string(getpid()));
+  const std::filesystem::path dir = scratch_dir() / "run";
   std::filesystem::create_directories(dir);
   const std::string out = (dir / "stdout").string(), err = (dir / "stderr").string();
   const std::string command = (env.empty() ? "" : env + " ") + std::string(PLANEPOSE_BINARY) + " " +
