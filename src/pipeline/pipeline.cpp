@@ -616,6 +616,9 @@ struct Pipeline::Impl final : FrameSink {
   void fill_health(HealthSnapshot* h) {
     h->t_ns = realtime_ns();
     if (source) source->health(&h->cameras);
+    if (source_stopped.load(std::memory_order_acquire))
+      for (size_t c = 0; c < h->cameras.size() && c < connected_at_stop.size(); ++c)
+        h->cameras[c].connected = connected_at_stop[c];
     h->stages.clear();
     for (size_t c = 0; c < cams.size(); ++c) {
       const Camera& cam = *cams[c];
@@ -705,7 +708,15 @@ struct Pipeline::Impl final : FrameSink {
   void stop() {
     if (!started || stopped) return;
     stopped = true;
-    if (source) source->stop();
+    if (source) {
+      // The cameras as they were until the stop: stopping the source disconnects them, which
+      // the final report must not call a loss.
+      std::vector<CameraHealth> at_stop;
+      source->health(&at_stop);
+      for (const CameraHealth& c : at_stop) connected_at_stop.push_back(c.connected);
+      source_stopped.store(true, std::memory_order_release);
+      source->stop();
+    }
     // Drain stage by stage: each stage finishes what is queued for it, then stops.
     stop_detection.store(true, std::memory_order_release);
     for (auto& cam : cams) {
@@ -734,6 +745,8 @@ struct Pipeline::Impl final : FrameSink {
   FrameRecorder* recorder = nullptr;
   FrameSource* source = nullptr;
   bool source_realtime = true;
+  std::vector<bool> connected_at_stop;  // written by stop() before source_stopped
+  std::atomic<bool> source_stopped{false};
   std::vector<std::unique_ptr<Camera>> cams;
   Associator associator;
   // solver.method ml: the verified assignment's PM pose refined by ML from the centroids.

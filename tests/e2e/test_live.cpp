@@ -331,6 +331,9 @@ TEST(Live, SigtermDrainsAndPublishesAFinalHealth) {
   const auto health = sub.health();
   ASSERT_GT(health.size(), health_before);
   EXPECT_TRUE(health.back().final_report) << health.back().message;
+  // The cameras streamed until the stop: the final report calls none of them lost.
+  EXPECT_EQ(health.back().message.find("lost"), std::string::npos) << health.back().message;
+  EXPECT_EQ(health.back().connected, std::vector<bool>(2, true)) << health.back().message;
   EXPECT_NE(slurp(run.err).find("final health published"), std::string::npos);
 }
 
