@@ -1072,41 +1072,38 @@ void AravisSource::Impl::run_watchdog() {
       int64_t deadline = c.got_frame.load()
                              ? last + c.lost_after_ns
                              : std::max(c.grace_until_mono.load(), last + c.lost_after_ns);
-      // No frame and no frame start: an underrun (every buffer lent out) since the last look
-      // is a sign of life. The count is taken at every look, so that underruns from long ago
-      // (start-up, say) do not keep a camera that has just gone alive for another deadline.
+      // An underrun (a frame came while every buffer was lent out) is a sign of life, dated
+      // at the look that sees it: underruns from long ago (start-up, say) do not keep a
+      // camera that has just gone alive for another deadline, and one seen between two
+      // deadlines is not forgotten.
       ArvStream* s = c.watch_stream.load();
       guint64 completed = 0, failures = 0, underruns = 0;
       if (s != nullptr) arv_stream_get_statistics(s, &completed, &failures, &underruns);
-      const bool underran = static_cast<int64_t>(underruns) != c.watch_underruns;
-      c.watch_underruns = static_cast<int64_t>(underruns);
+      if (static_cast<int64_t>(underruns) != c.watch_underruns) {
+        c.watch_underruns = static_cast<int64_t>(underruns);
+        c.last_activity_mono.store(now);
+        deadline = std::max(deadline, now + c.lost_after_ns);
+      }
       if (now >= deadline) {
-        if (underran) {
-          c.last_activity_mono.store(now);
-          deadline = now + c.lost_after_ns;
-        } else {
-          c.streaming.store(false);
-          c.connected.store(false);
-          const double silent_ms =
-              static_cast<double>(now -
-                                  std::max(c.last_frame_mono.load(), c.last_activity_mono.load())) /
-              1e6;
-          emit(c.index, CameraEvent::kLost);
-          log(kLogWarning,
-              c.label + ": lost (" +
-                  (c.got_frame.load() ? "no frame for " + fmt("%.1f", silent_ms) + " ms"
-                                      : std::string("no frame since acquisition start") +
-                                            (c.cfg.trigger == TriggerMode::kLine0
-                                                 ? "; is the Line0 trigger running?"
-                                                 : "")) +
-                  ")");
-          {
-            std::lock_guard<std::mutex> kl(c.keeper_mu);
-            c.lost_pending = true;
-          }
-          c.keeper_cv.notify_all();
-          continue;
+        c.streaming.store(false);
+        c.connected.store(false);
+        const double silent_ms = static_cast<double>(now - std::max(c.last_frame_mono.load(),
+                                                                    c.last_activity_mono.load())) /
+                                 1e6;
+        emit(c.index, CameraEvent::kLost);
+        log(kLogWarning, c.label + ": lost (" +
+                             (c.got_frame.load() ? "no frame for " + fmt("%.1f", silent_ms) + " ms"
+                                                 : std::string("no frame since acquisition start") +
+                                                       (c.cfg.trigger == TriggerMode::kLine0
+                                                            ? "; is the Line0 trigger running?"
+                                                            : "")) +
+                             ")");
+        {
+          std::lock_guard<std::mutex> kl(c.keeper_mu);
+          c.lost_pending = true;
         }
+        c.keeper_cv.notify_all();
+        continue;
       }
       next = std::min(next, deadline);
     }

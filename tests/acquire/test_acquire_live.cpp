@@ -982,6 +982,10 @@ TEST(AcquireLive, LostPacketsAreCountedAndNoIncompleteFrameIsDelivered) {
     SCOPED_TRACE(resend ? "packet_resend true" : "packet_resend false");
     AcquisitionOptions o = test_options();
     o.packet_resend = resend;
+    // Sanitized builds: the fake camera, which answers GVCP on its render thread, was once
+    // silent for over a second after the second start (TSan), which is a loss at start-up,
+    // not what this test is about.
+    if (kSanitized) o.first_frame_timeout_s = 3.0;
     AravisSource source(by_address(rig), o, log.fn());
     TestSink::Options to;
     to.keep = 4;
