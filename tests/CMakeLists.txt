@@ -3,6 +3,10 @@ include(GoogleTest)
 
 # planepose_test(NAME SOURCES a.cpp b.cpp DEPS planepose::x ... [LABELS l ...])
 # LABELS threaded: the threaded tests (scripts/test --threaded runs only these under TSan).
+# LABELS live: the tests that run real sockets in a private network namespace (simulated
+# cameras, LCM multicast, the whole chain; `ctest -L live`). ctest -L matches labels as regular
+# expressions: a test that is both carries one label, live_threaded (gtest_discover_tests cannot
+# pass a list of labels).
 function(planepose_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -11,7 +15,37 @@ function(planepose_test name)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE PLANEPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              PLANEPOSE_BINARY="$<TARGET_FILE:planepose>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS "${ARG_LABELS}")
+  # A GTEST_SKIP is reported as skipped, never as passed (scripts/test counts skips).
+  set(props TIMEOUT 600 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+  if(ARG_LABELS)
+    list(APPEND props LABELS "${ARG_LABELS}")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
+endfunction()
+
+# planepose_cli_test(NAME [EXIT N] [MATCH REGEX] [STDOUT_MATCH REGEX] [LABELS l ...] COMMAND ...)
+# A command as a user runs it, checked for its exit code (default 0) and, where given, its output
+# (support/expect_cli.cmake): the exit code always counts, also where the output is matched.
+function(planepose_cli_test name)
+  cmake_parse_arguments(ARG "" "EXIT;MATCH;STDOUT_MATCH" "COMMAND;LABELS" ${ARGN})
+  if(NOT ARG_COMMAND)
+    message(FATAL_ERROR "planepose_cli_test(${name}): no COMMAND")
+  endif()
+  if(NOT DEFINED ARG_EXIT)
+    set(ARG_EXIT 0)
+  endif()
+  set(defs -DEXIT=${ARG_EXIT})
+  if(DEFINED ARG_MATCH)
+    list(APPEND defs "-DMATCH=${ARG_MATCH}")
+  endif()
+  if(DEFINED ARG_STDOUT_MATCH)
+    list(APPEND defs "-DSTDOUT_MATCH=${ARG_STDOUT_MATCH}")
+  endif()
+  add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} ${defs} -P
+                                ${PROJECT_SOURCE_DIR}/tests/support/expect_cli.cmake -- ${ARG_COMMAND})
+  if(ARG_LABELS)
+    set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}")
+  endif()
 endfunction()
 
 # A private network namespace for the tests that run GigE Vision or LCM multicast (DESIGN §6).

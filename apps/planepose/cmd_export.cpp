@@ -14,16 +14,21 @@
 namespace planepose::app {
 
 int cmd_export(int argc, char** argv) {
-  ArgParser args("export", "planepose export --replay PATH --out DIR [--config FILE]",
+  ArgParser args("export",
+                 "planepose export --replay PATH --out DIR [--config FILE] [--all-frames]",
                  "Writes the frames of a recording (a file or a folder of rotated files) into an\n"
                  "image folder: DIR/CAMERA/NNNNNN.png (8- or 16-bit as recorded), frames.csv\n"
                  "(seq,camera,timestamp_ns,file; seq counts frame periods from the first frame)\n"
-                 "and truth.csv when the recording holds truth. Damaged events are skipped with\n"
-                 "their file and byte offset; the exit code is then 2.");
+                 "and truth.csv when the recording holds truth. Frames the live run took into no\n"
+                 "pose (late for their instant, before every camera streamed, after the stop)\n"
+                 "are left out, so that the folder replays to the live run's poses; --all-frames\n"
+                 "writes them too. Damaged events are skipped with their file and byte offset;\n"
+                 "the exit code is then 2.");
   args.option("replay", "PATH", "the recording");
   args.option("out", "DIR", "the image folder to write (created)");
   args.option("config", "FILE",
               "configuration for the frame period and channel names (default: the recording's)");
+  args.flag("all-frames", "also the frames the live run took into no pose");
   if (!args.parse(argc, argv, 1)) return kExitOk;
   if (!args.has("replay")) throw UsageError("export: --replay PATH is required");
   if (!args.has("out")) throw UsageError("export: --out DIR is required");
@@ -53,7 +58,8 @@ int cmd_export(int argc, char** argv) {
   ImageFolderWriter out(args.get("out"), true);
   const int64_t period = config.pipeline.frame_period_ns;
   bool have_first = false;
-  int64_t first = 0, frames = 0, truths = 0;
+  int64_t first = 0, frames = 0, truths = 0, unused = 0;
+  const bool all_frames = args.has("all-frames");
   truth_t truth{};
   size_t reported = 0;
   for (RecordingReader::Item item; (item = reader->next()) != RecordingReader::Item::kEnd;) {
@@ -73,6 +79,10 @@ int cmd_export(int argc, char** argv) {
     }
     if (item != RecordingReader::Item::kFrame) continue;
     const frame_t& f = reader->frame();
+    if (f.instant_cameras == 0 && !all_frames) {
+      ++unused;
+      continue;
+    }
     if (!have_first) {
       have_first = true;
       first = f.timestamp_ns;
@@ -105,6 +115,10 @@ int cmd_export(int argc, char** argv) {
   std::cerr << "export: " << frames << " frames" << (truths ? " and " : "")
             << (truths ? std::to_string(truths) + " truth rows" : std::string()) << " into "
             << args.get("out") << "\n";
+  if (unused > 0)
+    std::cerr << "export: " << unused
+              << " frames the live run took into no pose were left out (--all-frames writes "
+                 "them)\n";
   if (!problems.empty()) {
     std::cerr << "export: skipped " << problem_summary(problems)
               << "; everything else was exported\n";

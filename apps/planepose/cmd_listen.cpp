@@ -58,6 +58,7 @@ void print_json(const ListenSummary& s, bool truth, const std::string& channel, 
   else
     o += "null";
   o += ",\"truth_matched\":" + std::to_string(s.truth_matched) +
+       ",\"poses_before_truth\":" + std::to_string(truth ? s.poses_before_truth : 0) +
        ",\"health_messages\":" + std::to_string(s.health_messages) +
        ",\"missing\":" + std::to_string(s.missing) + ",\"truths\":" + std::to_string(s.truths) +
        ",\"error_samples\":" + std::to_string(s.errors.samples) +

@@ -54,7 +54,8 @@ class DaemonSink final : public PoseSink {
       if (st.drops > 0) s << "; stage " << st.name << " dropped " << st.drops;
     if (!h.message.empty()) s << " (" << h.message << ")";
     if (h.final) s << " [final]";
-    log_line(h.state == HealthState::kOk ? kInfo : kWarning, s.str());
+    log_line(h.state == HealthState::kOk || h.state == HealthState::kStarting ? kInfo : kWarning,
+             s.str());
   }
   bool done() const { return done_.load(std::memory_order_acquire); }
 

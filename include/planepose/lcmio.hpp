@@ -144,7 +144,10 @@ struct ListenSummary {
   int64_t truths = 0;                                                 // truth_t received
   int64_t truth_matched = 0;    // poses paired with the truth of the same utime (any status)
   int64_t truth_unmatched = 0;  // poses dropped without a truth within the window
-  ErrorStats errors;            // over the matched OK poses; samples = their number
+  // Poses of instants before the first truth heard (all poses while none came): their truth
+  // went out before the listener subscribed, so they cannot be matched.
+  int64_t poses_before_truth = 0;
+  ErrorStats errors;  // over the matched OK poses; samples = their number
   int64_t health_messages = 0;
   int64_t decode_errors = 0;  // messages on our channels that are not of the channel's type
   int8_t health_state = -1;   // of the last health_t; -1 before the first
@@ -190,6 +193,11 @@ class ListenStats {
   int64_t last_seq_ = 0, last_utime_ = 0;
   // Partners waiting for each other, by utime.
   std::map<int64_t, Sample> pending_poses_, pending_truths_;
+  // poses_before_truth: the utime of the first truth (INT64_MAX: none yet), and the utimes of
+  // the poses that came before it (up to a bound; beyond it they are counted as before it).
+  int64_t first_truth_utime_ = INT64_MAX;
+  std::vector<int64_t> poses_before_any_truth_;
+  int64_t poses_before_any_truth_overflow_ = 0;
   // Interval figures.
   ListenInterval interval_;
   int64_t interval_first_utime_ = 0, interval_last_utime_ = 0, interval_utime_poses_ = 0;

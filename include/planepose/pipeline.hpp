@@ -279,7 +279,8 @@ struct PoseOutput {
   std::vector<CameraSpots> cameras;  // per camera of the rig
 };
 
-enum class HealthState : int8_t { kOk = 0, kDegraded = 1, kError = 2 };
+// kStarting: a live start, until every camera has sent a frame (no pose is published before).
+enum class HealthState : int8_t { kOk = 0, kDegraded = 1, kError = 2, kStarting = 3 };
 const char* to_string(HealthState s);
 
 struct StageHealth {

@@ -58,6 +58,11 @@ constexpr int64_t kDiscoveryNs = 1'300'000'000;
 constexpr int kProbeTeardownMs = 100;
 constexpr int kProbeReconnectMs = 100;
 constexpr int64_t kProbeIntervalNs = 20'000'000;  // between two unanswered probes
+// A new stream's check for stray packets (open_stream): Aravis' packet socket hands its ring
+// blocks over at least every 5 ms; this long after the stream is made, what it took in before
+// its filter has been counted.
+constexpr int kStreamSettleMs = 30;
+constexpr int kStreamAttempts = 5;
 
 int64_t mono_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -207,7 +212,7 @@ void release_buffer(void* context, void* token) {
 
 // Stream info ids (arv_stream_get_info_uint64) of the figures health() reports; -1 if absent.
 struct InfoIds {
-  int underruns = -1, missing_packets = -1, resend_requests = -1;
+  int underruns = -1, missing_packets = -1, resend_requests = -1, received_packets = -1;
 };
 
 InfoIds find_info_ids(ArvStream* stream) {
@@ -219,6 +224,7 @@ InfoIds find_info_ids(ArvStream* stream) {
     if (std::strcmp(name, "n_underruns") == 0) ids.underruns = static_cast<int>(i);
     if (std::strcmp(name, "n_missing_packets") == 0) ids.missing_packets = static_cast<int>(i);
     if (std::strcmp(name, "n_resend_requests") == 0) ids.resend_requests = static_cast<int>(i);
+    if (std::strcmp(name, "n_received_packets") == 0) ids.received_packets = static_cast<int>(i);
   }
   return ids;
 }
@@ -371,6 +377,7 @@ struct AravisSource::Impl {
   ArvCamera* open_at_start(CameraState& c, int64_t deadline_mono);
   void configure(CameraState& c, ArvCamera* camera);
   void open_stream(CameraState& c, Connection* conn);
+  void create_stream(CameraState& c, Connection* conn);
   void start_acquisition(CameraState& c, Connection* conn);
   bool reconnect_once(CameraState& c, std::string* why);
   void install(CameraState& c, Connection conn);
@@ -800,6 +807,38 @@ void AravisSource::Impl::configure(CameraState& c, ArvCamera* camera) {
 }
 
 void AravisSource::Impl::open_stream(CameraState& c, Connection* conn) {
+  // Aravis 0.8's packet-socket stream opens its socket for every packet of every interface and
+  // attaches its address filter only later: a packet that comes in between (a GigE Vision
+  // control packet to any camera on the link, say) is taken as the stream's first, and the
+  // block id read from it (128 for a READREG command) makes the stream discard every frame
+  // whose id lies up to 100 below it as "late". A real camera's block ids start at 1 after
+  // AcquisitionStart, so that loses its first second of frames. Before acquisition starts no
+  // packet belongs to the stream: one that it has taken in means a stream to be made anew.
+  for (int attempt = 1;; ++attempt) {
+    create_stream(c, conn);
+    if (conn->info.received_packets < 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(kStreamSettleMs));
+    const int64_t stray = info_value(conn->stream, conn->info.received_packets);
+    if (stray == 0) break;
+    if (attempt == kStreamAttempts) {
+      log(kLogWarning, c.label + ": the new stream took in " + std::to_string(stray) +
+                           " packets before acquisition started, " +
+                           std::to_string(kStreamAttempts) +
+                           " times in a row; keeping it (its first frames may be discarded)");
+      break;
+    }
+    log(kLogInfo, c.label + ": the new stream took in " + std::to_string(stray) +
+                      " packet(s) before acquisition started (not its own); making it anew");
+    g_object_unref(conn->stream);
+    conn->stream = nullptr;
+  }
+  conn->ctx = new StreamContext;
+  conn->ctx->stream = conn->stream;
+  conn->ctx->lent = c.lent.get();
+  conn->ctx->lent_owner = c.lent;
+}
+
+void AravisSource::Impl::create_stream(CameraState& c, Connection* conn) {
   GError* error = nullptr;
   conn->stream = arv_camera_create_stream(conn->camera, &Impl::stream_callback, &c, &error);
   if (conn->stream == nullptr)
@@ -826,12 +865,16 @@ void AravisSource::Impl::open_stream(CameraState& c, Connection* conn) {
   }
   conn->info = find_info_ids(conn->stream);
   const int n = std::max(1, c.cfg.buffers);
-  for (int i = 0; i < n; ++i)
-    arv_stream_push_buffer(conn->stream, arv_buffer_new(static_cast<size_t>(payload), nullptr));
-  conn->ctx = new StreamContext;
-  conn->ctx->stream = conn->stream;
-  conn->ctx->lent = c.lent.get();
-  conn->ctx->lent_owner = c.lent;
+  for (int i = 0; i < n; ++i) {
+    ArvBuffer* buffer = arv_buffer_new(static_cast<size_t>(payload), nullptr);
+    // Touched here, before acquisition starts: a fresh pool is untouched memory, and the first
+    // write of every page (~40 000 per camera) would otherwise fall on Aravis' receive thread
+    // during the first frames (measured: it took most of the daemon's CPU in its first 0.5 s,
+    // and the cameras' frames of those instants came late or not at all).
+    if (void* data = const_cast<void*>(arv_buffer_get_data(buffer, nullptr)); data != nullptr)
+      std::memset(data, 0, static_cast<size_t>(payload));
+    arv_stream_push_buffer(conn->stream, buffer);
+  }
 }
 
 void AravisSource::Impl::start_acquisition(CameraState& c, Connection* conn) {

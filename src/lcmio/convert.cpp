@@ -263,6 +263,8 @@ const char* lcm_health_state_name(int8_t s) {
       return "DEGRADED";
     case health_t::ERROR:
       return "ERROR";
+    case health_t::STARTING:
+      return "STARTING";
     default:
       return "?";
   }

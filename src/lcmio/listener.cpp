@@ -16,6 +16,10 @@ namespace planepose {
 
 namespace {
 
+// Poses kept for poses_before_truth until the first truth comes (a listener told to pair with a
+// truth that never comes must not grow without bound).
+constexpr size_t kMaxPosesBeforeTruth = 100'000;
+
 // Bin layout: [0, 10 ms) by 1 us, [10, 100 ms) by 10 us, [0.1, 1 s) by 100 us, [1, 10 s) by 1 ms,
 // then one overflow bin.
 constexpr int64_t kEdge1 = 10'000, kEdge2 = 100'000, kEdge3 = 1'000'000, kEdge4 = 10'000'000;
@@ -178,6 +182,13 @@ void ListenStats::add_pose(const pose_t& m) {
   l.euler_deg = arr3(m.euler_deg);
   l.euler_singular = m.euler_singular;
 
+  if (first_truth_utime_ != INT64_MAX) {
+    s_.poses_before_truth += m.utime < first_truth_utime_;
+  } else if (poses_before_any_truth_.size() < kMaxPosesBeforeTruth) {
+    poses_before_any_truth_.push_back(m.utime);
+  } else {
+    ++poses_before_any_truth_overflow_;
+  }
   if (options_.pair_truth) {
     Sample p;
     p.status = m.status;
@@ -196,6 +207,13 @@ void ListenStats::add_pose(const pose_t& m) {
 
 void ListenStats::add_truth(const truth_t& m) {
   ++s_.truths;
+  if (first_truth_utime_ == INT64_MAX) {
+    first_truth_utime_ = m.utime;
+    s_.poses_before_truth = poses_before_any_truth_overflow_;
+    for (int64_t u : poses_before_any_truth_) s_.poses_before_truth += u < first_truth_utime_;
+    poses_before_any_truth_.clear();
+    poses_before_any_truth_.shrink_to_fit();
+  }
   if (!options_.pair_truth) return;
   Sample t;
   t.position_mm = arr3(m.position_mm);
@@ -238,6 +256,7 @@ void ListenStats::add_decode_error() {
 
 ListenSummary ListenStats::summary() const {
   ListenSummary s = s_;
+  if (first_truth_utime_ == INT64_MAX) s.poses_before_truth = s.poses;
   const int64_t span = s.last_utime - s.first_utime;
   s.rate_hz = s.poses > 1 && span > 0
                   ? static_cast<double>(s.poses - 1) * 1e6 / static_cast<double>(span)

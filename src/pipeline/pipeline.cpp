@@ -73,6 +73,8 @@ const char* to_string(HealthState s) {
       return "DEGRADED";
     case HealthState::kError:
       return "ERROR";
+    case HealthState::kStarting:
+      return "STARTING";
   }
   return "?";
 }
@@ -191,6 +193,8 @@ struct Pipeline::Impl final : FrameSink {
     std::atomic<int64_t> full_frames{0}, tracked_frames{0};
     std::atomic<bool> lost{false};
     std::atomic<bool> busy{false};
+    // The start gate: the timestamp of its first frame since start (INT64_MIN: none yet).
+    std::atomic<int64_t> first_timestamp_ns{INT64_MIN};
   };
 
   Impl(const Rig& r, const DetectorOptions& d, const SolverOptions& s, const AssociationOptions& a,
@@ -224,6 +228,11 @@ struct Pipeline::Impl final : FrameSink {
     const int c = frame.info().camera;
     if (c < 0 || c >= static_cast<int>(cams.size())) return false;
     Camera& cam = *cams[c];
+    if (after_stop(frame.info().timestamp_ns)) {
+      FrameHandle discarded = std::move(frame);  // after the stop's instant: not part of the run
+      return true;
+    }
+    note_first_frame(cam, frame.info().timestamp_ns);
     FrameHandle* slot = cam.in.claim();
     if (!slot) {
       cam.queue_drops.fetch_add(1, std::memory_order_relaxed);
@@ -239,6 +248,8 @@ struct Pipeline::Impl final : FrameSink {
     const int c = info.camera;
     if (c < 0 || c >= static_cast<int>(cams.size())) return false;
     Camera& cam = *cams[c];
+    if (after_stop(info.timestamp_ns)) return true;
+    note_first_frame(cam, info.timestamp_ns);
     DetectedFrame* d = cam.out.claim();  // the source stands in for the detection thread
     if (!d) return false;
     d->info = info;
@@ -248,6 +259,18 @@ struct Pipeline::Impl final : FrameSink {
     cam.out.publish();
     solve_waker.wake();
     return true;
+  }
+
+  // A camera streams from its first frame on. On the source's thread of the camera (one
+  // producer).
+  static void note_first_frame(Camera& cam, int64_t timestamp_ns) {
+    if (cam.first_timestamp_ns.load(std::memory_order_relaxed) == INT64_MIN)
+      cam.first_timestamp_ns.store(timestamp_ns, std::memory_order_release);
+  }
+
+  // A frame of the stop's instant or later (stop() below): the pipeline no longer takes it.
+  bool after_stop(int64_t timestamp_ns) const {
+    return timestamp_ns >= stop_boundary_ns.load(std::memory_order_acquire) - tolerance_ns;
   }
 
   void on_camera_event(int camera, CameraEvent event) override {
@@ -371,10 +394,62 @@ struct Pipeline::Impl final : FrameSink {
           host_min = d->info.host_complete_ns;
           recorded_cameras = source_realtime ? -1 : d->info.replay_instant_cameras;
         }
+      // A stop is asked for (stop()): the instant at the head, and every later one, is left out
+      // whole, so that no pose is published incomplete because the cameras stop; what came
+      // before has been solved while the cameras were still running.
+      if (stop_requested.load(std::memory_order_acquire) &&
+          stop_boundary_ns.load(std::memory_order_relaxed) == INT64_MAX) {
+        const int64_t boundary = t_min != INT64_MAX  ? t_min
+                                 : last_trigger >= 0 ? last_trigger + 2 * tolerance_ns + 1
+                                                     : INT64_MIN + tolerance_ns;
+        stop_boundary_ns.store(boundary, std::memory_order_release);
+      }
       if (t_min == INT64_MAX) {
         if (draining) return;
         solve_waker.wait(ticket, -1);
         continue;
+      }
+      if (after_stop(t_min)) {
+        for (int c = 0; c < n; ++c)
+          if (const DetectedFrame* d = cams[c]->out.front();
+              d && after_stop(d->info.timestamp_ns)) {
+            if (recorder) recorder->on_paired(c, d->info.timestamp_ns, 0);
+            cams[c]->out.release();
+          }
+        continue;
+      }
+      // A live start: cameras start one after another, and one can start streaming an instant
+      // later than another. The first instant published is the one at which the last camera
+      // started streaming (note_first_frame); those before it are left out, not published
+      // without a camera that had not started yet.
+      if (source_realtime && start_ns == INT64_MIN) {
+        int64_t latest_first = INT64_MIN;
+        bool all = true;
+        for (int c = 0; c < n && all; ++c) {
+          const int64_t first = cams[c]->first_timestamp_ns.load(std::memory_order_acquire);
+          all = first != INT64_MIN;
+          latest_first = std::max(latest_first, first);
+        }
+        if (all) start_ns = latest_first;
+      }
+      if (source_realtime) {
+        // A camera that does not stream yet may still send a frame for this instant: waited
+        // for as a partner is, then the instant counts as before its start.
+        if (start_ns == INT64_MIN && !draining) {
+          if (const int64_t left = host_min + max_wait_ns - realtime_ns(); left > 0) {
+            solve_waker.wait(ticket, left);
+            continue;
+          }
+        }
+        if (start_ns == INT64_MIN || t_min < start_ns - tolerance_ns) {
+          for (int c = 0; c < n; ++c)
+            if (const DetectedFrame* d = cams[c]->out.front();
+                d && d->info.timestamp_ns <= t_min + tolerance_ns) {
+              if (recorder) recorder->on_paired(c, d->info.timestamp_ns, 0);
+              cams[c]->out.release();
+            }
+          continue;
+        }
       }
       // A frame of an instant already solved without it came too late: it is dropped (and
       // counted), never solved as an instant of its own.
@@ -655,13 +730,23 @@ struct Pipeline::Impl final : FrameSink {
         last_wall > 0 ? 100.0 * (cpu - last_cpu) / std::max(wall - last_wall, 1e-9) : 0;
     h->state = HealthState::kOk;
     h->message.clear();
+    if (source_realtime) {
+      std::string waiting;
+      for (size_t c = 0; c < cams.size(); ++c)
+        if (cams[c]->first_timestamp_ns.load(std::memory_order_acquire) == INT64_MIN)
+          waiting += (waiting.empty() ? "" : ", ") + rig.cameras[c].id;
+      if (!waiting.empty()) {
+        h->state = HealthState::kStarting;
+        h->message = "starting: no pose until every camera streams; not streaming yet: " + waiting;
+      }
+    }
     if (h->recording.failed) {
       h->state = HealthState::kDegraded;
       h->message = "recording stopped: " + h->recording.message;
     }
     for (const CameraHealth& c : h->cameras)
       if (!c.connected) {
-        h->state = HealthState::kDegraded;
+        if (h->state != HealthState::kStarting) h->state = HealthState::kDegraded;
         h->message += (h->message.empty() ? "" : "; ") + ("camera " + c.id + " lost");
       }
     const int64_t bad = (h->degraded + h->invalid) - (last_counts.degraded + last_counts.invalid);
@@ -708,6 +793,13 @@ struct Pipeline::Impl final : FrameSink {
   void stop() {
     if (!started || stopped) return;
     stopped = true;
+    // The stop's instant boundary, chosen by the solve stage while the cameras still run (see
+    // solve_loop); from then on the source's frames are let go at once. Bounded, in case the
+    // solve stage waits on a full output ring of a replay that is not read.
+    stop_requested.store(true, std::memory_order_release);
+    solve_waker.wake();
+    for (int i = 0; i < 2000 && stop_boundary_ns.load(std::memory_order_acquire) == INT64_MAX; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
     if (source) {
       // The cameras as they were until the stop: stopping the source disconnects them, which
       // the final report must not call a loss.
@@ -759,6 +851,11 @@ struct Pipeline::Impl final : FrameSink {
   Waker solve_waker, output_waker;
   std::atomic<bool> stop_detection{false}, stop_solve{false}, stop_output{false};
   std::atomic<bool> urgent_health{false};
+  std::atomic<bool> stop_requested{false};
+  // The first instant the pipeline leaves out at a stop (INT64_MAX: none yet); set by the solve
+  // stage, read by the source's threads.
+  std::atomic<int64_t> stop_boundary_ns{INT64_MAX};
+  int64_t start_ns = INT64_MIN;  // solve thread: the first instant published (INT64_MIN: none)
   std::atomic<int64_t> output_drops{0};
   std::atomic<int64_t> replay_waiting_ns{INT64_MIN};  // the instant a replay's pairing waits at
   bool started = false, stopped = false;

@@ -238,6 +238,18 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   int64_t k = floor_div(realtime_ns() - origin, period);
   if (slot.last_k != INT64_MIN && k <= slot.last_k) k = slot.last_k + 1;  // never stamp twice
   const int64_t gap = slot.last_k == INT64_MIN ? INT64_MAX / period : k - slot.last_k;
+  if (gap * period >= kRestartGapNs) {
+    // The first frame of an acquisition: the fake camera fires it at its idle poll, off the
+    // grid, and one late in its period makes the camera skip the next instant. A real camera
+    // exposes its first frame at its next exposure tick (or trigger): so does this one, at the
+    // next instant of the grid, with the next instant after it on time.
+    ++k;
+    const int64_t at = origin + k * period;
+    const timespec ts{static_cast<time_t>(at / 1'000'000'000),
+                      static_cast<long>(at % 1'000'000'000)};
+    while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+  }
   if (gap > 1 && gap * period >= kRestartGapNs) {
     slot.stream_frames = 0;  // a new acquisition
   } else if (gap > 1 && slot.stream_frames >= 2) {

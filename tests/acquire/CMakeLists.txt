@@ -13,4 +13,5 @@ target_compile_definitions(test_acquire_live PRIVATE PLANEPOSE_SOURCE_DIR="${PRO
 # RUN_SERIAL: the simulated rig and the source take about a core of the 2-core machine; beside
 # other tests the completeness figure (99% of the instants) would measure the machine.
 gtest_discover_tests(test_acquire_live DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+                     PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
+                                LABELS live)

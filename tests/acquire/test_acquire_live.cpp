@@ -123,6 +123,7 @@ class TestSink : public FrameSink {
     }
     if (held_ >= o_.max_held) {
       ++refused_;
+      refused_frames_.push_back({frame.info().camera, frame.info().timestamp_ns});
       return false;
     }
     ++held_;
@@ -151,6 +152,11 @@ class TestSink : public FrameSink {
   std::vector<Event> events() {
     std::lock_guard<std::mutex> lock(mu_);
     return events_;
+  }
+  // (camera, timestamp) of the frames the sink refused (it held max_held already).
+  std::vector<std::pair<int, int64_t>> refused_frames() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return refused_frames_;
   }
   std::vector<FrameHandle> take_hoard() {
     std::lock_guard<std::mutex> lock(mu_);
@@ -209,6 +215,7 @@ class TestSink : public FrameSink {
   std::vector<FrameHandle> hoarded_;
   int held_ = 0, max_held_seen_ = 0;
   int64_t refused_ = 0;
+  std::vector<std::pair<int, int64_t>> refused_frames_;
   bool done_ = false;
   std::vector<Received> frames_;
   std::vector<Event> events_;
@@ -358,6 +365,22 @@ TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
   EXPECT_EQ(off_grid, 0);
   EXPECT_EQ(bad_size, 0);
   EXPECT_EQ(bad_exposure, 0);
+  // What the source delivered: the frames the sink took and those it refused (a test sink that
+  // hashes every frame can fall behind on a loaded machine: its refusals are counted by the
+  // source as queue drops, checked below, and are not the acquisition's losses).
+  std::vector<int64_t> refused_per_camera(2, 0);
+  for (const auto& [camera, timestamp_ns] : sink.refused_frames()) {
+    ++refused_per_camera[static_cast<size_t>(camera)];
+    const int64_t k = (timestamp_ns - origin) / period;
+    if ((timestamp_ns - origin) % period == 0 && k >= k0 && k < k1) {
+      EXPECT_TRUE(seen[static_cast<size_t>(camera)].insert(k).second)
+          << "instant " << k << " delivered twice by camera " << camera;
+    }
+  }
+  std::vector<CameraHealth> health_at_end;
+  source.health(&health_at_end);  // after stop(): every refusal is in
+  for (size_t c = 0; c < 2; ++c)
+    EXPECT_EQ(health_at_end[c].queue_drops, refused_per_camera[c]) << c;
   int64_t both = 0;
   for (int64_t k = k0; k < k1; ++k) both += seen[0].count(k) && seen[1].count(k);
   const int64_t instants = k1 - k0;

@@ -67,12 +67,9 @@ TEST(AssociateAllocation, TrackAllocatesNothingAfterWarmUp) {
   const long allocations = g_allocations.load() - before;
   std::printf("track(): %ld allocations over 100 frames (%d tracked)\n", allocations, tracked);
   EXPECT_EQ(tracked, 100);
-  if (per_solve > 0)
-    GTEST_SKIP() << "PmSolver::solve allocates " << per_solve
-                 << " times per call (it returns a copy of its PoseSolution, whose disks vector "
-                    "is heap memory), so track() cannot be allocation-free until it does not; "
-                    "track() allocated "
-                 << allocations << " times in 100 frames";
+  // A broken precondition fails the test (a skip would read as passed).
+  EXPECT_EQ(per_solve, 0) << "PmSolver::solve allocates " << per_solve
+                          << " times per call, so track() cannot be allocation-free";
   EXPECT_EQ(allocations, 0);
 }
 
@@ -131,11 +128,9 @@ TEST(AssociateAllocation, FrameTrackerProcessAllocatesNothingAfterWarmUp) {
       allocations, tracked, full_frames);
   EXPECT_EQ(tracked, 100);
   EXPECT_GT(full_frames, 0);
-  if (const long per_solve = solver_allocations_per_call(rig, cfg.solver); per_solve > 0)
-    GTEST_SKIP() << "PmSolver::solve allocates " << per_solve
-                 << " times per call, so process() cannot be allocation-free until it does not; "
-                    "process() allocated "
-                 << allocations << " times in 100 frames";
+  const long per_solve = solver_allocations_per_call(rig, cfg.solver);
+  EXPECT_EQ(per_solve, 0) << "PmSolver::solve allocates " << per_solve
+                          << " times per call, so process() cannot be allocation-free";
   EXPECT_EQ(allocations, 0);
 }
 

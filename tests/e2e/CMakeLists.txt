@@ -9,4 +9,5 @@ target_compile_definitions(test_live PRIVATE PLANEPOSE_SOURCE_DIR="${PROJECT_SOU
                                              PLANEPOSE_BINARY="$<TARGET_FILE:planepose>")
 add_dependencies(test_live planepose)
 gtest_discover_tests(test_live DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+                     PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
+                                LABELS live)

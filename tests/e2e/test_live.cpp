@@ -203,10 +203,14 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   }
   EXPECT_GE(ok, 0.5 * instants);
   EXPECT_GE(instants, 0.8 * 10 * kRateHz);  // the listener saw most of its 10 s
-  // Every pose pairs with the truth of its own instant (no pose from mismatched instants).
-  // (The truth of an instant goes out at its trigger, its pose a few ms later: a pose at the
-  // window's very start can lack the truth sent before the listener subscribed.)
-  EXPECT_GE(j.at("truth_matched").n, j.at("poses").n - 1);
+  // Every pose pairs with the truth of its own instant (no pose from mismatched instants),
+  // but for those of instants before the first truth the listener heard: their truth went out
+  // at their trigger, before it subscribed (as many as the daemon's latency spans instants).
+  const double before_truth = j.at("poses_before_truth").n;
+  EXPECT_GE(j.at("truth_matched").n, j.at("poses").n - before_truth);
+  if (!kSanitized) {
+    EXPECT_LE(before_truth, 1);
+  }
   EXPECT_LE(mx.at("alpha_deg").n, 0.05);
   EXPECT_LE(mx.at("beta_deg").n, 0.05);
   EXPECT_LE(mx.at("gamma_deg").n, 0.05);

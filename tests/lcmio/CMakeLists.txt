@@ -22,7 +22,7 @@ target_compile_definitions(test_lcmio_live PRIVATE
 add_dependencies(test_lcmio_live planepose)
 gtest_discover_tests(test_lcmio_live DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
-                                LABELS threaded)
+                                LABELS live_threaded)
 
 # Replaces the global allocation functions to count them.
 add_executable(test_lcmio_alloc test_lcmio_alloc.cpp)
@@ -47,12 +47,14 @@ foreach(case
   list(GET parts 0 name)
   list(GET parts 1 args)
   list(GET parts 2 expected)
-  add_test(NAME app_listen_exit2_${name}
-           COMMAND sh -c "out=$(${_listen} listen ${args} 2>&1); rc=$?; echo \"$out\"; test $rc -eq 2 && echo \"$out\" | grep -qF -- '${expected}'")
+  separate_arguments(args UNIX_COMMAND "${args}")
+  string(REGEX REPLACE "([][.*+?^$()|\\])" "\\\\\\1" expected "${expected}")
+  planepose_cli_test(app_listen_exit2_${name} EXIT 2 MATCH "${expected}"
+                     COMMAND ${_listen} listen ${args})
 endforeach()
-add_test(NAME app_listen_help COMMAND ${_listen} listen --help)
-set_tests_properties(app_listen_help PROPERTIES PASS_REGULAR_EXPRESSION
-                     "planepose listen \\[--config FILE\\] \\[--channel C\\] \\[--truth\\]")
+planepose_cli_test(app_listen_help
+  MATCH "planepose listen \\[--config FILE\\] \\[--channel C\\] \\[--truth\\]"
+  COMMAND ${_listen} listen --help)
 
 # The Java classes (lcm-spy) decode what the conversions produce: tests/lcm's DecodeCheck on
 # this library's bytes.

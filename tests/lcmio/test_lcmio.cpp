@@ -393,6 +393,28 @@ TEST(ListenStats, CountsRateGapsAndLatency) {
   EXPECT_EQ(s.errors.samples, 0);
 }
 
+// Poses of instants before the first truth heard cannot be matched, and are counted as such;
+// those after it are not, whether they come before or after their truth.
+TEST(ListenStats, PosesBeforeTheFirstTruthAreCounted) {
+  ListenStats st;
+  const int64_t period_ns = 10'000'000;
+  auto pose_at = [&](int64_t k) { return pose_msg(k, (kT0 + k * period_ns) / 1000, 2000); };
+  // The listener subscribed during instant 4: the poses of 0..3 come (late), no truth of them.
+  for (int64_t k = 0; k < 4; ++k) st.add_pose(pose_at(k));
+  EXPECT_EQ(st.summary().poses_before_truth, 4);  // no truth yet: all of them
+  for (int64_t k = 4; k < 10; ++k) {
+    st.add_truth(make_truth(k, kT0 + k * period_ns));
+    st.add_pose(pose_at(k));
+  }
+  st.add_pose(pose_at(10));  // before its truth
+  st.add_truth(make_truth(10, kT0 + 10 * period_ns));
+  st.add_pose(pose_at(2));  // a very late pose of an instant before the first truth
+  const ListenSummary s = st.summary();
+  EXPECT_EQ(s.poses, 12);
+  EXPECT_EQ(s.poses_before_truth, 5);
+  EXPECT_EQ(s.truth_matched, 7);
+}
+
 TEST(ListenStats, IntervalsRateFromUtime) {
   ListenStats st;
   int64_t u = kT0 / 1000;

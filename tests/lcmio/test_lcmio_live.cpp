@@ -562,6 +562,16 @@ TEST(LcmLive, ListenWritesThePoseAndTruthCsvThatReportReads) {
   }
 }
 
+// The events of an LCM log per channel, as far as the file holds whole events now.
+std::map<std::string, int> count_log_events(const std::string& path) {
+  std::map<std::string, int> count;
+  lcm::LogFile file(path, "r");
+  if (!file.good()) return count;
+  for (const lcm::LogEvent* e = file.readNextEvent(); e != nullptr; e = file.readNextEvent())
+    ++count[e->channel];
+  return count;
+}
+
 // lcm-logger (liblcm-bin) records our channels; lcm::LogFile reads them back and they decode.
 TEST(LcmLive, LcmLoggerRecordsOurChannels) {
   REQUIRE_NETNS();
@@ -588,8 +598,20 @@ TEST(LcmLive, LcmLoggerRecordsOurChannels) {
   plan.instants = 60;
   plan.lost_count = 0;
   const RunResult run = publish_run(plan, &pub, ping, lcm.truth_channel);
+  // lcm-logger 1.3.1 drops the events still queued for its writer thread when it is told to
+  // stop, and that thread fdatasync()s the file at every flush (slow on a busy disk): it is
+  // stopped only once the file holds every event of the run. Its writes are flushed when a
+  // later event comes, so pings follow until then.
+  const bool written = wait_for(
+      [&] {
+        publish_raw(ping, "PLANEPOSE_PING", testing::make_truth(0, 0));
+        std::map<std::string, int> n = count_log_events(log);
+        return n[lcm.pose_channel] >= run.poses && n[lcm.spots_channel] >= run.spots &&
+               n[lcm.health_channel] >= run.health && n[lcm.truth_channel] >= plan.instants;
+      },
+      20.0);
   lcm_destroy(ping);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_TRUE(written) << "lcm-logger had not written the whole run to " << log << " after 20 s";
   kill(c.pid, SIGINT);
   EXPECT_EQ(wait_exit(c.pid, 10.0), 0) << read_all(c.err);
   close(c.out);

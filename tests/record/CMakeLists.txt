@@ -11,13 +11,12 @@ target_compile_definitions(test_record_live PRIVATE PLANEPOSE_SOURCE_DIR="${PROJ
 add_dependencies(test_record_live planepose)
 # Live tests (the name starts with Live): RUN_SERIAL, as tests/e2e.
 gtest_discover_tests(test_record_live DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+                     PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
+                                LABELS live)
 
 # Bad input through the binary: exit 2 with the file named.
 set(PP $<TARGET_FILE:planepose>)
-add_test(NAME record_exit2_replay_missing
-         COMMAND sh -c "${PP} run --config ${PROJECT_SOURCE_DIR}/config/paper-rig.yaml --replay /nonexistent --no-publish 2>&1; test $? -eq 2")
-set_tests_properties(record_exit2_replay_missing PROPERTIES PASS_REGULAR_EXPRESSION "/nonexistent: no such recording")
-add_test(NAME record_exit2_bad_speed
-         COMMAND sh -c "${PP} run --config ${PROJECT_SOURCE_DIR}/config/paper-rig.yaml --replay /tmp --speed fast 2>&1; test $? -eq 2")
-set_tests_properties(record_exit2_bad_speed PROPERTIES PASS_REGULAR_EXPRESSION "--speed: expected realtime, max or a factor")
+planepose_cli_test(record_exit2_replay_missing EXIT 2 MATCH "/nonexistent: no such recording"
+  COMMAND ${PP} run --config ${PROJECT_SOURCE_DIR}/config/paper-rig.yaml --replay /nonexistent --no-publish)
+planepose_cli_test(record_exit2_bad_speed EXIT 2 MATCH "--speed: expected realtime, max or a factor"
+  COMMAND ${PP} run --config ${PROJECT_SOURCE_DIR}/config/paper-rig.yaml --replay /tmp --speed fast)

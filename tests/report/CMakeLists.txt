@@ -3,6 +3,5 @@ planepose_test(test_report SOURCES test_report.cpp test_sweep.cpp
                DEPS planepose::report planepose::config opencv_imgcodecs)
 target_include_directories(test_report PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 add_dependencies(test_report planepose)
-add_test(NAME app_help_report COMMAND $<TARGET_FILE:planepose> report --help)
-set_tests_properties(app_help_report PROPERTIES PASS_REGULAR_EXPRESSION
-                     "planepose report --poses CSV --truth CSV --out DIR")
+planepose_cli_test(app_help_report MATCH "planepose report --poses CSV --truth CSV --out DIR"
+                   COMMAND $<TARGET_FILE:planepose> report --help)

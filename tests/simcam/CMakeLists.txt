@@ -21,7 +21,8 @@ add_dependencies(test_simcam_live planepose)
 # RUN_SERIAL: the simulated rig takes about a core of the 2-core machine; beside other tests
 # the acceptance numbers (99% of the instants) would measure the machine, not the simulator.
 gtest_discover_tests(test_simcam_live DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+                     PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
+                                LABELS live)
 
 # Usage errors exit 2 with a message naming the flag, before any camera or renderer exists.
 set(PP $<TARGET_FILE:planepose>)
@@ -39,9 +40,10 @@ foreach(case
   list(GET parts 0 name)
   list(GET parts 1 args)
   list(GET parts 2 expected)
-  add_test(NAME app_sim_exit2_${name}
-           COMMAND sh -c "out=$(${PP} sim --config ${CFG} ${args} 2>&1); rc=$?; echo \"$out\"; test $rc -eq 2 && echo \"$out\" | grep -qF -- '${expected}'")
+  separate_arguments(args UNIX_COMMAND "${args}")
+  string(REGEX REPLACE "([][.*+?^$()|\\])" "\\\\\\1" expected "${expected}")
+  planepose_cli_test(app_sim_exit2_${name} EXIT 2 MATCH "${expected}"
+                     COMMAND ${PP} sim --config ${CFG} ${args})
 endforeach()
-add_test(NAME app_sim_exit2_no_config COMMAND sh -c "${PP} sim; test $? -eq 2")
-add_test(NAME app_sim_help COMMAND ${PP} sim --help)
-set_tests_properties(app_sim_help PROPERTIES PASS_REGULAR_EXPRESSION "--pause CAMERA:START:LENGTH")
+planepose_cli_test(app_sim_exit2_no_config EXIT 2 MATCH "--config" COMMAND ${PP} sim)
+planepose_cli_test(app_sim_help MATCH "--pause CAMERA:START:LENGTH" COMMAND ${PP} sim --help)
