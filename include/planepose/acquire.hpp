@@ -118,6 +118,9 @@ class AravisSource : public FrameSource {
     int packet_size = 0;
     int64_t packet_delay_ns = 0;
     int64_t payload_bytes = 0;
+    // CLOCK_REALTIME when the camera acknowledged AcquisitionStart (the latest connection's):
+    // its first_frame_timeout_s counts from here.
+    int64_t acquisition_start_ns = 0;
   };
   // Readback of camera `camera` (empty before start()).
   Applied applied(int camera) const;

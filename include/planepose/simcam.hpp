@@ -12,8 +12,9 @@
 //
 // Time grid: free-running fake cameras fire at whole multiples of their frame period since the
 // Unix epoch, so all of them fire together. Every frame is snapped to that grid (the instant at
-// or before its real firing time; the first frame after AcquisitionStart fires off the grid and
-// is snapped the same way), rendered for that trigger instant and stamped with it, so the frames
+// or before its real firing time; the first frame after AcquisitionStart fires off the grid,
+// and the simulator holds it until the next grid instant, as a real camera exposes its first
+// frame at its next tick), rendered for that trigger instant and stamped with it, so the frames
 // of all cameras for one instant carry the same timestamp. Trajectory time 0 is the origin, the
 // first grid instant at or after start(); instant k triggers at origin + k * period, and its
 // frames carry GVSP frame id k % 65535 + 1.

@@ -63,6 +63,7 @@ constexpr int64_t kProbeIntervalNs = 20'000'000;  // between two unanswered prob
 // its filter has been counted.
 constexpr int kStreamSettleMs = 30;
 constexpr int kStreamAttempts = 5;
+constexpr int64_t kPageBytes = 4096;
 
 int64_t mono_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -867,12 +868,13 @@ void AravisSource::Impl::create_stream(CameraState& c, Connection* conn) {
   const int n = std::max(1, c.cfg.buffers);
   for (int i = 0; i < n; ++i) {
     ArvBuffer* buffer = arv_buffer_new(static_cast<size_t>(payload), nullptr);
-    // Touched here, before acquisition starts: a fresh pool is untouched memory, and the first
-    // write of every page (~40 000 per camera) would otherwise fall on Aravis' receive thread
-    // during the first frames (measured: it took most of the daemon's CPU in its first 0.5 s,
-    // and the cameras' frames of those instants came late or not at all).
-    if (void* data = const_cast<void*>(arv_buffer_get_data(buffer, nullptr)); data != nullptr)
-      std::memset(data, 0, static_cast<size_t>(payload));
+    // Touched here, a byte a page, before acquisition starts: a fresh pool is untouched memory,
+    // and the first write of every page (~20 000 per camera) would otherwise fall on Aravis'
+    // receive thread during the first frames (measured: it took most of the daemon's CPU in its
+    // first 0.5 s, and the cameras' frames of those instants came late or not at all).
+    if (auto* data =
+            static_cast<volatile uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, nullptr))))
+      for (int64_t at = 0; at < payload; at += kPageBytes) data[at] = 0;
     arv_stream_push_buffer(conn->stream, buffer);
   }
 }
@@ -883,6 +885,11 @@ void AravisSource::Impl::start_acquisition(CameraState& c, Connection* conn) {
   if (std::string e = take_error(&error); !e.empty())
     throw std::runtime_error(c.label + ": AcquisitionStart refused: " + e);
   conn->acquiring = true;
+  // The first frame's deadline counts from here, not from when the stream thread starts (after
+  // every camera has been started).
+  c.grace_until_mono.store(mono_ns() + static_cast<int64_t>(options.first_frame_timeout_s * 1e9));
+  std::lock_guard<std::mutex> lock(c.applied_mu);
+  c.applied.acquisition_start_ns = realtime_ns();
 }
 
 // Makes `conn` the camera's connection and starts its stream thread; the watchdog then
@@ -892,11 +899,9 @@ void AravisSource::Impl::install(CameraState& c, Connection conn) {
     std::lock_guard<std::mutex> lock(c.control_mu);
     c.conn = conn;
   }
-  const int64_t now = mono_ns();
   c.got_frame.store(false);
   c.last_frame_mono.store(0);
   c.last_activity_mono.store(0);
-  c.grace_until_mono.store(now + static_cast<int64_t>(options.first_frame_timeout_s * 1e9));
   c.watch_underruns = 0;
   c.stream_run.store(true);
   c.stream_thread = std::thread(&Impl::run_stream, this, &c, conn.stream, conn.ctx, conn.info);

@@ -234,7 +234,7 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   const auto t_begin = std::chrono::steady_clock::now();
   // The fake camera wakes at (or just after) a whole multiple of its period since the epoch;
   // the instant at or before now is the one it fires for. The first frame after
-  // AcquisitionStart wakes off the grid and is snapped back to the instant it falls in.
+  // AcquisitionStart wakes off the grid and waits for the next instant (below).
   int64_t k = floor_div(realtime_ns() - origin, period);
   if (slot.last_k != INT64_MIN && k <= slot.last_k) k = slot.last_k + 1;  // never stamp twice
   const int64_t gap = slot.last_k == INT64_MIN ? INT64_MAX / period : k - slot.last_k;
@@ -439,10 +439,12 @@ void Simulator::Impl::run_control() {
     for (Pause& p : pauses) {
       CameraSlot& slot = *slots[static_cast<size_t>(p.camera)];
       if (!p.down && !p.done && now >= p.down_ns) {
+        // In its pause from now on, while its thread ends (on a loaded machine that can take a
+        // while: it finishes the frame it is sending).
+        slot.paused.store(true);
         destroy_camera(p.camera);
         // Its thread has ended: whatever it was sending when the pause came has gone out.
         slot.unplugged_ns.store(realtime_ns());
-        slot.paused.store(true);
         p.down = true;
       }
       if (p.down && now >= p.up_ns && now >= p.retry_ns) {

@@ -308,11 +308,11 @@ TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
   ASSERT_EQ(period, kPeriodNs);
 
   LogLines log;
-  AravisSource source(by_address(config.rig), test_options(), log.fn());
   TestSink::Options to;
   to.keep = 6;
   to.keep_after_ns = realtime_ns() + 500'000'000;
   TestSink sink(to);
+  AravisSource source(by_address(config.rig), test_options(), log.fn());
   const int64_t t_start = realtime_ns();
   source.start(&sink);
   const int64_t t_started = realtime_ns();
@@ -361,7 +361,7 @@ TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
     bad_exposure += f.exposure_ns != 5'000'000;
   }
   // The first frame of a stream is off the grid by the fake camera's design (simcam.hpp) but
-  // snapped onto it by the simulator: none may be off.
+  // held for the next grid instant by the simulator: none may be off.
   EXPECT_EQ(off_grid, 0);
   EXPECT_EQ(bad_size, 0);
   EXPECT_EQ(bad_exposure, 0);
@@ -450,10 +450,10 @@ TEST(AcquireLive, ASinkThatRefusesEveryFrameCountsQueueDropsWithoutStallOrLeak) 
   AcquisitionOptions o = test_options();
   o.packet_socket = false;  // the UDP-socket path (DESIGN section 6: test both)
   LogLines log;
-  AravisSource source(by_address(rig), o, log.fn());
   TestSink::Options to;
   to.refuse_all = true;
   TestSink sink(to);
+  AravisSource source(by_address(rig), o, log.fn());
   source.start(&sink);
   const int packet_sockets_during =
       (std::this_thread::sleep_for(std::chrono::milliseconds(1500)), count_packet_sockets());
@@ -490,10 +490,10 @@ TEST(AcquireLive, OpensBySerialAndByAddressAndLateReleasesAfterStopFreeTheBuffer
   LogLines log;
   std::vector<FrameHandle> hoard;
   {
-    AravisSource source(rig, test_options(), log.fn());
     TestSink::Options to;
     to.hoard = 3;
     TestSink sink(to);
+    AravisSource source(rig, test_options(), log.fn());
     const int64_t t0 = realtime_ns();
     source.start(&sink);
     std::printf("start() by serial + by address took %.3f s\n",
@@ -534,8 +534,8 @@ TEST(AcquireLive, ACameraThatDoesNotExistFailsStartNamingItWithinTheOpenTimeout)
   AcquisitionOptions o = test_options();
   o.open_timeout_s = 2.5;
   LogLines log;
-  AravisSource source(rig, o, log.fn());
   TestSink sink(TestSink::Options{});
+  AravisSource source(rig, o, log.fn());
   const int64_t t0 = realtime_ns();
   try {
     source.start(&sink);
@@ -577,8 +577,8 @@ TEST(AcquireLive, ASettingTheCameraRefusesFailsStartNamingCameraAndSetting) {
   for (const Case& k : cases) {
     Rig rig = by_address(config.rig);
     k.change(rig.cameras[1]);
-    AravisSource source(rig, test_options(), log.fn());
     TestSink sink(TestSink::Options{});
+    AravisSource source(rig, test_options(), log.fn());
     try {
       source.start(&sink);
       ADD_FAILURE() << k.what << ": start() accepted it";
@@ -588,8 +588,8 @@ TEST(AcquireLive, ASettingTheCameraRefusesFailsStartNamingCameraAndSetting) {
     }
   }
   // Nothing was left open: the cameras take a new client at once.
-  AravisSource source(by_address(config.rig), test_options(), log.fn());
   TestSink sink(TestSink::Options{});
+  AravisSource source(by_address(config.rig), test_options(), log.fn());
   source.start(&sink);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   source.stop();
@@ -607,8 +607,8 @@ TEST(AcquireLive, BinningIsSetAndReadBackAndTheCameraSendsTheBinnedImage) {
   sim.start();
   LogLines log;
   auto grab = [&](const Rig& client, std::vector<AravisSource::Applied>* applied) {
-    AravisSource source(client, test_options(), log.fn());
     TestSink sink(TestSink::Options{});
+    AravisSource source(client, test_options(), log.fn());
     source.start(&sink);
     std::this_thread::sleep_for(std::chrono::milliseconds(600));
     for (size_t i = 0; i < client.cameras.size(); ++i)
@@ -651,16 +651,19 @@ TEST(AcquireLive, AnUnpluggedCameraIsLostWithinThreePeriodsAndReconnectsAfterItR
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);
   SimOptions so;
-  so.pauses.push_back({0, 1.0, 2.0});  // cam1 unplugged from 1 s to 3 s
+  // cam1 unplugged from 1.5 s to 3.5 s: well after start() (which makes and checks each
+  // camera's stream, ~0.4 s per camera under a sanitizer), so that the loss is one in steady
+  // streaming.
+  so.pauses.push_back({0, 1.5, 2.0});
   Simulator sim(config.rig, config.simulation.render_options(), so);
   sim.start();
   const int64_t origin = sim.origin_ns();
   LogLines log;
-  AravisSource source(by_address(config.rig), test_options(), log.fn());
   TestSink sink(TestSink::Options{});
+  AravisSource source(by_address(config.rig), test_options(), log.fn());
   source.start(&sink);
-  ASSERT_LT(realtime_ns(), origin + 700'000'000) << "start() too slow for the fault schedule";
-  const int64_t back = origin + 3'000'000'000;
+  const int64_t pause_at = origin + 1'500'000'000, back = origin + 3'500'000'000;
+  ASSERT_LT(realtime_ns(), pause_at - 300'000'000) << "start() too slow for the fault schedule";
   // Until reconnected and streaming again (at most 2 s after the return), then 0.5 s more.
   const int64_t give_up = back + 4'000'000'000;
   for (;;) {
@@ -702,7 +705,7 @@ TEST(AcquireLive, AnUnpluggedCameraIsLostWithinThreePeriodsAndReconnectsAfterItR
       "kLost %.2f ms after cam1's last frame (deadline %.1f ms: 3 periods), %.3f s after the "
       "pause began; kReconnected %.3f s after the camera returned; first frame %.3f s after the "
       "return; cam2 frames while cam1 was lost: %lld; stop() %.2f s; sim restarts %lld\n",
-      lost_delay_ms, deadline_ms, static_cast<double>(t_lost - (origin + 1'000'000'000)) / 1e9,
+      lost_delay_ms, deadline_ms, static_cast<double>(t_lost - pause_at) / 1e9,
       static_cast<double>(t_back - back) / 1e9,
       first_after > 0 ? static_cast<double>(first_after - back) / 1e9 : -1.0,
       static_cast<long long>(cam2_during), stop_s, static_cast<long long>(cam1_sim.restarts));
@@ -753,8 +756,8 @@ void stall_and_continue(TriggerMode trigger) {
   LogLines log;
   Rig opened = by_address(rig);
   opened.cameras[0].trigger = trigger;
-  AravisSource source(opened, test_options(), log.fn());
   TestSink sink(TestSink::Options{});
+  AravisSource source(opened, test_options(), log.fn());
   source.start(&sink);
   std::this_thread::sleep_for(std::chrono::milliseconds(800));
   // Past the deadline (3 periods) but within the keeper's 100 ms GVCP probe.
@@ -782,9 +785,11 @@ void stall_and_continue(TriggerMode trigger) {
   ASSERT_TRUE(events.size() >= 2 && events.size() % 2 == 0) << events.size() << " events";
   for (size_t i = 0; i < events.size(); ++i)
     EXPECT_EQ(events[i].event, i % 2 == 0 ? CameraEvent::kLost : CameraEvent::kReconnected) << i;
-  size_t at = 0;  // the first event after SIGSTOP
-  while (at < events.size() && events[at].t_ns <= t_stop) ++at;
-  ASSERT_LT(at + 1, events.size()) << "no kLost and kReconnected after SIGSTOP";
+  // The loss that spans the stop: the first whose kReconnected comes after SIGSTOP (a
+  // sanitized camera's own stall may have begun just before it and run into it).
+  size_t at = 0;
+  while (at + 1 < events.size() && events[at + 1].t_ns <= t_stop) at += 2;
+  ASSERT_LT(at + 1, events.size()) << "no kLost and kReconnected around SIGSTOP";
   const Event& lost = events[at];
   const Event& found = events[at + 1];
   int64_t last_before = 0, first_after = 0;
@@ -837,8 +842,8 @@ TEST(AcquireLive, ACameraThatReturnsAtAnotherAddressIsFoundAgainByItsSerial) {
   auto sim = std::make_unique<Simulator>(rig, config.simulation.render_options(), SimOptions{});
   sim->start();
   LogLines log;
-  AravisSource source(opened, o, log.fn());
   TestSink sink(TestSink::Options{});
+  AravisSource source(opened, o, log.fn());
   source.start(&sink);
   const std::string first_address = source.applied(0).address;
   std::this_thread::sleep_for(std::chrono::milliseconds(800));
@@ -900,8 +905,8 @@ TEST(AcquireLive, ASoftwareTriggeredCameraIsTriggeredAtTheRate) {
   Rig software = by_address(rig);
   software.cameras[0].trigger = TriggerMode::kSoftware;
   LogLines log;
-  AravisSource source(software, test_options(), log.fn());
   TestSink sink(TestSink::Options{});
+  AravisSource source(software, test_options(), log.fn());
   source.start(&sink);
   const int64_t t0 = realtime_ns() + 300'000'000;
   std::this_thread::sleep_for(std::chrono::milliseconds(1800));
@@ -954,10 +959,11 @@ TEST(AcquireLive, ALine0CameraWithoutTriggersIsLostAndReopenedWithBackoff) {
   AcquisitionOptions o = test_options();
   o.first_frame_timeout_s = 0.5;
   LogLines log;
-  AravisSource source(line0, o, log.fn());
   TestSink sink(TestSink::Options{});
+  AravisSource source(line0, o, log.fn());
   const int64_t t0 = realtime_ns();
   source.start(&sink);
+  const int64_t started = source.applied(0).acquisition_start_ns;  // of the first connection
   EXPECT_EQ(source.applied(0).trigger_mode, "On");
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
   std::vector<CameraHealth> health;
@@ -975,9 +981,10 @@ TEST(AcquireLive, ALine0CameraWithoutTriggersIsLostAndReopenedWithBackoff) {
               times.c_str(), health[0].reconnects);
   ASSERT_GE(events.size(), 2u);
   EXPECT_EQ(events[0].event, CameraEvent::kLost);
-  // Lost once the first frame is first_frame_timeout_s overdue.
-  EXPECT_GE(events[0].t_ns - t0, 450'000'000);
-  EXPECT_LE(events[0].t_ns - t0, 800'000'000);
+  // Lost once the first frame is first_frame_timeout_s overdue, counted from AcquisitionStart.
+  EXPECT_GE(started, t0);
+  EXPECT_GE(events[0].t_ns - started, 450'000'000);
+  EXPECT_LE(events[0].t_ns - started, 800'000'000);
   EXPECT_EQ(events[1].event, CameraEvent::kReconnected);
   EXPECT_GE(health[0].reconnects, 1);
   EXPECT_LE(health[0].reconnects, 3) << "the backoff must grow while no frame comes";
@@ -1009,13 +1016,13 @@ TEST(AcquireLive, LostPacketsAreCountedAndNoIncompleteFrameIsDelivered) {
     // silent for over a second after the second start (TSan), which is a loss at start-up,
     // not what this test is about.
     if (kSanitized) o.first_frame_timeout_s = 3.0;
-    AravisSource source(by_address(rig), o, log.fn());
     TestSink::Options to;
     to.keep = 4;
     // Aravis hands frames out in order: the complete frames behind one that waits out its
     // retention come in a burst, which a 4-frame sink would partly refuse.
     to.max_held = 48;
     TestSink sink(to);
+    AravisSource source(by_address(rig), o, log.fn());
     source.start(&sink);
     std::this_thread::sleep_for(std::chrono::milliseconds(2000));
     std::vector<CameraHealth> health;

@@ -167,8 +167,10 @@ class Subscriber {
 TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   REQUIRE_NETNS();
   const std::string cfg = testing::live_rig_config("e2e");
+  // The simulator serves until the daemon has finished (SIGTERM below), however long the
+  // daemon takes to open its cameras (seconds under a sanitizer).
   Child sim =
-      spawn("sim", {"sim", "--config", cfg, "--trajectory", "paper-5.2", "--duration", "14"});
+      spawn("sim", {"sim", "--config", cfg, "--trajectory", "paper-5.2", "--duration", "120"});
   ASSERT_GT(sim_origin(sim, 10), 0) << slurp(sim.err);
   Child run = spawn("run", {"run", "--config", cfg, "--duration", "13"});
   // Listen for 10 s of measurement: from once the daemon has started every camera (and their
@@ -182,6 +184,7 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
       spawn("listen", {"listen", "--config", cfg, "--truth", "--json", "--duration", "10"});
   ASSERT_EQ(listen.wait_exit(30), 0) << slurp(listen.err);
   EXPECT_EQ(run.wait_exit(30), 0) << slurp(run.err);
+  kill(sim.pid, SIGTERM);
   EXPECT_EQ(sim.wait_exit(30), 0) << slurp(sim.err);
   const testing::Json j = testing::JsonParser(slurp(listen.out)).document();
   // The instants of the window the listener saw: what came, and what its seq says is missing.

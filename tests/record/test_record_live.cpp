@@ -47,7 +47,9 @@ const std::string& live_recording() {
     const std::string w = work_dir();
     const std::string cfg = testing::live_rig_config("record");
     std::filesystem::remove_all(w + "/rec");
-    const std::string line = kBinary + " sim --config " + cfg + " --duration 7 >" + w +
+    // The simulator serves until the daemon has finished (killed below), however long the
+    // daemon takes to open its cameras (seconds under a sanitizer).
+    const std::string line = kBinary + " sim --config " + cfg + " --duration 120 >" + w +
                              "/sim.out 2>" + w + "/sim.err & SIM=$!; " + kBinary +
                              " run --config " + cfg + " --duration 3 --record " + w +
                              "/rec --poses-csv " + w + "/live.csv >" + w + "/run.out 2>" + w +
