@@ -379,6 +379,7 @@ struct AravisSource::Impl {
   void configure(CameraState& c, ArvCamera* camera);
   void open_stream(CameraState& c, Connection* conn);
   void create_stream(CameraState& c, Connection* conn);
+  void add_buffers(CameraState& c, Connection* conn);
   void start_acquisition(CameraState& c, Connection* conn);
   bool reconnect_once(CameraState& c, std::string* why);
   void install(CameraState& c, Connection conn);
@@ -833,6 +834,7 @@ void AravisSource::Impl::open_stream(CameraState& c, Connection* conn) {
     g_object_unref(conn->stream);
     conn->stream = nullptr;
   }
+  add_buffers(c, conn);
   conn->ctx = new StreamContext;
   conn->ctx->stream = conn->stream;
   conn->ctx->lent = c.lent.get();
@@ -845,11 +847,6 @@ void AravisSource::Impl::create_stream(CameraState& c, Connection* conn) {
   if (conn->stream == nullptr)
     throw std::runtime_error(c.label + ": cannot create the stream: " + take_error(&error));
   g_clear_error(&error);
-  int64_t payload = 0;
-  {
-    std::lock_guard<std::mutex> lock(c.applied_mu);
-    payload = c.applied.payload_bytes;
-  }
   if (ARV_IS_GV_STREAM(conn->stream)) {
     if (options.socket_buffer_bytes == 0)
       g_object_set(conn->stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_AUTO, nullptr);
@@ -865,6 +862,16 @@ void AravisSource::Impl::create_stream(CameraState& c, Connection* conn) {
                  static_cast<guint>(std::llround(options.frame_retention_ms * 1e3)), nullptr);
   }
   conn->info = find_info_ids(conn->stream);
+}
+
+// The stream's pool, once the stream is the one kept (a pool costs time: ~1 s under a
+// sanitizer).
+void AravisSource::Impl::add_buffers(CameraState& c, Connection* conn) {
+  int64_t payload = 0;
+  {
+    std::lock_guard<std::mutex> lock(c.applied_mu);
+    payload = c.applied.payload_bytes;
+  }
   const int n = std::max(1, c.cfg.buffers);
   for (int i = 0; i < n; ++i) {
     ArvBuffer* buffer = arv_buffer_new(static_cast<size_t>(payload), nullptr);

@@ -10,8 +10,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
@@ -583,13 +585,23 @@ TEST(Record, FullDiskEndsTheRecordingWithTheReason) {
   const gid_t gid = getgid();
   const pid_t child = fork();
   if (child == 0) {
-    if (unshare(CLONE_NEWUSER | CLONE_NEWNS) != 0) _exit(77);
-    std::ofstream("/proc/self/setgroups") << "deny";
-    std::ofstream("/proc/self/uid_map") << "0 " << uid << " 1";
-    std::ofstream("/proc/self/gid_map") << "0 " << gid << " 1";
+    // As root a mount namespace needs no user namespace (and a user namespace is refused to a
+    // process with threads, as a sanitizer's runtime may have): that first.
+    if (unshare(CLONE_NEWNS) != 0) {
+      if (unshare(CLONE_NEWUSER | CLONE_NEWNS) != 0) {
+        std::fprintf(stderr, "[record] unshare(CLONE_NEWUSER | CLONE_NEWNS): %s\n",
+                     std::strerror(errno));
+        _exit(77);
+      }
+      std::ofstream("/proc/self/setgroups") << "deny";
+      std::ofstream("/proc/self/uid_map") << "0 " << uid << " 1";
+      std::ofstream("/proc/self/gid_map") << "0 " << gid << " 1";
+    }
     if (mount("none", "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0 ||
-        mount("tmpfs", dir.c_str(), "tmpfs", 0, "size=8m") != 0)
+        mount("tmpfs", dir.c_str(), "tmpfs", 0, "size=8m") != 0) {
+      std::fprintf(stderr, "[record] mount: %s\n", std::strerror(errno));
       _exit(77);
+    }
     std::vector<uint8_t> pixels(
         static_cast<size_t>(cfg.rig.cameras[0].model.width) * cfg.rig.cameras[0].model.height, 1);
     RecordWriter w(dir + "/rec", cfg.record, cfg.rig, cfg.lcm, "", nullptr);
