@@ -41,8 +41,7 @@ foreach(case
   list(GET parts 1 args)
   list(GET parts 2 expected)
   separate_arguments(args UNIX_COMMAND "${args}")
-  string(REGEX REPLACE "([][.*+?^$()|\\])" "\\\\\\1" expected "${expected}")
-  planepose_cli_test(app_sim_exit2_${name} EXIT 2 MATCH "${expected}"
+  planepose_cli_test(app_sim_exit2_${name} EXIT 2 CONTAINS "${expected}"
                      COMMAND ${PP} sim --config ${CFG} ${args})
 endforeach()
 planepose_cli_test(app_sim_exit2_no_config EXIT 2 MATCH "--config" COMMAND ${PP} sim)

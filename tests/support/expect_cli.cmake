@@ -8,6 +8,7 @@
 #   MATCH         a regular expression (CMake's, as PASS_REGULAR_EXPRESSION) that stdout and
 #                 stderr together, in the order written, must match
 #   STDOUT_MATCH  one that stdout alone must match (machine-readable output: nothing else there)
+#   CONTAINS      a text (not a pattern) that stdout and stderr together must contain
 if(NOT DEFINED EXIT)
   message(FATAL_ERROR "expect_cli: -DEXIT=N is required")
 endif()
@@ -41,6 +42,12 @@ if(NOT rc STREQUAL "${EXIT}")
 endif()
 if(DEFINED MATCH AND NOT all MATCHES "${MATCH}")
   list(APPEND problems "the output does not match: ${MATCH}")
+endif()
+if(DEFINED CONTAINS)
+  string(FIND "${all}" "${CONTAINS}" found_at)
+  if(found_at EQUAL -1)
+    list(APPEND problems "the output does not contain: ${CONTAINS}")
+  endif()
 endif()
 if(DEFINED STDOUT_MATCH AND NOT out MATCHES "${STDOUT_MATCH}")
   list(APPEND problems "stdout does not match: ${STDOUT_MATCH}")
