@@ -410,12 +410,7 @@ struct Pipeline::Impl final : FrameSink {
         continue;
       }
       if (after_stop(t_min)) {
-        for (int c = 0; c < n; ++c)
-          if (const DetectedFrame* d = cams[c]->out.front();
-              d && after_stop(d->info.timestamp_ns)) {
-            if (recorder) recorder->on_paired(c, d->info.timestamp_ns, 0);
-            cams[c]->out.release();
-          }
+        drop_heads([&](int64_t t) { return after_stop(t); }, false);
         continue;
       }
       // A live start: cameras start one after another, and one can start streaming an instant
@@ -442,25 +437,14 @@ struct Pipeline::Impl final : FrameSink {
           }
         }
         if (start_ns == INT64_MIN || t_min < start_ns - tolerance_ns) {
-          for (int c = 0; c < n; ++c)
-            if (const DetectedFrame* d = cams[c]->out.front();
-                d && d->info.timestamp_ns <= t_min + tolerance_ns) {
-              if (recorder) recorder->on_paired(c, d->info.timestamp_ns, 0);
-              cams[c]->out.release();
-            }
+          drop_heads([&](int64_t t) { return t <= t_min + tolerance_ns; }, false);
           continue;
         }
       }
       // A frame of an instant already solved without it came too late: it is dropped (and
       // counted), never solved as an instant of its own.
       if (last_trigger >= 0 && t_min <= last_trigger + tolerance_ns) {
-        for (int c = 0; c < n; ++c)
-          if (const DetectedFrame* d = cams[c]->out.front();
-              d && d->info.timestamp_ns <= last_trigger + tolerance_ns) {
-            if (recorder) recorder->on_paired(c, d->info.timestamp_ns, 0);
-            cams[c]->late_drops.fetch_add(1, std::memory_order_relaxed);
-            cams[c]->out.release();
-          }
+        drop_heads([&](int64_t t) { return t <= last_trigger + tolerance_ns; }, true);
         continue;
       }
       // Partners within the tolerance; a camera whose head is newer has no frame for this
@@ -497,6 +481,18 @@ struct Pipeline::Impl final : FrameSink {
       }
       solve_instant(t_min);
     }
+  }
+
+  // Lets go of the frame at the head of each camera's ring whose timestamp `drop` selects: in
+  // no pose (the recorder is told so); `late`: counted as a late drop.
+  template <class Drop>
+  void drop_heads(const Drop& drop, bool late) {
+    for (size_t c = 0; c < cams.size(); ++c)
+      if (const DetectedFrame* d = cams[c]->out.front(); d && drop(d->info.timestamp_ns)) {
+        if (recorder) recorder->on_paired(static_cast<int>(c), d->info.timestamp_ns, 0);
+        if (late) cams[c]->late_drops.fetch_add(1, std::memory_order_relaxed);
+        cams[c]->out.release();
+      }
   }
 
   void solve_instant(int64_t t_trigger) {
