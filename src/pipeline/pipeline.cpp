@@ -149,10 +149,12 @@ class Latest {
 };
 
 constexpr int kMaxWindows = 128;
+constexpr int64_t kIdle = INT64_MAX;  // Camera::detecting_ns of a detection thread holding none
 
 struct Prediction {
-  int64_t instant_ns = 0;  // the trigger instant the windows are for
-  int count = 0;           // 0: no prediction (full frame)
+  int64_t solved_ns = INT64_MIN;  // the newest instant solved (INT64_MIN: none yet)
+  int64_t instant_ns = 0;         // the trigger instant the windows are for
+  int count = 0;                  // 0: no prediction (full frame)
   std::array<TrackingWindow, kMaxWindows> windows{};
 };
 
@@ -192,7 +194,9 @@ struct Pipeline::Impl final : FrameSink {
     std::atomic<int64_t> late_drops{0};    // came after its instant was solved without it
     std::atomic<int64_t> full_frames{0}, tracked_frames{0};
     std::atomic<bool> lost{false};
-    std::atomic<bool> busy{false};
+    // The timestamp of the frame its detection thread holds (taken from `in`, not yet
+    // published to `out`), or kIdle.
+    std::atomic<int64_t> detecting_ns{kIdle};
     // The start gate: the timestamp of its first frame since start (INT64_MIN: none yet).
     std::atomic<int64_t> first_timestamp_ns{INT64_MIN};
   };
@@ -295,7 +299,7 @@ struct Pipeline::Impl final : FrameSink {
         cam.waker.wait(ticket, -1);
         continue;
       }
-      cam.busy.store(true, std::memory_order_release);
+      cam.detecting_ns.store(f->info().timestamp_ns, std::memory_order_release);
       FrameHandle frame = std::move(*f);
       cam.in.release();
       const int64_t recorded_windows = frame.info().replay_windows_instant_ns;
@@ -304,7 +308,7 @@ struct Pipeline::Impl final : FrameSink {
         // The live run had solved this frame's instant without it: dropped alike.
         cam.late_drops.fetch_add(1, std::memory_order_relaxed);
         frame.release();
-        cam.busy.store(false, std::memory_order_release);
+        cam.detecting_ns.store(kIdle, std::memory_order_release);
         solve_waker.wake();
         continue;
       }
@@ -316,11 +320,26 @@ struct Pipeline::Impl final : FrameSink {
       }
       if (!d) {
         cam.detect_drops.fetch_add(1, std::memory_order_relaxed);
-        cam.busy.store(false, std::memory_order_release);
+        cam.detecting_ns.store(kIdle, std::memory_order_release);
         continue;  // the frame goes back to its source here
       }
       d->info = frame.info();
       cam.prediction.update();
+      if (source_realtime &&
+          frame.info().timestamp_ns <= cam.prediction.front().solved_ns + tolerance_ns) {
+        // Its instant has been solved without it: the solve stage drops it as late whatever it
+        // holds, so it is not detected. A camera that fell behind (a hiccup, a busy core) thus
+        // catches up within a ring's length instead of spending full-frame detections, which
+        // it gets with no windows for its instant, on frames that can no longer count.
+        d->detections.clear();
+        d->full_frame = false;
+        if (recorder) recorder->on_frame(frame, -1);
+        frame.release();
+        cam.out.publish();
+        cam.detecting_ns.store(kIdle, std::memory_order_release);
+        solve_waker.wake();
+        continue;
+      }
       bool try_windows = false;
       if (recorded) {
         // The windows the live run tried; they come with the solve of the instant before.
@@ -354,7 +373,7 @@ struct Pipeline::Impl final : FrameSink {
       (full ? cam.full_frames : cam.tracked_frames).fetch_add(1, std::memory_order_relaxed);
       frame.release();  // the buffer goes back to the camera as soon as its spots are out
       cam.out.publish();
-      cam.busy.store(false, std::memory_order_release);
+      cam.detecting_ns.store(kIdle, std::memory_order_release);
       solve_waker.wake();
     }
   }
@@ -460,15 +479,37 @@ struct Pipeline::Impl final : FrameSink {
             (recorded_cameras < 0 || (recorded_cameras >> c & 1)))
           waiting = true;
       }
+      if (!source_realtime && !complete) {
+        // A replay solves its instants in order. A camera with nothing at its head may still
+        // hold, in its detection stage, a frame that the source delivered before the head
+        // frames: one of an earlier instant, which would come too late once this one is solved
+        // (the live run had solved that instant; the replay would lose its pose).
+        bool earlier = false;
+        for (int c = 0; c < n && !earlier; ++c) {
+          if (!empty_[c]) continue;
+          // Read in this order, a frame on its way is seen in one of the three places.
+          const bool queued = cams[c]->in.size() > 0;
+          const int64_t at = cams[c]->detecting_ns.load(std::memory_order_acquire);
+          if (at != kIdle)
+            earlier = at < t_min - tolerance_ns;  // those queued behind it are newer still
+          else
+            earlier = queued || cams[c]->out.front() != nullptr;  // published after the look
+        }
+        if (earlier) {
+          solve_waker.wait(ticket, 1'000'000);
+          continue;
+        }
+      }
       if (!complete && waiting) {
         if (!source_realtime) {
           // A replay: its partner frames come unless the source has finished and nothing is
           // still on its way through a detection stage.
           bool pending = !source->finished();
           for (int c = 0; c < n && !pending; ++c)
-            pending = empty_[c] &&
-                      (cams[c]->in.size() > 0 || cams[c]->busy.load(std::memory_order_acquire) ||
-                       cams[c]->out.front() != nullptr);  // published after the look
+            pending =
+                empty_[c] && (cams[c]->in.size() > 0 ||
+                              cams[c]->detecting_ns.load(std::memory_order_acquire) != kIdle ||
+                              cams[c]->out.front() != nullptr);  // published after the look
           if (pending) {
             replay_waiting_ns.store(t_min, std::memory_order_release);
             solve_waker.wait(ticket, 1'000'000);
@@ -566,6 +607,7 @@ struct Pipeline::Impl final : FrameSink {
     if (verified) predict_pixels(rig, motion.predict(next_trigger + exposure_ns / 2), &predicted);
     for (int c = 0; c < n; ++c) {
       Prediction& p = cams[c]->prediction.back();
+      p.solved_ns = t_trigger;
       p.instant_ns = next_trigger;
       p.count = 0;
       if (verified)
@@ -822,7 +864,8 @@ struct Pipeline::Impl final : FrameSink {
   bool drained() const {
     if (!source || !source->finished()) return false;
     for (const auto& cam : cams)
-      if (cam->in.size() > 0 || cam->out.size() > 0 || cam->busy.load(std::memory_order_acquire))
+      if (cam->in.size() > 0 || cam->out.size() > 0 ||
+          cam->detecting_ns.load(std::memory_order_acquire) != kIdle)
         return false;
     return outq.size() == 0;
   }
