@@ -17,8 +17,10 @@
 #include <filesystem>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
+#include <map>
 #include <mutex>
 #include <random>
+#include <set>
 #include <thread>
 
 #include "planepose/config.hpp"
@@ -140,8 +142,11 @@ struct LiveRun {
   std::vector<PoseRecord> poses;
   RecordWriter::Stats stats;
   std::string file;
-  std::vector<uint8_t> bytes;  // the recording file
-  std::string log;             // the writer's log lines (why a recording stopped)
+  std::vector<uint8_t> bytes;               // the recording file
+  std::string log;                          // the writer's log lines (why a recording stopped)
+  std::vector<CameraHealth> source_health;  // what the source delivered and dropped
+  int64_t origin_ns = 0;                    // instant 0's trigger
+  int64_t output_drops = 0;                 // poses the output stage could not take
 
   LiveRun() {
     RenderOptions ro = cfg.simulation.render_options();
@@ -167,6 +172,10 @@ struct LiveRun {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     pipeline.stop();
     writer.stop();
+    source.health(&source_health);
+    origin_ns = source.origin_ns();
+    for (const StageHealth& s : rows_sink.last_health.stages)
+      if (s.name == "output") output_drops = s.drops;
     stats = writer.stats();
     rows = rows_sink.rows;
     poses = rows_sink.poses;
@@ -209,9 +218,10 @@ struct ReadResult {
   std::vector<std::pair<int, int64_t>> frames;
   std::vector<ReplayProblem> problems;
 };
-ReadResult read_frames(const std::vector<uint8_t>& bytes, const LcmOptions& lcm) {
+// The first `size` bytes of a recording in memory (read in place: no copy of ~160 MB per cut).
+ReadResult read_frames(const uint8_t* bytes, size_t size, const LcmOptions& lcm) {
   ReadResult out;
-  RecordingReader r(bytes.data(), bytes.size(), "rec.lcmlog",
+  RecordingReader r(bytes, size, "rec.lcmlog",
                     {lcm.pose_channel, lcm.spots_channel, lcm.health_channel, lcm.truth_channel});
   for (RecordingReader::Item item; (item = r.next()) != RecordingReader::Item::kEnd;)
     if (item == RecordingReader::Item::kFrame)
@@ -220,13 +230,30 @@ ReadResult read_frames(const std::vector<uint8_t>& bytes, const LcmOptions& lcm)
   return out;
 }
 
+// The frames of a recording in memory, with their pairing: instant_cameras per (camera,
+// timestamp).
+std::map<std::pair<int, int64_t>, int32_t> recorded_pairing(const std::vector<uint8_t>& bytes) {
+  std::map<std::pair<int, int64_t>, int32_t> out;
+  RecordingReader r(bytes.data(), bytes.size(), "mem", {});
+  for (RecordingReader::Item item; (item = r.next()) != RecordingReader::Item::kEnd;)
+    if (item == RecordingReader::Item::kFrame)
+      out[{r.frame().camera, r.frame().timestamp_ns}] = r.frame().instant_cameras;
+  return out;
+}
+
+// Complete: every frame the pipeline took is in the recording with the pairing it got, and every
+// pose it published. How many instants make a pose is the machine's business (a sanitized build
+// on a loaded machine misses the real-time deadlines of some); that none goes missing unseen is
+// the recording's: an instant has a pose exactly when one of its recorded frames was paired.
 TEST(Record, TheLiveRunIsRecordedCompletely) {
   const LiveRun& run = live();
-  ASSERT_EQ(run.rows.size(), 60u);
+  ASSERT_FALSE(run.rows.empty());
   EXPECT_FALSE(run.stats.failed) << run.log;
+  ASSERT_EQ(run.stats.frames.size(), run.source_health.size());
   for (size_t c = 0; c < run.stats.frames.size(); ++c) {
     EXPECT_EQ(run.stats.dropped[c], 0) << c;
-    EXPECT_GE(run.stats.frames[c], 59) << c;
+    EXPECT_EQ(run.source_health[c].frames + run.source_health[c].queue_drops, 60) << c;
+    EXPECT_EQ(run.stats.frames[c], run.source_health[c].frames) << c;
   }
   EXPECT_EQ(run.stats.messages_dropped, 0);
   // The configuration first, then frames and outputs; each file readable on its own.
@@ -235,7 +262,23 @@ TEST(Record, TheLiveRunIsRecordedCompletely) {
   EXPECT_EQ(ev[0].channel, kRecordConfigChannel);
   int64_t poses = 0;
   for (const Event& e : ev) poses += e.channel == run.cfg.lcm.pose_channel;
-  EXPECT_EQ(poses, 60);
+  EXPECT_EQ(poses, static_cast<int64_t>(run.rows.size()));
+  const auto pairing = recorded_pairing(run.bytes);
+  int64_t recorded = 0;
+  std::set<int64_t> paired;  // instants (trigger) with a paired frame
+  for (const auto& [key, cameras] : pairing) {
+    recorded += 1;
+    EXPECT_NE(cameras, frame_t::UNDECIDED) << "camera " << key.first << " at " << key.second;
+    if (cameras > 0) paired.insert(key.second);
+  }
+  EXPECT_EQ(recorded, run.stats.frames[0] + run.stats.frames[1]);
+  std::set<int64_t> posed;
+  const int64_t half_exposure = std::llround(run.cfg.rig.cameras[0].exposure_us * 1e3) / 2;
+  for (const PoseRecord& p : run.poses) posed.insert(p.timestamp_ns - half_exposure);
+  // Each paired instant is a pose, or one the output stage counted as dropped.
+  for (const int64_t t : posed) EXPECT_EQ(paired.count(t), 1u) << t;
+  EXPECT_EQ(static_cast<int64_t>(paired.size() - posed.size()), run.output_drops);
+  for (const int64_t t : posed) EXPECT_EQ((t - run.origin_ns) % kPeriodNs, 0) << t;
   EXPECT_EQ(ReplaySource::recorded_config(run.dir), effective_config_yaml(run.cfg));
 }
 
@@ -259,9 +302,19 @@ TEST(Record, FromAndToCutTheReplay) {
   ro.from = ReplayBound::parse("0.1", "--from");
   ro.to = ReplayBound::parse("0.3s", "--to");
   const ReplayResult r = replay(run.dir, run.cfg, ro);
-  // The instants of the grid from 0.1 s to 0.3 s, both included (10 .. 30 of the 10 ms grid).
-  const int64_t first = (100'000'000 + kPeriodNs - 1) / kPeriodNs, last = 300'000'000 / kPeriodNs;
-  EXPECT_EQ(static_cast<int64_t>(r.rows.size()), last - first + 1);
+  // A cut replay decides its pairing anew: a pose at every recorded instant from 0.1 s to 0.3 s
+  // after the first frame, both included (all of the grid's unless the live run's source had to
+  // drop both cameras' frames of one).
+  const auto pairing = recorded_pairing(run.bytes);
+  ASSERT_FALSE(pairing.empty());
+  int64_t first = INT64_MAX;
+  for (const auto& [key, cameras] : pairing) first = std::min(first, key.second);
+  std::set<int64_t> expected;
+  for (const auto& [key, cameras] : pairing)
+    if (key.second >= first + 100'000'000 && key.second <= first + 300'000'000)
+      expected.insert(key.second);
+  EXPECT_GE(expected.size(), 1u);
+  EXPECT_EQ(r.rows.size(), expected.size());
   EXPECT_THROW(ReplayBound::parse("soon", "--from"), RecordError);
   EXPECT_FALSE(ReplayBound::parse("1765000000123456789", "--from").relative);
 }
@@ -278,8 +331,7 @@ TEST(Record, TruncationAtManyOffsetsKeepsEveryWholeFrame) {
     cuts.push_back(ev[i].offset + 27);  // inside the header
   }
   for (const int64_t cut : cuts) {
-    const std::vector<uint8_t> part(run.bytes.begin(), run.bytes.begin() + cut);
-    const ReadResult r = read_frames(part, run.cfg.lcm);
+    const ReadResult r = read_frames(run.bytes.data(), static_cast<size_t>(cut), run.cfg.lcm);
     size_t whole = 0;
     bool boundary = cut == 0;
     for (const Event& e : ev) {
@@ -303,16 +355,18 @@ TEST(Record, BitFlipsLoseOnlyTheEventTheyHit) {
   size_t frames = 0;
   for (const Event& e : ev) frames += e.channel == kFrameChannel;
   std::mt19937_64 rng(6);
+  std::vector<uint8_t> damaged = run.bytes;  // one bit flipped at a time, then flipped back
   for (int i = 0; i < 30; ++i) {
-    std::vector<uint8_t> damaged = run.bytes;
     // Half in frame events, half in their headers.
     const Event* hit = nullptr;
     while (!hit || hit->channel != kFrameChannel) hit = &ev[rng() % ev.size()];
     const int64_t at =
         i % 2 ? hit->offset + static_cast<int64_t>(rng() % 28)
               : hit->offset + 28 + static_cast<int64_t>(rng() % (hit->end - hit->offset - 28));
-    damaged[static_cast<size_t>(at)] ^= static_cast<uint8_t>(1u << (rng() % 8));
-    const ReadResult r = read_frames(damaged, run.cfg.lcm);
+    const uint8_t bit = static_cast<uint8_t>(1u << (rng() % 8));
+    damaged[static_cast<size_t>(at)] ^= bit;
+    const ReadResult r = read_frames(damaged.data(), damaged.size(), run.cfg.lcm);
+    damaged[static_cast<size_t>(at)] ^= bit;
     // The event number and the timestamp of the header (bytes 4..19) are not checked: the frame
     // carries its own times; everything else of the event is.
     const int64_t in_header = at - hit->offset;
@@ -506,7 +560,22 @@ TEST(Record, SigkillWhileRecordingLeavesEverythingUpToTheLastFlush) {
       }
     }
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(1600));
+  // Killed while it writes, once its file holds the first second (2 x kRateHz frames): what
+  // the writer had flushed is on disk whatever the machine's speed. A frame's event is its
+  // pixels plus a header of well under a kilobyte, and the configuration event a few; one frame's
+  // pixels more than the second's cover both, so the file then holds 2 x kRateHz whole frames.
+  const int64_t second_bytes = (2 * kRateHz + 1) *
+                               static_cast<int64_t>(cfg.rig.cameras[0].model.width) *
+                               cfg.rig.cameras[0].model.height;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  for (;;) {
+    const std::vector<std::string> now = recording_files(dir);
+    std::error_code ec;
+    if (!now.empty() && static_cast<int64_t>(fs::file_size(now[0], ec)) >= second_bytes && !ec)
+      break;
+    if (std::chrono::steady_clock::now() > deadline) break;  // the checks below say what is missing
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
   kill(child, SIGKILL);
   int status = 0;
   waitpid(child, &status, 0);
@@ -515,11 +584,10 @@ TEST(Record, SigkillWhileRecordingLeavesEverythingUpToTheLastFlush) {
   ASSERT_EQ(files.size(), 1u);
   std::ifstream in(files[0], std::ios::binary);
   const std::vector<uint8_t> bytes(std::istreambuf_iterator<char>(in), {});
-  const ReadResult r = read_frames(bytes, cfg.lcm);
-  // Flushed at least every 0.5 s: the first second at least (2 x kRateHz frames) is there,
-  // whole.
-  std::printf("[record] SIGKILL after 1.6 s: %zu whole frames on disk, %zu problems\n",
-              r.frames.size(), r.problems.size());
+  const ReadResult r = read_frames(bytes.data(), bytes.size(), cfg.lcm);
+  // The first second at least is there, in whole frames.
+  std::printf("[record] SIGKILL: %zu whole frames on disk, %zu problems\n", r.frames.size(),
+              r.problems.size());
   EXPECT_GE(r.frames.size(), static_cast<size_t>(2 * kRateHz));
   ASSERT_LE(r.problems.size(), 1u);
   if (!r.problems.empty()) {
@@ -556,7 +624,7 @@ TEST(Record, DiskBudgetAndFreeSpaceReserveEndTheRecordingNotTheCaller) {
     // What was written replays without a problem.
     std::ifstream in(recording_files(dir)[0], std::ios::binary);
     const std::vector<uint8_t> bytes(std::istreambuf_iterator<char>(in), {});
-    const ReadResult r = read_frames(bytes, cfg.lcm);
+    const ReadResult r = read_frames(bytes.data(), bytes.size(), cfg.lcm);
     EXPECT_EQ(static_cast<int64_t>(r.frames.size()), s.frames[0]);
     EXPECT_TRUE(r.problems.empty());
   }
@@ -658,7 +726,7 @@ TEST(Record, FuzzCorpusReadsWithoutCrashing) {
   for (const auto& e : fs::directory_iterator(PLANEPOSE_SOURCE_DIR "/fuzz/corpus/recording")) {
     std::ifstream in(e.path(), std::ios::binary);
     const std::vector<uint8_t> bytes(std::istreambuf_iterator<char>(in), {});
-    const ReadResult r = read_frames(bytes, LcmOptions{});
+    const ReadResult r = read_frames(bytes.data(), bytes.size(), LcmOptions{});
     if (e.path().filename() == "seed.lcmlog") {
       EXPECT_EQ(r.frames.size(), 1u);  // a 4 x 3 frame
       EXPECT_TRUE(r.problems.empty()) << r.problems[0].message();
