@@ -1,4 +1,4 @@
-# planepose — the default rig (DESIGN §3): a coherent version of the set-up of Cui et al.,
+# planepose — the default rig (docs/rig.md): a coherent version of the set-up of Cui et al.,
 # Measurement 2021, served by two simulated GigE Vision cameras (`planepose sim`).
 #
 # Units: lengths in mm, angles in degrees (keys ending in _deg), times as the key says (_us, _hz).
@@ -35,7 +35,7 @@ cameras:
   # wall coordinates.
   - id: cam1
     wall: wall1
-    address: 127.0.0.1          # the simulated camera (loopback, see DESIGN §6)
+    address: 127.0.0.1          # the simulated camera (loopback, see docs/network.md)
     serial: SIM-CAM1
     resolution: [1280, 1024]    # px, [width, height]
     pixel_format: Mono8

@@ -1,4 +1,4 @@
-# LCM message types of package `planepose` (DESIGN.md section 4).
+# LCM message types of package `planepose` (docs/lcm.md).
 #
 # LCM 1.3.1 ships no CMake support, so the bindings are generated here with lcm-gen:
 #   - C++ headers into ${PROJECT_BINARY_DIR}/lcm_gen/cpp/planepose/<type>.hpp, exposed by the

@@ -52,7 +52,7 @@ function(planepose_cli_test name)
   endif()
 endfunction()
 
-# A private network namespace for the tests that run GigE Vision or LCM multicast (DESIGN §6).
+# A private network namespace for the tests that run GigE Vision or LCM multicast (docs/network.md).
 add_library(planepose_test_netns STATIC support/netns.cpp)
 target_include_directories(planepose_test_netns PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 

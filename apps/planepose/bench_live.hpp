@@ -9,7 +9,7 @@
 
 namespace planepose::app {
 
-// One line of bench's table / one object of its JSON (DESIGN §4).
+// One line of bench's table / one object of its JSON (docs/cli.md).
 struct BenchRow {
   std::string name, unit, baseline;
   double value = 0, baseline_value = 0;

@@ -1,12 +1,12 @@
 // planepose bench's recording figures.
-//   replay_pairs_per_s: a 1000-pair recording of the rig (five real-time runs of 200 rendered
-//   instants each, recorded as `run --record` records: frames with the live decisions) replayed
-//   from page cache through the whole pipeline as `run --replay --speed max` does. Baseline: the
-//   same replay with tracking windows off (every frame detected in full), the cost tracking
-//   saves. The footnote splits the time: reading + decoding + checksums alone (one thread),
-//   detection, and the rest.
-//   record_write_mb_per_s: RecordWriter fed both cameras' frames at the rig's rate for 2 s,
-//   the MB/s it wrote and the frames it had to leave out. Baseline: the frames offered (MB/s).
+//   replay_pairs_per_s: a recording of the rig (by default 1000 pairs: five real-time runs of 200
+//   rendered instants each, recorded as `run --record` records: frames with the live decisions)
+//   replayed from page cache through the whole pipeline as `run --replay --speed max` does.
+//   Baseline: the same replay with tracking windows off (every frame detected in full), the cost
+//   tracking saves. The footnote splits the time: reading + decoding + checksums alone (one
+//   thread), detection, and the rest. record_write_mb_per_s: RecordWriter fed both cameras' frames
+//   at the rig's rate for 2 s, the MB/s it wrote and the frames it had to leave out. Baseline: the
+//   frames offered (MB/s).
 #include "bench_replay.hpp"
 
 #include <algorithm>
@@ -25,8 +25,7 @@ namespace planepose::app {
 
 namespace {
 
-constexpr int kInstants = 200;  // rendered once, recorded five times over: 1000 pairs
-constexpr int kSegments = 5;
+constexpr int kInstants = kReplayInstantsPerRun;
 
 double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
@@ -42,8 +41,8 @@ class CountSink final : public PoseSink {
   int64_t poses = 0, ok = 0;
 };
 
-// Records kSegments real-time runs of the rendered instants into `dir`.
-void make_recording(const Config& config, const std::string& dir) {
+// Records `runs` real-time runs of the rendered instants into `dir`.
+void make_recording(const Config& config, const std::string& dir, int runs) {
   RenderOptions ro = config.simulation.render_options();
   RenderSource source(config.rig, ro, Trajectory(TrajectoryKind::kPaper52), kInstants,
                       config.pipeline.frame_period_ns, 3);
@@ -51,7 +50,7 @@ void make_recording(const Config& config, const std::string& dir) {
   source.prerender();
   RecordWriter writer(dir, config.record, config.rig, config.lcm, effective_config_yaml(config),
                       nullptr);
-  for (int s = 0; s < kSegments; ++s) {
+  for (int s = 0; s < runs; ++s) {
     CountSink sink;
     Pipeline pipeline(config.rig, config.detector, config.solver, config.association,
                       config.pipeline, &sink);
@@ -155,7 +154,8 @@ const std::vector<std::string>& replay_figure_names() {
 
 std::vector<BenchRow> run_replay_figures(const Config& config,
                                          const std::vector<std::string>& names,
-                                         const std::string& dir, std::string* note) {
+                                         const std::string& dir, int replay_runs,
+                                         std::string* note) {
   if (names.empty()) return {};
   namespace fs = std::filesystem;
   std::vector<BenchRow> rows;
@@ -165,7 +165,7 @@ std::vector<BenchRow> run_replay_figures(const Config& config,
   if (replay) {
     const std::string rec = dir + "/replay";
     fs::remove_all(rec);
-    make_recording(config, rec);
+    make_recording(config, rec, replay_runs);
     int64_t frames = 0;
     read_pairs_per_s(rec, &frames);  // into the page cache
     const double read_rate = read_pairs_per_s(rec, &frames);

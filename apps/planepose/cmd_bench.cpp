@@ -1,5 +1,5 @@
 // planepose bench: stage benchmarks (Google Benchmark), each beside a baseline measured in the
-// same run, reported as a table or as the JSON of DESIGN §4.
+// same run, reported as a table or as the JSON of docs/cli.md.
 #include <benchmark/benchmark.h>
 #include <regex.h>
 #include <unistd.h>
@@ -349,9 +349,9 @@ int cmd_bench(int argc, char** argv) {
   ArgParser args(
       "bench",
       "planepose bench [--config FILE] [--json] [--min-time S] [--filter REGEX] "
-      "[--live-seconds S] [--run BENCH --iterations N]",
+      "[--live-seconds S] [--replay-runs N] [--run BENCH --iterations N]",
       "Benchmarks of the pipeline's stages on the default rig, each beside a baseline run in\n"
-      "the same process (DESIGN §4):\n"
+      "the same process (docs/cli.md):\n"
       "  detect_full_frame_ms  SpotDetector::detect on camera 0's frame at the zero pose with\n"
       "                        2 plumes, glints and reflections, against OpenCV: a global\n"
       "                        threshold, connectedComponentsWithStats and moments per blob\n"
@@ -363,7 +363,8 @@ int cmd_bench(int argc, char** argv) {
       "                        centroids, against PM itself (what the refinement adds)\n"
       "  render_frames_per_s   one camera, 1280 x 1024, one core, against a simulator that\n"
       "                        draws fresh noise per pixel\n"
-      "  replay_pairs_per_s    run --replay --speed max of a 1000-pair recording from page\n"
+      "  replay_pairs_per_s    run --replay --speed max of a 1000-pair recording (five\n"
+      "                        real-time runs of 200 instants; --replay-runs) from page\n"
       "                        cache, against the same replay detecting every frame in full\n"
       "  record_write_mb_per_s the recording writer fed both cameras at the rig's rate for\n"
       "                        2 s (temporary folder), against the MB/s offered\n"
@@ -382,6 +383,8 @@ int cmd_bench(int argc, char** argv) {
   args.option("iterations", "N", "iterations of --run", "1");
   args.option("live-seconds", "S",
               "live figures: measuring time per configuration (two alternating passes)", "5");
+  args.option("replay-runs", "N",
+              "replay figure: real-time runs of 200 rendered instants in its recording", "5");
   args.flag("json", "print one JSON object on stdout instead of the table");
   if (!args.parse(argc, argv, 1)) return kExitOk;
   const Config config = load_config(args.get("config"));
@@ -446,6 +449,9 @@ int cmd_bench(int argc, char** argv) {
   const double live_seconds = args.get_double("live-seconds");
   if (!(live_seconds > 0))
     throw UsageError("bench: --live-seconds expects a positive number of seconds");
+  const long long replay_runs = args.get_int("replay-runs");
+  if (replay_runs < 1 || replay_runs > 1000)
+    throw UsageError("bench: --replay-runs expects a number of runs from 1 to 1000");
   std::vector<std::string> benches;
   for (const Figure& f : figures)
     for (const std::string& b : {f.bench, f.baseline_bench})
@@ -485,7 +491,7 @@ int cmd_bench(int argc, char** argv) {
       config, replay_names,
       (std::filesystem::temp_directory_path() / ("planepose-bench-" + std::to_string(getpid())))
           .string(),
-      &replay_note);
+      static_cast<int>(replay_runs), &replay_note);
   rows.insert(rows.end(), replay_rows.begin(), replay_rows.end());
   if (args.has("json")) {
     std::cout << "{\"results\":[";

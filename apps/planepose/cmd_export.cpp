@@ -1,5 +1,6 @@
-// planepose export: a recording as an image folder (DESIGN §4): PNG per frame, frames.csv, and
-// truth.csv when the recording holds the simulator's truth, for tools that do not read LCM logs.
+// planepose export: a recording as an image folder (docs/formats.md): PNG per frame, frames.csv,
+// and truth.csv when the recording holds the simulator's truth, for tools that do not read LCM
+// logs.
 #include <cmath>
 #include <iostream>
 

@@ -40,7 +40,7 @@ bool plain_channel_name(const std::string& c) {
   return true;
 }
 
-// The keys of DESIGN §4 first, in its order, then the extras (missing poses by seq, truths
+// The keys of docs/cli.md first, in its order, then the extras (missing poses by seq, truths
 // received, poses compared, decode errors, channel, duration).
 void print_json(const ListenSummary& s, bool truth, const std::string& channel, double duration_s) {
   std::string o = "{\"poses\":" + std::to_string(s.poses) + ",\"ok\":" + std::to_string(s.ok) +
@@ -235,7 +235,7 @@ int cmd_listen(int argc, char** argv) {
   args.option("duration", "S", "seconds to listen (default: until SIGINT/SIGTERM)");
   args.flag("json", "print one JSON object on stdout at the end");
   args.flag("quiet", "no per-second lines");
-  args.option("poses-csv", "FILE", "write every pose received to FILE (pose CSV, DESIGN §4)");
+  args.option("poses-csv", "FILE", "write every pose received to FILE (pose CSV, docs/formats.md)");
   args.option("truth-csv", "FILE", "write every truth received to FILE (truth.csv format)");
   if (!args.parse(argc, argv, 1)) return kExitOk;
 

@@ -1,5 +1,5 @@
-// planepose render: the simulated rig's frames written to an image folder (DESIGN §4), with the
-// truth of every pose, spot and distractor.
+// planepose render: the simulated rig's frames written to an image folder (docs/formats.md), with
+// the truth of every pose, spot and distractor.
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -169,8 +169,8 @@ int cmd_render(int argc, char** argv) {
       "render",
       "planepose render --config FILE --out DIR [--trajectory NAME|CSV] [--frames N] [--seed S] "
       "[...]",
-      "Renders the rig's cameras for a vehicle motion into an image folder (DESIGN §4): a PNG\n"
-      "per camera and frame (8 or 16 bit as the camera's pixel format) under DIR/CAMERA/,\n"
+      "Renders the rig's cameras for a vehicle motion into an image folder (docs/formats.md):\n"
+      "a PNG per camera and frame (8 or 16 bit as the camera's pixel format) under DIR/CAMERA/,\n"
       "frames.csv (seq,camera,timestamp_ns,file; timestamp = trigger instant), truth.csv (the\n"
       "pose ground_from_body at mid-exposure = trigger + exposure / 2), spots.csv (every spot\n"
       "of every frame: label, state, mid-exposure pixel, rendered centroid, flux, footprint)\n"
@@ -248,7 +248,7 @@ int cmd_render(int argc, char** argv) {
   if (const std::string e = ro.check(rig); !e.empty())
     throw UsageError("render: " + e + " (from the switches or the config's simulation section)");
 
-  // One grid for all cameras (DESIGN §3: the simulated cameras free-run on a common grid).
+  // One grid for all cameras (docs/rig.md: the simulated cameras free-run on a common grid).
   const double rate = rig.cameras.front().rate_hz;
   for (const Camera& c : rig.cameras)
     if (c.rate_hz != rate)

@@ -1,4 +1,4 @@
-// planepose report: a run's poses against truth (DESIGN §4, issue 7) — figures in the manner of
+// planepose report: a run's poses against truth (docs/cli.md, issue 7) — figures in the manner of
 // the paper's Figs. 13-15, a Table-4 summary and an index page.
 #include <cmath>
 #include <cstdio>
@@ -50,7 +50,7 @@ void print_summary(const ReportSummary& s, const std::string& dir) {
 int cmd_report(int argc, char** argv) {
   ArgParser args(
       "report", "planepose report --poses CSV --truth CSV --out DIR [--join auto|seq|time] [...]",
-      "A run's poses (the pose CSV of DESIGN §4, e.g. from listen --poses-csv) against truth\n"
+      "A run's poses (a pose CSV, docs/formats.md, e.g. from listen --poses-csv) against truth\n"
       "(truth.csv of an image folder, or listen --truth-csv): the errors (measured - true) of\n"
       "the OK poses in pitch alpha, yaw beta, roll gamma (deg) and x, y, z (mm) as the paper's\n"
       "Table 4 (mean, std, RMSE, max |error|; with sigma columns the fraction inside +-3 sigma)\n"

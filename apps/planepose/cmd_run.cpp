@@ -83,7 +83,7 @@ class FanOutSink final : public PoseSink {
   std::vector<PoseSink*> sinks_;
 };
 
-// --poses-csv: the pose CSV of DESIGN §4 (imageio's writer), one row per pose.
+// --poses-csv: the pose CSV of docs/formats.md (imageio's writer), one row per pose.
 class PoseCsvSink final : public PoseSink {
  public:
   explicit PoseCsvSink(const std::string& path) : path_(path), out_(path, std::ios::binary) {
@@ -209,7 +209,7 @@ int cmd_run(int argc, char** argv) {
   args.option("from", "T",
               "replay from T: seconds from the start (2.5, 2.5s) or a timestamp in ns");
   args.option("to", "T", "replay up to T (as --from)");
-  args.option("poses-csv", "FILE", "write every pose to FILE (pose CSV, DESIGN section 4)");
+  args.option("poses-csv", "FILE", "write every pose to FILE (pose CSV, docs/formats.md)");
   args.flag("no-publish", "publish nothing on LCM");
   if (!args.parse(argc, argv, 1)) return kExitOk;
   const bool replay = args.has("replay");

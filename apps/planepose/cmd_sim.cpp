@@ -109,7 +109,7 @@ int cmd_sim(int argc, char** argv) {
       "on stderr. Runs until --duration or SIGINT/SIGTERM. Faults, in seconds from T0: --pause\n"
       "unplugs a camera (no GVCP/GVSP, sockets closed; it comes back powered up afresh, so a\n"
       "client reconnects), --freeze repeats one image with fresh timestamps.\n"
-      "Two cameras need two addresses: run inside a private network namespace (DESIGN.md 6).");
+      "Two cameras need two addresses: run inside a private network namespace (docs/network.md).");
   args.option("config", "FILE", "rig configuration (YAML)");
   args.option("trajectory", "NAME",
               "paper-5.1, paper-5.2, static, single-axis-{pitch,yaw,roll}, or a CSV file",
@@ -172,7 +172,7 @@ int cmd_sim(int argc, char** argv) {
   if (!lcm.good())
     throw std::runtime_error("LCM: cannot open '" + config.lcm.url +
                              "' (udpm needs a multicast route, e.g. ip route add 224.0.0.0/4 dev "
-                             "lo; see DESIGN.md section 6)");
+                             "lo; see docs/network.md)");
   const std::string channel = config.lcm.truth_channel;
   std::atomic<int64_t> publish_failures{0};  // counted by the control thread
   auto sink = [&](const TruthSample& s) {

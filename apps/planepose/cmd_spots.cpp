@@ -1,4 +1,4 @@
-// planepose spots: the spots of one camera image (DESIGN §4), a user's first check of a camera:
+// planepose spots: the spots of one camera image (docs/cli.md), a user's first check of a camera:
 // the detector of the measurement pipeline run once, full frame, with every rejected blob and
 // the reason it was rejected.
 #include <algorithm>
@@ -124,7 +124,7 @@ int cmd_spots(int argc, char** argv) {
   args.option("config", "FILE", "rig configuration (YAML)");
   args.option("camera", "ID", "id of the camera (cameras[].id) that took the image");
   args.option("image", "FILE", "the image (PNG or TIFF, 8 or 16 bit grayscale)");
-  args.flag("json", "print one JSON object on stdout instead of the table (DESIGN §4)");
+  args.flag("json", "print one JSON object on stdout instead of the table (docs/cli.md)");
   args.option("annotate", "PNG",
               "also write a picture for a person: spots circled green, rejected blobs red with "
               "their reason");

@@ -1,4 +1,4 @@
-// The subcommands of the planepose binary. Each returns its exit code (DESIGN §4).
+// The subcommands of the planepose binary. Each returns its exit code (docs/cli.md).
 #pragma once
 
 namespace planepose::app {

@@ -1,4 +1,4 @@
-// planepose: one binary, subcommands (DESIGN §4).
+// planepose: one binary, subcommands (docs/cli.md).
 #include <cstring>
 #include <exception>
 #include <iostream>
@@ -38,7 +38,7 @@ constexpr Command kCommands[] = {
     {"calibrate", planepose::app::cmd_calibrate,
      "calibration: walls, camera to wall (+ intrinsics), zero pose, target; writes the rig YAML"},
     {"bench", planepose::app::cmd_bench,
-     "stage benchmarks beside their baselines (detector, solver, renderer); --json: DESIGN §4"},
+     "stage benchmarks beside their baselines (detector, solver, renderer); --json: docs/cli.md"},
 };
 
 void print_help() {

@@ -1,11 +1,11 @@
-// Live acquisition from GigE Vision cameras through Aravis 0.8 (issue 5, DESIGN §5-§6): one
-// AravisSource serves every camera of the rig as a FrameSource. Per camera it opens the device
-// (serial, user id or address), applies the configured settings and reads back what the camera
-// accepted, runs a pool of `Camera::buffers` Aravis buffers and one stream thread of its own that
-// lends complete frames to the sink as FrameHandles (the buffer goes back to its stream when the
-// handle is released, from any thread, also after stop()). A watchdog reports a camera that
-// falls silent (CameraEvent::kLost) within a few ms of its deadline and hands it to that camera's
-// keeper thread. A camera that still answers GVCP and streams again within
+// Live acquisition from GigE Vision cameras through Aravis 0.8 (issue 5, docs/architecture.md,
+// docs/network.md): one AravisSource serves every camera of the rig as a FrameSource. Per camera it
+// opens the device (serial, user id or address), applies the configured settings and reads back
+// what the camera accepted, runs a pool of `Camera::buffers` Aravis buffers and one stream thread
+// of its own that lends complete frames to the sink as FrameHandles (the buffer goes back to its
+// stream when the handle is released, from any thread, also after stop()). A watchdog reports a
+// camera that falls silent (CameraEvent::kLost) within a few ms of its deadline and hands it to
+// that camera's keeper thread. A camera that still answers GVCP and streams again within
 // first_frame_timeout_s (a stall) is back without a reconnect (kReconnected, reconnects
 // unchanged); otherwise the keeper tears its Aravis objects down off the stream thread and opens
 // the camera again, with exponential backoff between attempts and a cheap GVCP probe every

@@ -1,5 +1,5 @@
 // Core math of planepose: rigid transforms, rotations, quaternions and the Euler convention of
-// DESIGN §2. Pure value types and functions; no I/O, no threads.
+// docs/frames.md. Pure value types and functions; no I/O, no threads.
 #pragma once
 
 #include <Eigen/Core>
@@ -12,7 +12,7 @@
 
 namespace planepose {
 
-// A host clock in int64 ns (CLOCK_REALTIME for frame and pose times, DESIGN §2; the monotonic
+// A host clock in int64 ns (CLOCK_REALTIME for frame and pose times, docs/frames.md; the monotonic
 // and CPU-time clocks for intervals and CPU use).
 inline int64_t clock_ns(clockid_t clock) {
   timespec ts{};
@@ -118,7 +118,7 @@ std::string check_positive(const char* section, const char* key, double v);
 std::string check_at_least(const char* section, const char* key, double v, double lo,
                            const std::string& what);
 
-// Status of a measured pose (DESIGN §4; the values also go into pose_t).
+// Status of a measured pose (docs/lcm.md; the values also go into pose_t).
 enum class PoseStatus : int8_t { kOk = 0, kDegraded = 1, kInvalid = 2 };
 const char* to_string(PoseStatus s);
 

@@ -4,7 +4,7 @@
 // predicted spots. Pure code over caller-owned image views: no threads, no I/O, and no
 // allocation per frame once a detector has seen its first frames.
 //
-// Pixel coordinates: u right, v down, origin at the centre of the top-left pixel (DESIGN §4).
+// Pixel coordinates: u right, v down, origin at the centre of the top-left pixel (docs/frames.md).
 // Levels in results are in the image's own DN (0..255 for Mono8, 0..65535 for Mono16); levels
 // in the options are on the 8-bit scale, as in the renderer, and scale with the format.
 #pragma once

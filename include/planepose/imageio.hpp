@@ -1,6 +1,7 @@
-// Image files and image folders (DESIGN §4): 8- and 16-bit grayscale PNG and TIFF through OpenCV,
-// frames.csv (seq,camera,timestamp_ns,file) and truth.csv (seq,timestamp_ns,x_mm,y_mm,z_mm,qw,qx,
-// qy,qz). Readers reject malformed input with the file, the line and what was expected.
+// Image files and image folders (docs/formats.md): 8- and 16-bit grayscale PNG and TIFF through
+// OpenCV, frames.csv (seq,camera,timestamp_ns,file) and truth.csv
+// (seq,timestamp_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz). Readers reject malformed input with the file, the
+// line and what was expected.
 #pragma once
 
 #include <array>
@@ -131,7 +132,7 @@ class ImageFolderWriter {
   int truth_ = -1;
 };
 
-// --- pose CSV (DESIGN §4) ---
+// --- pose CSV (docs/formats.md) ---
 //
 // seq,timestamp_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz,pitch_deg,yaw_deg,roll_deg,rms_px,spots_used,status,
 // reason,sigma_pitch_deg,sigma_yaw_deg,sigma_roll_deg,sigma_x_mm,sigma_y_mm,sigma_z_mm

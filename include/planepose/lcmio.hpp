@@ -1,7 +1,7 @@
-// The LCM edge of planepose (DESIGN §4, §5): conversions between the pipeline's outputs and the
-// planepose LCM types, the publisher the daemon hands its poses and health to, and the listener
-// behind `planepose listen` (rates, gaps, latency, and errors against the simulator's truth).
-// Only this layer and the apps link LCM and the generated types.
+// The LCM edge of planepose (docs/lcm.md, docs/architecture.md): conversions between the pipeline's
+// outputs and the planepose LCM types, the publisher the daemon hands its poses and health to, and
+// the listener behind `planepose listen` (rates, gaps, latency, and errors against the simulator's
+// truth). Only this layer and the apps link LCM and the generated types.
 #pragma once
 
 #include <array>
@@ -29,7 +29,7 @@ constexpr size_t kLcmMaxIdLength = 64;
 constexpr size_t kLcmMaxMessageLength = 1024;
 
 // The pose as pose_t: utime = t_ns / 1000 (mid-exposure), Euler angles in degrees by the
-// convention of DESIGN §2 (euler_from_rotation), euler_singular when |beta| is within
+// convention of docs/frames.md (euler_from_rotation), euler_singular when |beta| is within
 // kEulerSingularTolerance rad of 90 deg, latency_us = published_utime - utime. spots_expected
 // falls back to the rig's count when the pose has none. The reason code is PoseReason's value
 // (pose_t.lcm has the same constants).

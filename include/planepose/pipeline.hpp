@@ -1,8 +1,8 @@
 // The live measurement pipeline (issue 5): frame sources, bounded lock-free SPSC rings between
 // stages, per-camera detection, timestamp pairing, association + solve, and the outputs. This is
-// the one layer with threads (DESIGN §5). Sources (Aravis cameras, replay, image folders) and
-// sinks (LCM, CSV, tests) plug in through the interfaces below; nothing downstream of a source
-// can tell which kind it is, and nothing here links LCM.
+// the one layer with threads (docs/architecture.md). Sources (Aravis cameras, replay, image
+// folders) and sinks (LCM, CSV, tests) plug in through the interfaces below; nothing downstream of
+// a source can tell which kind it is, and nothing here links LCM.
 #pragma once
 
 #include <array>
@@ -93,7 +93,7 @@ class SpscRing {
 struct FrameInfo {
   int camera = -1;               // index into Rig::cameras
   int64_t timestamp_ns = 0;      // camera timestamp: the trigger instant (exposure start)
-  int64_t exposure_ns = 0;       // the pose refers to timestamp + exposure / 2 (DESIGN §2)
+  int64_t exposure_ns = 0;       // the pose refers to timestamp + exposure / 2 (docs/frames.md)
   int64_t host_complete_ns = 0;  // CLOCK_REALTIME when the frame was complete on the host
   uint64_t frame_id = 0;         // the camera's counter; never used for pairing
   // Set by the replay of a recording: what the live pipeline decided for this frame where
@@ -264,7 +264,7 @@ PoseReason pose_reason(SolveReason r);
 
 struct PoseOutput {
   int64_t seq = 0;   // frame-instant sequence number
-  int64_t t_ns = 0;  // mid-exposure instant (DESIGN §2)
+  int64_t t_ns = 0;  // mid-exposure instant (docs/frames.md)
   PoseStatus status = PoseStatus::kInvalid;
   PoseReason reason = PoseReason::kNone;
   Rigid3 ground_from_body;

@@ -1,5 +1,5 @@
-// Recording and replay (issue 6, DESIGN §4 "Recording"): LCM event logs holding the raw frames
-// (frame_t), the effective configuration (record_config_t, first event of every file), gaps
+// Recording and replay (issue 6, docs/formats.md "The recording"): LCM event logs holding the raw
+// frames (frame_t), the effective configuration (record_config_t, first event of every file), gaps
 // (record_gap_t) and the outputs (pose_t, spots_t, health_t, truth_t on their channels), written
 // by a bounded writer on its own thread that never blocks the pose path; and the sources that
 // replay a recording, an image folder or a spots-only log through the same pipeline.

@@ -1,4 +1,4 @@
-// What planepose writes for people and other programs (DESIGN §4 `report`, issue 7): figures
+// What planepose writes for people and other programs (docs/cli.md `report`, issue 7): figures
 // drawn by gnuplot from data files and a generated script (one helper for the accuracy report
 // and the error-study sweeps), the accuracy report of a pose CSV against a truth CSV (in the
 // manner of the paper's Figs. 13-15 and Table 4), the sweep's CSV and curves (Figs. 9-11), and

@@ -1,5 +1,5 @@
-// Vehicle motions: ground_from_body against time, named (DESIGN §3) or from a CSV file in the
-// truth.csv layout (DESIGN §4). Pure code: the CSV arrives as text.
+// Vehicle motions: ground_from_body against time, named (docs/rig.md) or from a CSV file in the
+// truth.csv layout (docs/formats.md). Pure code: the CSV arrives as text.
 #pragma once
 
 #include <optional>

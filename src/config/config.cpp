@@ -1,5 +1,5 @@
-// The YAML loader of planepose (DESIGN §5): one pass over the document that converts every key
-// into the rig model, rejects whatever it does not know, and says where a mistake is. The
+// The YAML loader of planepose (docs/architecture.md): one pass over the document that converts
+// every key into the rig model, rejects whatever it does not know, and says where a mistake is. The
 // effective-config writer at the end emits the same schema back with every default filled in.
 #include "planepose/config.hpp"
 
@@ -481,7 +481,7 @@ Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& w
   c.model.distortion = {d[0], d[1], d[2], d[3], d[4]};
   c.model.camera_from_wall = read_transform(r, m.need("camera_from_wall", "a transform"));
 
-  // DESIGN §6: a camera whose payload exceeds its link loses frames silently; say so here.
+  // docs/network.md: a camera whose payload exceeds its link loses frames silently; say so here.
   const double payload = c.payload_mb_per_s();
   const double capacity = c.link_speed_mbps / 8.0 * kLinkPayloadShare;
   if (payload > capacity)
@@ -513,7 +513,7 @@ std::string vec_text(const Vec3& v) {
   return "[" + fixed(v.x(), 6) + ", " + fixed(v.y(), 6) + ", " + fixed(v.z(), 6) + "]";
 }
 
-// Below this |d_i x d_j| two beams count as parallel (DESIGN: they would give no plane).
+// Below this |d_i x d_j| two beams count as parallel (they would give no plane).
 constexpr double kParallelSin = 1e-6;
 
 Disk read_disk(const Reader& r, const Item& item, double tol_deg, const std::vector<Disk>& others) {
@@ -648,7 +648,7 @@ Target read_target(const Reader& r, const Item& item, Config& cfg) {
     if (collinear(target.tm_points_in_body))
       r.fail(*tm, "expected points that are not all on one line (they fix no roll about it)");
   } else {
-    // The paper's TM baseline: feature points spread over about 1 m (DESIGN §3).
+    // The paper's TM baseline: feature points spread over about 1 m (docs/rig.md).
     for (int i = 0; i < 8; ++i)
       target.tm_points_in_body.emplace_back(i & 1 ? 500.0 : -500.0, i & 2 ? 500.0 : -500.0,
                                             i & 4 ? 500.0 : -500.0);

@@ -1,4 +1,5 @@
-// Image folders (DESIGN §4): frames.csv and truth.csv, read strictly and written incrementally.
+// Image folders (docs/formats.md): frames.csv and truth.csv, read strictly and written
+// incrementally.
 #include <cerrno>
 #include <charconv>
 #include <cmath>

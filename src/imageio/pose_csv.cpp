@@ -1,4 +1,4 @@
-// Pose CSV files (DESIGN §4): what `run --poses-csv` and `listen --poses-csv` write and what
+// Pose CSV files (docs/formats.md): what `run --poses-csv` and `listen --poses-csv` write and what
 // `report` reads.
 #include <cmath>
 

@@ -21,7 +21,7 @@ lcm_t* create_lcm(const std::string& url, const char* who) {
     msg +=
         ": LCM requires a valid multicast route (its own diagnosis is on stderr); on a machine "
         "without one: ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo, or run in "
-        "a private network namespace (DESIGN.md section 6)";
+        "a private network namespace (docs/network.md)";
   else
     msg += ": unknown LCM provider or bad URL (expected e.g. udpm://239.255.76.67:7667?ttl=0)";
   throw std::runtime_error(msg);

@@ -348,7 +348,7 @@ ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
     throw std::runtime_error("camera " + cam.id + ": no network interface has the address " +
                              cam.address +
                              " (a second loopback address needs a private network namespace, "
-                             "see DESIGN.md section 6: unshare -rn ... ip addr add " +
+                             "see docs/network.md: unshare -rn ... ip addr add " +
                              cam.address + "/8 dev lo)");
   }
   ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(gv);
@@ -370,7 +370,7 @@ ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
       {ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US, static_cast<guint32>(period / 1000)},
       {ARV_FAKE_CAMERA_REGISTER_EXPOSURE_TIME_US,
        static_cast<guint32>(std::llround(cam.exposure_us))},
-      // Large packets halve the loopback cost (DESIGN section 6); a client may renegotiate.
+      // Large packets halve the loopback cost (docs/network.md); a client may renegotiate.
       {kRegStreamPacketSize, static_cast<guint32>(cam.packet_size)},
   };
   if (const std::string p = write_registers_over_gvcp(cam.address, registers); !p.empty()) {

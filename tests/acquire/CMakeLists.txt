@@ -2,7 +2,7 @@
 # cameras (planepose::simcam) over real GigE Vision inside a private network namespace.
 planepose_test(test_acquire_options SOURCES test_acquire_options.cpp DEPS planepose::acquire)
 
-# Its own main(): it enters a private network namespace (DESIGN.md section 6) while still
+# Its own main(): it enters a private network namespace (docs/network.md) while still
 # single-threaded, so each test process gets its own loopback with 127.0.0.1 and 127.0.0.2. A
 # test that cannot create the namespace is reported as skipped, with the reason.
 add_executable(test_acquire_live test_acquire_live.cpp)

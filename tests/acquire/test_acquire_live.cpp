@@ -1,5 +1,5 @@
 // AravisSource (issue 5) over the simulated cameras of planepose::simcam, inside a private
-// network namespace (DESIGN.md section 6): streaming from both cameras of the default rig,
+// network namespace (docs/network.md): streaming from both cameras of the default rig,
 // queue drops, opening by serial and by address, refused settings, a camera that is unplugged
 // for 2 s (watchdog, reconnect) and lost packets.
 #include <gmock/gmock.h>
@@ -448,7 +448,7 @@ TEST(AcquireLive, ASinkThatRefusesEveryFrameCountsQueueDropsWithoutStallOrLeak) 
   Simulator sim(rig, config.simulation.render_options(), so);
   sim.start();
   AcquisitionOptions o = test_options();
-  o.packet_socket = false;  // the UDP-socket path (DESIGN section 6: test both)
+  o.packet_socket = false;  // the UDP-socket path (docs/network.md: test both)
   LogLines log;
   TestSink::Options to;
   to.refuse_all = true;
@@ -953,7 +953,7 @@ TEST(AcquireLive, ALine0CameraWithoutTriggersIsLostAndReopenedWithBackoff) {
   Simulator sim(rig, config.simulation.render_options(), SimOptions{});
   sim.start();
   // The fake camera accepts TriggerMode On / TriggerSource Line0 but simulates no trigger
-  // line (DESIGN section 6): it answers and sends nothing, like a rig whose trigger is off.
+  // line (docs/network.md): it answers and sends nothing, like a rig whose trigger is off.
   Rig line0 = by_address(rig);
   line0.cameras[0].trigger = TriggerMode::kLine0;
   AcquisitionOptions o = test_options();

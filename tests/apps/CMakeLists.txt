@@ -41,9 +41,9 @@ planepose_cli_test(app_spots_missing_image EXIT 2 MATCH "/nonexistent.png: canno
 planepose_test(test_spots_cli SOURCES test_spots_cli.cpp DEPS planepose::imageio)
 add_dependencies(test_spots_cli planepose)
 
-# bench: the JSON of DESIGN §4 with a baseline beside every figure (values are not asserted).
+# bench: the JSON of docs/cli.md with a baseline beside every figure (values are not asserted).
 planepose_cli_test(app_bench_json
-  COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --json --min-time 0.01 --live-seconds 1
+  COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --json --min-time 0.01 --live-seconds 1 --replay-runs 1
   STDOUT_MATCH "^\\{\"results\":\\[\\{\"name\":\"detect_full_frame_ms\",\"value\":[0-9.e+-]+,\"unit\":\"ms\",\"baseline\":\"opencv_threshold_ccl_moments\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"detect_tracking_ms\",\"value\":[0-9.e+-]+,\"unit\":\"ms\",\"baseline\":\"full_frame_detect\",[^}]*\\},\\{\"name\":\"solve_pm_us\",\"value\":[0-9.e+-]+,\"unit\":\"us\",\"baseline\":\"[a-z_]+\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"solve_ml_us\",\"value\":[0-9.e+-]+,\"unit\":\"us\",\"baseline\":\"pm_on_the_same_spots\",[^}]*\\},\\{\"name\":\"render_frames_per_s\".*\\]\\}\n$")
 # --filter picks figures (each with its baseline); --run runs one benchmark untimed (callgrind).
 planepose_cli_test(app_bench_filter
@@ -55,6 +55,8 @@ planepose_cli_test(app_exit2_bench_bad_filter EXIT 2 MATCH "nothing_like_it"
   COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --filter nothing_like_it)
 planepose_cli_test(app_exit2_bench_bad_run EXIT 2 MATCH "frobnicate"
   COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --run frobnicate)
+planepose_cli_test(app_exit2_bench_bad_replay_runs EXIT 2 MATCH "--replay-runs expects"
+  COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --replay-runs 0)
 
 # montecarlo's ML row and the bound (issue 7); design: JSON shape and exit 2 on a bad range.
 planepose_cli_test(app_montecarlo_ml_json

@@ -1,6 +1,6 @@
-// `planepose spots` as a user runs it on frames that `planepose render` wrote: its JSON (DESIGN
-// §4) against the render's truth, 8- and 16-bit PNG and TIFF, and exit code 2 with a clear
-// message for each wrong input.
+// `planepose spots` as a user runs it on frames that `planepose render` wrote: its JSON
+// (docs/cli.md) against the render's truth, 8- and 16-bit PNG and TIFF, and exit code 2 with a
+// clear message for each wrong input.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>

@@ -1,5 +1,6 @@
-// Tracking a frame allocates nothing once the associator has seen its first frames (DESIGN §5:
-// no allocation per frame on the live path). Its own binary: it counts every allocation.
+// Tracking a frame allocates nothing once the associator has seen its first frames
+// (docs/architecture.md: no allocation per frame on the live path). Its own binary: it counts every
+// allocation.
 #include <gtest/gtest.h>
 
 #include <atomic>

@@ -2,7 +2,7 @@
 // Vision, `planepose run` measures and publishes over LCM multicast, `planepose listen --truth`
 // (or this test's own LCM subscriber, where it needs the timing of single messages) checks
 // the pose stream against the simulator's truth. Real processes, real sockets, inside a private
-// network namespace (DESIGN §6). Faults: a camera unplugged for 3 s, lost packets, SIGTERM.
+// network namespace (docs/network.md). Faults: a camera unplugged for 3 s, lost packets, SIGTERM.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>

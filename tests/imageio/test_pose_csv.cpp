@@ -1,5 +1,5 @@
-// Pose CSV (DESIGN §4): exact round trips (the determinism checks compare files byte for byte),
-// INVALID rows and missing sigmas, and strict parsing with the line and column named.
+// Pose CSV (docs/formats.md): exact round trips (the determinism checks compare files byte for
+// byte), INVALID rows and missing sigmas, and strict parsing with the line and column named.
 #include <gtest/gtest.h>
 
 #include <cmath>

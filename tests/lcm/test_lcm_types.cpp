@@ -15,7 +15,7 @@ namespace samples = planepose::lcm_samples;
 namespace {
 
 // LCM 1.3.1 sends a message of up to ~65 kB in one datagram and drops fragmented messages whose
-// fragments arrive out of order (DESIGN.md section 6): live messages stay below this.
+// fragments arrive out of order (docs/network.md): live messages stay below this.
 constexpr int kDatagramLimit = 65000;
 
 template <class Msg>

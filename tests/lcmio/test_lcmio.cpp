@@ -59,7 +59,7 @@ TEST(PoseToLcm, FieldsOfAKnownPose) {
   EXPECT_GE(m.orientation[0], 0.0);
   EXPECT_LT((q.toRotationMatrix() - g.rotation).cwiseAbs().maxCoeff(), 1e-14);
 
-  // Euler angles in degrees, the DESIGN §2 convention: the angles the pose was built from.
+  // Euler angles in degrees, the docs/frames.md convention: the angles the pose was built from.
   const testing::TruthState s = testing::truth_state(k);
   const ErrorVector e = testing::injected_error(k);
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(m.euler_deg[i], s.euler_deg[i] + e[i], 1e-12) << i;

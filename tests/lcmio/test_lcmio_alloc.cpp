@@ -2,7 +2,7 @@
 // output thread calls it at 100 Hz. Its own binary: it replaces the global allocation functions
 // (operator new, and malloc / calloc / realloc where no sanitizer owns them, so that allocations
 // inside LCM's C code count too) and publishes over real multicast in a private network
-// namespace (DESIGN.md section 6).
+// namespace (docs/network.md).
 #include <gtest/gtest.h>
 
 #include <atomic>

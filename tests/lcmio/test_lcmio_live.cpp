@@ -1,4 +1,4 @@
-// The LCM edge over real multicast, in a private network namespace (DESIGN.md section 6):
+// The LCM edge over real multicast, in a private network namespace (docs/network.md):
 // LcmPublisher -> udpm -> PoseListener with the simulator's truth, the spots and health
 // channels, lcm-logger recording our channels, and `planepose listen` end to end.
 #include <fcntl.h>
@@ -453,7 +453,7 @@ TEST(LcmLive, ListenCommandJsonWithTruthUntilSigint) {
   std::printf("planepose listen --truth --json:\n%s", out.c_str());
   SCOPED_TRACE("stdout: " + out + "\nstderr: " + err);
   ASSERT_FALSE(out.empty());
-  EXPECT_EQ(out.rfind("{\"poses\":", 0), 0u) << "DESIGN section 4's keys first";
+  EXPECT_EQ(out.rfind("{\"poses\":", 0), 0u) << "docs/cli.md's keys first";
   EXPECT_EQ(out.find('\n'), out.size() - 1) << "exactly one line";
   EXPECT_EQ(out.substr(out.size() - 2), "}\n");
   EXPECT_NE(err.find("stopped by SIGINT"), std::string::npos);

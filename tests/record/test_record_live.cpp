@@ -2,7 +2,7 @@
 // default rig's cameras, `planepose run --record DIR --poses-csv live.csv` measures and records;
 // `planepose run --replay DIR --poses-csv replay.csv` must give the byte-identical pose CSV, twice;
 // `lcm-logplayer` plays the recording onto LCM and `planepose listen` sees its poses. Real
-// processes inside a private network namespace (DESIGN §6).
+// processes inside a private network namespace (docs/network.md).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 

@@ -6,7 +6,7 @@ planepose_test(test_simcam_options SOURCES test_simcam_options.cpp
 planepose_test(test_render_source SOURCES test_render_source.cpp
                DEPS planepose::simcam planepose::config LABELS threaded)
 
-# Its own main(): it enters a private network namespace (DESIGN.md section 6) while still
+# Its own main(): it enters a private network namespace (docs/network.md) while still
 # single-threaded, so each test process (gtest_discover_tests runs one per test) gets its own
 # loopback with 127.0.0.1 and 127.0.0.2 and can run beside the others. A test that cannot
 # create the namespace is reported as skipped, with the reason.

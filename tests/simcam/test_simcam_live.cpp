@@ -1,6 +1,6 @@
-// The simulated cameras over real GigE Vision, inside a private network namespace (DESIGN.md
-// section 6): the acceptance test of issue 3 (`planepose sim` against plain Aravis clients and
-// an LCM subscriber), the clean stop, and the faults.
+// The simulated cameras over real GigE Vision, inside a private network namespace
+// (docs/network.md): the acceptance test of issue 3 (`planepose sim` against plain Aravis clients
+// and an LCM subscriber), the clean stop, and the faults.
 #include <dirent.h>
 #include <fcntl.h>
 #include <poll.h>
@@ -330,7 +330,7 @@ TEST(SimAcceptance, BothCamerasServeTheRenderedFramesOnOneGridWithTruthPerInstan
   EXPECT_EQ(origin.seed, seed);
   EXPECT_EQ(origin.trajectory, trajectory_name);
 
-  // DESIGN section 6: test the stream both with plain UDP sockets and with the packet socket.
+  // docs/network.md: test the stream both with plain UDP sockets and with the packet socket.
   std::vector<GrabRun> runs;
   for (bool packet_socket : {false, true})
     runs.push_back(grab_all(config, packet_socket, origin.origin_ns, origin.period_ns, 3.0, 12));

@@ -1,5 +1,5 @@
 // A strict little JSON reader for the tests that check the JSON output of the commands
-// (DESIGN §4): enough to check shapes and read numbers, with the offset of the first error.
+// (docs/cli.md): enough to check shapes and read numbers, with the offset of the first error.
 #pragma once
 
 #include <cstdlib>

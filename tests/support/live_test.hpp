@@ -18,7 +18,7 @@
   do {                                                                                \
     if (!::planepose::testing::netns_problem().empty())                               \
       GTEST_SKIP() << "cannot create the private network namespace these tests need " \
-                      "(DESIGN.md section 6): "                                       \
+                      "(docs/network.md): "                                           \
                    << ::planepose::testing::netns_problem();                          \
   } while (0)
 

@@ -73,7 +73,7 @@ std::string enter_private_netns() {
     const std::string why = enter_user_and_net_namespace();
     if (!why.empty()) return root_note + why;
   }
-  // The commands of DESIGN.md section 6; their output goes to the test log.
+  // The commands of docs/network.md; their output goes to the test log.
   const int rc = std::system(
       "ip link set lo up && ip addr add 127.0.0.2/8 dev lo && ip link set lo multicast on && "
       "ip route add 224.0.0.0/4 dev lo");

@@ -1,4 +1,4 @@
-// A private network namespace for the simulated-camera tests (DESIGN.md section 6): loopback up
+// A private network namespace for the simulated-camera tests (docs/network.md): loopback up
 // with a second address 127.0.0.2 and a multicast route, so that two fake cameras and LCM's
 // udpm multicast run without touching the machine's network.
 #pragma once

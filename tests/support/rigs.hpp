@@ -1,4 +1,4 @@
-// Rigs built in code for the tests: the default rig of DESIGN §3 and variations of it that the
+// Rigs built in code for the tests: the default rig of docs/rig.md and variations of it that the
 // shipped configs do not cover (beam counts, unequal angles, non-parallel walls).
 #pragma once
 
