@@ -246,7 +246,9 @@ class Reader {
   Vec3 direction(const Item& it) const {
     const Vec3 v = vec3(it);
     if (!(v.norm() > 0.0)) fail(it, "expected a non-zero direction, found [0, 0, 0]");
-    return v.normalized();
+    // A unit vector to rounding (an effective config read back) stays bit for bit, so that the
+    // printed configuration reads back to itself.
+    return std::abs(v.squaredNorm() - 1.0) <= 1e-15 ? v : v.normalized();
   }
 
   // [min, max] with min < max.
@@ -379,8 +381,11 @@ Rigid3 read_transform(const Reader& r, const Item& item) {
                              "found a deviation of ") +
                      buf + "; write the entries to at least 8 significant digits");
   }
-  // Nine digits make a rotation only to ~1e-9; projecting keeps every composition rigid.
-  t.rotation = project_to_so3(m3);
+  // Nine digits make a rotation only to ~1e-9; projecting keeps every composition rigid. A matrix
+  // already orthonormal to rounding (an effective config written back) stays bit for bit: its
+  // projection would only move the last digits, and the printed config would not read back to
+  // itself.
+  t.rotation = err > 1e-14 ? project_to_so3(m3) : m3;
   return t;
 }
 
@@ -457,7 +462,12 @@ Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& w
   c.model.width = r.integer_in(res_items[0], 1, 1 << 16);
   c.model.height = r.integer_in(res_items[1], 1, 1 << 16);
   c.pixel_format = r.choice(m.need("pixel_format", "Mono8 or Mono16"), kPixelFormats);
-  c.rate_hz = r.positive(m.need("rate_hz", "the frame rate in Hz"));
+  const Item rate = m.need("rate_hz", "the frame rate in Hz");
+  c.rate_hz = r.positive(rate);
+  // Frame timestamps are in ns and a GigE Vision camera needs at least tens of us per frame: a
+  // rate above 100 kHz is a typo, and it would make every period check below name another key.
+  if (c.rate_hz > 1e5)
+    r.fail(rate, "expected a frame rate of at most 100000 Hz, found " + num(c.rate_hz));
   const Item exposure = m.need("exposure_us", "the exposure time in us");
   c.exposure_us = r.positive(exposure);
   const double period_us = 1e6 / c.rate_hz;
@@ -928,7 +938,10 @@ std::string quote(const std::string& s) {
 }
 
 std::string list_text(const Vec3& v) {
-  return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]";
+  // Appended, not "[" + std::string&&: GCC 12 warns falsely (-Wrestrict, its bug 105651) there.
+  std::string out = "[";
+  out += num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]";
+  return out;
 }
 
 class Writer {
@@ -1054,8 +1067,119 @@ RenderOptions SimulationOptions::render_options() const {
   return o;
 }
 
+// The first byte of `text` that is not UTF-8 text (RFC 3629: no overlong forms, no surrogates,
+// nothing above U+10FFFF) or is a control character YAML does not allow (all of C0 but tab, LF
+// and CR, and DEL); text.size() when there is none. yaml-cpp takes such bytes into strings (a
+// camera id, an LCM channel) that would go out in messages and files.
+static size_t first_bad_text_byte(const std::string& text, std::string* what) {
+  const auto* b = reinterpret_cast<const unsigned char*>(text.data());
+  const size_t n = text.size();
+  size_t i = 0;
+  while (i < n) {
+    const unsigned c = b[i];
+    if (c < 0x80) {
+      if ((c < 0x20 && c != '\t' && c != '\n' && c != '\r') || c == 0x7f) {
+        *what = "a control character";
+        return i;
+      }
+      ++i;
+      continue;
+    }
+    // Length and the smallest code point of the sequence (anything less is overlong).
+    const int len = c >= 0xc2 && c <= 0xdf   ? 2
+                    : c >= 0xe0 && c <= 0xef ? 3
+                    : c >= 0xf0 && c <= 0xf4 ? 4
+                                             : 0;
+    uint32_t cp = len == 2 ? c & 0x1f : len == 3 ? c & 0x0f : c & 0x07;
+    bool ok = len > 0 && i + static_cast<size_t>(len) <= n;
+    for (int k = 1; ok && k < len; ++k) {
+      ok = (b[i + k] & 0xc0) == 0x80;
+      cp = cp << 6 | (b[i + k] & 0x3f);
+    }
+    ok = ok && !(len == 3 && (cp < 0x800 || (cp >= 0xd800 && cp <= 0xdfff))) &&
+         !(len == 4 && (cp < 0x10000 || cp > 0x10ffff));
+    if (!ok) {
+      *what = "not UTF-8";
+      return i;
+    }
+    i += static_cast<size_t>(len);
+  }
+  return n;
+}
+
+// The first byte at which flow collections ([...] and {...}) nest deeper than `max_depth`, or
+// text.size(). No configuration nests more than a few levels; yaml-cpp stops a runaway nesting at
+// its own limit with the bare message "bad file", so this finds it first and says what it is.
+// Brackets inside quotes and comments do not count, nor one inside a plain scalar in block
+// context (`a[1]`): a bracket opens a collection there only where a value begins.
+static size_t first_too_deep_byte(const std::string& text, int max_depth) {
+  int depth = 0;
+  char quote = 0;
+  bool comment = false;
+  char last = '\n';  // the last byte outside quotes and comments that is not a space or tab
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (comment) {
+      comment = c != '\n';
+      if (!comment) last = '\n';
+      continue;
+    }
+    if (quote) {
+      if (quote == '"' && c == '\\') {
+        ++i;
+      } else if (c == quote) {
+        if (quote == '\'' && i + 1 < text.size() && text[i + 1] == '\'') {
+          ++i;  // '' is a quote inside a single-quoted scalar
+        } else {
+          quote = 0;
+          last = c;
+        }
+      }
+      continue;
+    }
+    const bool value_starts =
+        depth > 0 ? last == '[' || last == '{' || last == ',' || last == ':' || last == '?'
+                  : last == '\n' || last == ':' || last == '-' || last == '?';
+    if (c == '#' && (i == 0 || text[i - 1] == ' ' || text[i - 1] == '\t' || text[i - 1] == '\n')) {
+      comment = true;
+    } else if ((c == '"' || c == '\'') && value_starts) {
+      quote = c;
+    } else if ((c == '[' || c == '{') && (depth > 0 || value_starts)) {
+      if (++depth > max_depth) return i;
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+    if (c != ' ' && c != '\t' && c != '\r') last = c;
+  }
+  return text.size();
+}
+
+// Fails naming the line, byte offset and column of text[offset].
+[[noreturn]] static void fail_at_byte(const Reader& r, const std::string& text, size_t offset,
+                                      const std::string& what) {
+  const size_t newline = offset == 0 ? std::string::npos : text.rfind('\n', offset - 1);
+  const size_t column = offset - (newline == std::string::npos ? 0 : newline + 1);
+  const auto line =
+      1 + std::count(text.begin(), text.begin() + static_cast<ptrdiff_t>(offset), '\n');
+  r.fail(static_cast<int>(line), "",
+         "byte offset " + std::to_string(offset) + " (column " + std::to_string(column + 1) +
+             "): " + what);
+}
+
 Config parse_config(const std::string& yaml_text, const std::string& name) {
   const Reader r(name);
+  std::string bad_what;
+  if (const size_t bad = first_bad_text_byte(yaml_text, &bad_what); bad < yaml_text.size()) {
+    char hex[8];
+    std::snprintf(hex, sizeof hex, "0x%02X", static_cast<unsigned char>(yaml_text[bad]));
+    fail_at_byte(r, yaml_text, bad,
+                 std::string("byte ") + hex + " is " + bad_what + "; expected UTF-8 text");
+  }
+  constexpr int kMaxFlowDepth = 64;
+  if (const size_t deep = first_too_deep_byte(yaml_text, kMaxFlowDepth); deep < yaml_text.size())
+    fail_at_byte(r, yaml_text, deep,
+                 "lists and maps nested more than " + std::to_string(kMaxFlowDepth) +
+                     " deep; expected a configuration value");
   std::vector<YAML::Node> docs;
   try {
     docs = YAML::LoadAll(yaml_text);
