@@ -1,9 +1,9 @@
-# libFuzzer targets (issue 6): the recording reader and the image-folder reader. libFuzzer needs
-# clang: configure a build of its own, e.g.
+# libFuzzer targets: the recording reader, the image-folder reader and the configuration loader.
+# scripts/fuzz --seconds S builds and runs them all. libFuzzer needs clang: a build of its own, e.g.
 #   cmake -S . -B build/fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
 #         -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPLANEPOSE_FUZZ=ON -DPLANEPOSE_BUILD_TESTS=OFF \
 #         -DPLANEPOSE_WERROR=OFF
-#   ninja -C build/fuzz fuzz_recording_reader fuzz_image_folder
+#   ninja -C build/fuzz fuzz_recording_reader fuzz_image_folder fuzz_config
 # The code under test is compiled into each target with the fuzzer's instrumentation and
 # AddressSanitizer; the libraries below it are linked as they are.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
@@ -24,7 +24,13 @@ target_include_directories(fuzz_image_folder PRIVATE ${PROJECT_SOURCE_DIR}/inclu
 target_link_libraries(fuzz_image_folder PRIVATE planepose::image opencv_core opencv_imgcodecs
                                                 opencv_imgproc)
 
-foreach(_t fuzz_recording_reader fuzz_image_folder)
+# The loader with the libraries whose options it checks (linked uninstrumented).
+add_executable(fuzz_config fuzz_config.cpp ${PROJECT_SOURCE_DIR}/src/config/config.cpp)
+target_link_libraries(fuzz_config PRIVATE planepose::solver planepose::render planepose::associate
+                                          planepose::pipeline planepose::acquire planepose::lcmio
+                                          planepose::record yaml-cpp)
+
+foreach(_t fuzz_recording_reader fuzz_image_folder fuzz_config)
   target_compile_options(${_t} PRIVATE ${_fuzz_flags})
   target_link_options(${_t} PRIVATE ${_fuzz_flags})
 endforeach()

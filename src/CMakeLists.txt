@@ -23,9 +23,6 @@ planepose_library(associate SOURCES associate/assignment.cpp associate/associato
 # the simulated cameras and the acquisition).
 find_package(Threads REQUIRED)
 planepose_library(pipeline SOURCES pipeline/pipeline.cpp DEPS planepose::associate Threads::Threads)
-planepose_library(config SOURCES config/config.cpp
-                  DEPS planepose::solver planepose::render planepose::associate
-                       planepose::pipeline planepose::acquire yaml-cpp)
 planepose_library(trajectory SOURCES trajectory/trajectory.cpp DEPS planepose::core)
 planepose_library(study SOURCES study/montecarlo.cpp study/error_stats.cpp study/sweep.cpp
                   DEPS planepose::solver planepose::trajectory)
@@ -61,4 +58,9 @@ planepose_library(acquire SOURCES acquire/aravis_source.cpp
 # Recording and replay (issue 6): LCM event logs of frames and outputs, the replay sources.
 planepose_library(record SOURCES record/reader.cpp record/writer.cpp record/replay.cpp
                   DEPS planepose::pipeline planepose::lcmio planepose::imageio planepose::study
-                       planepose::config planepose_lcmtypes PkgConfig::LCM Threads::Threads)
+                       planepose_lcmtypes PkgConfig::LCM Threads::Threads)
+# The YAML loader: composes every module's options into one Config (config.hpp).
+planepose_library(config SOURCES config/config.cpp
+                  DEPS planepose::solver planepose::render planepose::associate
+                       planepose::pipeline planepose::acquire planepose::lcmio planepose::record
+                       yaml-cpp)

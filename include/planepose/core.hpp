@@ -112,8 +112,21 @@ Mat3 exp_so3(const Vec3& w);
 
 Mat3 skew(const Vec3& v);
 
-// Messages of the options' check() functions: "SECTION.KEY: expected WHAT, found V", empty
-// when the value passes (v > 0, or v >= lo).
+// The one number format of planepose's configuration, messages and tables: the shortest text
+// that reads back as the same double. Exponents get a decimal point in the mantissa ("2.0e-04")
+// or are avoided, because YAML 1.1 readers (PyYAML) take "2e-04" for a string.
+std::string format_number(double v);
+
+// Messages of the options' check() functions: "KEY: expected WHAT, found V" with the key as the
+// config spells it ("section.key"), so that the loader can point at its line; empty when the
+// value passes. Non-finite values never pass.
+std::string expect_positive(const std::string& key, double v);
+std::string expect_non_negative(const std::string& key, double v);
+std::string expect_finite(const std::string& key, double v);
+std::string expect_fraction(const std::string& key, double v);  // in [0, 1]
+std::string expect_at_least(const std::string& key, double v, double lo, const std::string& what);
+std::string expect_int_in(const std::string& key, long long v, long long lo, long long hi);
+// The same with the section and key apart.
 std::string check_positive(const char* section, const char* key, double v);
 std::string check_at_least(const char* section, const char* key, double v, double lo,
                            const std::string& what);

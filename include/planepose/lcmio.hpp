@@ -11,7 +11,6 @@
 #include <string>
 #include <vector>
 
-#include "planepose/config.hpp"
 #include "planepose/health_t.hpp"
 #include "planepose/pipeline.hpp"
 #include "planepose/pose_t.hpp"
@@ -21,6 +20,16 @@
 #include "planepose/truth_t.hpp"
 
 namespace planepose {
+
+// The config's lcm section: where and on which channels planepose talks LCM.
+struct LcmOptions {
+  std::string url = "udpm://239.255.76.67:7667?ttl=0";
+  std::string pose_channel = "PLANEPOSE_POSE";
+  std::string spots_channel = "PLANEPOSE_SPOTS";
+  std::string health_channel = "PLANEPOSE_HEALTH";
+  std::string truth_channel = "PLANEPOSE_TRUTH";
+  std::string check() const;
+};
 
 // --- conversions (pure) ---
 

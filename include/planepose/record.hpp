@@ -18,15 +18,26 @@
 #include <string>
 #include <vector>
 
-#include "planepose/config.hpp"
 #include "planepose/frame_t.hpp"
 #include "planepose/imageio.hpp"
+#include "planepose/lcmio.hpp"
 #include "planepose/pipeline.hpp"
 #include "planepose/record_config_t.hpp"
 #include "planepose/record_gap_t.hpp"
 #include "planepose/rig.hpp"
 
 namespace planepose {
+
+// Recording (`planepose run --record DIR`, record.hpp): the writer's budget and pace.
+struct RecordOptions {
+  int64_t max_bytes = 0;                   // all files of a recording together; 0: no limit
+  int64_t min_free_bytes = 1'073'741'824;  // free space the recording leaves on the disk
+  int64_t rotate_bytes = 1'073'741'824;    // a new file once the current one is this big
+  int queue_frames = 32;                   // frame buffers per camera in the writer's queue
+  int queue_messages = 1024;               // outputs (poses, spots, health) waiting
+  double flush_period_s = 0.5;             // written data reaches the kernel this often
+  std::string check() const;
+};
 
 // Channels of a recording besides LcmOptions' pose, spots, health and truth channels.
 inline constexpr const char* kFrameChannel = "PLANEPOSE_FRAME";

@@ -207,4 +207,30 @@ int64_t render_frames(Renderer& renderer, const Trajectory& trajectory, int came
                       int64_t origin_ns, int64_t first_trigger_ns, int frames,
                       const ImageView& out);
 
+// What the simulated rig renders and what the Monte Carlo study perturbs by default.
+struct SimulationOptions {
+  double spot_sigma_px = 1.5;
+  double spot_peak_dn = 200.0;
+  double background_dn = 10.0;
+  double read_noise_dn = 3.0;
+  double noise_3d_mm = 2.0;      // montecarlo default 3D spot noise (per in-wall axis)
+  double noise_px = 0.0;         // montecarlo default image-coordinate noise
+  double frame_rate_hz = 100.0;  // common time grid of the simulated cameras
+  double duration_s = 10.0;
+  // Sensor model and distractors of the renderer (render.hpp; levels on the 8-bit scale).
+  double gain_dn_per_e = 0.05;  // shot noise: variance = gain * signal
+  double gradient_x_dn = 4.0;   // background change across the image width (key gradient_dn)
+  double gradient_y_dn = 2.0;   // ... and height
+  double hot_pixel_fraction = 0.0;
+  double hot_pixel_dn = 100.0;
+  double drop_probability = 0.0;  // laser flicker, per spot and frame
+  PlumeOptions plumes;
+  GlintOptions glints;
+  ReflectionOptions reflections;
+  std::vector<WallOcclusion> occlusions;
+  std::string check() const;
+  // The renderer's options for this section (accuracy settings at their defaults).
+  RenderOptions render_options() const;
+};
+
 }  // namespace planepose

@@ -33,20 +33,8 @@ std::string compose_message(const std::string& file, int line, const std::string
   return out + message;
 }
 
-// Shortest text that reads back as the same double: messages stay short and the effective
-// config round-trips exactly.
-// Exponents get a decimal point in the mantissa ("2.0e-04") or are avoided, because YAML 1.1
-// readers (PyYAML) take "2e-04" for a string.
 std::string num(double v) {
-  char buf[400];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  std::string s(buf, r.ptr);
-  const auto e = s.find('e');
-  if (e == std::string::npos) return s;
-  const auto f = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed);
-  if (f.ec == std::errc() && f.ptr - buf <= 24) return std::string(buf, f.ptr);
-  if (s.find('.') == std::string::npos) s.insert(e, ".0");
-  return s;
+  return format_number(v);
 }
 
 std::string fixed(double v, int decimals) {
@@ -59,24 +47,6 @@ std::string join(const std::vector<std::string>& items, const char* sep = ", ") 
   std::string out;
   for (size_t i = 0; i < items.size(); ++i) out += (i ? sep : "") + items[i];
   return out;
-}
-
-bool is_channel_name(const std::string& s) {
-  if (s.empty() || !(s[0] >= 'A' && s[0] <= 'Z')) return false;
-  return std::all_of(s.begin(), s.end(), [](char c) {
-    return (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
-  });
-}
-
-// Checks shared by the options' check() methods: the message names the option first, as
-// "section.key: what was expected", so that the loader can point at the key's line.
-std::string expect_positive(const char* name, double v) {
-  if (v > 0.0 && std::isfinite(v)) return {};
-  return std::string(name) + ": expected a number > 0, found " + num(v);
-}
-std::string expect_non_negative(const char* name, double v) {
-  if (v >= 0.0 && std::isfinite(v)) return {};
-  return std::string(name) + ": expected a number >= 0, found " + num(v);
 }
 
 // --- names of the enumerations as the config spells them (kept here, not in to_string(), so
@@ -761,10 +731,12 @@ void read_association(const Reader& r, const Map& m, const Target& target, Assoc
                std::to_string(o.min_spots));
 }
 
+// pairing.tolerance_us goes into the pipeline's options, which the pipeline section reads next.
 void read_pairing(const Reader& r, const Map& m, const std::vector<Camera>& cams,
-                  PairingOptions& o) {
+                  PipelineOptions& o) {
   if (const auto v = m.get("tolerance_us")) o.tolerance_us = r.number(*v);
-  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
+  if (const std::string e = expect_positive("pairing.tolerance_us", o.tolerance_us); !e.empty())
+    fail_check(r, m, e);
   // Beyond half a frame period a frame could pair with its neighbour's partner as well.
   const Camera* fastest = nullptr;
   for (const Camera& c : cams)
@@ -783,7 +755,6 @@ void read_pipeline(const Reader& r, const Map& m, const Config& cfg, PipelineOpt
   if (const auto v = m.get("max_wait_periods")) o.max_wait_periods = r.number(*v);
   if (const auto v = m.get("tracking")) o.tracking = r.boolean(*v);
   if (const auto v = m.get("health_period_s")) o.health_period_s = r.number(*v);
-  o.tolerance_us = cfg.pairing.tolerance_us;
   double rate = 0;
   for (const Camera& c : cfg.rig.cameras) rate = std::max(rate, c.rate_hz);
   if (rate > 0) o.frame_period_ns = static_cast<int64_t>(std::llround(1e9 / rate));
@@ -971,102 +942,6 @@ ConfigError::ConfigError(std::string file, int line, std::string key, const std:
       line_(line),
       key_(std::move(key)) {}
 
-std::string PairingOptions::check() const {
-  return expect_positive("pairing.tolerance_us", tolerance_us);
-}
-
-std::string RecordOptions::check() const {
-  std::ostringstream e;
-  if (max_bytes < 0)
-    e << "record.max_bytes: expected an integer >= 0 (0: no limit), found " << max_bytes;
-  else if (min_free_bytes < 0)
-    e << "record.min_free_bytes: expected an integer >= 0, found " << min_free_bytes;
-  else if (rotate_bytes < (int64_t{1} << 20))
-    e << "record.rotate_bytes: expected an integer >= 1048576 (1 MiB), found " << rotate_bytes;
-  else if (queue_frames < 2 || queue_frames > 4096)
-    e << "record.queue_frames: expected an integer in [2, 4096], found " << queue_frames;
-  else if (queue_messages < 16 || queue_messages > 1 << 20)
-    e << "record.queue_messages: expected an integer in [16, 1048576], found " << queue_messages;
-  else if (!(flush_period_s > 0) || flush_period_s > 0.5)
-    e << "record.flush_period_s: expected a number in (0, 0.5] (crash safety), found "
-      << flush_period_s;
-  return e.str();
-}
-
-std::string LcmOptions::check() const {
-  // LCM URLs are provider://network?options (udpm://, file://, memq://).
-  if (url.find("://") == std::string::npos)
-    return "lcm.url: expected an LCM URL like udpm://239.255.76.67:7667?ttl=0, found '" + url + "'";
-  const std::pair<const char*, const std::string*> channels[] = {
-      {"lcm.pose_channel", &pose_channel},
-      {"lcm.spots_channel", &spots_channel},
-      {"lcm.health_channel", &health_channel},
-      {"lcm.truth_channel", &truth_channel}};
-  for (size_t i = 0; i < 4; ++i) {
-    const std::string& c = *channels[i].second;
-    if (!is_channel_name(c))
-      return std::string(channels[i].first) +
-             ": expected an upper-case channel name (A-Z, 0-9, _; starting with a letter), "
-             "found '" +
-             c + "'";
-    for (size_t j = 0; j < i; ++j)
-      if (*channels[j].second == c)
-        return std::string(channels[i].first) + ": expected a channel of its own, found '" + c +
-               "', which " + channels[j].first + " uses already";
-  }
-  return {};
-}
-
-std::string SimulationOptions::check() const {
-  const std::pair<const char*, double> positive[] = {{"simulation.spot_sigma_px", spot_sigma_px},
-                                                     {"simulation.spot_peak_dn", spot_peak_dn},
-                                                     {"simulation.frame_rate_hz", frame_rate_hz},
-                                                     {"simulation.duration_s", duration_s}};
-  for (const auto& [name, v] : positive)
-    if (auto e = expect_positive(name, v); !e.empty()) return e;
-  const std::pair<const char*, double> non_negative[] = {
-      {"simulation.background_dn", background_dn}, {"simulation.read_noise_dn", read_noise_dn},
-      {"simulation.noise_3d_mm", noise_3d_mm},     {"simulation.noise_px", noise_px},
-      {"simulation.gain_dn_per_e", gain_dn_per_e}, {"simulation.hot_pixel_dn", hot_pixel_dn}};
-  for (const auto& [name, v] : non_negative)
-    if (auto e = expect_non_negative(name, v); !e.empty()) return e;
-  if (!std::isfinite(gradient_x_dn) || !std::isfinite(gradient_y_dn))
-    return "simulation.gradient_dn: expected 2 finite numbers";
-  const std::pair<const char*, double> fractions[] = {
-      {"simulation.hot_pixel_fraction", hot_pixel_fraction},
-      {"simulation.drop_probability", drop_probability}};
-  for (const auto& [name, v] : fractions)
-    if (!(v >= 0.0 && v <= 1.0))
-      return std::string(name) + ": expected a number in [0, 1], found " + num(v);
-  for (const std::string& e : {plumes.check(), glints.check(), reflections.check()})
-    if (!e.empty()) return "simulation." + e;
-  for (size_t i = 0; i < occlusions.size(); ++i)
-    if (!(occlusions[i].x_min_mm < occlusions[i].x_max_mm &&
-          occlusions[i].y_min_mm < occlusions[i].y_max_mm))
-      return "simulation.occlusions[" + std::to_string(i) +
-             "]: expected ranges [min, max] with min < max";
-  return {};
-}
-
-RenderOptions SimulationOptions::render_options() const {
-  RenderOptions o;
-  o.spot_sigma_px = spot_sigma_px;
-  o.spot_peak_dn = spot_peak_dn;
-  o.drop_probability = drop_probability;
-  o.background_dn = background_dn;
-  o.gradient_x_dn = gradient_x_dn;
-  o.gradient_y_dn = gradient_y_dn;
-  o.read_noise_dn = read_noise_dn;
-  o.gain_dn_per_e = gain_dn_per_e;
-  o.hot_pixel_fraction = hot_pixel_fraction;
-  o.hot_pixel_dn = hot_pixel_dn;
-  o.plumes = plumes;
-  o.glints = glints;
-  o.reflections = reflections;
-  o.occlusions = occlusions;
-  return o;
-}
-
 // The first byte of `text` that is not UTF-8 text (RFC 3629: no overlong forms, no surrogates,
 // nothing above U+10FFFF) or is a control character YAML does not allow (all of C0 but tab, LF
 // and CR, and DEL); text.size() when there is none. yaml-cpp takes such bytes into strings (a
@@ -1229,7 +1104,7 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
           {"gate_px", "verify_max_px", "verify_rms_px", "min_spots", "fan_tolerance_mm",
            "fan_angle_tolerance_deg", "max_hypotheses", "lost_frames_before_reacquire"}),
       rig.target, cfg.association);
-  read_pairing(r, Map(r, section(top, "pairing"), {"tolerance_us"}), rig.cameras, cfg.pairing);
+  read_pairing(r, Map(r, section(top, "pairing"), {"tolerance_us"}), rig.cameras, cfg.pipeline);
   read_pipeline(r,
                 Map(r, section(top, "pipeline"),
                     {"queue_capacity", "max_wait_periods", "tracking", "health_period_s"}),
@@ -1379,7 +1254,7 @@ std::string effective_config_yaml(const Config& c) {
   w.put(2, "lost_frames_before_reacquire: " + std::to_string(as.lost_frames_before_reacquire));
 
   w.put(0, "pairing:");
-  w.put(2, "tolerance_us: " + num(c.pairing.tolerance_us));
+  w.put(2, "tolerance_us: " + num(c.pipeline.tolerance_us));
 
   const PipelineOptions& pipe = c.pipeline;
   w.put(0, "pipeline:");

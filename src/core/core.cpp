@@ -3,6 +3,7 @@
 #include <Eigen/SVD>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <sstream>
 
@@ -107,19 +108,49 @@ const char* to_string(PoseStatus s) {
   return "?";
 }
 
-std::string check_positive(const char* section, const char* key, double v) {
-  if (std::isfinite(v) && v > 0) return {};
-  std::ostringstream s;
-  s << section << '.' << key << ": expected a number > 0, found " << v;
-  return s.str();
+std::string format_number(double v) {
+  char buf[400];  // fixed notation of the largest double
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  std::string s(buf, r.ptr);
+  const auto e = s.find('e');
+  if (e == std::string::npos) return s;
+  const auto f = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed);
+  if (f.ec == std::errc() && f.ptr - buf <= 24) return std::string(buf, f.ptr);
+  if (s.find('.') == std::string::npos) s.insert(e, ".0");
+  return s;
 }
 
+std::string expect_at_least(const std::string& key, double v, double lo, const std::string& what) {
+  if (std::isfinite(v) && v >= lo) return {};
+  return key + ": expected " + what + ", found " + format_number(v);
+}
+std::string expect_positive(const std::string& key, double v) {
+  if (std::isfinite(v) && v > 0.0) return {};
+  return key + ": expected a number > 0, found " + format_number(v);
+}
+std::string expect_non_negative(const std::string& key, double v) {
+  return expect_at_least(key, v, 0.0, "a number >= 0");
+}
+std::string expect_finite(const std::string& key, double v) {
+  if (std::isfinite(v)) return {};
+  return key + ": expected a finite number, found " + format_number(v);
+}
+std::string expect_fraction(const std::string& key, double v) {
+  if (v >= 0.0 && v <= 1.0) return {};
+  return key + ": expected a number in [0, 1], found " + format_number(v);
+}
+std::string expect_int_in(const std::string& key, long long v, long long lo, long long hi) {
+  if (v >= lo && v <= hi) return {};
+  return key + ": expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+         "], found " + std::to_string(v);
+}
+
+std::string check_positive(const char* section, const char* key, double v) {
+  return expect_positive(std::string(section) + "." + key, v);
+}
 std::string check_at_least(const char* section, const char* key, double v, double lo,
                            const std::string& what) {
-  if (std::isfinite(v) && v >= lo) return {};
-  std::ostringstream s;
-  s << section << '.' << key << ": expected " << what << ", found " << v;
-  return s.str();
+  return expect_at_least(std::string(section) + "." + key, v, lo, what);
 }
 
 }  // namespace planepose

@@ -22,6 +22,14 @@ Int saturate(int64_t v) {
       std::clamp<int64_t>(v, std::numeric_limits<Int>::min(), std::numeric_limits<Int>::max()));
 }
 
+// The channel names planepose uses and accepts: upper case, as LCM's tools expect.
+bool is_channel_name(const std::string& s) {
+  if (s.empty() || !(s[0] >= 'A' && s[0] <= 'Z')) return false;
+  return std::all_of(s.begin(), s.end(), [](char c) {
+    return (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
+  });
+}
+
 }  // namespace
 
 namespace lcmio_detail {
@@ -35,6 +43,30 @@ void assign_truncated(std::string* out, const std::string& in, size_t max_bytes)
 }
 
 }  // namespace lcmio_detail
+
+std::string LcmOptions::check() const {
+  // LCM URLs are provider://network?options (udpm://, file://, memq://).
+  if (url.find("://") == std::string::npos)
+    return "lcm.url: expected an LCM URL like udpm://239.255.76.67:7667?ttl=0, found '" + url + "'";
+  const std::pair<const char*, const std::string*> channels[] = {
+      {"lcm.pose_channel", &pose_channel},
+      {"lcm.spots_channel", &spots_channel},
+      {"lcm.health_channel", &health_channel},
+      {"lcm.truth_channel", &truth_channel}};
+  for (size_t i = 0; i < 4; ++i) {
+    const std::string& c = *channels[i].second;
+    if (!is_channel_name(c))
+      return std::string(channels[i].first) +
+             ": expected an upper-case channel name (A-Z, 0-9, _; starting with a letter), "
+             "found '" +
+             c + "'";
+    for (size_t j = 0; j < i; ++j)
+      if (*channels[j].second == c)
+        return std::string(channels[i].first) + ": expected a channel of its own, found '" + c +
+               "', which " + channels[j].first + " uses already";
+  }
+  return {};
+}
 
 void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t* out) {
   out->utime = ns_to_us(pose.t_ns);

@@ -90,6 +90,24 @@ struct MessageSlot {
 
 }  // namespace
 
+std::string RecordOptions::check() const {
+  std::ostringstream e;
+  if (max_bytes < 0)
+    e << "record.max_bytes: expected an integer >= 0 (0: no limit), found " << max_bytes;
+  else if (min_free_bytes < 0)
+    e << "record.min_free_bytes: expected an integer >= 0, found " << min_free_bytes;
+  else if (rotate_bytes < (int64_t{1} << 20))
+    e << "record.rotate_bytes: expected an integer >= 1048576 (1 MiB), found " << rotate_bytes;
+  else if (queue_frames < 2 || queue_frames > 4096)
+    e << "record.queue_frames: expected an integer in [2, 4096], found " << queue_frames;
+  else if (queue_messages < 16 || queue_messages > 1 << 20)
+    e << "record.queue_messages: expected an integer in [16, 1048576], found " << queue_messages;
+  else if (!(flush_period_s > 0) || flush_period_s > 0.5)
+    e << "record.flush_period_s: expected a number in (0, 0.5] (crash safety), found "
+      << flush_period_s;
+  return e.str();
+}
+
 PoseRecord pose_record(const PoseOutput& pose) {
   PoseRecord r;
   r.seq = pose.seq;

@@ -4,37 +4,12 @@
 #include <cstdio>
 #include <string>
 
+#include "planepose/core.hpp"
 #include "planepose/render.hpp"
 
 namespace planepose {
 
 namespace {
-
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
-std::string expect_positive(const std::string& key, double v) {
-  if (v > 0.0 && std::isfinite(v)) return {};
-  return key + ": expected a number > 0, found " + num(v);
-}
-
-std::string expect_non_negative(const std::string& key, double v) {
-  if (v >= 0.0 && std::isfinite(v)) return {};
-  return key + ": expected a number >= 0, found " + num(v);
-}
-
-std::string expect_finite(const std::string& key, double v) {
-  if (std::isfinite(v)) return {};
-  return key + ": expected a finite number, found " + num(v);
-}
-
-std::string expect_fraction(const std::string& key, double v) {
-  if (v >= 0.0 && v <= 1.0) return {};
-  return key + ": expected a number in [0, 1], found " + num(v);
-}
 
 std::string expect_count(const std::string& key, int v, int max) {
   if (v >= 0 && v <= max) return {};
@@ -110,11 +85,11 @@ std::string RenderOptions::check(const Rig& rig) const {
       return key + ".wall: expected the index of a wall of the rig, found " +
              std::to_string(o.wall);
     if (!(o.x_min_mm < o.x_max_mm))
-      return key + ".x_range_mm: expected [min, max] with min < max, found [" + num(o.x_min_mm) +
-             ", " + num(o.x_max_mm) + "]";
+      return key + ".x_range_mm: expected [min, max] with min < max, found [" +
+             format_number(o.x_min_mm) + ", " + format_number(o.x_max_mm) + "]";
     if (!(o.y_min_mm < o.y_max_mm))
-      return key + ".y_range_mm: expected [min, max] with min < max, found [" + num(o.y_min_mm) +
-             ", " + num(o.y_max_mm) + "]";
+      return key + ".y_range_mm: expected [min, max] with min < max, found [" +
+             format_number(o.y_min_mm) + ", " + format_number(o.y_max_mm) + "]";
   }
   if (e = marks.check(rig); !e.empty()) return e;
   e = first_error(expect_positive("window_sigmas", window_sigmas),
@@ -168,6 +143,56 @@ const char* to_string(RenderStatus s) {
 
 int64_t frame_period_ns(double rate_hz) {
   return static_cast<int64_t>(std::llround(1e9 / rate_hz));
+}
+
+std::string SimulationOptions::check() const {
+  const std::pair<const char*, double> positive[] = {{"simulation.spot_sigma_px", spot_sigma_px},
+                                                     {"simulation.spot_peak_dn", spot_peak_dn},
+                                                     {"simulation.frame_rate_hz", frame_rate_hz},
+                                                     {"simulation.duration_s", duration_s}};
+  for (const auto& [name, v] : positive)
+    if (auto e = expect_positive(name, v); !e.empty()) return e;
+  const std::pair<const char*, double> non_negative[] = {
+      {"simulation.background_dn", background_dn}, {"simulation.read_noise_dn", read_noise_dn},
+      {"simulation.noise_3d_mm", noise_3d_mm},     {"simulation.noise_px", noise_px},
+      {"simulation.gain_dn_per_e", gain_dn_per_e}, {"simulation.hot_pixel_dn", hot_pixel_dn}};
+  for (const auto& [name, v] : non_negative)
+    if (auto e = expect_non_negative(name, v); !e.empty()) return e;
+  if (!std::isfinite(gradient_x_dn) || !std::isfinite(gradient_y_dn))
+    return "simulation.gradient_dn: expected 2 finite numbers";
+  const std::pair<const char*, double> fractions[] = {
+      {"simulation.hot_pixel_fraction", hot_pixel_fraction},
+      {"simulation.drop_probability", drop_probability}};
+  for (const auto& [name, v] : fractions)
+    if (!(v >= 0.0 && v <= 1.0))
+      return std::string(name) + ": expected a number in [0, 1], found " + format_number(v);
+  for (const std::string& e : {plumes.check(), glints.check(), reflections.check()})
+    if (!e.empty()) return "simulation." + e;
+  for (size_t i = 0; i < occlusions.size(); ++i)
+    if (!(occlusions[i].x_min_mm < occlusions[i].x_max_mm &&
+          occlusions[i].y_min_mm < occlusions[i].y_max_mm))
+      return "simulation.occlusions[" + std::to_string(i) +
+             "]: expected ranges [min, max] with min < max";
+  return {};
+}
+
+RenderOptions SimulationOptions::render_options() const {
+  RenderOptions o;
+  o.spot_sigma_px = spot_sigma_px;
+  o.spot_peak_dn = spot_peak_dn;
+  o.drop_probability = drop_probability;
+  o.background_dn = background_dn;
+  o.gradient_x_dn = gradient_x_dn;
+  o.gradient_y_dn = gradient_y_dn;
+  o.read_noise_dn = read_noise_dn;
+  o.gain_dn_per_e = gain_dn_per_e;
+  o.hot_pixel_fraction = hot_pixel_fraction;
+  o.hot_pixel_dn = hot_pixel_dn;
+  o.plumes = plumes;
+  o.glints = glints;
+  o.reflections = reflections;
+  o.occlusions = occlusions;
+  return o;
 }
 
 }  // namespace planepose

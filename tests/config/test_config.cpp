@@ -329,7 +329,7 @@ TEST(Config, HallExample) {
   }
   EXPECT_EQ(c.rig.cameras[0].serial, "40123456");
   EXPECT_EQ(c.rig.world_from_ground.translation, Vec3(3000, 2000, 4000));
-  EXPECT_EQ(c.pairing.tolerance_us, 200);
+  EXPECT_EQ(c.pipeline.tolerance_us, 200);
   EXPECT_THAT(c.lcm.url, HasSubstr("ttl=1"));
 }
 
@@ -432,7 +432,7 @@ void expect_same_config(const Config& a, const Config& b) {
   EXPECT_EQ(xa.fan_angle_tolerance_deg, xb.fan_angle_tolerance_deg);
   EXPECT_EQ(xa.max_hypotheses, xb.max_hypotheses);
   EXPECT_EQ(xa.lost_frames_before_reacquire, xb.lost_frames_before_reacquire);
-  EXPECT_EQ(a.pairing.tolerance_us, b.pairing.tolerance_us);
+  EXPECT_EQ(a.pipeline.tolerance_us, b.pipeline.tolerance_us);
   EXPECT_EQ(a.lcm.url, b.lcm.url);
   EXPECT_EQ(a.lcm.pose_channel, b.lcm.pose_channel);
   EXPECT_EQ(a.lcm.spots_channel, b.lcm.spots_channel);
@@ -474,7 +474,7 @@ TEST_P(RoundTrip, EffectiveConfigLoadsBackToTheSameConfig) {
 
 INSTANTIATE_TEST_SUITE_P(Configs, RoundTrip,
                          ::testing::Values("base", "paper-rig.yaml", "paper-sim.yaml",
-                                         "hall-example.yaml"),
+                                           "hall-example.yaml"),
                          [](const ::testing::TestParamInfo<std::string>& info) {
                            std::string n = info.param.substr(0, info.param.find('.'));
                            std::replace(n.begin(), n.end(), '-', '_');

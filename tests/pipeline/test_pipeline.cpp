@@ -62,7 +62,7 @@ struct RigSetup {
   PipelineOptions options() const {
     PipelineOptions o;
     o.frame_period_ns = 10'000'000;
-    o.tolerance_us = cfg.pairing.tolerance_us;
+    o.tolerance_us = cfg.pipeline.tolerance_us;
     o.health_period_s = 0.2;
     return o;
   }

@@ -59,7 +59,7 @@ std::vector<MlRecord> run_rendered(const Config& cfg, const SolverOptions& solve
                                    std::unique_ptr<RenderSource>* source_out) {
   PipelineOptions o;
   o.frame_period_ns = 10'000'000;
-  o.tolerance_us = cfg.pairing.tolerance_us;
+  o.tolerance_us = cfg.pipeline.tolerance_us;
   RenderOptions render = cfg.simulation.render_options();
   render.noise_bank_log2 = 20;
   MlSink sink;
