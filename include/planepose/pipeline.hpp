@@ -6,11 +6,9 @@
 #pragma once
 
 #include <array>
-#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
-#include <new>
 #include <string>
 #include <vector>
 
@@ -18,75 +16,10 @@
 #include "planepose/core.hpp"
 #include "planepose/image.hpp"
 #include "planepose/rig.hpp"
+#include "planepose/ring.hpp"
 #include "planepose/solver.hpp"
 
 namespace planepose {
-
-// --- lock-free rings ---
-
-// Bounded single-producer single-consumer ring (the shape of rigtorp's SPSCQueue). Its slots
-// are constructed once and reused in place, so that items that own buffers (vectors) keep their
-// capacity and a warmed-up ring allocates nothing. Capacity is rounded up to a power of two.
-template <class T>
-class SpscRing {
- public:
-  explicit SpscRing(size_t capacity) {
-    size_t n = 2;
-    while (n < capacity) n *= 2;
-    slots_.resize(n);
-    mask_ = n - 1;
-  }
-  SpscRing(const SpscRing&) = delete;
-  SpscRing& operator=(const SpscRing&) = delete;
-
-  // Producer: the slot to fill next, or nullptr when the ring is full; publish() hands it over.
-  T* claim() {
-    const size_t head = head_.load(std::memory_order_relaxed);
-    if (head - tail_cache_ > mask_) {
-      tail_cache_ = tail_.load(std::memory_order_acquire);
-      if (head - tail_cache_ > mask_) return nullptr;
-    }
-    return &slots_[head & mask_];
-  }
-  void publish() {
-    head_.store(head_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
-  }
-  bool try_push(T&& v) {
-    T* s = claim();
-    if (!s) return false;
-    *s = std::move(v);
-    publish();
-    return true;
-  }
-
-  // Consumer: the oldest item or nullptr; release() frees its slot (the object stays alive).
-  T* front() {
-    const size_t tail = tail_.load(std::memory_order_relaxed);
-    if (tail == head_cache_) {
-      head_cache_ = head_.load(std::memory_order_acquire);
-      if (tail == head_cache_) return nullptr;
-    }
-    return &slots_[tail & mask_];
-  }
-  void release() {
-    tail_.store(tail_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
-  }
-
-  // Items in the ring now (exact for either side's own view; approximate for a third thread).
-  size_t size() const {
-    return head_.load(std::memory_order_acquire) - tail_.load(std::memory_order_acquire);
-  }
-  size_t capacity() const { return mask_ + 1; }
-
- private:
-  static constexpr size_t kLine = 64;
-  std::vector<T> slots_;
-  size_t mask_ = 0;
-  alignas(kLine) std::atomic<size_t> head_{0};  // written by the producer
-  alignas(kLine) size_t tail_cache_ = 0;        // producer's copy of tail_
-  alignas(kLine) std::atomic<size_t> tail_{0};  // written by the consumer
-  alignas(kLine) size_t head_cache_ = 0;        // consumer's copy of head_
-};
 
 // --- frames ---
 

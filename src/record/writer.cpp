@@ -19,6 +19,7 @@
 
 #include "planepose/lcmio.hpp"
 #include "planepose/record.hpp"
+#include "planepose/ring.hpp"
 #include "planepose/study.hpp"
 
 namespace planepose {
@@ -40,41 +41,13 @@ int encode_checked(const Msg& m, std::vector<uint8_t>* buf) {
   return n;
 }
 
+// The options, once they are known to be sound (the rings are sized from them).
+const RecordOptions& checked(const RecordOptions& o) {
+  if (const std::string e = o.check(); !e.empty()) throw RecordError(e);
+  return o;
+}
+
 constexpr int32_t kPending = INT32_MIN;  // a frame slot's decision before the pairing's
-
-// Bounded single-producer single-consumer ring of slots that stay allocated (no moves).
-template <class Slot>
-class SlotRing {
- public:
-  void init(size_t n) {
-    slots_.clear();
-    for (size_t i = 0; i < n; ++i) slots_.push_back(std::make_unique<Slot>());
-  }
-  Slot* claim() {
-    const uint64_t h = head_.load(std::memory_order_relaxed);
-    return h - tail_.load(std::memory_order_acquire) < slots_.size()
-               ? slots_[h % slots_.size()].get()
-               : nullptr;
-  }
-  void publish() {
-    head_.store(head_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
-  }
-  Slot* front() {
-    const uint64_t t = tail_.load(std::memory_order_relaxed);
-    return t == head_.load(std::memory_order_acquire) ? nullptr : slots_[t % slots_.size()].get();
-  }
-  void release() {
-    tail_.store(tail_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
-  }
-  // For a third thread that looks at published slots in order (the pairing decisions).
-  uint64_t head() const { return head_.load(std::memory_order_acquire); }
-  Slot* at(uint64_t i) { return slots_[i % slots_.size()].get(); }
-  size_t capacity() const { return slots_.size(); }
-
- private:
-  std::vector<std::unique_ptr<Slot>> slots_;
-  std::atomic<uint64_t> head_{0}, tail_{0};
-};
 
 struct FrameSlot {
   frame_t msg;
@@ -122,13 +95,17 @@ struct RecordWriter::Impl {
   std::string channels[kChannels];
 
   struct Camera {
-    SlotRing<FrameSlot> ring;
-    uint64_t decide = 0;  // solve thread: next slot awaiting its pairing decision
+    explicit Camera(size_t queue_frames) : ring(queue_frames) {}
+    SpscRing<FrameSlot> ring;
+    size_t decide = 0;  // solve thread: next slot awaiting its pairing decision
     std::atomic<int64_t> written{0}, dropped{0};
     size_t max_bytes = 0;
   };
+  explicit Impl(const RecordOptions& o)
+      : opt(o), outputs(static_cast<size_t>(o.queue_messages)), truths(64) {}
+
   std::vector<std::unique_ptr<Camera>> cams;
-  SlotRing<MessageSlot> outputs, truths;
+  SpscRing<MessageSlot> outputs, truths;
   std::atomic<int64_t> messages{0}, messages_dropped{0};
 
   // Output thread's message encoders.
@@ -288,7 +265,7 @@ struct RecordWriter::Impl {
     for (;;) {
       const bool final = stopping.load(std::memory_order_acquire);
       bool did = false;
-      for (SlotRing<MessageSlot>* ring : {&outputs, &truths})
+      for (SpscRing<MessageSlot>* ring : {&outputs, &truths})
         while (MessageSlot* m = ring->front()) {
           if (write(m->channel, m->bytes.data(), m->size, m->utime))
             messages.fetch_add(1, std::memory_order_relaxed);
@@ -325,7 +302,7 @@ struct RecordWriter::Impl {
   }
 
   template <class Msg>
-  void queue_output(SlotRing<MessageSlot>& ring, int channel, const Msg& m, int64_t utime) {
+  void queue_output(SpscRing<MessageSlot>& ring, int channel, const Msg& m, int64_t utime) {
     MessageSlot* s = ring.claim();
     if (!s) {
       messages_dropped.fetch_add(1, std::memory_order_relaxed);
@@ -347,11 +324,9 @@ struct RecordWriter::Impl {
 RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options, const Rig& rig,
                            const LcmOptions& lcm, const std::string& config_yaml, Log log,
                            const std::string& config_source)
-    : impl_(std::make_unique<Impl>()) {
-  if (const std::string e = options.check(); !e.empty()) throw RecordError(e);
+    : impl_(std::make_unique<Impl>(checked(options))) {
   Impl& m = *impl_;
   m.dir = dir;
-  m.opt = options;
   m.rig = rig;
   m.yaml = config_yaml;
   m.source_text = config_source;
@@ -375,11 +350,10 @@ RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options,
 
   // Every buffer at its final size now: the producers only copy.
   for (size_t c = 0; c < rig.cameras.size(); ++c) {
-    auto cam = std::make_unique<Impl::Camera>();
+    auto cam = std::make_unique<Impl::Camera>(static_cast<size_t>(options.queue_frames));
     const Camera& rc = rig.cameras[c];
     cam->max_bytes = static_cast<size_t>(rc.model.width) * static_cast<size_t>(rc.model.height) *
                      static_cast<size_t>(bytes_per_pixel(rc.pixel_format));
-    cam->ring.init(static_cast<size_t>(options.queue_frames));
     for (size_t i = 0; i < cam->ring.capacity(); ++i) {
       frame_t& f = cam->ring.at(i)->msg;
       f.camera_id.reserve(kLcmMaxIdLength);
@@ -399,9 +373,7 @@ RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options,
   const size_t longest =
       static_cast<size_t>(std::max({pose_longest.getEncodedSize(), spots_longest.getEncodedSize(),
                                     health_longest.getEncodedSize(), truth_t{}.getEncodedSize()}));
-  m.outputs.init(static_cast<size_t>(options.queue_messages));
-  m.truths.init(64);
-  for (SlotRing<MessageSlot>* ring : {&m.outputs, &m.truths})
+  for (SpscRing<MessageSlot>* ring : {&m.outputs, &m.truths})
     for (size_t i = 0; i < ring->capacity(); ++i) ring->at(i)->bytes.resize(longest);
   m.spots_msg.camera_id.reserve(kLcmMaxIdLength);
   m.health_msg.message.reserve(kLcmMaxMessageLength);

@@ -186,36 +186,6 @@ TEST(Pipeline, CameraLossReportsDegradedHealthAtOnce) {
   EXPECT_TRUE(sink.health.back().final);
 }
 
-TEST(SpscRing, OrderAndCapacityAcrossThreads) {
-  SpscRing<int64_t> ring(8);
-  EXPECT_EQ(ring.capacity(), 8u);
-  const int64_t n = 200000;
-  // Each side yields when it must wait: on a loaded machine (or under TSan) a spinning side
-  // would otherwise hold the core the other one needs.
-  std::thread producer([&] {
-    for (int64_t i = 0; i < n;) {
-      if (ring.try_push(int64_t{i}))
-        ++i;
-      else
-        std::this_thread::yield();
-    }
-  });
-  int64_t expect = 0;
-  while (expect < n) {
-    if (int64_t* v = ring.front()) {
-      ASSERT_EQ(*v, expect);
-      ++expect;
-      ring.release();
-    } else {
-      std::this_thread::yield();
-    }
-  }
-  producer.join();
-  EXPECT_EQ(ring.size(), 0u);
-  for (int i = 0; i < 8; ++i) EXPECT_TRUE(ring.try_push(int64_t{i}));
-  EXPECT_FALSE(ring.try_push(int64_t{9}));
-}
-
 TEST(PipelineOptions, CheckNamesTheKey) {
   PipelineOptions o;
   EXPECT_EQ(o.check(), "");
