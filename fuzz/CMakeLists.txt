@@ -14,7 +14,8 @@ set(_fuzz_flags -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
 add_executable(fuzz_recording_reader fuzz_recording_reader.cpp
                                      ${PROJECT_SOURCE_DIR}/src/record/reader.cpp)
 target_include_directories(fuzz_recording_reader PRIVATE ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(fuzz_recording_reader PRIVATE planepose_lcmtypes Eigen3::Eigen)
+target_link_libraries(fuzz_recording_reader PRIVATE planepose_lcmtypes PkgConfig::XXHASH
+                                                    Eigen3::Eigen)
 
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc)
 add_executable(fuzz_image_folder fuzz_image_folder.cpp ${PROJECT_SOURCE_DIR}/src/imageio/folder.cpp

@@ -61,4 +61,5 @@ planepose_library(acquire SOURCES acquire/aravis_source.cpp
 # Recording and replay (issue 6): LCM event logs of frames and outputs, the replay sources.
 planepose_library(record SOURCES record/reader.cpp record/writer.cpp record/replay.cpp
                   DEPS planepose::pipeline planepose::lcmio planepose::imageio planepose::study
-                       planepose::config planepose_lcmtypes PkgConfig::LCM Threads::Threads)
+                       planepose::config planepose_lcmtypes PkgConfig::LCM PkgConfig::XXHASH
+                       Threads::Threads)

@@ -1,5 +1,6 @@
-// Recording and replay (issue 6, docs/formats.md "The recording"): LCM event logs holding the raw
-// frames (frame_t), the effective configuration (record_config_t, first event of every file), gaps
+// Recording and replay (issue 6, docs/formats.md "The recording"): LCM event logs holding how the
+// file is checked (record_format_t, first event of every file), the effective configuration
+// (record_config_t, next), the raw frames (frame_t), gaps
 // (record_gap_t) and the outputs (pose_t, spots_t, health_t, truth_t on their channels), written
 // by a bounded writer on its own thread that never blocks the pose path; and the sources that
 // replay a recording, an image folder or a spots-only log through the same pipeline.
@@ -23,6 +24,7 @@
 #include "planepose/imageio.hpp"
 #include "planepose/pipeline.hpp"
 #include "planepose/record_config_t.hpp"
+#include "planepose/record_format_t.hpp"
 #include "planepose/record_gap_t.hpp"
 #include "planepose/rig.hpp"
 
@@ -32,13 +34,20 @@ namespace planepose {
 inline constexpr const char* kFrameChannel = "PLANEPOSE_FRAME";
 inline constexpr const char* kRecordConfigChannel = "PLANEPOSE_RECORD_CONFIG";
 inline constexpr const char* kRecordGapChannel = "PLANEPOSE_RECORD_GAP";
+inline constexpr const char* kRecordFormatChannel = "PLANEPOSE_RECORD_FORMAT";
 inline constexpr uint32_t kLogSyncWord = 0xEDA1DA01;
 inline constexpr size_t kLogHeaderBytes = 28;
 inline constexpr size_t kLogMaxChannel = 256;  // lcm-logger's limit on channel names
 
-// The 64-bit hash of the recording's own messages (the `checksum` field of frame_t and
-// record_*_t: the hash of the encoded message without its last 8 bytes).
-uint64_t record_checksum(const uint8_t* data, size_t size);
+// How the `checksum` field of the recording's own messages (frame_t, record_*_t: their last 8
+// bytes) hashes the encoded message before it; a file tells it in its record_format_t event.
+enum class ChecksumKind : int8_t {
+  kLegacy = record_format_t::CHECKSUM_LEGACY,  // files without a format event (written before)
+  kXxh3 = record_format_t::CHECKSUM_XXH3_64,   // what the writer writes
+};
+uint64_t record_checksum(ChecksumKind kind, const uint8_t* data, size_t size);
+// planepose's own 4-lane hash, kept to read the recordings written before XXH3-64.
+uint64_t legacy_record_checksum(const uint8_t* data, size_t size);
 
 // A recording, an image folder or a replay option that cannot be used at all (start-up).
 class RecordError : public std::runtime_error {
@@ -54,6 +63,7 @@ struct ReplayProblem {
     kUnknownChannel,  // an event of a channel (or type) the replay does not know
     kBadFrame,        // a frame of the wrong camera, size or format
     kMissingFile,     // an image folder's image missing or unreadable
+    kUnsupported,     // a file whose checksum kind this planepose does not know (rest skipped)
   };
   Kind kind = Kind::kCorrupted;
   std::string file;
@@ -131,6 +141,8 @@ class RecordingReader {
   const std::vector<ReplayProblem>& problems() const { return problems_; }
   const std::vector<std::string>& files() const { return files_; }
   std::string file() const { return log_ ? log_->name() : std::string(); }  // of the last item
+  // The kind the last item's file told in its format event; kLegacy where it told none.
+  ChecksumKind checksum_kind() const;
   int64_t total_bytes() const { return total_bytes_; }
   int64_t bytes_done() const;  // of total_bytes, for progress
   // Channel -> events, over every file's headers (no checks, no decoding): what the log holds.
@@ -138,6 +150,7 @@ class RecordingReader {
 
  private:
   bool open_next();
+  bool checksum_ok(const uint8_t* data, uint32_t size, bool format_event) const;
   std::vector<std::string> files_;
   std::vector<std::string> known_;
   size_t file_ = 0;
@@ -146,6 +159,8 @@ class RecordingReader {
   size_t mem_size_ = 0;
   int64_t total_bytes_ = 0, done_bytes_ = 0;
   LogEventView event_;
+  int checksum_kind_ = -1;  // the file's, from its format event; -1: not told (yet)
+  record_format_t format_;
   frame_t frame_;
   record_config_t config_;
   record_gap_t gap_;
@@ -162,9 +177,9 @@ std::vector<std::string> recording_files(const std::string& path);
 PoseRecord pose_record(const PoseOutput& pose);
 
 // Writes a recording into DIR: rec-000000.lcmlog, rec-000001.lcmlog, ... (rotation by
-// options.rotate_bytes), each starting with the configuration. A FrameRecorder for the
-// pipeline (frames and their pairing) and a PoseSink for the outputs (chain it beside the LCM
-// publisher); truth from another thread through on_truth(). Every buffer is allocated at
+// options.rotate_bytes), each starting with its format event and the configuration. A FrameRecorder
+// for the pipeline (frames and their pairing) and a PoseSink for the outputs (chain it beside the
+// LCM publisher); truth from another thread through on_truth(). Every buffer is allocated at
 // construction: the producers copy into preallocated slots and never block; a frame that finds
 // its camera's slots all taken is left out and counted. Disk full, a write error, max_bytes or
 // min_free_bytes stop the recording (a log line, health `failed`), not the caller.

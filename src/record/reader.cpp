@@ -4,6 +4,7 @@
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <xxhash.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -35,13 +36,13 @@ bool plausible_channel(const uint8_t* p, size_t n) {
   return true;
 }
 
-// One of the recording's own messages: decodes exactly `size` bytes and carries its checksum.
-// The checksum comes first: lcm-gen's decoders size their arrays from the (maybe damaged) length
-// fields before they check them against the buffer (a negative or huge count would throw or
-// allocate gigabytes).
+// One of the recording's own messages whose checksum was found right (checksum_ok): decodes
+// exactly `size` bytes. The checksum comes first: lcm-gen's decoders size their arrays from the
+// (maybe damaged) length fields before they check them against the buffer (a negative or huge
+// count would throw or allocate gigabytes).
 template <class Msg>
-bool decode_checked(const uint8_t* data, uint32_t size, Msg* msg) {
-  if (size < 16 || record_checksum(data, size - 8) != be64(data + size - 8)) return false;
+bool decode_checked(bool checksum_ok, const uint8_t* data, uint32_t size, Msg* msg) {
+  if (!checksum_ok) return false;
   try {
     return msg->decode(data, 0, static_cast<int>(size)) == static_cast<int>(size);
   } catch (const std::exception&) {
@@ -51,7 +52,11 @@ bool decode_checked(const uint8_t* data, uint32_t size, Msg* msg) {
 
 }  // namespace
 
-uint64_t record_checksum(const uint8_t* data, size_t size) {
+uint64_t record_checksum(ChecksumKind kind, const uint8_t* data, size_t size) {
+  return kind == ChecksumKind::kXxh3 ? XXH3_64bits(data, size) : legacy_record_checksum(data, size);
+}
+
+uint64_t legacy_record_checksum(const uint8_t* data, size_t size) {
   // Word-wise multiply-xorshift in four independent lanes (the multiplies overlap: ~5 GB/s on
   // one core, beside a frame's 1.3 MB at 100 Hz); the lanes, the tail bytes and the length
   // are mixed in last.
@@ -96,6 +101,8 @@ const char* to_string(ReplayProblem::Kind k) {
       return "bad frame";
     case ReplayProblem::Kind::kMissingFile:
       return "missing or unreadable image";
+    case ReplayProblem::Kind::kUnsupported:
+      return "unsupported file";
   }
   return "?";
 }
@@ -282,11 +289,31 @@ bool RecordingReader::open_next() {
   }
   if (file_ >= files_.size()) return false;
   const std::string& f = files_[file_++];
+  checksum_kind_ = -1;
   if (mem_)
     log_ = std::make_unique<EventLogReader>(mem_, mem_size_, f);
   else
     log_ = std::make_unique<EventLogReader>(f);
   return true;
+}
+
+ChecksumKind RecordingReader::checksum_kind() const {
+  return checksum_kind_ < 0 ? ChecksumKind::kLegacy : static_cast<ChecksumKind>(checksum_kind_);
+}
+
+// The checksum in the last 8 bytes: XXH3-64 for the format event itself; for the others the
+// kind the file's format event told. A file that told none was written before (legacy), or its
+// format event was lost to damage: either kind is then taken, so that damage there costs only
+// that event (one chance in 2^63 instead of 2^64 that a damaged event passes).
+bool RecordingReader::checksum_ok(const uint8_t* data, uint32_t size, bool format_event) const {
+  if (size < 16) return false;
+  const uint64_t sum = be64(data + size - 8);
+  const size_t n = size - 8;
+  if (format_event) return record_checksum(ChecksumKind::kXxh3, data, n) == sum;
+  if (checksum_kind_ >= 0)
+    return record_checksum(static_cast<ChecksumKind>(checksum_kind_), data, n) == sum;
+  return legacy_record_checksum(data, n) == sum ||
+         record_checksum(ChecksumKind::kXxh3, data, n) == sum;
 }
 
 int64_t RecordingReader::bytes_done() const {
@@ -303,8 +330,31 @@ RecordingReader::Item RecordingReader::next() {
     auto bad = [&](ReplayProblem::Kind kind, const std::string& what) {
       problems_.push_back({kind, log_->name(), event_.offset, 0, what});
     };
+    const auto ok = [&](bool format_event) {
+      return checksum_ok(event_.data, event_.size, format_event);
+    };
+    if (event_.channel == kRecordFormatChannel) {
+      if (!decode_checked(ok(true), event_.data, event_.size, &format_)) {
+        bad(ReplayProblem::Kind::kCorrupted,
+            "a damaged format event; skipped (the file's events are taken in either known "
+            "checksum kind)");
+        log_->reject_last();
+        continue;
+      }
+      const int kind = format_.checksum_kind;
+      if (kind != record_format_t::CHECKSUM_LEGACY && kind != record_format_t::CHECKSUM_XXH3_64) {
+        bad(ReplayProblem::Kind::kUnsupported,
+            "the file's events carry checksum kind " + std::to_string(kind) +
+                ", which this planepose does not know (0: its own legacy hash, 1: XXH3-64; a "
+                "newer planepose wrote the file?); skipped the rest of the file");
+        if (!open_next()) return Item::kEnd;
+        continue;
+      }
+      checksum_kind_ = kind;
+      continue;
+    }
     if (event_.channel == kFrameChannel) {
-      if (decode_checked(event_.data, event_.size, &frame_)) return Item::kFrame;
+      if (decode_checked(ok(false), event_.data, event_.size, &frame_)) return Item::kFrame;
       bad(ReplayProblem::Kind::kCorrupted,
           "a frame event (" + std::to_string(event_.size) +
               " bytes) that does not decode as frame_t or fails its checksum; skipped");
@@ -312,13 +362,13 @@ RecordingReader::Item RecordingReader::next() {
       continue;
     }
     if (event_.channel == kRecordConfigChannel) {
-      if (decode_checked(event_.data, event_.size, &config_)) return Item::kConfig;
+      if (decode_checked(ok(false), event_.data, event_.size, &config_)) return Item::kConfig;
       bad(ReplayProblem::Kind::kCorrupted, "a damaged configuration event; skipped");
       log_->reject_last();
       continue;
     }
     if (event_.channel == kRecordGapChannel) {
-      if (decode_checked(event_.data, event_.size, &gap_)) return Item::kGap;
+      if (decode_checked(ok(false), event_.data, event_.size, &gap_)) return Item::kGap;
       bad(ReplayProblem::Kind::kCorrupted, "a damaged gap event; skipped");
       log_->reject_last();
       continue;

@@ -30,14 +30,16 @@ void put_be64(uint8_t* p, uint64_t v) {
   for (int i = 7; i >= 0; --i, v >>= 8) p[i] = static_cast<uint8_t>(v);
 }
 
-// Encodes one of the recording's own messages with its checksum in the last 8 bytes.
+// Encodes one of the recording's own messages with its checksum in the last 8 bytes: XXH3-64,
+// the kind every file's format event tells (and the format event's own, always).
 template <class Msg>
 int encode_checked(const Msg& m, std::vector<uint8_t>* buf) {
   const int n = m.getEncodedSize();
   if (n < 8) return -1;
   if (buf->size() < static_cast<size_t>(n)) buf->resize(static_cast<size_t>(n));
   if (m.encode(buf->data(), 0, n) != n) return -1;
-  put_be64(buf->data() + n - 8, record_checksum(buf->data(), static_cast<size_t>(n) - 8));
+  put_be64(buf->data() + n - 8,
+           record_checksum(ChecksumKind::kXxh3, buf->data(), static_cast<size_t>(n) - 8));
   return n;
 }
 
@@ -85,7 +87,7 @@ PoseRecord pose_record(const PoseOutput& pose) {
 }
 
 struct RecordWriter::Impl {
-  enum Channel { kPose, kSpots, kHealth, kTruth, kFrame, kConfig, kGap, kChannels };
+  enum Channel { kPose, kSpots, kHealth, kTruth, kFrame, kConfig, kGap, kFormat, kChannels };
 
   std::string dir;
   RecordOptions opt;
@@ -148,7 +150,8 @@ struct RecordWriter::Impl {
                " files up to here replay; measuring goes on)");
   }
 
-  // Opens file `index` and writes the configuration event first.
+  // Opens file `index` and writes the format event first (how the file is checked), then the
+  // configuration.
   bool open_file(int index) {
     if (file) {
       std::fflush(file->getFilePtr());
@@ -164,12 +167,18 @@ struct RecordWriter::Impl {
     file_index = index;
     files.store(index + 1, std::memory_order_relaxed);
     file_bytes = 0;
+    const int64_t utime = realtime_ns() / 1000;
+    record_format_t format{};
+    format.utime = utime;
+    format.checksum_kind = record_format_t::CHECKSUM_XXH3_64;
+    int n = encode_checked(format, &meta_buf);
+    if (n <= 0 || !raw_write(kFormat, meta_buf.data(), static_cast<size_t>(n), utime)) return false;
     record_config_t c{};
-    c.utime = realtime_ns() / 1000;
+    c.utime = utime;
     c.file_index = index;
     c.yaml = yaml;
     c.source_text = source_text;
-    const int n = encode_checked(c, &meta_buf);
+    n = encode_checked(c, &meta_buf);
     return n > 0 && raw_write(kConfig, meta_buf.data(), static_cast<size_t>(n), c.utime);
   }
 
@@ -338,6 +347,7 @@ RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options,
   m.channels[Impl::kFrame] = kFrameChannel;
   m.channels[Impl::kConfig] = kRecordConfigChannel;
   m.channels[Impl::kGap] = kRecordGapChannel;
+  m.channels[Impl::kFormat] = kRecordFormatChannel;
 
   namespace fs = std::filesystem;
   std::error_code ec;

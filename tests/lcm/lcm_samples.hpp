@@ -9,6 +9,7 @@
 #include "planepose/health_t.hpp"
 #include "planepose/pose_t.hpp"
 #include "planepose/record_config_t.hpp"
+#include "planepose/record_format_t.hpp"
 #include "planepose/record_gap_t.hpp"
 #include "planepose/spots_t.hpp"
 #include "planepose/truth_t.hpp"
@@ -165,6 +166,14 @@ inline record_gap_t make_record_gap() {
   m.camera_id = {"cam1", "cam2"};
   m.dropped = {3, 0};
   m.checksum = 2;
+  return m;
+}
+
+inline record_format_t make_record_format() {
+  record_format_t m{};
+  m.utime = kUtime;
+  m.checksum_kind = record_format_t::CHECKSUM_XXH3_64;
+  m.checksum = 3;
   return m;
 }
 

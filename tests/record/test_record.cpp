@@ -2,13 +2,16 @@
 // default rig, recorded; its replay gives the same pose CSV rows (twice); damaged recordings
 // (truncation at many offsets, bit flips, an unknown channel, a frame of the wrong size) replay
 // everything intact with the damage named by file and byte offset; an image folder with a missing
-// and an unreadable image; a spots-only log re-solved; SIGKILL while recording; the disk budget.
+// and an unreadable image; a spots-only log re-solved; SIGKILL while recording; the disk budget;
+// the checksums: XXH3-64 in new recordings, the legacy hash of the older ones still read, damage
+// found in both, an unknown checksum kind named.
 #include <gtest/gtest.h>
 #include <sched.h>
 #include <signal.h>
 #include <sys/mount.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <xxhash.h>
 
 #include <cerrno>
 #include <chrono>
@@ -16,6 +19,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <lcm/lcm-cpp.hpp>
 #include <map>
 #include <mutex>
@@ -256,10 +260,12 @@ TEST(Record, TheLiveRunIsRecordedCompletely) {
     EXPECT_EQ(run.stats.frames[c], run.source_health[c].frames) << c;
   }
   EXPECT_EQ(run.stats.messages_dropped, 0);
-  // The configuration first, then frames and outputs; each file readable on its own.
+  // The format and the configuration first, then frames and outputs; each file readable on its
+  // own.
   const std::vector<Event> ev = events_of(run.bytes);
-  ASSERT_FALSE(ev.empty());
-  EXPECT_EQ(ev[0].channel, kRecordConfigChannel);
+  ASSERT_GE(ev.size(), 2u);
+  EXPECT_EQ(ev[0].channel, kRecordFormatChannel);
+  EXPECT_EQ(ev[1].channel, kRecordConfigChannel);
   int64_t poses = 0;
   for (const Event& e : ev) poses += e.channel == run.cfg.lcm.pose_channel;
   EXPECT_EQ(poses, static_cast<int64_t>(run.rows.size()));
@@ -349,15 +355,16 @@ TEST(Record, TruncationAtManyOffsetsKeepsEveryWholeFrame) {
   }
 }
 
-TEST(Record, BitFlipsLoseOnlyTheEventTheyHit) {
-  const LiveRun& run = live();
-  const std::vector<Event> ev = events_of(run.bytes);
+// Bit flips, one at a time, half in frame events and half in their headers: each loses only the
+// frame it hits, named by its offset; the frames read are the recorded ones.
+void expect_bit_flips_lose_only_their_event(const std::vector<uint8_t>& bytes,
+                                            const LcmOptions& lcm, uint64_t seed) {
+  const std::vector<Event> ev = events_of(bytes);
   size_t frames = 0;
   for (const Event& e : ev) frames += e.channel == kFrameChannel;
-  std::mt19937_64 rng(6);
-  std::vector<uint8_t> damaged = run.bytes;  // one bit flipped at a time, then flipped back
+  std::mt19937_64 rng(seed);
+  std::vector<uint8_t> damaged = bytes;  // one bit flipped at a time, then flipped back
   for (int i = 0; i < 30; ++i) {
-    // Half in frame events, half in their headers.
     const Event* hit = nullptr;
     while (!hit || hit->channel != kFrameChannel) hit = &ev[rng() % ev.size()];
     const int64_t at =
@@ -365,7 +372,7 @@ TEST(Record, BitFlipsLoseOnlyTheEventTheyHit) {
               : hit->offset + 28 + static_cast<int64_t>(rng() % (hit->end - hit->offset - 28));
     const uint8_t bit = static_cast<uint8_t>(1u << (rng() % 8));
     damaged[static_cast<size_t>(at)] ^= bit;
-    const ReadResult r = read_frames(damaged.data(), damaged.size(), run.cfg.lcm);
+    const ReadResult r = read_frames(damaged.data(), damaged.size(), lcm);
     damaged[static_cast<size_t>(at)] ^= bit;
     // The event number and the timestamp of the header (bytes 4..19) are not checked: the frame
     // carries its own times; everything else of the event is.
@@ -384,6 +391,26 @@ TEST(Record, BitFlipsLoseOnlyTheEventTheyHit) {
       EXPECT_TRUE(known);
     }
   }
+}
+
+TEST(Record, BitFlipsLoseOnlyTheEventTheyHit) {
+  const LiveRun& run = live();
+  expect_bit_flips_lose_only_their_event(run.bytes, run.cfg.lcm, 6);
+}
+
+// The checksum field: the last 8 bytes of a recording's own message, big-endian.
+uint64_t checksum_of(const uint8_t* data, size_t size) {
+  uint64_t v = 0;
+  for (size_t k = size - 8; k < size; ++k) v = v << 8 | data[k];
+  return v;
+}
+void put_checksum(std::vector<uint8_t>* buf, uint64_t h) {
+  for (int k = 0; k < 8; ++k) (*buf)[buf->size() - 1 - k] = static_cast<uint8_t>(h >> (8 * k));
+}
+// The events that carry a checksum of the file's kind.
+bool checked_channel(const std::string& channel) {
+  return channel == kFrameChannel || channel == kRecordConfigChannel ||
+         channel == kRecordGapChannel;
 }
 
 void copy_event(const LogEventView& ev, lcm::LogFile* out) {
@@ -425,8 +452,7 @@ std::string damaged_copy(const LiveRun& run, size_t after) {
     f.instant_cameras = frame_t::UNDECIDED;
     std::vector<uint8_t> buf(static_cast<size_t>(f.getEncodedSize()));
     f.encode(buf.data(), 0, static_cast<int>(buf.size()));
-    const uint64_t h = record_checksum(buf.data(), buf.size() - 8);
-    for (int k = 0; k < 8; ++k) buf[buf.size() - 1 - k] = static_cast<uint8_t>(h >> (8 * k));
+    put_checksum(&buf, record_checksum(ChecksumKind::kXxh3, buf.data(), buf.size() - 8));
     lcm::LogEvent w;
     w.timestamp = ev.timestamp_us;
     w.channel = kFrameChannel;
@@ -450,6 +476,148 @@ TEST(Record, UnknownChannelAndWrongSizeFrameAreSkippedAndNamed) {
   // Everything intact before and after replays as recorded.
   EXPECT_EQ(r.rows, run.rows);
   EXPECT_NE(problem_summary(r.problems).find("1 unknown channel"), std::string::npos);
+}
+
+// A copy of FILE in a folder NAME: each event through `edit`, which may change its data; false
+// leaves it out.
+std::string rewritten_copy(
+    const std::string& file, const std::string& name,
+    const std::function<bool(const std::string& channel, std::vector<uint8_t>* data)>& edit) {
+  const std::string dir = temp_dir(name);
+  fs::create_directories(dir);
+  lcm::LogFile out(dir + "/rec-000000.lcmlog", "w");
+  EventLogReader in(file);
+  LogEventView ev;
+  std::vector<ReplayProblem> problems;
+  std::vector<uint8_t> data;
+  while (in.next(&ev, &problems)) {
+    data.assign(ev.data, ev.data + ev.size);
+    if (!edit(ev.channel, &data)) continue;
+    lcm::LogEvent e;
+    e.timestamp = ev.timestamp_us;
+    e.channel = ev.channel;
+    e.datalen = static_cast<int32_t>(data.size());
+    e.data = data.data();
+    out.writeEvent(&e);
+  }
+  EXPECT_TRUE(problems.empty());
+  return dir;
+}
+
+// The live recording as planepose wrote it before XXH3-64: no format event, every checksum the
+// legacy hash (fuzz/corpus/recording/seed.lcmlog is such a file, written by that planepose).
+struct LegacyRun {
+  std::string dir;
+  std::vector<uint8_t> bytes;
+};
+const LegacyRun& legacy() {
+  static const LegacyRun run = [] {
+    LegacyRun r;
+    r.dir = rewritten_copy(live().file, "legacy", [](const std::string& channel, auto* data) {
+      if (channel == kRecordFormatChannel) return false;
+      if (checked_channel(channel))
+        put_checksum(data, legacy_record_checksum(data->data(), data->size() - 8));
+      return true;
+    });
+    std::ifstream in(recording_files(r.dir).at(0), std::ios::binary);
+    r.bytes.assign(std::istreambuf_iterator<char>(in), {});
+    return r;
+  }();
+  return run;
+}
+
+// Every checked event of a new recording (and its format event) ends in the XXH3-64 of the bytes
+// before, computed here with xxHash itself, as a reader in another language would.
+TEST(Record, NewRecordingsAreCheckedWithXxh3) {
+  const LiveRun& run = live();
+  EventLogReader log(run.bytes.data(), run.bytes.size(), "mem");
+  LogEventView ev;
+  std::vector<ReplayProblem> problems;
+  int64_t checked = 0, formats = 0;
+  while (log.next(&ev, &problems)) {
+    if (ev.channel == kRecordFormatChannel) {
+      record_format_t f;
+      ASSERT_EQ(f.decode(ev.data, 0, static_cast<int>(ev.size)), static_cast<int>(ev.size));
+      EXPECT_EQ(f.checksum_kind, record_format_t::CHECKSUM_XXH3_64);
+      ++formats;
+    } else if (!checked_channel(ev.channel)) {
+      continue;
+    }
+    ASSERT_GE(ev.size, 16u);
+    EXPECT_EQ(XXH3_64bits(ev.data, ev.size - 8), checksum_of(ev.data, ev.size))
+        << ev.channel << " at byte " << ev.offset;
+    ++checked;
+  }
+  EXPECT_TRUE(problems.empty());
+  EXPECT_EQ(formats, 1);
+  EXPECT_GE(checked, 2 + run.stats.frames[0] + run.stats.frames[1]);
+  RecordingReader reader(run.file, {});
+  ASSERT_EQ(reader.next(), RecordingReader::Item::kConfig);
+  EXPECT_EQ(reader.checksum_kind(), ChecksumKind::kXxh3);
+}
+
+TEST(Record, LegacyRecordingsStillRead) {
+  const LiveRun& run = live();
+  const LegacyRun& old = legacy();
+  const ReadResult r = read_frames(old.bytes.data(), old.bytes.size(), run.cfg.lcm);
+  for (const ReplayProblem& p : r.problems) ADD_FAILURE() << p.message();
+  EXPECT_EQ(r.frames, read_frames(run.bytes.data(), run.bytes.size(), run.cfg.lcm).frames);
+  RecordingReader reader(old.dir, {});
+  ASSERT_EQ(reader.next(), RecordingReader::Item::kConfig);
+  EXPECT_EQ(reader.checksum_kind(), ChecksumKind::kLegacy);
+  EXPECT_EQ(ReplaySource::recorded_config(old.dir), effective_config_yaml(run.cfg));
+  const ReplayResult replayed = replay(old.dir, run.cfg);
+  EXPECT_TRUE(replayed.problems.empty());
+  EXPECT_EQ(replayed.rows, run.rows);
+}
+
+TEST(Record, BitFlipsInALegacyRecordingLoseOnlyTheEventTheyHit) {
+  expect_bit_flips_lose_only_their_event(legacy().bytes, live().cfg.lcm, 7);
+}
+
+// A damaged format event costs only itself: the file's events are then taken in either kind.
+TEST(Record, DamagedFormatEventLosesOnlyItself) {
+  const LiveRun& run = live();
+  const std::vector<Event> ev = events_of(run.bytes);
+  ASSERT_EQ(ev.at(0).channel, kRecordFormatChannel);
+  std::vector<uint8_t> damaged = run.bytes;
+  damaged[static_cast<size_t>(ev[0].end) - 9] ^= 0x10;  // checksum_kind: 1 -> 17
+  const ReadResult r = read_frames(damaged.data(), damaged.size(), run.cfg.lcm);
+  EXPECT_EQ(r.frames, read_frames(run.bytes.data(), run.bytes.size(), run.cfg.lcm).frames);
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_EQ(r.problems[0].kind, ReplayProblem::Kind::kCorrupted) << r.problems[0].message();
+  EXPECT_EQ(r.problems[0].offset, 0) << r.problems[0].message();
+}
+
+// A sound format event of a kind this planepose does not know: one problem naming the file and
+// the byte offset, and the file's events are not taken (they cannot be checked).
+TEST(Record, UnknownChecksumKindIsNamedWithFileAndOffset) {
+  const LiveRun& run = live();
+  int events = 0;
+  const std::string dir =
+      rewritten_copy(run.file, "unknown-kind", [&](const std::string& channel, auto* data) {
+        if (++events > 12) return false;  // the format, the configuration and a few frames
+        if (channel != kRecordFormatChannel) return true;
+        record_format_t f;
+        const int n = static_cast<int>(data->size());
+        EXPECT_EQ(f.decode(data->data(), 0, n), n);
+        f.checksum_kind = 7;
+        EXPECT_EQ(f.encode(data->data(), 0, n), n);
+        put_checksum(data, XXH3_64bits(data->data(), data->size() - 8));
+        return true;
+      });
+  const std::string file = recording_files(dir).at(0);
+  RecordingReader r(file, {run.cfg.lcm.pose_channel, run.cfg.lcm.spots_channel,
+                           run.cfg.lcm.health_channel, run.cfg.lcm.truth_channel});
+  int items = 0;
+  while (r.next() != RecordingReader::Item::kEnd) ++items;
+  EXPECT_EQ(items, 0);
+  ASSERT_EQ(r.problems().size(), 1u);
+  const ReplayProblem& p = r.problems()[0];
+  EXPECT_EQ(p.kind, ReplayProblem::Kind::kUnsupported) << p.message();
+  EXPECT_EQ(p.message().find(file + ": byte 0: "), 0u) << p.message();
+  EXPECT_NE(p.message().find("checksum kind 7"), std::string::npos) << p.message();
+  EXPECT_EQ(problem_summary(r.problems()), "1 unsupported file");
 }
 
 TEST(Record, ImageFolderWithMissingAndUnreadableImages) {
@@ -727,15 +895,17 @@ TEST(Record, FuzzCorpusReadsWithoutCrashing) {
     std::ifstream in(e.path(), std::ios::binary);
     const std::vector<uint8_t> bytes(std::istreambuf_iterator<char>(in), {});
     const ReadResult r = read_frames(bytes.data(), bytes.size(), LcmOptions{});
-    if (e.path().filename() == "seed.lcmlog") {
-      EXPECT_EQ(r.frames.size(), 1u);  // a 4 x 3 frame
-      EXPECT_TRUE(r.problems.empty()) << r.problems[0].message();
+    // The seeds: seed.lcmlog as planepose wrote it before XXH3-64 (the legacy hash, no format
+    // event), seed-xxh3.lcmlog the same events as it writes them now.
+    if (e.path().filename().string().rfind("seed", 0) == 0) {
+      EXPECT_EQ(r.frames.size(), 1u) << e.path();  // a 4 x 3 frame
+      EXPECT_TRUE(r.problems.empty()) << e.path() << ": " << r.problems[0].message();
     } else {
       EXPECT_FALSE(r.problems.empty()) << e.path();
     }
     ++files;
   }
-  EXPECT_GE(files, 2);
+  EXPECT_GE(files, 3);
 }
 
 TEST(RecordOptions, CheckNamesTheKey) {
