@@ -58,7 +58,7 @@ planepose_library(acquire SOURCES acquire/aravis_source.cpp
 # Recording and replay (issue 6): LCM event logs of frames and outputs, the replay sources.
 planepose_library(record SOURCES record/reader.cpp record/writer.cpp record/replay.cpp
                   DEPS planepose::pipeline planepose::lcmio planepose::imageio planepose::study
-                       planepose_lcmtypes PkgConfig::LCM Threads::Threads)
+                       planepose_lcmtypes PkgConfig::LCM PkgConfig::XXHASH Threads::Threads)
 # The YAML loader: composes every module's options into one Config (config.hpp).
 planepose_library(config SOURCES config/config.cpp
                   DEPS planepose::solver planepose::render planepose::associate

@@ -19,6 +19,7 @@
 
 #include "planepose/lcmio.hpp"
 #include "planepose/record.hpp"
+#include "planepose/ring.hpp"
 #include "planepose/study.hpp"
 
 namespace planepose {
@@ -29,52 +30,26 @@ void put_be64(uint8_t* p, uint64_t v) {
   for (int i = 7; i >= 0; --i, v >>= 8) p[i] = static_cast<uint8_t>(v);
 }
 
-// Encodes one of the recording's own messages with its checksum in the last 8 bytes.
+// Encodes one of the recording's own messages with its checksum in the last 8 bytes: XXH3-64,
+// the kind every file's format event tells (and the format event's own, always).
 template <class Msg>
 int encode_checked(const Msg& m, std::vector<uint8_t>* buf) {
   const int n = m.getEncodedSize();
   if (n < 8) return -1;
   if (buf->size() < static_cast<size_t>(n)) buf->resize(static_cast<size_t>(n));
   if (m.encode(buf->data(), 0, n) != n) return -1;
-  put_be64(buf->data() + n - 8, record_checksum(buf->data(), static_cast<size_t>(n) - 8));
+  put_be64(buf->data() + n - 8,
+           record_checksum(ChecksumKind::kXxh3, buf->data(), static_cast<size_t>(n) - 8));
   return n;
 }
 
+// The options, once they are known to be sound (the rings are sized from them).
+const RecordOptions& checked(const RecordOptions& o) {
+  if (const std::string e = o.check(); !e.empty()) throw RecordError(e);
+  return o;
+}
+
 constexpr int32_t kPending = INT32_MIN;  // a frame slot's decision before the pairing's
-
-// Bounded single-producer single-consumer ring of slots that stay allocated (no moves).
-template <class Slot>
-class SlotRing {
- public:
-  void init(size_t n) {
-    slots_.clear();
-    for (size_t i = 0; i < n; ++i) slots_.push_back(std::make_unique<Slot>());
-  }
-  Slot* claim() {
-    const uint64_t h = head_.load(std::memory_order_relaxed);
-    return h - tail_.load(std::memory_order_acquire) < slots_.size()
-               ? slots_[h % slots_.size()].get()
-               : nullptr;
-  }
-  void publish() {
-    head_.store(head_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
-  }
-  Slot* front() {
-    const uint64_t t = tail_.load(std::memory_order_relaxed);
-    return t == head_.load(std::memory_order_acquire) ? nullptr : slots_[t % slots_.size()].get();
-  }
-  void release() {
-    tail_.store(tail_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
-  }
-  // For a third thread that looks at published slots in order (the pairing decisions).
-  uint64_t head() const { return head_.load(std::memory_order_acquire); }
-  Slot* at(uint64_t i) { return slots_[i % slots_.size()].get(); }
-  size_t capacity() const { return slots_.size(); }
-
- private:
-  std::vector<std::unique_ptr<Slot>> slots_;
-  std::atomic<uint64_t> head_{0}, tail_{0};
-};
 
 struct FrameSlot {
   frame_t msg;
@@ -130,7 +105,7 @@ PoseRecord pose_record(const PoseOutput& pose) {
 }
 
 struct RecordWriter::Impl {
-  enum Channel { kPose, kSpots, kHealth, kTruth, kFrame, kConfig, kGap, kChannels };
+  enum Channel { kPose, kSpots, kHealth, kTruth, kFrame, kConfig, kGap, kFormat, kChannels };
 
   std::string dir;
   RecordOptions opt;
@@ -140,13 +115,17 @@ struct RecordWriter::Impl {
   std::string channels[kChannels];
 
   struct Camera {
-    SlotRing<FrameSlot> ring;
-    uint64_t decide = 0;  // solve thread: next slot awaiting its pairing decision
+    explicit Camera(size_t queue_frames) : ring(queue_frames) {}
+    SpscRing<FrameSlot> ring;
+    size_t decide = 0;  // solve thread: next slot awaiting its pairing decision
     std::atomic<int64_t> written{0}, dropped{0};
     size_t max_bytes = 0;
   };
+  explicit Impl(const RecordOptions& o)
+      : opt(o), outputs(static_cast<size_t>(o.queue_messages)), truths(64) {}
+
   std::vector<std::unique_ptr<Camera>> cams;
-  SlotRing<MessageSlot> outputs, truths;
+  SpscRing<MessageSlot> outputs, truths;
   std::atomic<int64_t> messages{0}, messages_dropped{0};
 
   // Output thread's message encoders.
@@ -189,7 +168,8 @@ struct RecordWriter::Impl {
                " files up to here replay; measuring goes on)");
   }
 
-  // Opens file `index` and writes the configuration event first.
+  // Opens file `index` and writes the format event first (how the file is checked), then the
+  // configuration.
   bool open_file(int index) {
     if (file) {
       std::fflush(file->getFilePtr());
@@ -205,12 +185,18 @@ struct RecordWriter::Impl {
     file_index = index;
     files.store(index + 1, std::memory_order_relaxed);
     file_bytes = 0;
+    const int64_t utime = realtime_ns() / 1000;
+    record_format_t format{};
+    format.utime = utime;
+    format.checksum_kind = record_format_t::CHECKSUM_XXH3_64;
+    int n = encode_checked(format, &meta_buf);
+    if (n <= 0 || !raw_write(kFormat, meta_buf.data(), static_cast<size_t>(n), utime)) return false;
     record_config_t c{};
-    c.utime = realtime_ns() / 1000;
+    c.utime = utime;
     c.file_index = index;
     c.yaml = yaml;
     c.source_text = source_text;
-    const int n = encode_checked(c, &meta_buf);
+    n = encode_checked(c, &meta_buf);
     return n > 0 && raw_write(kConfig, meta_buf.data(), static_cast<size_t>(n), c.utime);
   }
 
@@ -306,7 +292,7 @@ struct RecordWriter::Impl {
     for (;;) {
       const bool final = stopping.load(std::memory_order_acquire);
       bool did = false;
-      for (SlotRing<MessageSlot>* ring : {&outputs, &truths})
+      for (SpscRing<MessageSlot>* ring : {&outputs, &truths})
         while (MessageSlot* m = ring->front()) {
           if (write(m->channel, m->bytes.data(), m->size, m->utime))
             messages.fetch_add(1, std::memory_order_relaxed);
@@ -343,7 +329,7 @@ struct RecordWriter::Impl {
   }
 
   template <class Msg>
-  void queue_output(SlotRing<MessageSlot>& ring, int channel, const Msg& m, int64_t utime) {
+  void queue_output(SpscRing<MessageSlot>& ring, int channel, const Msg& m, int64_t utime) {
     MessageSlot* s = ring.claim();
     if (!s) {
       messages_dropped.fetch_add(1, std::memory_order_relaxed);
@@ -365,11 +351,9 @@ struct RecordWriter::Impl {
 RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options, const Rig& rig,
                            const LcmOptions& lcm, const std::string& config_yaml, Log log,
                            const std::string& config_source)
-    : impl_(std::make_unique<Impl>()) {
-  if (const std::string e = options.check(); !e.empty()) throw RecordError(e);
+    : impl_(std::make_unique<Impl>(checked(options))) {
   Impl& m = *impl_;
   m.dir = dir;
-  m.opt = options;
   m.rig = rig;
   m.yaml = config_yaml;
   m.source_text = config_source;
@@ -381,6 +365,7 @@ RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options,
   m.channels[Impl::kFrame] = kFrameChannel;
   m.channels[Impl::kConfig] = kRecordConfigChannel;
   m.channels[Impl::kGap] = kRecordGapChannel;
+  m.channels[Impl::kFormat] = kRecordFormatChannel;
 
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -393,11 +378,10 @@ RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options,
 
   // Every buffer at its final size now: the producers only copy.
   for (size_t c = 0; c < rig.cameras.size(); ++c) {
-    auto cam = std::make_unique<Impl::Camera>();
+    auto cam = std::make_unique<Impl::Camera>(static_cast<size_t>(options.queue_frames));
     const Camera& rc = rig.cameras[c];
     cam->max_bytes = static_cast<size_t>(rc.model.width) * static_cast<size_t>(rc.model.height) *
                      static_cast<size_t>(bytes_per_pixel(rc.pixel_format));
-    cam->ring.init(static_cast<size_t>(options.queue_frames));
     for (size_t i = 0; i < cam->ring.capacity(); ++i) {
       frame_t& f = cam->ring.at(i)->msg;
       f.camera_id.reserve(kLcmMaxIdLength);
@@ -417,9 +401,7 @@ RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options,
   const size_t longest =
       static_cast<size_t>(std::max({pose_longest.getEncodedSize(), spots_longest.getEncodedSize(),
                                     health_longest.getEncodedSize(), truth_t{}.getEncodedSize()}));
-  m.outputs.init(static_cast<size_t>(options.queue_messages));
-  m.truths.init(64);
-  for (SlotRing<MessageSlot>* ring : {&m.outputs, &m.truths})
+  for (SpscRing<MessageSlot>* ring : {&m.outputs, &m.truths})
     for (size_t i = 0; i < ring->capacity(); ++i) ring->at(i)->bytes.resize(longest);
   m.spots_msg.camera_id.reserve(kLcmMaxIdLength);
   m.health_msg.message.reserve(kLcmMaxMessageLength);
