@@ -19,10 +19,11 @@ planepose_library(solver SOURCES solver/pm.cpp solver/ml.cpp solver/tm.cpp
 planepose_library(associate SOURCES associate/assignment.cpp associate/associator.cpp
                   associate/reacquire.cpp associate/tracker.cpp associate/motion.cpp
                   DEPS planepose::solver planepose::image)
-# The live pipeline: stage threads, SPSC rings, pairing (the only library with threads besides
-# the simulated cameras and the acquisition).
+# The live pipeline: stage threads, SPSC rings, the pairing policy (pairer.cpp, pure); the only
+# library with threads besides the simulated cameras and the acquisition.
 find_package(Threads REQUIRED)
-planepose_library(pipeline SOURCES pipeline/pipeline.cpp DEPS planepose::associate Threads::Threads)
+planepose_library(pipeline SOURCES pipeline/pipeline.cpp pipeline/pairer.cpp
+                  DEPS planepose::associate Threads::Threads)
 planepose_library(config SOURCES config/config.cpp
                   DEPS planepose::solver planepose::render planepose::associate
                        planepose::pipeline planepose::acquire yaml-cpp)

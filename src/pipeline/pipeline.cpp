@@ -24,6 +24,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "planepose/pairer.hpp"
 #include "planepose/pipeline.hpp"
 
 namespace planepose {
@@ -149,7 +150,7 @@ class Latest {
 };
 
 constexpr int kMaxWindows = 128;
-constexpr int64_t kIdle = INT64_MAX;  // Camera::detecting_ns of a detection thread holding none
+constexpr int64_t kIdle = Pairer::kIdle;  // Camera::detecting_ns of a detection thread holding none
 
 struct Prediction {
   int64_t solved_ns = INT64_MIN;  // the newest instant solved (INT64_MIN: none yet)
@@ -210,7 +211,8 @@ struct Pipeline::Impl final : FrameSink {
         use_ml(s.method == SolverMethod::kMl),
         ml(rig, s),
         motion(rig.world_from_ground),
-        outq(static_cast<size_t>(o.queue_capacity)) {
+        outq(static_cast<size_t>(o.queue_capacity)),
+        pairer(pairer_options(r, o, true)) {
     if (const std::string e = o.check(); !e.empty()) throw std::invalid_argument(e);
     if (!sink) throw std::invalid_argument("pipeline: no pose sink");
     for (size_t c = 0; c < rig.cameras.size(); ++c)
@@ -219,11 +221,20 @@ struct Pipeline::Impl final : FrameSink {
     views.resize(n);
     take.resize(n);
     results.resize(n);
+    infos_.resize(n);
+    full_.resize(n);
+    pair_view.resize(n);
     predicted.reserve(static_cast<size_t>(rig.spots_expected()) * n);
     ml_obs.reserve(static_cast<size_t>(rig.spots_expected()) * n);
     latencies.reserve(65536);
     scratch.reserve(65536);
-    tolerance_ns = static_cast<int64_t>(o.tolerance_us * 1e3);
+  }
+
+  // Checks the camera count (start-up): the pairing's camera masks have kMaxCameras bits.
+  static Pairer::Options pairer_options(const Rig& rig, const PipelineOptions& o, bool realtime) {
+    return {static_cast<int>(rig.cameras.size()), static_cast<int64_t>(o.tolerance_us * 1e3),
+            static_cast<int64_t>(o.max_wait_periods * static_cast<double>(o.frame_period_ns)),
+            realtime};
   }
 
   // --- FrameSink, on the source's threads ---
@@ -274,7 +285,7 @@ struct Pipeline::Impl final : FrameSink {
 
   // A frame of the stop's instant or later (stop() below): the pipeline no longer takes it.
   bool after_stop(int64_t timestamp_ns) const {
-    return timestamp_ns >= stop_boundary_ns.load(std::memory_order_acquire) - tolerance_ns;
+    return pairer.not_before(timestamp_ns, stop_boundary_ns.load(std::memory_order_acquire));
   }
 
   void on_camera_event(int camera, CameraEvent event) override {
@@ -326,7 +337,7 @@ struct Pipeline::Impl final : FrameSink {
       d->info = frame.info();
       cam.prediction.update();
       if (source_realtime &&
-          frame.info().timestamp_ns <= cam.prediction.front().solved_ns + tolerance_ns) {
+          pairer.solved(frame.info().timestamp_ns, cam.prediction.front().solved_ns)) {
         // Its instant has been solved without it: the solve stage drops it as late whatever it
         // holds, so it is not detected. A camera that fell behind (a hiccup, a busy core) thus
         // catches up within a ring's length instead of spending full-frame detections, which
@@ -346,7 +357,7 @@ struct Pipeline::Impl final : FrameSink {
         if (recorded_windows >= 0) try_windows = await_prediction(cam, recorded_windows);
       } else if (source_realtime) {
         const Prediction& p = cam.prediction.front();
-        try_windows = std::llabs(p.instant_ns - frame.info().timestamp_ns) <= tolerance_ns;
+        try_windows = pairer.same_instant(p.instant_ns, frame.info().timestamp_ns);
       }  // else a replay without a record: the full frame, whatever the solve stage's pace
       const Prediction& p = cam.prediction.front();
       bool full = true;
@@ -385,7 +396,7 @@ struct Pipeline::Impl final : FrameSink {
       // The solve stage waiting at this instant or later has solved every instant before it:
       // a prediction for this one that is not there now never comes.
       const bool passed =
-          replay_waiting_ns.load(std::memory_order_acquire) >= instant_ns - tolerance_ns;
+          pairer.not_before(replay_waiting_ns.load(std::memory_order_acquire), instant_ns);
       cam.prediction.update();
       if (cam.prediction.front().instant_ns == instant_ns) return true;
       if (cam.prediction.front().instant_ns > instant_ns || passed) return false;
@@ -398,149 +409,77 @@ struct Pipeline::Impl final : FrameSink {
 
   void solve_loop() {
     const int n = static_cast<int>(cams.size());
-    const int64_t max_wait_ns =
-        static_cast<int64_t>(opt.max_wait_periods * static_cast<double>(opt.frame_period_ns));
     for (;;) {
       const uint32_t ticket = solve_waker.ticket();
       const bool draining = stop_solve.load(std::memory_order_acquire);
-      // The oldest frame at the head of any camera's ring sets the instant.
-      int64_t t_min = INT64_MAX;
-      int64_t host_min = 0;
-      int32_t recorded_cameras = -1;  // the live run's pairing of this instant (a replay)
-      for (int c = 0; c < n; ++c)
-        if (const DetectedFrame* d = cams[c]->out.front(); d && d->info.timestamp_ns < t_min) {
-          t_min = d->info.timestamp_ns;
-          host_min = d->info.host_complete_ns;
-          recorded_cameras = source_realtime ? -1 : d->info.replay_instant_cameras;
-        }
-      // A stop is asked for (stop()): the instant at the head, and every later one, is left out
-      // whole, so that no pose is published incomplete because the cameras stop; what came
-      // before has been solved while the cameras were still running.
-      if (stop_requested.load(std::memory_order_acquire) &&
-          stop_boundary_ns.load(std::memory_order_relaxed) == INT64_MAX) {
-        const int64_t boundary = t_min != INT64_MAX  ? t_min
-                                 : last_trigger >= 0 ? last_trigger + 2 * tolerance_ns + 1
-                                                     : INT64_MIN + tolerance_ns;
-        stop_boundary_ns.store(boundary, std::memory_order_release);
-      }
-      if (t_min == INT64_MAX) {
-        if (draining) return;
-        solve_waker.wait(ticket, -1);
-        continue;
-      }
-      if (after_stop(t_min)) {
-        drop_heads([&](int64_t t) { return after_stop(t); }, false);
-        continue;
-      }
-      // A live start: cameras start one after another, and one can start streaming an instant
-      // later than another. The first instant published is the one at which the last camera
-      // started streaming (note_first_frame); those before it are left out, not published
-      // without a camera that had not started yet.
-      if (source_realtime && start_ns == INT64_MIN) {
-        int64_t latest_first = INT64_MIN;
-        bool all = true;
-        for (int c = 0; c < n && all; ++c) {
-          const int64_t first = cams[c]->first_timestamp_ns.load(std::memory_order_acquire);
-          all = first != INT64_MIN;
-          latest_first = std::max(latest_first, first);
-        }
-        if (all) start_ns = latest_first;
-      }
-      if (source_realtime) {
-        // A camera that does not stream yet may still send a frame for this instant: waited
-        // for as a partner is, then the instant counts as before its start.
-        if (start_ns == INT64_MIN && !draining) {
-          if (const int64_t left = host_min + max_wait_ns - realtime_ns(); left > 0) {
-            solve_waker.wait(ticket, left);
-            continue;
-          }
-        }
-        if (start_ns == INT64_MIN || t_min < start_ns - tolerance_ns) {
-          drop_heads([&](int64_t t) { return t <= t_min + tolerance_ns; }, false);
-          continue;
-        }
-      }
-      // A frame of an instant already solved without it came too late: it is dropped (and
-      // counted), never solved as an instant of its own.
-      if (last_trigger >= 0 && t_min <= last_trigger + tolerance_ns) {
-        drop_heads([&](int64_t t) { return t <= last_trigger + tolerance_ns; }, true);
-        continue;
-      }
-      // Partners within the tolerance; a camera whose head is newer has no frame for this
-      // instant; one with nothing queued may still deliver until the deadline, unless lost.
-      bool complete = true, waiting = false;
+      // The rings and cameras as the pairing sees them, in the order pairer.hpp asks for.
       for (int c = 0; c < n; ++c) {
+        Pairer::Camera& k = pair_view[c];
         const DetectedFrame* d = cams[c]->out.front();
-        take[c] = d && std::llabs(d->info.timestamp_ns - t_min) <= tolerance_ns;
-        empty_[c] = d == nullptr;
-        if (take[c]) continue;
-        complete = false;
-        if (!d && !cams[c]->lost.load(std::memory_order_acquire) && !draining &&
-            (recorded_cameras < 0 || (recorded_cameras >> c & 1)))
-          waiting = true;
-      }
-      if (!source_realtime && !complete) {
-        // A replay solves its instants in order. A camera with nothing at its head may still
-        // hold, in its detection stage, a frame that the source delivered before the head
-        // frames: one of an earlier instant, which would come too late once this one is solved
-        // (the live run had solved that instant; the replay would lose its pose).
-        bool earlier = false;
-        for (int c = 0; c < n && !earlier; ++c) {
-          if (!empty_[c]) continue;
-          // Read in this order, a frame on its way is seen in one of the three places.
-          const bool queued = cams[c]->in.size() > 0;
-          const int64_t at = cams[c]->detecting_ns.load(std::memory_order_acquire);
-          if (at != kIdle)
-            earlier = at < t_min - tolerance_ns;  // those queued behind it are newer still
-          else
-            earlier = queued || cams[c]->out.front() != nullptr;  // published after the look
+        k.has_head = d != nullptr;
+        if (d) {
+          k.head_ns = d->info.timestamp_ns;
+          k.head_host_ns = d->info.host_complete_ns;
+          k.head_recorded = d->info.replay_instant_cameras;
         }
-        if (earlier) {
-          solve_waker.wait(ticket, 1'000'000);
-          continue;
-        }
+        k.lost = cams[c]->lost.load(std::memory_order_acquire);
+        k.first_ns = cams[c]->first_timestamp_ns.load(std::memory_order_acquire);
       }
-      if (!complete && waiting) {
-        if (!source_realtime) {
-          // A replay: its partner frames come unless the source has finished and nothing is
-          // still on its way through a detection stage.
-          bool pending = !source->finished();
-          for (int c = 0; c < n && !pending; ++c)
-            pending =
-                empty_[c] && (cams[c]->in.size() > 0 ||
-                              cams[c]->detecting_ns.load(std::memory_order_acquire) != kIdle ||
-                              cams[c]->out.front() != nullptr);  // published after the look
-          if (pending) {
-            replay_waiting_ns.store(t_min, std::memory_order_release);
-            solve_waker.wait(ticket, 1'000'000);
-            continue;
+      Pairer::View view{pair_view, 0, draining, stop_requested.load(std::memory_order_acquire),
+                        false};
+      if (source_realtime) {
+        view.now_ns = realtime_ns();
+      } else {
+        view.source_finished = source->finished();
+        for (int c = 0; c < n; ++c)
+          if (Pairer::Camera& k = pair_view[c]; !k.has_head) {
+            k.queued = cams[c]->in.size() > 0;
+            k.detecting_ns = cams[c]->detecting_ns.load(std::memory_order_acquire);
+            k.head_after = cams[c]->out.front() != nullptr;  // published after the look
           }
-        } else if (const int64_t left = host_min + max_wait_ns - realtime_ns(); left > 0) {
-          solve_waker.wait(ticket, left);
-          continue;
-        }
       }
-      solve_instant(t_min);
+      const PairDecision d = pairer.decide(view);
+      if (stop_boundary_ns.load(std::memory_order_relaxed) != pairer.stop_boundary_ns())
+        stop_boundary_ns.store(pairer.stop_boundary_ns(), std::memory_order_release);
+      switch (d.action) {
+        case PairAction::kIdle:
+          if (draining) return;
+          solve_waker.wait(ticket, -1);
+          break;
+        case PairAction::kWait:
+          if (d.replay_waiting_ns != INT64_MIN)
+            replay_waiting_ns.store(d.replay_waiting_ns, std::memory_order_release);
+          solve_waker.wait(ticket, d.wait_ns);
+          break;
+        case PairAction::kDropAfterStop:
+        case PairAction::kDropBeforeStart:
+        case PairAction::kDropLate:
+          drop_heads(d.cameras, d.action == PairAction::kDropLate);
+          break;
+        case PairAction::kSolve:
+          solve_instant(d.instant_ns, d.cameras);
+          break;
+      }
     }
   }
 
-  // Lets go of the frame at the head of each camera's ring whose timestamp `drop` selects: in
-  // no pose (the recorder is told so); `late`: counted as a late drop.
-  template <class Drop>
-  void drop_heads(const Drop& drop, bool late) {
+  // Lets go of the frames at the heads of the rings of `cameras` (bit c = camera c): in no pose
+  // (the recorder is told so); `late`: counted as late drops.
+  void drop_heads(uint32_t cameras, bool late) {
     for (size_t c = 0; c < cams.size(); ++c)
-      if (const DetectedFrame* d = cams[c]->out.front(); d && drop(d->info.timestamp_ns)) {
+      if (const DetectedFrame* d = cams[c]->out.front(); d && (cameras >> c & 1)) {
         if (recorder) recorder->on_paired(static_cast<int>(c), d->info.timestamp_ns, 0);
         if (late) cams[c]->late_drops.fetch_add(1, std::memory_order_relaxed);
         cams[c]->out.release();
       }
   }
 
-  void solve_instant(int64_t t_trigger) {
+  void solve_instant(int64_t t_trigger, uint32_t cameras) {
     const int n = static_cast<int>(cams.size());
     int64_t exposure_ns = 0, host_last = 0;
     int missing = 0;
     for (int c = 0; c < n; ++c) {
+      take[c] = cameras >> c & 1;
       if (!take[c]) {
         results[c].clear();
         ++missing;
@@ -554,14 +493,10 @@ struct Pipeline::Impl final : FrameSink {
       host_last = std::max(host_last, d->info.host_complete_ns);
       cams[c]->out.release();
     }
-    if (recorder) {
-      uint32_t together = 0;
-      for (int c = 0; c < n; ++c) together |= take[c] ? 1u << c : 0u;
+    if (recorder)
       for (int c = 0; c < n; ++c)
-        if (take[c]) recorder->on_paired(c, infos_[c].timestamp_ns, together);
-    }
+        if (take[c]) recorder->on_paired(c, infos_[c].timestamp_ns, cameras);
     if (first_trigger < 0) first_trigger = t_trigger;
-    last_trigger = t_trigger;
     const int64_t seq = static_cast<int64_t>(
         std::llround(static_cast<double>(t_trigger - first_trigger) / opt.frame_period_ns));
     const int64_t t_mid = t_trigger + exposure_ns / 2;
@@ -817,6 +752,7 @@ struct Pipeline::Impl final : FrameSink {
   void start(FrameSource* s) {
     source = s;
     source_realtime = s->realtime();
+    pairer = Pairer(pairer_options(rig, opt, source_realtime));  // before the threads read it
     // Before the threads: the output thread's health reads them.
     last_cpu = process_cpu_s();
     last_wall = realtime_ns() * 1e-9;
@@ -886,6 +822,7 @@ struct Pipeline::Impl final : FrameSink {
   std::vector<Observation> ml_obs;  // sized at start-up: one per beam end
   MotionPredictor motion;
   SpscRing<PoseOutput> outq;
+  Pairer pairer;  // the solve thread's; its const checks are read by every thread
   std::thread solve_thread, output_thread;
   Waker solve_waker, output_waker;
   std::atomic<bool> stop_detection{false}, stop_solve{false}, stop_output{false};
@@ -894,21 +831,19 @@ struct Pipeline::Impl final : FrameSink {
   // The first instant the pipeline leaves out at a stop (INT64_MAX: none yet); set by the solve
   // stage, read by the source's threads.
   std::atomic<int64_t> stop_boundary_ns{INT64_MAX};
-  int64_t start_ns = INT64_MIN;  // solve thread: the first instant published (INT64_MIN: none)
   std::atomic<int64_t> output_drops{0};
   std::atomic<int64_t> replay_waiting_ns{INT64_MIN};  // the instant a replay's pairing waits at
   bool started = false, stopped = false;
-  int64_t tolerance_ns = 0;
   // Solve thread state.
   std::vector<ImageView> views;
   std::vector<char> take;
   std::vector<DetectionResult> results;
-  FrameInfo infos_[16];
-  bool full_[16] = {};
-  bool empty_[16] = {};
+  std::vector<FrameInfo> infos_;
+  std::vector<char> full_;
+  std::vector<Pairer::Camera> pair_view;
   AssociationResult assoc;
   std::vector<PredictedPixel> predicted;
-  int64_t first_trigger = -1, last_trigger = -1;
+  int64_t first_trigger = -1;
   int lost_streak = 0;
   // Output thread state.
   std::vector<float> latencies, scratch;
@@ -924,7 +859,6 @@ struct Pipeline::Impl final : FrameSink {
 Pipeline::Pipeline(const Rig& rig, const DetectorOptions& detector, const SolverOptions& solver,
                    const AssociationOptions& association, const PipelineOptions& options,
                    PoseSink* sink) {
-  if (rig.cameras.size() > 16) throw std::invalid_argument("pipeline: at most 16 cameras");
   impl_ = std::make_unique<Impl>(rig, detector, solver, association, options, sink);
 }
 Pipeline::~Pipeline() {

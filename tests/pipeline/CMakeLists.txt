@@ -5,3 +5,5 @@ planepose_test(test_pipeline SOURCES test_pipeline.cpp
 # Issue 7 end to end: the ML solver on rendered paper-5.2 frames against the Cramer-Rao bound.
 planepose_test(test_pipeline_ml SOURCES test_pipeline_ml.cpp
                DEPS planepose::pipeline planepose::simcam planepose::config planepose::study)
+# The pairing policy (pairer.hpp) without threads: every branch of the solve stage's decisions.
+planepose_test(test_pairer SOURCES test_pairer.cpp DEPS planepose::pipeline)
