@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "planepose/pairer.hpp"
+#include "planepose/pipeline.hpp"
+#include "support/rigs.hpp"
 
 namespace planepose {
 namespace {
@@ -451,6 +453,23 @@ TEST(Pairer, ThirtyOneCamerasPairInOneInstant) {
   const PairDecision d = p.decide(v);
   EXPECT_EQ(d.action, PairAction::kSolve);
   EXPECT_EQ(d.cameras, 0x7fffffffu);
+}
+
+// The limit as a user meets it: a rig with more cameras is refused when the pipeline is made.
+TEST(Pairer, PipelineRefusesARigBeyondTheLimit) {
+  struct NoSink final : PoseSink {
+    void on_pose(const PoseOutput&) override {}
+    void on_health(const HealthSnapshot&) override {}
+  } sink;
+  Rig rig = testing::make_rig();
+  while (static_cast<int>(rig.cameras.size()) <= Pairer::kMaxCameras)
+    rig.cameras.push_back(rig.cameras[rig.cameras.size() % 2]);
+  try {
+    Pipeline p(rig, {}, {}, {}, {}, &sink);
+    FAIL() << "a rig of 32 cameras accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("the rig has 32 cameras"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
