@@ -34,12 +34,16 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <type_traits>
+#include <variant>
 #include <vector>
 
 #include "planepose/acquire.hpp"
@@ -244,6 +248,244 @@ struct Connection {
   bool acquiring = false;
 };
 
+// --- the camera's settings as data (configure() applies them in table order) ---
+
+// A GenICam value: integer, float, enumeration entry or string, boolean.
+using FeatureValue = std::variant<int64_t, double, std::string, bool>;
+
+// What a camera that lacks a feature, refuses a value or reads back another one leads to.
+enum class OnFault { kIgnore, kWarn, kFail };
+
+// How a setting reaches the camera: its feature as named, or the Aravis call that maps the SFNC
+// feature to a vendor's (ExposureTimeAbs, GainRaw, AcquisitionFrameRateAbs, GevSCPD in ticks)
+// or that sets several features at once.
+enum class Via {
+  kFeature,
+  kExposureTime,   // arv_camera_set/get_exposure_time
+  kGain,           // arv_camera_set/get_gain
+  kFrameRate,      // arv_camera_set/get_frame_rate (clamped to the camera's bounds)
+  kPacketSize,     // arv_camera_gv_set/get_packet_size
+  kPacketDelay,    // arv_camera_gv_set/get_packet_delay (ns)
+  kClearTriggers,  // TriggerMode Off for every TriggerSelector; read back as the feature
+  // TriggerSelector FrameStart, TriggerMode On, TriggerActivation RisingEdge, then the
+  // TriggerSource; read back as the feature
+  kTrigger,
+};
+
+// kRecord: the readback goes to Applied uncompared (the camera rounds it, or may keep its own).
+enum class Readback { kCompare, kRecord, kNone };
+
+// A numeric readback passes within absolute + relative * |asked|; others must be equal.
+struct Tolerance {
+  double absolute = 0, relative = 0;
+};
+
+// Where a setting's readback is recorded.
+using AppliedField = std::variant<std::monostate, std::string AravisSource::Applied::*,
+                                  double AravisSource::Applied::*, int AravisSource::Applied::*,
+                                  int64_t AravisSource::Applied::*>;
+
+// One row of the table: checked where the feature has bounds or entries, set, read back and
+// compared; each fault (absent, refused, read back otherwise) fails start-up, warns or passes
+// as the row says.
+struct Setting {
+  const char* name;  // the SFNC feature, as messages name it
+  FeatureValue want;
+  const char* unit = "";
+  Via via = Via::kFeature;
+  // Applied only where the camera has all of these (absent: `absent`); none: always tried.
+  std::vector<const char*> needs = {};
+  OnFault absent = OnFault::kFail;
+  bool set = true;  // false: only read back (an earlier row's Aravis call set it)
+  // The set failed, the camera's bounds or entries exclude the value, or it reads back another.
+  OnFault refused = OnFault::kFail;
+  Readback read_back = Readback::kCompare;
+  Tolerance tolerance = {};
+  AppliedField into = {};
+  const char* fallback = nullptr;  // what the camera does instead where it is not applied
+  // Where given, the value from the camera's state when the row's turn comes (the centred ROI
+  // depends on the binning applied); nullopt skips the row.
+  std::function<std::optional<FeatureValue>()> want_now = {};
+};
+
+std::string to_text(const FeatureValue& v) {
+  return std::visit(
+      [](const auto& x) -> std::string {
+        using T = std::decay_t<decltype(x)>;
+        if constexpr (std::is_same_v<T, std::string>)
+          return x;
+        else if constexpr (std::is_same_v<T, bool>)
+          return x ? "true" : "false";
+        else if constexpr (std::is_same_v<T, double>)
+          return fmt("%g", x);
+        else
+          return std::to_string(x);
+      },
+      v);
+}
+
+// " (within 0.05 dB + 1%)", empty for an exact comparison.
+std::string tolerance_text(const Tolerance& t, const char* unit) {
+  if (t.absolute == 0 && t.relative == 0) return {};
+  std::string s = " (within ";
+  if (t.absolute != 0) s += fmt("%g", t.absolute) + unit + (t.relative != 0 ? " + " : "");
+  if (t.relative != 0) s += fmt("%g", t.relative * 100) + "%";
+  return s + ")";
+}
+
+bool matches(const FeatureValue& got, const FeatureValue& want, const Tolerance& t) {
+  const auto number = [](const FeatureValue& v) -> std::optional<double> {
+    if (const auto* i = std::get_if<int64_t>(&v)) return static_cast<double>(*i);
+    if (const auto* d = std::get_if<double>(&v)) return *d;
+    return std::nullopt;
+  };
+  const std::optional<double> g = number(got), w = number(want);
+  if (g && w) return std::abs(*g - *w) <= t.absolute + t.relative * std::abs(*w);
+  return got == want;
+}
+
+void record(AravisSource::Applied* a, const AppliedField& into, const FeatureValue& got) {
+  std::visit(
+      [&](auto field) {
+        if constexpr (!std::is_same_v<decltype(field), std::monostate>) {
+          auto& to = a->*field;
+          using To = std::decay_t<decltype(to)>;
+          std::visit(
+              [&](const auto& v) {
+                using From = std::decay_t<decltype(v)>;
+                if constexpr (std::is_same_v<To, std::string> == std::is_same_v<From, std::string>)
+                  to = static_cast<To>(v);
+              },
+              got);
+        }
+      },
+      into);
+}
+
+// Whether the camera has `feature`; where Aravis maps an SFNC feature to vendors' ones, asked
+// the way it does.
+bool camera_has(ArvCamera* camera, const char* feature) {
+  const std::string f = feature;
+  GError* error = nullptr;
+  bool has = false;
+  if (f == "Gain")
+    has = arv_camera_is_gain_available(camera, &error);
+  else if (f == "AcquisitionFrameRate")
+    has = arv_camera_is_frame_rate_available(camera, &error);
+  else if (f == "TriggerSoftware")
+    has = arv_camera_is_software_trigger_supported(camera, &error);
+  else if (f == "OffsetX" || f == "OffsetY")
+    has = arv_camera_is_region_offset_available(camera, &error);
+  else
+    has = arv_camera_is_feature_available(camera, feature, &error);
+  g_clear_error(&error);
+  // Aravis names the bootstrap register's GevSCPD ArvGevSCPD where the camera's XML lacks it.
+  return has || (f == "GevSCPD" && camera_has(camera, "ArvGevSCPD"));
+}
+
+void write_value(ArvCamera* camera, Via via, const char* name, const FeatureValue& v,
+                 GError** error) {
+  switch (via) {
+    case Via::kExposureTime:
+      return arv_camera_set_exposure_time(camera, std::get<double>(v), error);
+    case Via::kGain:
+      return arv_camera_set_gain(camera, std::get<double>(v), error);
+    case Via::kFrameRate:
+      return arv_camera_set_frame_rate(camera, std::get<double>(v), error);
+    case Via::kPacketSize:
+      return arv_camera_gv_set_packet_size(camera, static_cast<gint>(std::get<int64_t>(v)), error);
+    case Via::kPacketDelay:
+      return arv_camera_gv_set_packet_delay(camera, std::get<int64_t>(v), error);
+    case Via::kClearTriggers:
+      return arv_camera_clear_triggers(camera, error);
+    case Via::kTrigger:
+      return arv_camera_set_trigger(camera, std::get<std::string>(v).c_str(), error);
+    case Via::kFeature:
+      break;
+  }
+  std::visit(
+      [&](const auto& x) {
+        using T = std::decay_t<decltype(x)>;
+        if constexpr (std::is_same_v<T, int64_t>)
+          arv_camera_set_integer(camera, name, x, error);
+        else if constexpr (std::is_same_v<T, double>)
+          arv_camera_set_float(camera, name, x, error);
+        else if constexpr (std::is_same_v<T, std::string>)
+          arv_camera_set_string(camera, name, x.c_str(), error);
+        else
+          arv_camera_set_boolean(camera, name, x ? TRUE : FALSE, error);
+      },
+      v);
+}
+
+// The camera's value, of the kind of `like`.
+FeatureValue read_value(ArvCamera* camera, Via via, const char* name, const FeatureValue& like,
+                        GError** error) {
+  switch (via) {
+    case Via::kExposureTime:
+      return arv_camera_get_exposure_time(camera, error);
+    case Via::kGain:
+      return arv_camera_get_gain(camera, error);
+    case Via::kFrameRate:
+      return arv_camera_get_frame_rate(camera, error);
+    case Via::kPacketSize:
+      return static_cast<int64_t>(arv_camera_gv_get_packet_size(camera, error));
+    case Via::kPacketDelay:
+      return static_cast<int64_t>(arv_camera_gv_get_packet_delay(camera, error));
+    case Via::kClearTriggers:
+    case Via::kTrigger:
+    case Via::kFeature:
+      break;
+  }
+  return std::visit(
+      [&](const auto& x) -> FeatureValue {
+        using T = std::decay_t<decltype(x)>;
+        if constexpr (std::is_same_v<T, int64_t>) {
+          return static_cast<int64_t>(arv_camera_get_integer(camera, name, error));
+        } else if constexpr (std::is_same_v<T, double>) {
+          return arv_camera_get_float(camera, name, error);
+        } else if constexpr (std::is_same_v<T, std::string>) {
+          const char* s = arv_camera_get_string(camera, name, error);
+          return std::string(s != nullptr ? s : "");
+        } else {
+          return arv_camera_get_boolean(camera, name, error) != FALSE;
+        }
+      },
+      like);
+}
+
+// Why the camera's bounds, increment or enumeration entries exclude `v`; empty where they allow
+// it or cannot be read (the set then says).
+std::string excluded(ArvCamera* camera, const char* name, const FeatureValue& v, const char* unit) {
+  GError* error = nullptr;
+  if (const auto* i = std::get_if<int64_t>(&v)) {
+    gint64 lo = 0, hi = 0;
+    arv_camera_get_integer_bounds(camera, name, &lo, &hi, &error);
+    if (!take_error(&error).empty()) return {};
+    const gint64 inc = arv_camera_get_integer_increment(camera, name, &error);
+    g_clear_error(&error);
+    if (*i < lo || *i > hi)
+      return "the camera allows " + std::to_string(lo) + ".." + std::to_string(hi) + unit;
+    if (inc > 1 && (*i - lo) % inc != 0)
+      return "the camera takes steps of " + std::to_string(inc) + unit + " from " +
+             std::to_string(lo);
+  } else if (const auto* s = std::get_if<std::string>(&v)) {
+    guint n = 0;
+    const char** entries =
+        arv_camera_dup_available_enumerations_as_strings(camera, name, &n, &error);
+    std::string offered;
+    bool has = false;
+    for (guint k = 0; entries != nullptr && k < n; ++k) {
+      if (entries[k] == nullptr) continue;
+      offered += (offered.empty() ? "" : ", ") + std::string(entries[k]);
+      has = has || *s == entries[k];
+    }
+    g_free(entries);
+    if (take_error(&error).empty() && n > 0 && !has) return "the camera offers " + offered;
+  }
+  return {};
+}
+
 }  // namespace
 
 std::string AcquisitionOptions::check() const {
@@ -273,6 +515,8 @@ std::string AcquisitionOptions::check() const {
     o << "thread_priority must be 0..99 (got " << thread_priority << ")";
   return o.str();
 }
+
+namespace {
 
 struct CameraState {
   AravisSource::Impl* impl = nullptr;
@@ -337,6 +581,8 @@ struct CameraState {
   bool priority_logged = false;          // stream thread only
 };
 
+}  // namespace
+
 struct AravisSource::Impl {
   Rig rig;
   AcquisitionOptions options;
@@ -377,6 +623,7 @@ struct AravisSource::Impl {
   // --- opening and configuring (throw std::runtime_error; the caller names the camera) ---
   ArvCamera* open_at_start(CameraState& c, int64_t deadline_mono);
   void configure(CameraState& c, ArvCamera* camera);
+  void apply(CameraState& c, ArvCamera* camera, const Setting& s, Applied* a);
   void open_stream(CameraState& c, Connection* conn);
   void create_stream(CameraState& c, Connection* conn);
   void add_buffers(CameraState& c, Connection* conn);
@@ -478,15 +725,10 @@ ArvCamera* AravisSource::Impl::open_at_start(CameraState& c, int64_t deadline) {
 }
 
 void AravisSource::Impl::configure(CameraState& c, ArvCamera* camera) {
+  using enum OnFault;
   const Camera& cam = c.cfg;
   GError* error = nullptr;
   auto fail = [&](const std::string& what) { throw std::runtime_error(c.label + ": " + what); };
-  auto warn = [&](const std::string& what) { log(kLogWarning, c.label + ": " + what); };
-  auto available = [&](const char* feature) {
-    const bool a = arv_camera_is_feature_available(camera, feature, &error);
-    g_clear_error(&error);
-    return a;
-  };
 
   arv_camera_set_range_check_policy(camera, ARV_RANGE_CHECK_POLICY_ENABLE);
   // A camera left streaming (a crashed client) locks its transport-layer parameters.
@@ -511,282 +753,175 @@ void AravisSource::Impl::configure(CameraState& c, ArvCamera* camera) {
   }
   if (a.address.empty()) a.address = cam.address;
 
-  // Pixel format.
-  const char* want_format = pixel_format_name(cam.pixel_format);
-  {
-    guint n = 0;
-    const char** formats = arv_camera_dup_available_pixel_formats_as_strings(camera, &n, &error);
-    std::string offered;
-    bool has = false;
-    for (guint i = 0; formats != nullptr && i < n; ++i) {
-      if (formats[i] == nullptr) continue;
-      offered += (offered.empty() ? "" : ", ") + std::string(formats[i]);
-      has = has || std::strcmp(formats[i], want_format) == 0;
-    }
-    g_free(formats);
-    const std::string e = take_error(&error);
-    if (e.empty() && n > 0 && !has)
-      fail(std::string("PixelFormat ") + want_format + " refused: the camera offers " + offered);
-  }
-  arv_camera_set_pixel_format_from_string(camera, want_format, &error);
-  if (std::string e = take_error(&error); !e.empty())
-    fail(std::string("PixelFormat ") + want_format + " refused: " + e);
-  {
-    const char* got = arv_camera_get_pixel_format_as_string(camera, &error);
-    const std::string e = take_error(&error);
-    a.pixel_format = got != nullptr ? got : "";
-    if (!e.empty() || a.pixel_format != want_format)
-      fail(std::string("PixelFormat: expected ") + want_format + ", the camera reports " +
-           (e.empty() ? a.pixel_format : "nothing (" + e + ")"));
-  }
-
-  // Binning, before the ROI: it sets how many delivered pixels the sensor has (SFNC: Width's
-  // bounds and the offsets count binned pixels). A camera left binned by an earlier client is
-  // reset to the configured binning, 1 included.
-  {
-    const std::string want = std::to_string(cam.binning);
-    const bool has_binning = arv_camera_is_binning_available(camera, &error);
-    g_clear_error(&error);
-    if (!has_binning) {
-      if (cam.binning != 1)
-        fail("binning " + want + " refused: the camera has no BinningHorizontal/BinningVertical");
-    } else {
-      for (int axis = 0; axis < 2; ++axis) {
-        gint lo = 0, hi = 0;
-        if (axis == 0)
-          arv_camera_get_x_binning_bounds(camera, &lo, &hi, &error);
-        else
-          arv_camera_get_y_binning_bounds(camera, &lo, &hi, &error);
-        const std::string be = take_error(&error);
-        if (be.empty() && (cam.binning < lo || cam.binning > hi))
-          fail(std::string(axis == 0 ? "BinningHorizontal " : "BinningVertical ") + want +
-               " refused: the camera allows " + std::to_string(lo) + ".." + std::to_string(hi));
-      }
-      arv_camera_set_binning(camera, cam.binning, cam.binning, &error);
-      if (std::string e = take_error(&error); !e.empty())
-        fail("binning " + want + " refused: " + e);
-      gint bx = 0, by = 0;
-      arv_camera_get_binning(camera, &bx, &by, &error);
-      const std::string e = take_error(&error);
-      if (!e.empty() || bx != cam.binning || by != cam.binning)
-        fail("binning: expected " + want + " x " + want + ", the camera reports " +
-             (e.empty() ? std::to_string(bx) + " x " + std::to_string(by) : "nothing (" + e + ")"));
-    }
-    a.binning_x = a.binning_y = cam.binning;
-  }
-
-  // Size: the sensor ROI is the configured resolution.
-  const bool has_offsets = arv_camera_is_region_offset_available(camera, &error);
-  g_clear_error(&error);
-  if (has_offsets) {
-    arv_camera_set_integer(camera, "OffsetX", 0, &error);
-    g_clear_error(&error);
-    arv_camera_set_integer(camera, "OffsetY", 0, &error);
-    g_clear_error(&error);
-  }
-  for (int axis = 0; axis < 2; ++axis) {
-    const char* name = axis == 0 ? "Width" : "Height";
-    const int want = axis == 0 ? cam.model.width : cam.model.height;
-    gint lo = 0, hi = 0;
-    if (axis == 0)
-      arv_camera_get_width_bounds(camera, &lo, &hi, &error);
-    else
-      arv_camera_get_height_bounds(camera, &lo, &hi, &error);
-    const std::string be = take_error(&error);
-    const gint inc = axis == 0 ? arv_camera_get_width_increment(camera, &error)
-                               : arv_camera_get_height_increment(camera, &error);
-    g_clear_error(&error);
-    if (be.empty() && (want < lo || want > hi))
-      fail(std::string(name) + " " + std::to_string(want) + " refused: the sensor allows " +
-           std::to_string(lo) + ".." + std::to_string(hi) + " px");
-    if (be.empty() && inc > 1 && (want - lo) % inc != 0)
-      fail(std::string(name) + " " + std::to_string(want) + " refused: the camera takes steps of " +
-           std::to_string(inc) + " px from " + std::to_string(lo));
-    arv_camera_set_integer(camera, name, want, &error);
-    if (std::string e = take_error(&error); !e.empty())
-      fail(std::string(name) + " " + std::to_string(want) + " refused: " + e);
-  }
-  if (has_offsets && options.center_roi) {
-    gint sw = 0, sh = 0;
-    arv_camera_get_sensor_size(camera, &sw, &sh, &error);
-    if (take_error(&error).empty()) {
-      gint ix = arv_camera_get_x_offset_increment(camera, &error);
-      g_clear_error(&error);
-      gint iy = arv_camera_get_y_offset_increment(camera, &error);
-      g_clear_error(&error);
-      ix = std::max(ix, 1);
-      iy = std::max(iy, 1);
-      // The sensor in delivered (binned) pixels.
-      sw /= a.binning_x;
-      sh /= a.binning_y;
-      const int ox = std::max(0, (sw - cam.model.width) / 2) / ix * ix;
-      const int oy = std::max(0, (sh - cam.model.height) / 2) / iy * iy;
-      arv_camera_set_integer(camera, "OffsetX", ox, &error);
-      if (std::string e = take_error(&error); !e.empty())
-        warn("OffsetX " + std::to_string(ox) + " (centred ROI) refused: " + e + "; left at 0");
-      arv_camera_set_integer(camera, "OffsetY", oy, &error);
-      if (std::string e = take_error(&error); !e.empty())
-        warn("OffsetY " + std::to_string(oy) + " (centred ROI) refused: " + e + "; left at 0");
-    }
-  }
-  {
-    gint x = 0, y = 0, w = 0, h = 0;
-    arv_camera_get_region(camera, &x, &y, &w, &h, &error);
-    if (std::string e = take_error(&error); !e.empty()) fail("reading back the region: " + e);
-    a.offset_x = x;
-    a.offset_y = y;
-    a.width = w;
-    a.height = h;
-    if (w != cam.model.width)
-      fail("Width: expected " + std::to_string(cam.model.width) + ", the camera reports " +
-           std::to_string(w));
-    if (h != cam.model.height)
-      fail("Height: expected " + std::to_string(cam.model.height) + ", the camera reports " +
-           std::to_string(h));
-  }
-
-  // Trigger.
-  const bool has_trigger_mode = available("TriggerMode");
-  if (cam.trigger == TriggerMode::kFreeRun) {
-    if (has_trigger_mode) {
-      arv_camera_clear_triggers(camera, &error);
-      if (std::string e = take_error(&error); !e.empty()) fail("TriggerMode Off refused: " + e);
-    }
-    const bool has_rate = arv_camera_is_frame_rate_available(camera, &error);
-    g_clear_error(&error);
-    if (has_rate) {
-      if (available("AcquisitionFrameRateEnable")) {
-        arv_camera_set_boolean(camera, "AcquisitionFrameRateEnable", TRUE, &error);
-        g_clear_error(&error);
-      }
-      arv_camera_set_frame_rate(camera, cam.rate_hz, &error);
-      if (std::string e = take_error(&error); !e.empty())
-        warn("AcquisitionFrameRate " + fmt("%g", cam.rate_hz) + " Hz refused: " + e);
-      a.frame_rate_hz = arv_camera_get_frame_rate(camera, &error);
-      g_clear_error(&error);
-      if (std::abs(a.frame_rate_hz - cam.rate_hz) > 0.005 * cam.rate_hz)
-        warn("AcquisitionFrameRate: expected " + fmt("%g", cam.rate_hz) +
-             " Hz, the camera reports " + fmt("%g", a.frame_rate_hz) + " Hz");
-    } else {
-      warn("no AcquisitionFrameRate: it free-runs at its own rate (expected " +
-           fmt("%g", cam.rate_hz) + " Hz)");
-    }
-    if (has_trigger_mode) {
-      const char* m = arv_camera_get_string(camera, "TriggerMode", &error);
-      const std::string e = take_error(&error);
-      a.trigger_mode = m != nullptr ? m : "";
-      if (!e.empty() || a.trigger_mode != "Off")
-        fail("TriggerMode: expected Off (free-run), the camera reports " +
-             (e.empty() ? a.trigger_mode : "nothing (" + e + ")"));
-    } else {
-      a.trigger_mode = "Off";
-    }
-  } else {
-    const char* source = cam.trigger == TriggerMode::kLine0 ? "Line0" : "Software";
-    if (!has_trigger_mode)
-      fail(std::string("TriggerMode On (") + source + ") refused: no TriggerMode");
-    if (cam.trigger == TriggerMode::kSoftware) {
-      const bool sw = arv_camera_is_software_trigger_supported(camera, &error);
-      g_clear_error(&error);
-      if (!sw) fail("TriggerSource Software refused: the camera has no TriggerSoftware");
-    }
-    // TriggerSelector FrameStart, TriggerMode On, TriggerActivation RisingEdge, TriggerSource.
-    arv_camera_set_trigger(camera, source, &error);
-    if (std::string e = take_error(&error); !e.empty())
-      fail(std::string("TriggerMode On, TriggerSource ") + source + " refused: " + e);
-    const char* m = arv_camera_get_string(camera, "TriggerMode", &error);
-    std::string e = take_error(&error);
-    a.trigger_mode = m != nullptr ? m : "";
-    if (!e.empty() || a.trigger_mode != "On")
-      fail("TriggerMode: expected On, the camera reports " +
-           (e.empty() ? a.trigger_mode : "nothing (" + e + ")"));
-    const char* s = arv_camera_get_trigger_source(camera, &error);
-    e = take_error(&error);
-    const std::string got = s != nullptr ? s : "";
-    if (!e.empty() || got != source)
-      fail(std::string("TriggerSource: expected ") + source + ", the camera reports " +
-           (e.empty() ? got : "nothing (" + e + ")"));
-    if (cam.trigger == TriggerMode::kLine0 && available("TriggerActivation")) {
-      const char* act = arv_camera_get_string(camera, "TriggerActivation", &error);
-      const std::string ae = take_error(&error);
-      if (ae.empty() && act != nullptr && std::strcmp(act, "RisingEdge") != 0)
-        warn(std::string("TriggerActivation: expected RisingEdge, the camera reports ") + act);
-    }
-  }
-
-  // Exposure (within 1%).
-  {
-    const bool auto_available = arv_camera_is_exposure_auto_available(camera, &error);
-    g_clear_error(&error);
-    if (auto_available) {
-      arv_camera_set_exposure_time_auto(camera, ARV_AUTO_OFF, &error);
-      if (std::string e = take_error(&error); !e.empty()) warn("ExposureAuto Off refused: " + e);
-    }
-    arv_camera_set_exposure_time(camera, cam.exposure_us, &error);
-    if (std::string e = take_error(&error); !e.empty())
-      fail("ExposureTime " + fmt("%g", cam.exposure_us) + " us refused: " + e);
-    a.exposure_us = arv_camera_get_exposure_time(camera, &error);
-    const std::string e = take_error(&error);
-    if (!e.empty() || std::abs(a.exposure_us - cam.exposure_us) > 0.01 * cam.exposure_us)
-      fail("ExposureTime: expected " + fmt("%g", cam.exposure_us) +
-           " us (within 1%), the camera "
-           "reports " +
-           (e.empty() ? fmt("%g", a.exposure_us) + " us" : "nothing (" + e + ")"));
-  }
-
-  // Gain (dB; a camera with only GainRaw takes the number as it is).
-  {
-    const bool has_gain = arv_camera_is_gain_available(camera, &error);
-    g_clear_error(&error);
-    if (has_gain) {
-      const bool auto_available = arv_camera_is_gain_auto_available(camera, &error);
-      g_clear_error(&error);
-      if (auto_available) {
-        arv_camera_set_gain_auto(camera, ARV_AUTO_OFF, &error);
-        if (std::string e = take_error(&error); !e.empty()) warn("GainAuto Off refused: " + e);
-      }
-      arv_camera_set_gain(camera, cam.gain_db, &error);
-      if (std::string e = take_error(&error); !e.empty())
-        warn("Gain " + fmt("%g", cam.gain_db) + " dB refused: " + e);
-      a.gain_db = arv_camera_get_gain(camera, &error);
-      g_clear_error(&error);
-      if (std::abs(a.gain_db - cam.gain_db) > 0.05 + 0.01 * std::abs(cam.gain_db))
-        warn("Gain: expected " + fmt("%g", cam.gain_db) + " dB, the camera reports " +
-             fmt("%g", a.gain_db));
-    } else if (cam.gain_db != 0.0) {
-      warn("no Gain feature: gain " + fmt("%g", cam.gain_db) + " dB not applied");
-    }
-  }
-
-  // GigE Vision transport: packet size, packet delay, stream options.
-  if (ARV_IS_GV_DEVICE(device)) {
-    // Keep the configured size: Aravis' negotiation would shrink it where test packets are not
-    // answered (the fake camera ignores them) rather than say so.
+  const bool gv = ARV_IS_GV_DEVICE(device);
+  if (gv) {
+    // Host-side (used when the stream is made). Keep the configured packet size: Aravis'
+    // negotiation would shrink it where test packets are not answered (the fake camera ignores
+    // them) rather than say so.
     arv_camera_gv_set_packet_size_adjustment(camera, ARV_GV_PACKET_SIZE_ADJUSTMENT_NEVER);
-    arv_camera_gv_set_packet_size(camera, cam.packet_size, &error);
-    if (std::string e = take_error(&error); !e.empty())
-      warn("GevSCPSPacketSize " + std::to_string(cam.packet_size) + " refused: " + e);
-    a.packet_size = static_cast<int>(arv_camera_gv_get_packet_size(camera, &error));
-    g_clear_error(&error);
-    if (a.packet_size != cam.packet_size)
-      warn("GevSCPSPacketSize: expected " + std::to_string(cam.packet_size) +
-           ", the camera reports " + std::to_string(a.packet_size));
-    if (options.packet_delay_ns > 0 || available("GevSCPD") || available("ArvGevSCPD")) {
-      arv_camera_gv_set_packet_delay(camera, options.packet_delay_ns, &error);
-      const std::string e = take_error(&error);
-      if (!e.empty() && options.packet_delay_ns > 0)
-        warn("GevSCPD " + std::to_string(options.packet_delay_ns) + " ns refused: " + e);
-      a.packet_delay_ns = arv_camera_gv_get_packet_delay(camera, &error);
-      g_clear_error(&error);
-    }
     arv_camera_gv_set_stream_options(camera, options.packet_socket
                                                  ? ARV_GV_STREAM_OPTION_NONE
                                                  : ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
   }
 
-  arv_camera_set_acquisition_mode(camera, ARV_ACQUISITION_MODE_CONTINUOUS, &error);
-  if (std::string e = take_error(&error); !e.empty())
-    fail("AcquisitionMode Continuous refused: " + e);
+  const char* want_format = pixel_format_name(cam.pixel_format);
+  const bool free_run = cam.trigger == TriggerMode::kFreeRun;
+  if (free_run) a.trigger_mode = "Off";  // also what a camera without TriggerMode does
+  // A camera without binning is unbinned; without Gain, at 0 dB.
+  const OnFault binning_absent = cam.binning == 1 ? kIgnore : kFail;
+  const OnFault gain_absent = cam.gain_db == 0.0 ? kIgnore : kWarn;
+  struct Axis {
+    const char *binning, *offset, *size;
+    int Applied::*binning_at;
+    int Applied::*offset_at;
+    int Applied::*size_at;
+    int size_px;
+  };
+  const Axis axes[2] = {
+      {"BinningHorizontal", "OffsetX", "Width", &Applied::binning_x, &Applied::offset_x,
+       &Applied::width, cam.model.width},
+      {"BinningVertical", "OffsetY", "Height", &Applied::binning_y, &Applied::offset_y,
+       &Applied::height, cam.model.height},
+  };
+  // The camera's own control off where it has one: it would override the value set next.
+  const auto auto_off = [](const char* name, std::vector<const char*> needs) {
+    return Setting{.name = name,
+                   .want = std::string("Off"),
+                   .needs = std::move(needs),
+                   .absent = kIgnore,
+                   .refused = kWarn,
+                   .read_back = Readback::kNone};
+  };
+  std::vector<Setting> table = {
+      {.name = "PixelFormat", .want = std::string(want_format), .into = &Applied::pixel_format}};
+  // Binning before the ROI: it sets how many delivered pixels the sensor has (SFNC: Width's
+  // bounds and the offsets count binned pixels). A camera left binned by an earlier client is
+  // reset to the configured binning, 1 included.
+  for (const Axis& x : axes)
+    table.push_back({.name = x.binning,
+                     .want = int64_t{cam.binning},
+                     .needs = {"BinningHorizontal", "BinningVertical"},
+                     .absent = binning_absent,
+                     .into = x.binning_at});
+  // Offsets 0 first: Width's maximum is what OffsetX leaves of the sensor.
+  std::vector<Setting> offsets;
+  for (const Axis& x : axes)
+    offsets.push_back({.name = x.offset,
+                       .want = int64_t{0},
+                       .needs = {x.offset},
+                       .absent = kIgnore,
+                       .refused = kIgnore,
+                       .read_back = Readback::kRecord,
+                       .into = x.offset_at});
+  table.insert(table.end(), offsets.begin(), offsets.end());
+  // The sensor ROI is the configured resolution.
+  for (const Axis& x : axes)
+    table.push_back({.name = x.size, .want = int64_t{x.size_px}, .into = x.size_at});
+  if (options.center_roi) {
+    for (size_t i = 0; i < offsets.size(); ++i) {
+      Setting& o = offsets[i];
+      const Axis& x = axes[i];
+      o.refused = kWarn;
+      o.fallback = "the ROI is left at offset 0, not centred";
+      // In delivered (binned) pixels, from the binning applied; none where the sensor size
+      // cannot be read.
+      o.want_now = [&, i]() -> std::optional<FeatureValue> {
+        GError* e = nullptr;
+        gint sensor[2] = {0, 0};
+        arv_camera_get_sensor_size(camera, &sensor[0], &sensor[1], &e);
+        if (!take_error(&e).empty()) return std::nullopt;
+        const int64_t inc =
+            std::max<int64_t>(arv_camera_get_integer_increment(camera, x.offset, &e), 1);
+        g_clear_error(&e);
+        const int free_px = sensor[i] / a.*x.binning_at - x.size_px;
+        return std::max(0, free_px / 2) / inc * inc;
+      };
+    }
+    table.insert(table.end(), offsets.begin(), offsets.end());
+  }
+  if (free_run) {
+    table.push_back({.name = "TriggerMode",
+                     .want = std::string("Off"),
+                     .via = Via::kClearTriggers,
+                     .needs = {"TriggerMode"},
+                     .absent = kIgnore,
+                     .into = &Applied::trigger_mode});
+    table.push_back({.name = "AcquisitionFrameRateEnable",
+                     .want = true,
+                     .needs = {"AcquisitionFrameRate", "AcquisitionFrameRateEnable"},
+                     .absent = kIgnore,
+                     .refused = kIgnore,
+                     .read_back = Readback::kNone});
+    table.push_back({.name = "AcquisitionFrameRate",
+                     .want = cam.rate_hz,
+                     .unit = " Hz",
+                     .via = Via::kFrameRate,
+                     .needs = {"AcquisitionFrameRate"},
+                     .absent = kWarn,
+                     .refused = kWarn,
+                     .tolerance = {.relative = 0.005},
+                     .into = &Applied::frame_rate_hz,
+                     .fallback = "it free-runs at its own rate"});
+  } else {
+    const bool software = cam.trigger == TriggerMode::kSoftware;
+    std::vector<const char*> needs = {"TriggerMode"};
+    if (software) needs.push_back("TriggerSoftware");
+    table.push_back({.name = "TriggerSource",
+                     .want = std::string(software ? "Software" : "Line0"),
+                     .via = Via::kTrigger,
+                     .needs = needs});
+    table.push_back({.name = "TriggerMode",
+                     .want = std::string("On"),
+                     .set = false,
+                     .into = &Applied::trigger_mode});
+    if (!software)
+      table.push_back({.name = "TriggerActivation",
+                       .want = std::string("RisingEdge"),
+                       .needs = {"TriggerActivation"},
+                       .absent = kIgnore,
+                       .set = false,
+                       .refused = kWarn});
+  }
+  table.push_back(auto_off("ExposureAuto", {"ExposureAuto"}));
+  table.push_back({.name = "ExposureTime",
+                   .want = cam.exposure_us,
+                   .unit = " us",
+                   .via = Via::kExposureTime,
+                   .tolerance = {.relative = 0.01},
+                   .into = &Applied::exposure_us});
+  table.push_back(auto_off("GainAuto", {"Gain", "GainAuto"}));
+  // dB; a camera with only GainRaw takes the number as it is.
+  table.push_back({.name = "Gain",
+                   .want = cam.gain_db,
+                   .unit = " dB",
+                   .via = Via::kGain,
+                   .needs = {"Gain"},
+                   .absent = gain_absent,
+                   .refused = kWarn,
+                   .tolerance = {.absolute = 0.05, .relative = 0.01},
+                   .into = &Applied::gain_db});
+  if (gv) {
+    table.push_back({.name = "GevSCPSPacketSize",
+                     .want = int64_t{cam.packet_size},
+                     .via = Via::kPacketSize,
+                     .refused = kWarn,
+                     .into = &Applied::packet_size});
+    // A delay asked for is tried whatever the camera lists; 0 is set where the camera has the
+    // feature (undoing an earlier client's delay). Only recorded: ticks round it.
+    const bool delay = options.packet_delay_ns > 0;
+    table.push_back({.name = "GevSCPD",
+                     .want = options.packet_delay_ns,
+                     .unit = " ns",
+                     .via = Via::kPacketDelay,
+                     .needs = delay ? std::vector<const char*>{} : std::vector{"GevSCPD"},
+                     .absent = kIgnore,
+                     .refused = delay ? kWarn : kIgnore,
+                     .read_back = Readback::kRecord,
+                     .into = &Applied::packet_delay_ns});
+  }
+  table.push_back(
+      {.name = "AcquisitionMode", .want = std::string("Continuous"), .read_back = Readback::kNone});
+  for (const Setting& s : table) apply(c, camera, s, &a);
 
   a.payload_bytes = arv_camera_get_payload(camera, &error);
   if (std::string e = take_error(&error); !e.empty()) fail("PayloadSize: " + e);
@@ -806,6 +941,46 @@ void AravisSource::Impl::configure(CameraState& c, ArvCamera* camera) {
   c.address = a.address;
   std::lock_guard<std::mutex> lock(c.applied_mu);
   c.applied = a;
+}
+
+// One row of configure()'s table: needs, value, checked, set, read back, compared.
+void AravisSource::Impl::apply(CameraState& c, ArvCamera* camera, const Setting& s, Applied* a) {
+  // `instead`: the row's fallback is what the camera does where the setting was not applied.
+  const auto fault = [&](OnFault f, std::string what, bool instead) {
+    if (f == OnFault::kIgnore) return;
+    if (f == OnFault::kFail) throw std::runtime_error(c.label + ": " + what);
+    if (instead && s.fallback != nullptr) what += std::string("; ") + s.fallback;
+    log(kLogWarning, c.label + ": " + what);
+  };
+  FeatureValue want = s.want;
+  const auto asked = [&] { return std::string(s.name) + " " + to_text(want) + s.unit; };
+  for (const char* feature : s.needs)
+    if (!camera_has(camera, feature))
+      return fault(s.absent, asked() + " not applied: the camera has no " + feature, true);
+  if (s.want_now) {
+    std::optional<FeatureValue> now = s.want_now();
+    if (!now) return;
+    want = std::move(*now);
+  }
+  GError* error = nullptr;
+  if (s.set) {
+    std::string why = s.via == Via::kFeature ? excluded(camera, s.name, want, s.unit) : "";
+    if (why.empty()) {
+      write_value(camera, s.via, s.name, want, &error);
+      why = take_error(&error);
+    }
+    if (!why.empty()) fault(s.refused, asked() + " refused: " + why, true);
+  }
+  if (s.read_back == Readback::kNone) return;
+  const FeatureValue got = read_value(camera, s.via, s.name, want, &error);
+  const std::string e = take_error(&error);
+  if (e.empty()) record(a, s.into, got);
+  if (s.read_back == Readback::kCompare && (!e.empty() || !matches(got, want, s.tolerance)))
+    fault(s.refused,
+          std::string(s.name) + ": expected " + to_text(want) + s.unit +
+              tolerance_text(s.tolerance, s.unit) + ", the camera reports " +
+              (e.empty() ? to_text(got) + s.unit : "nothing (" + e + ")"),
+          false);
 }
 
 void AravisSource::Impl::open_stream(CameraState& c, Connection* conn) {
