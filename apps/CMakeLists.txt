@@ -28,5 +28,5 @@ target_link_libraries(planepose PRIVATE planepose::config planepose::study plane
                                         planepose::record
                                         planepose_lcmtypes benchmark::benchmark opencv_imgproc
                                         planepose::calib
-                                        planepose::report)
+                                        planepose::report nlohmann_json::nlohmann_json)
 install(TARGETS planepose RUNTIME DESTINATION bin)

@@ -43,7 +43,7 @@ planepose_library(calib SOURCES calib/survey.cpp calib/walls.cpp calib/marks.cpp
                        Ceres::ceres)
 # What the tools write for people: gnuplot figures, the accuracy report, the sweep curves (issue 7).
 planepose_library(report SOURCES report/output.cpp report/accuracy.cpp report/sweep_output.cpp
-                  DEPS planepose::study planepose::imageio)
+                  DEPS planepose::study planepose::imageio nlohmann_json::nlohmann_json)
 # Simulated GigE Vision cameras (planepose sim) and the network-free RenderSource (a pipeline
 # FrameSource for tests and bench): threads and sockets, above the pure renderer.
 find_package(Threads REQUIRED)

@@ -10,7 +10,8 @@ include(GoogleTest)
 function(planepose_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gmock GTest::gtest_main
+                                        nlohmann_json::nlohmann_json)
   # Shared test helpers: "support/rigs.hpp", "support/json.hpp", ...
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE PLANEPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -27,6 +27,7 @@
 #include "planepose/image.hpp"
 #include "planepose/imageio.hpp"
 #include "planepose/render.hpp"
+#include "planepose/report.hpp"
 #include "planepose/solver.hpp"
 #include "planepose/study.hpp"
 
@@ -494,22 +495,16 @@ int cmd_bench(int argc, char** argv) {
       static_cast<int>(replay_runs), &replay_note);
   rows.insert(rows.end(), replay_rows.begin(), replay_rows.end());
   if (args.has("json")) {
-    std::cout << "{\"results\":[";
-    for (size_t i = 0; i < rows.size(); ++i) {
-      const BenchRow& f = rows[i];
-      const double v = f.value, b = f.baseline_value, ratio = f.ratio();
-      // A benchmark that failed has no figure: null, never "nan", keeps the JSON valid.
-      const auto number = [](double x) {
-        char buf[32];
-        if (!std::isfinite(x)) return std::string("null");
-        std::snprintf(buf, sizeof buf, "%.6g", x);
-        return std::string(buf);
-      };
-      std::cout << (i ? "," : "") << "{\"name\":\"" << f.name << "\",\"value\":" << number(v)
-                << ",\"unit\":\"" << f.unit << "\",\"baseline\":\"" << f.baseline
-                << "\",\"baseline_value\":" << number(b) << ",\"ratio\":" << number(ratio) << "}";
-    }
-    std::cout << "]}\n";
+    // A benchmark that failed has no figure: its NaN is written as null, keeping the JSON valid.
+    Json results = Json::array();
+    for (const BenchRow& f : rows)
+      results.push_back({{"name", f.name},
+                         {"value", f.value},
+                         {"unit", f.unit},
+                         {"baseline", f.baseline},
+                         {"baseline_value", f.baseline_value},
+                         {"ratio", f.ratio()}});
+    std::cout << json_text(Json{{"results", std::move(results)}}) << "\n";
   } else {
     std::printf("%-22s %12s %-10s %-28s %12s %8s\n", "figure", "value", "unit", "baseline",
                 "baseline", "ratio");

@@ -179,31 +179,30 @@ int cmd_design(int argc, char** argv) {
   const double n = static_cast<double>(std::max<int64_t>(1, d.poses));
 
   if (args.has("json")) {
-    std::cout << "{\"config\":\"" << config_path << "\",\"poses\":" << d.poses
-              << ",\"noise_px\":" << json_number(noise.noise_px)
-              << ",\"noise_3d_mm\":" << json_number(noise.noise_3d_mm)
-              << ",\"crlb\":{\"rms\":" << json_errors(d.crlb.rms)
-              << ",\"worst\":" << json_errors(d.crlb.worst)
-              << ",\"unobservable\":" << d.crlb.failures << "}"
-              << ",\"spots_expected\":" << rig.spots_expected() << ",\"all_spots_fraction\":"
-              << json_number(static_cast<double>(d.all_spots_poses) / n) << ",\"spots\":[";
-    bool first = true;
+    Json j;
+    j["config"] = config_path;
+    j["poses"] = d.poses;
+    j["noise_px"] = noise.noise_px;
+    j["noise_3d_mm"] = noise.noise_3d_mm;
+    j["crlb"]["rms"] = json_errors(d.crlb.rms);
+    j["crlb"]["worst"] = json_errors(d.crlb.worst);
+    j["crlb"]["unobservable"] = d.crlb.failures;
+    j["spots_expected"] = rig.spots_expected();
+    j["all_spots_fraction"] = static_cast<double>(d.all_spots_poses) / n;
+    Json& spots = j["spots"] = Json::array();
     for (const SpotCoverage& c : d.spots) {
       if (c.lost == 0) continue;
-      std::cout << (first ? "" : ",") << "{\"label\":\"" << label_name(rig, c.label)
-                << "\",\"lost_fraction\":" << json_number(static_cast<double>(c.lost) / n)
-                << ",\"where\":[";
-      for (size_t i = 0; i < c.where.size(); ++i) {
-        const SpotCoverage::Where& w = c.where[i];
-        std::cout << (i ? "," : "") << "{\"loss\":\"" << to_string(w.loss) << "\",\"wall\":\""
-                  << (w.wall >= 0 ? rig.walls[static_cast<size_t>(w.wall)].id : "")
-                  << "\",\"fraction\":" << json_number(static_cast<double>(w.poses) / n)
-                  << ",\"beyond_mm\":" << json_number(w.beyond_mm) << "}";
-      }
-      std::cout << "]}";
-      first = false;
+      Json where = Json::array();
+      for (const SpotCoverage::Where& w : c.where)
+        where.push_back({{"loss", to_string(w.loss)},
+                         {"wall", w.wall >= 0 ? rig.walls[static_cast<size_t>(w.wall)].id : ""},
+                         {"fraction", static_cast<double>(w.poses) / n},
+                         {"beyond_mm", w.beyond_mm}});
+      spots.push_back({{"label", label_name(rig, c.label)},
+                       {"lost_fraction", static_cast<double>(c.lost) / n},
+                       {"where", std::move(where)}});
     }
-    std::cout << "]}\n";
+    std::cout << json_text(j) << "\n";
     return kExitOk;
   }
 

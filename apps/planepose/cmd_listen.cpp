@@ -43,29 +43,28 @@ bool plain_channel_name(const std::string& c) {
 // The keys of docs/cli.md first, in its order, then the extras (missing poses by seq, truths
 // received, poses compared, decode errors, channel, duration).
 void print_json(const ListenSummary& s, bool truth, const std::string& channel, double duration_s) {
-  std::string o = "{\"poses\":" + std::to_string(s.poses) + ",\"ok\":" + std::to_string(s.ok) +
-                  ",\"degraded\":" + std::to_string(s.degraded) +
-                  ",\"invalid\":" + std::to_string(s.invalid) +
-                  ",\"rate_hz\":" + json_number(s.rate_hz) + ",\"gaps\":" + std::to_string(s.gaps) +
-                  ",\"latency_ms\":{\"p50\":" + json_number(s.poses > 0 ? s.latency_p50_ms : NAN) +
-                  ",\"p99\":" + json_number(s.poses > 0 ? s.latency_p99_ms : NAN) +
-                  ",\"max\":" + json_number(s.poses > 0 ? s.latency_max_ms : NAN) + "}";
+  Json o;
+  o["poses"] = s.poses;
+  o["ok"] = s.ok;
+  o["degraded"] = s.degraded;
+  o["invalid"] = s.invalid;
+  o["rate_hz"] = s.rate_hz;
+  o["gaps"] = s.gaps;
+  o["latency_ms"]["p50"] = s.poses > 0 ? s.latency_p50_ms : NAN;
+  o["latency_ms"]["p99"] = s.poses > 0 ? s.latency_p99_ms : NAN;
+  o["latency_ms"]["max"] = s.poses > 0 ? s.latency_max_ms : NAN;
   // errors: null where nothing was compared (no --truth, or no OK pose met its truth).
-  o += ",\"errors\":";
-  if (truth && s.errors.samples > 0)
-    o += "{\"max\":" + json_errors(s.errors.max) + ",\"rms\":" + json_errors(s.errors.rms) +
-         ",\"mean\":" + json_errors(s.errors.mean) + ",\"std\":" + json_errors(s.errors.std) + "}";
-  else
-    o += "null";
-  o += ",\"truth_matched\":" + std::to_string(s.truth_matched) +
-       ",\"poses_before_truth\":" + std::to_string(truth ? s.poses_before_truth : 0) +
-       ",\"health_messages\":" + std::to_string(s.health_messages) +
-       ",\"missing\":" + std::to_string(s.missing) + ",\"truths\":" + std::to_string(s.truths) +
-       ",\"error_samples\":" + std::to_string(s.errors.samples) +
-       ",\"decode_errors\":" + std::to_string(s.decode_errors) +
-       ",\"channel\":" + json_string(channel) + ",\"duration_s\":" + json_number(duration_s) +
-       "}\n";
-  std::fputs(o.c_str(), stdout);
+  o["errors"] = truth && s.errors.samples > 0 ? json_error_stats(s.errors) : Json();
+  o["truth_matched"] = s.truth_matched;
+  o["poses_before_truth"] = truth ? s.poses_before_truth : 0;
+  o["health_messages"] = s.health_messages;
+  o["missing"] = s.missing;
+  o["truths"] = s.truths;
+  o["error_samples"] = s.errors.samples;
+  o["decode_errors"] = s.decode_errors;
+  o["channel"] = channel;
+  o["duration_s"] = duration_s;
+  std::fputs((json_text(o) + "\n").c_str(), stdout);
   std::fflush(stdout);
 }
 

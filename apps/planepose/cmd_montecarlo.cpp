@@ -1,59 +1,43 @@
 #include <cstdio>
 #include <iostream>
-#include <sstream>
 
 #include "cli.hpp"
 #include "commands.hpp"
 #include "montecarlo_sweep.hpp"
 #include "planepose/config.hpp"
+#include "planepose/report.hpp"
 #include "planepose/study.hpp"
 
 namespace planepose::app {
 
 namespace {
 
-std::string json_number(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
-std::string json_errors(const ErrorVector& e) {
-  std::ostringstream o;
-  o << "{";
-  for (int k = 0; k < kNumErrorKeys; ++k)
-    o << (k ? "," : "") << "\"" << kErrorKeyNames[k] << "\":" << json_number(e[k]);
-  o << "}";
-  return o.str();
-}
-
 void print_json(const MonteCarloResult& r) {
   const MonteCarloOptions& o = r.options;
-  std::cout << "{\"trials\":" << o.trials << ",\"instants_per_trial\":" << r.instants
-            << ",\"trajectory\":\"" << o.trajectory.name() << "\""
-            << ",\"seed\":" << o.seed << ",\"noise_3d_mm\":" << json_number(o.noise_3d_mm)
-            << ",\"noise_px\":" << json_number(o.noise_px)
-            << ",\"extrinsic_deg\":" << json_number(o.extrinsic_deg)
-            << ",\"extrinsic_mm\":" << json_number(o.extrinsic_mm)
-            << ",\"straightness_deg\":" << json_number(o.straightness_deg)
-            << ",\"tm_noise_mm\":" << json_number(r.tm_noise_mm);
-  if (r.has_crlb) std::cout << ",\"crlb_rms\":" << json_errors(r.crlb_rms);
-  std::cout << ",\"methods\":{";
-  bool first = true;
+  Json j;
+  j["trials"] = o.trials;
+  j["instants_per_trial"] = r.instants;
+  j["trajectory"] = o.trajectory.name();
+  j["seed"] = o.seed;
+  j["noise_3d_mm"] = o.noise_3d_mm;
+  j["noise_px"] = o.noise_px;
+  j["extrinsic_deg"] = o.extrinsic_deg;
+  j["extrinsic_mm"] = o.extrinsic_mm;
+  j["straightness_deg"] = o.straightness_deg;
+  j["tm_noise_mm"] = r.tm_noise_mm;
+  if (r.has_crlb) j["crlb_rms"] = json_errors(r.crlb_rms);
+  Json& methods = j["methods"] = Json::object();
   for (const MethodResult& m : r.methods) {
-    std::cout << (first ? "" : ",") << "\"" << m.name << "\":{\"max\":" << json_errors(m.errors.max)
-              << ",\"rms\":" << json_errors(m.errors.rms)
-              << ",\"mean\":" << json_errors(m.errors.mean)
-              << ",\"std\":" << json_errors(m.errors.std);
-    if (m.has_prediction) std::cout << ",\"predicted_rms\":" << json_errors(m.predicted_rms);
-    if (m.has_covariance)
-      std::cout << ",\"nees_mean\":" << json_number(m.nees_mean)
-                << ",\"within_3sigma\":" << json_errors(m.within_3sigma);
-    std::cout << ",\"samples\":" << m.errors.samples << ",\"failures\":" << m.errors.failures
-              << "}";
-    first = false;
+    Json& mj = methods[m.name] = json_error_stats(m.errors);
+    if (m.has_prediction) mj["predicted_rms"] = json_errors(m.predicted_rms);
+    if (m.has_covariance) {
+      mj["nees_mean"] = m.nees_mean;
+      mj["within_3sigma"] = json_errors(m.within_3sigma);
+    }
+    mj["samples"] = m.errors.samples;
+    mj["failures"] = m.errors.failures;
   }
-  std::cout << "}}\n";
+  std::cout << json_text(j) << "\n";
 }
 
 void print_row(const char* method, const char* what, const ErrorVector& e) {

@@ -108,7 +108,7 @@ int cmd_report(int argc, char** argv) {
     throw UsageError(std::string("report: ") + e.what());
   }
   if (args.has("json"))
-    std::cout << report_json(s) << "\n";
+    std::cout << json_text(report_json(s)) << "\n";
   else
     print_summary(s, dir);
   return kExitOk;

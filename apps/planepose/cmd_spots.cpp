@@ -2,7 +2,6 @@
 // the detector of the measurement pipeline run once, full frame, with every rejected blob and
 // the reason it was rejected.
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +14,7 @@
 #include "planepose/config.hpp"
 #include "planepose/image.hpp"
 #include "planepose/imageio.hpp"
+#include "planepose/report.hpp"
 
 namespace planepose::app {
 
@@ -22,64 +22,42 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Shortest text that reads back as the same double; JSON has no NaN or infinity: null.
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (const char ch : s) {
-    const auto c = static_cast<unsigned char>(ch);
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += ch;
-    } else if (c < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else {
-      out += ch;
-    }
-  }
-  return out + "\"";
-}
-
 std::string size_text(int w, int h) {
   return std::to_string(w) + " x " + std::to_string(h);
 }
 
 void print_json(const std::string& camera, const std::string& file, const Image& image,
                 DetectStatus status, const DetectionResult& r) {
-  std::string o = "{\"camera\":" + json_string(camera) + ",\"image\":" + json_string(file) +
-                  ",\"width\":" + std::to_string(image.width) +
-                  ",\"height\":" + std::to_string(image.height) + ",\"pixel_format\":\"" +
-                  to_string(image.format) + "\",\"status\":\"" + to_string(status) +
-                  "\",\"spots\":[";
-  for (size_t i = 0; i < r.spots.size(); ++i) {
-    const Spot& s = r.spots[i];
-    o += std::string(i ? "," : "") + "{\"u\":" + json_number(s.pixel.x()) +
-         ",\"v\":" + json_number(s.pixel.y()) + ",\"sigma_u\":" + json_number(s.sigma_u_px) +
-         ",\"sigma_v\":" + json_number(s.sigma_v_px) + ",\"flux\":" + json_number(s.flux_dn) +
-         ",\"peak\":" + json_number(s.peak_dn) +
-         ",\"saturated\":" + (s.saturated ? "true" : "false") +
-         ",\"background\":" + json_number(s.background_dn) + ",\"snr\":" + json_number(s.snr) +
-         ",\"area\":" + std::to_string(s.area_px) + "}";
-  }
-  o += "],\"rejected\":[";
-  for (size_t i = 0; i < r.rejected.size(); ++i) {
-    const RejectedBlob& b = r.rejected[i];
-    o += std::string(i ? "," : "") + "{\"u\":" + json_number(b.pixel.x()) +
-         ",\"v\":" + json_number(b.pixel.y()) + ",\"area\":" + std::to_string(b.area_px) +
-         ",\"peak\":" + json_number(b.peak_dn) + ",\"flux\":" + json_number(b.flux_dn) +
-         ",\"reason\":\"" + to_string(b.reason) + "\"}";
-  }
-  o += "],\"background\":" + json_number(r.background_dn) +
-       ",\"noise\":" + json_number(r.noise_dn) + "}\n";
-  std::cout << o;
+  Json j;
+  j["camera"] = camera;
+  j["image"] = file;
+  j["width"] = image.width;
+  j["height"] = image.height;
+  j["pixel_format"] = to_string(image.format);
+  j["status"] = to_string(status);
+  Json& spots = j["spots"] = Json::array();
+  for (const Spot& s : r.spots)
+    spots.push_back({{"u", s.pixel.x()},
+                     {"v", s.pixel.y()},
+                     {"sigma_u", s.sigma_u_px},
+                     {"sigma_v", s.sigma_v_px},
+                     {"flux", s.flux_dn},
+                     {"peak", s.peak_dn},
+                     {"saturated", s.saturated},
+                     {"background", s.background_dn},
+                     {"snr", s.snr},
+                     {"area", s.area_px}});
+  Json& rejected = j["rejected"] = Json::array();
+  for (const RejectedBlob& b : r.rejected)
+    rejected.push_back({{"u", b.pixel.x()},
+                        {"v", b.pixel.y()},
+                        {"area", b.area_px},
+                        {"peak", b.peak_dn},
+                        {"flux", b.flux_dn},
+                        {"reason", to_string(b.reason)}});
+  j["background"] = r.background_dn;
+  j["noise"] = r.noise_dn;
+  std::cout << json_text(j) << "\n";
 }
 
 void print_table(const std::string& camera, const std::string& file, const Image& image,

@@ -2,7 +2,7 @@
 // drawn by gnuplot from data files and a generated script (one helper for the accuracy report
 // and the error-study sweeps), the accuracy report of a pose CSV against a truth CSV (in the
 // manner of the paper's Figs. 13-15 and Table 4), the sweep's CSV and curves (Figs. 9-11), and
-// the small JSON writers the commands share. Not on the live path: allocates freely, throws.
+// the JSON helpers the commands share. Not on the live path: allocates freely, throws.
 #pragma once
 
 #include <cstdint>
@@ -11,6 +11,8 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "planepose/imageio.hpp"
 #include "planepose/study.hpp"
@@ -26,9 +28,16 @@ struct ReportInputError : std::runtime_error {
 
 // --- JSON output (one object on stdout, or summary.json) ---
 
-std::string json_number(double v);  // %.9g; null when not finite
-std::string json_string(const std::string& s);
-std::string json_errors(const ErrorVector& e);  // {"alpha_deg":…,…,"z_mm":…}
+// Built as ordered_json so that the keys keep the order docs/cli.md shows; a double that is not
+// finite is written as null.
+using Json = nlohmann::ordered_json;
+
+Json json_errors(const ErrorVector& e);  // {"alpha_deg":…,…,"z_mm":…}
+// {"max":…,"rms":…,"mean":…,"std":…}, each a json_errors object (listen, report, montecarlo).
+Json json_error_stats(const ErrorStats& s);
+// One line of compact JSON, no newline. Bytes that are not UTF-8 (a file name) become U+FFFD
+// instead of throwing.
+std::string json_text(const Json& j);
 
 // --- gnuplot figures ---
 
@@ -130,7 +139,7 @@ ReportSummary write_report(const std::vector<PoseRecord>& poses,
                            const std::string& dir, const std::string& sources);
 
 // The summary as the JSON object of summary.json and `report --json`.
-std::string report_json(const ReportSummary& s);
+Json report_json(const ReportSummary& s);
 
 // --- error-study sweep output ---
 

@@ -204,25 +204,23 @@ ReportSummary summarize_report(const std::vector<PoseRecord>& poses,
   return s;
 }
 
-std::string report_json(const ReportSummary& s) {
-  std::string o = "{\"poses\":" + std::to_string(s.poses) + ",\"ok\":" + std::to_string(s.ok) +
-                  ",\"degraded\":" + std::to_string(s.degraded) +
-                  ",\"invalid\":" + std::to_string(s.invalid) +
-                  ",\"truths\":" + std::to_string(s.truths) +
-                  ",\"join\":" + json_string(to_string(s.join.used)) +
-                  ",\"matched\":" + std::to_string(s.join.pairs.size()) +
-                  ",\"unmatched_poses\":" + std::to_string(s.join.unmatched_poses) +
-                  ",\"missing_poses\":" + std::to_string(s.join.missing_poses) +
-                  ",\"truth_outside\":" + std::to_string(s.join.truth_outside) +
-                  ",\"compared\":" + std::to_string(s.errors.samples) +
-                  ",\"duration_s\":" + json_number(s.duration_s) + ",\"errors\":";
-  if (s.errors.samples > 0)
-    o += "{\"max\":" + json_errors(s.errors.max) + ",\"rms\":" + json_errors(s.errors.rms) +
-         ",\"mean\":" + json_errors(s.errors.mean) + ",\"std\":" + json_errors(s.errors.std) + "}";
-  else
-    o += "null";
-  o += ",\"sigma_samples\":" + std::to_string(s.sigma_samples) + ",\"within_3sigma\":" +
-       (s.sigma_samples > 0 ? json_errors(s.within_3sigma) : std::string("null")) + "}";
+Json report_json(const ReportSummary& s) {
+  Json o;
+  o["poses"] = s.poses;
+  o["ok"] = s.ok;
+  o["degraded"] = s.degraded;
+  o["invalid"] = s.invalid;
+  o["truths"] = s.truths;
+  o["join"] = to_string(s.join.used);
+  o["matched"] = s.join.pairs.size();
+  o["unmatched_poses"] = s.join.unmatched_poses;
+  o["missing_poses"] = s.join.missing_poses;
+  o["truth_outside"] = s.join.truth_outside;
+  o["compared"] = s.errors.samples;
+  o["duration_s"] = s.duration_s;
+  o["errors"] = s.errors.samples > 0 ? json_error_stats(s.errors) : Json();
+  o["sigma_samples"] = s.sigma_samples;
+  o["within_3sigma"] = s.sigma_samples > 0 ? json_errors(s.within_3sigma) : Json();
   return o;
 }
 
@@ -531,7 +529,7 @@ ReportSummary write_report(const std::vector<PoseRecord>& poses,
     c += '\n';
   }
   report_detail::write_file(path("counts.csv"), c);
-  report_detail::write_file(path("summary.json"), report_json(s) + "\n");
+  report_detail::write_file(path("summary.json"), json_text(report_json(s)) + "\n");
   std::vector<PlotFigure> figures;
   if (options.plots && s.errors.samples > 0) {
     figures = report_figures(s, s.sigma_samples > 0);

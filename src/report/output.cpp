@@ -1,4 +1,4 @@
-// The shared output helpers of planepose::report: JSON numbers and strings, gnuplot scripts
+// The shared output helpers of planepose::report: JSON error objects and text, gnuplot scripts
 // and their run, PNG checks.
 #include <fcntl.h>
 #include <sys/wait.h>
@@ -21,52 +21,23 @@ namespace planepose {
 
 namespace fs = std::filesystem;
 
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
+Json json_errors(const ErrorVector& e) {
+  Json o = Json::object();
+  for (int k = 0; k < kNumErrorKeys; ++k) o[kErrorKeyNames[k]] = e[k];
+  return o;
 }
 
-std::string json_string(const std::string& s) {
-  std::string o = "\"";
-  for (const char c : s) {
-    switch (c) {
-      case '"':
-        o += "\\\"";
-        break;
-      case '\\':
-        o += "\\\\";
-        break;
-      case '\n':
-        o += "\\n";
-        break;
-      case '\t':
-        o += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
-          o += buf;
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o + "\"";
+Json json_error_stats(const ErrorStats& s) {
+  Json o;
+  o["max"] = json_errors(s.max);
+  o["rms"] = json_errors(s.rms);
+  o["mean"] = json_errors(s.mean);
+  o["std"] = json_errors(s.std);
+  return o;
 }
 
-std::string json_errors(const ErrorVector& e) {
-  std::string o = "{";
-  for (int k = 0; k < kNumErrorKeys; ++k) {
-    if (k) o += ',';
-    o += '"';
-    o += kErrorKeyNames[k];
-    o += "\":";
-    o += json_number(e[k]);
-  }
-  return o + "}";
+std::string json_text(const Json& j) {
+  return j.dump(-1, ' ', false, Json::error_handler_t::replace);
 }
 
 namespace report_detail {

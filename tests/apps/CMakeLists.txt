@@ -26,7 +26,7 @@ planepose_cli_test(app_exit2_bad_trajectory EXIT 2 MATCH "loop"
 
 planepose_cli_test(app_montecarlo_json
   COMMAND ${PP} montecarlo --config ${SRC}/config/paper-sim.yaml --trials 2 --duration 1 --json
-  STDOUT_MATCH "^\\{\"trials\":2,.*\"noise_3d_mm\":2,.*\"methods\":\\{\"PM\":\\{\"max\":\\{\"alpha_deg\":[^}]*\"z_mm\":[^}]*\\},\"rms\":.*\"predicted_rms\":.*\"PM-LS\":.*\"TM\":.*\\}\\}\n$")
+  STDOUT_MATCH "^\\{\"trials\":2,.*\"noise_3d_mm\":2\\.0,.*\"methods\":\\{\"PM\":\\{\"max\":\\{\"alpha_deg\":[^}]*\"z_mm\":[^}]*\\},\"rms\":.*\"predicted_rms\":.*\"PM-LS\":.*\"TM\":.*\\}\\}\n$")
 planepose_cli_test(app_montecarlo_table MATCH "PM-LS.*TM.*paper Table 2"
                    COMMAND ${PP} montecarlo --config ${SRC}/config/paper-sim.yaml --trials 1 --duration 1)
 
@@ -65,6 +65,6 @@ planepose_cli_test(app_montecarlo_ml_json
 planepose_cli_test(app_help_design MATCH "--config FILE" COMMAND ${PP} design --help)
 planepose_cli_test(app_design_json
   COMMAND ${PP} design --config ${SRC}/config/paper-rig.yaml --alpha-deg -30:30 --beta-deg -40:40 --steps 3 --json
-  STDOUT_MATCH "^\\{\"config\":\"[^\"]+\",\"poses\":9,\"noise_px\":[0-9.e+-]+,\"noise_3d_mm\":0,\"crlb\":\\{\"rms\":\\{\"alpha_deg\":[0-9.e+-]+,[^}]*\\},\"worst\":\\{[^}]*\\},\"unobservable\":[0-9]+\\},\"spots_expected\":16,\"all_spots_fraction\":[0-9.e+-]+,\"spots\":\\[\\{\"label\":\"[AB][0-9][+-]\",\"lost_fraction\":[0-9.e+-]+,\"where\":\\[\\{\"loss\":\"[a-z_-]+\",.*\\]\\}\n$")
+  STDOUT_MATCH "^\\{\"config\":\"[^\"]+\",\"poses\":9,\"noise_px\":[0-9.e+-]+,\"noise_3d_mm\":0\\.0,\"crlb\":\\{\"rms\":\\{\"alpha_deg\":[0-9.e+-]+,[^}]*\\},\"worst\":\\{[^}]*\\},\"unobservable\":[0-9]+\\},\"spots_expected\":16,\"all_spots_fraction\":[0-9.e+-]+,\"spots\":\\[\\{\"label\":\"[AB][0-9][+-]\",\"lost_fraction\":[0-9.e+-]+,\"where\":\\[\\{\"loss\":\"[a-z_-]+\",.*\\]\\}\n$")
 planepose_cli_test(app_exit2_design_bad_range EXIT 2 MATCH "--alpha-deg: expected LO:HI"
   COMMAND ${PP} design --config ${SRC}/config/paper-rig.yaml --alpha-deg 10:x)

@@ -32,7 +32,6 @@ const std::string kBinary = PLANEPOSE_BINARY;
 const std::string kRig = kSource + "/config/paper-rig.yaml";
 
 using testing::Json;
-using testing::JsonParser;
 
 // --- running the binary ---
 
@@ -115,7 +114,7 @@ class SpotsCli : public ::testing::Test {
     // One JSON object on stdout and nothing else.
     EXPECT_EQ(r.out.find('\n'), r.out.size() - 1) << r.out;
     try {
-      return JsonParser(r.out).document();
+      return testing::parse_json(r.out);
     } catch (const std::exception& e) {
       ADD_FAILURE() << e.what() << "\n" << r.out;
       return {};
@@ -136,8 +135,8 @@ int matched(const Json& doc, const std::vector<TruthSpot>& truth, const std::str
   for (const TruthSpot& t : truth) {
     if (t.camera != camera || t.state != "visible") continue;
     ++*visible;
-    for (const Json& s : doc.at("spots").a)
-      if (std::hypot(s.at("u").n - t.u, s.at("v").n - t.v) < tol) {
+    for (const Json& s : doc.at("spots"))
+      if (std::hypot(s.at("u").get<double>() - t.u, s.at("v").get<double>() - t.v) < tol) {
         ++found;
         break;
       }
@@ -150,34 +149,34 @@ TEST_F(SpotsCli, JsonHasTheDocumentedShapeAndEveryTruthSpot) {
   int total = 0;
   for (const std::string camera : {"cam1", "cam2"}) {
     const Json doc = spots_json(kRig, camera, frame("plain", camera));
-    ASSERT_EQ(doc.type, Json::Type::kObject);
-    ASSERT_EQ(doc.at("spots").type, Json::Type::kArray);
-    ASSERT_EQ(doc.at("rejected").type, Json::Type::kArray);
-    EXPECT_EQ(doc.at("background").type, Json::Type::kNumber);
-    EXPECT_EQ(doc.at("noise").type, Json::Type::kNumber);
-    EXPECT_NEAR(doc.at("background").n, 10.0, 1.5);  // simulation.background_dn
-    EXPECT_NEAR(doc.at("noise").n, 3.0, 1.0);        // simulation.read_noise_dn
-    for (const Json& s : doc.at("spots").a) {
+    ASSERT_TRUE(doc.is_object());
+    ASSERT_TRUE(doc.at("spots").is_array());
+    ASSERT_TRUE(doc.at("rejected").is_array());
+    EXPECT_TRUE(doc.at("background").is_number());
+    EXPECT_TRUE(doc.at("noise").is_number());
+    EXPECT_NEAR(doc.at("background").get<double>(), 10.0, 1.5);  // simulation.background_dn
+    EXPECT_NEAR(doc.at("noise").get<double>(), 3.0, 1.0);        // simulation.read_noise_dn
+    for (const Json& s : doc.at("spots")) {
       for (const char* key :
            {"u", "v", "sigma_u", "sigma_v", "flux", "peak", "background", "snr", "area"})
-        EXPECT_EQ(s.at(key).type, Json::Type::kNumber) << key;
-      EXPECT_EQ(s.at("saturated").type, Json::Type::kBool);
-      EXPECT_FALSE(s.at("saturated").b);
-      EXPECT_GT(s.at("sigma_u").n, 0.0);
-      EXPECT_LT(s.at("sigma_u").n, 0.1);  // SNR ~ 60: a few hundredths of a pixel
-      EXPECT_GT(s.at("snr").n, 20.0);
+        EXPECT_TRUE(s.at(key).is_number()) << key;
+      EXPECT_TRUE(s.at("saturated").is_boolean());
+      EXPECT_FALSE(s.at("saturated").get<bool>());
+      EXPECT_GT(s.at("sigma_u").get<double>(), 0.0);
+      EXPECT_LT(s.at("sigma_u").get<double>(), 0.1);  // SNR ~ 60: a few hundredths of a pixel
+      EXPECT_GT(s.at("snr").get<double>(), 20.0);
     }
-    for (const Json& b : doc.at("rejected").a) {
+    for (const Json& b : doc.at("rejected")) {
       for (const char* key : {"u", "v", "area", "peak", "flux"})
-        EXPECT_EQ(b.at(key).type, Json::Type::kNumber) << key;
-      EXPECT_EQ(b.at("reason").type, Json::Type::kString);
-      EXPECT_FALSE(b.at("reason").s.empty());
+        EXPECT_TRUE(b.at(key).is_number()) << key;
+      EXPECT_TRUE(b.at("reason").is_string());
+      EXPECT_FALSE(b.at("reason").get<std::string>().empty());
     }
     int visible = 0;
     EXPECT_EQ(matched(doc, truth, camera, 0.1, &visible), 8) << camera;
     EXPECT_EQ(visible, 8) << camera;
-    EXPECT_EQ(doc.at("spots").a.size(), 8u) << camera;
-    total += static_cast<int>(doc.at("spots").a.size());
+    EXPECT_EQ(doc.at("spots").size(), 8u) << camera;
+    total += static_cast<int>(doc.at("spots").size());
   }
   EXPECT_EQ(total, 16);  // every beam end of the default rig at the zero pose
 }
@@ -198,9 +197,9 @@ TEST_F(SpotsCli, SixteenBitTiffWorks) {
   const Json doc = spots_json((root() / "rig16.yaml").string(), "cam2", tif);
   int visible = 0;
   EXPECT_EQ(matched(doc, truth, "cam2", 0.1, &visible), 8);
-  EXPECT_EQ(doc.at("spots").a.size(), 8u);
+  EXPECT_EQ(doc.at("spots").size(), 8u);
   // Levels in the file's DN: the 8-bit background of 10 DN is 2560 on 16 bits.
-  EXPECT_NEAR(doc.at("background").n, 2560.0, 400.0);
+  EXPECT_NEAR(doc.at("background").get<double>(), 2560.0, 400.0);
   // A 16-bit file checked against the 8-bit camera of the same rig: a note, same spots.
   const Outcome r = run("spots --config " + kRig + " --camera cam2 --image " + tif.string());
   EXPECT_EQ(r.code, 0) << r.err;
@@ -227,13 +226,15 @@ TEST_F(SpotsCli, DistractorsAreRejectedWithAReason) {
   }
   ASSERT_FALSE(glints.empty());
   const Json doc = spots_json(kRig, "cam1", frame("distractors", "cam1"));
-  for (const Json& s : doc.at("spots").a)
+  for (const Json& s : doc.at("spots"))
     for (const auto& [u, v] : glints)
-      EXPECT_GT(std::hypot(s.at("u").n - u, s.at("v").n - v), 1.0) << "a glint reported as a spot";
+      EXPECT_GT(std::hypot(s.at("u").get<double>() - u, s.at("v").get<double>() - v), 1.0)
+          << "a glint reported as a spot";
   int visible = 0;
   EXPECT_GE(matched(doc, truth, "cam1", 0.5, &visible), visible - 2);
   int shaped = 0;  // rejected for their shape, not just for being a noise pixel
-  for (const Json& b : doc.at("rejected").a) shaped += b.at("reason").s != "too-small";
+  for (const Json& b : doc.at("rejected"))
+    shaped += b.at("reason").get<std::string>() != "too-small";
   EXPECT_GT(shaped, 0);
 }
 
@@ -243,7 +244,7 @@ TEST_F(SpotsCli, AnnotateWritesAPicture) {
       run("spots --config " + kRig + " --camera cam1 --image " +
           frame("distractors", "cam1").string() + " --json --annotate " + png.string());
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NO_THROW(JsonParser(r.out).document());
+  EXPECT_NO_THROW(testing::parse_json(r.out));
   ASSERT_TRUE(fs::exists(png));
   EXPECT_GT(fs::file_size(png), 10000u);
   const Outcome bad =

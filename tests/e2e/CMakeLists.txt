@@ -3,7 +3,7 @@
 # three processes take most of the 2-core machine.
 add_executable(test_live test_live.cpp)
 target_link_libraries(test_live PRIVATE planepose_lcmtypes PkgConfig::LCM planepose_test_netns
-                                        GTest::gtest)
+                                        GTest::gtest nlohmann_json::nlohmann_json)
 target_include_directories(test_live PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_definitions(test_live PRIVATE PLANEPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              PLANEPOSE_BINARY="$<TARGET_FILE:planepose>")

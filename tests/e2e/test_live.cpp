@@ -186,21 +186,23 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   EXPECT_EQ(run.wait_exit(30), 0) << slurp(run.err);
   kill(sim.pid, SIGTERM);
   EXPECT_EQ(sim.wait_exit(30), 0) << slurp(sim.err);
-  const testing::Json j = testing::JsonParser(slurp(listen.out)).document();
+  const testing::Json j = testing::parse_json(slurp(listen.out));
   // The instants of the window the listener saw: what came, and what its seq says is missing.
-  const double instants = j.at("poses").n + j.at("missing").n;
-  const double ok = j.at("ok").n;
+  const double instants = j.at("poses").get<double>() + j.at("missing").get<double>();
+  const double ok = j.at("ok").get<double>();
   const testing::Json& mx = j.at("errors").at("max");
   std::printf(
       "[e2e] %d Hz, 10 s: poses %.0f, OK %.0f (%.2f%% of %.0f instants), degraded %.0f, invalid "
       "%.0f, gaps %.0f; latency (mid-exposure -> received) p50 %.3f p99 %.3f ms; max |error| "
       "alpha %.4f beta %.4f gamma %.4f deg, x %.3f y %.3f z %.3f mm; health messages %.0f; "
       "truth matched %.0f\n",
-      kRateHz, j.at("poses").n, ok, 100.0 * ok / instants, instants, j.at("degraded").n,
-      j.at("invalid").n, j.at("gaps").n, j.at("latency_ms").at("p50").n,
-      j.at("latency_ms").at("p99").n, mx.at("alpha_deg").n, mx.at("beta_deg").n,
-      mx.at("gamma_deg").n, mx.at("x_mm").n, mx.at("y_mm").n, mx.at("z_mm").n,
-      j.at("health_messages").n, j.at("truth_matched").n);
+      kRateHz, j.at("poses").get<double>(), ok, 100.0 * ok / instants, instants,
+      j.at("degraded").get<double>(), j.at("invalid").get<double>(), j.at("gaps").get<double>(),
+      j.at("latency_ms").at("p50").get<double>(), j.at("latency_ms").at("p99").get<double>(),
+      mx.at("alpha_deg").get<double>(), mx.at("beta_deg").get<double>(),
+      mx.at("gamma_deg").get<double>(), mx.at("x_mm").get<double>(), mx.at("y_mm").get<double>(),
+      mx.at("z_mm").get<double>(), j.at("health_messages").get<double>(),
+      j.at("truth_matched").get<double>());
   if (!kSanitized) {
     EXPECT_GE(ok, 0.995 * instants);
   }
@@ -209,18 +211,18 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   // Every pose pairs with the truth of its own instant (no pose from mismatched instants),
   // but for those of instants before the first truth the listener heard: their truth went out
   // at their trigger, before it subscribed (as many as the daemon's latency spans instants).
-  const double before_truth = j.at("poses_before_truth").n;
-  EXPECT_GE(j.at("truth_matched").n, j.at("poses").n - before_truth);
+  const double before_truth = j.at("poses_before_truth").get<double>();
+  EXPECT_GE(j.at("truth_matched").get<double>(), j.at("poses").get<double>() - before_truth);
   if (!kSanitized) {
     EXPECT_LE(before_truth, 1);
   }
-  EXPECT_LE(mx.at("alpha_deg").n, 0.05);
-  EXPECT_LE(mx.at("beta_deg").n, 0.05);
-  EXPECT_LE(mx.at("gamma_deg").n, 0.05);
-  EXPECT_LE(mx.at("x_mm").n, 1.5);
-  EXPECT_LE(mx.at("y_mm").n, 1.5);
-  EXPECT_LE(mx.at("z_mm").n, 4.0);
-  EXPECT_GE(j.at("health_messages").n, 9);
+  EXPECT_LE(mx.at("alpha_deg").get<double>(), 0.05);
+  EXPECT_LE(mx.at("beta_deg").get<double>(), 0.05);
+  EXPECT_LE(mx.at("gamma_deg").get<double>(), 0.05);
+  EXPECT_LE(mx.at("x_mm").get<double>(), 1.5);
+  EXPECT_LE(mx.at("y_mm").get<double>(), 1.5);
+  EXPECT_LE(mx.at("z_mm").get<double>(), 4.0);
+  EXPECT_GE(j.at("health_messages").get<double>(), 9);
   // The daemon's own live latency (frame complete -> published), from its health log.
   const std::string log = slurp(run.err);
   EXPECT_NE(log.find("health OK"), std::string::npos) << log.substr(0, 2000);

@@ -15,7 +15,8 @@ endif()
 add_executable(test_lcmio_live test_lcmio_live.cpp)
 target_include_directories(test_lcmio_live PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(test_lcmio_live PRIVATE planepose::lcmio planepose::report
-                                              planepose_test_netns GTest::gtest GTest::gmock)
+                                              planepose_test_netns GTest::gtest GTest::gmock
+                                              nlohmann_json::nlohmann_json)
 target_compile_definitions(test_lcmio_live PRIVATE
                            PLANEPOSE_BINARY="$<TARGET_FILE:planepose>"
                            LCM_LOGGER="${PLANEPOSE_LCM_LOGGER}")

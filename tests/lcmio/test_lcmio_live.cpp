@@ -27,6 +27,7 @@
 #include "planepose/imageio.hpp"
 #include "planepose/lcmio.hpp"
 #include "planepose/report.hpp"
+#include "support/json.hpp"
 #include "support/live_test.hpp"
 #include "support/scratch.hpp"
 
@@ -420,13 +421,6 @@ int wait_exit(pid_t pid, double timeout_s) {
 }
 
 // The number after "key": in a JSON text, starting the search at `from` (NaN when absent).
-double json_value(const std::string& json, const std::string& key, size_t from = 0) {
-  const std::string k = "\"" + key + "\":";
-  const size_t at = json.find(k, from);
-  if (at == std::string::npos) return NAN;
-  return std::strtod(json.c_str() + at + k.size(), nullptr);
-}
-
 TEST(LcmLive, ListenCommandJsonWithTruthUntilSigint) {
   REQUIRE_NETNS();
   const Rig rig = testing::make_rig();
@@ -457,32 +451,27 @@ TEST(LcmLive, ListenCommandJsonWithTruthUntilSigint) {
   EXPECT_EQ(out.find('\n'), out.size() - 1) << "exactly one line";
   EXPECT_EQ(out.substr(out.size() - 2), "}\n");
   EXPECT_NE(err.find("stopped by SIGINT"), std::string::npos);
-  EXPECT_EQ(json_value(out, "poses"), static_cast<double>(run.poses));
-  EXPECT_EQ(json_value(out, "ok"), static_cast<double>(run.ok));
-  EXPECT_EQ(json_value(out, "degraded"), static_cast<double>(run.degraded));
-  EXPECT_EQ(json_value(out, "invalid"), static_cast<double>(run.invalid));
-  EXPECT_EQ(json_value(out, "gaps"), 1.0);
-  EXPECT_EQ(json_value(out, "truth_matched"), static_cast<double>(run.poses));
-  EXPECT_EQ(json_value(out, "health_messages"), static_cast<double>(run.health));
+  const testing::Json j = testing::parse_json(out);
+  EXPECT_EQ(j.at("poses").get<int64_t>(), run.poses);
+  EXPECT_EQ(j.at("ok").get<int64_t>(), run.ok);
+  EXPECT_EQ(j.at("degraded").get<int64_t>(), run.degraded);
+  EXPECT_EQ(j.at("invalid").get<int64_t>(), run.invalid);
+  EXPECT_EQ(j.at("gaps").get<int64_t>(), 1);
+  EXPECT_EQ(j.at("truth_matched").get<int64_t>(), run.poses);
+  EXPECT_EQ(j.at("health_messages").get<int64_t>(), run.health);
   EXPECT_NEAR(
-      json_value(out, "rate_hz"),
+      j.at("rate_hz").get<double>(),
       (run.poses - 1) * 1e6 / static_cast<double>(run.t_ns.back() / 1000 - run.t_ns.front() / 1000),
       1e-6);
-  const size_t lat = out.find("\"latency_ms\":{");
-  ASSERT_NE(lat, std::string::npos);
-  EXPECT_GE(json_value(out, "p50", lat), 1.99);
+  EXPECT_GE(j.at("latency_ms").at("p50").get<double>(), 1.99);
   const ErrorStats want = run.errors.stats();
   const char* figures[] = {"max", "rms", "mean", "std"};
   const ErrorVector* wants[] = {&want.max, &want.rms, &want.mean, &want.std};
-  const size_t errors = out.find("\"errors\":{");
-  ASSERT_NE(errors, std::string::npos);
-  for (int f = 0; f < 4; ++f) {
-    const size_t at = out.find(std::string("\"") + figures[f] + "\":{", errors);
-    ASSERT_NE(at, std::string::npos) << figures[f];
+  for (int f = 0; f < 4; ++f)
     for (size_t i = 0; i < kNumErrorKeys; ++i)
-      EXPECT_NEAR(json_value(out, kErrorKeyNames[i], at), (*wants[f])[i], 1e-8)
+      EXPECT_NEAR(j.at("errors").at(figures[f]).at(kErrorKeyNames[i]).get<double>(), (*wants[f])[i],
+                  1e-8)
           << figures[f] << " " << kErrorKeyNames[i];
-  }
 }
 
 TEST(LcmLive, ListenCommandTableForADuration) {

@@ -4,7 +4,8 @@ planepose_test(test_record SOURCES test_record.cpp
                DEPS planepose::record planepose::simcam planepose::config planepose::trajectory)
 
 add_executable(test_record_live test_record_live.cpp)
-target_link_libraries(test_record_live PRIVATE planepose::imageio planepose_test_netns GTest::gtest)
+target_link_libraries(test_record_live PRIVATE planepose::imageio planepose_test_netns GTest::gtest
+                                               nlohmann_json::nlohmann_json)
 target_include_directories(test_record_live PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_definitions(test_record_live PRIVATE PLANEPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                     PLANEPOSE_BINARY="$<TARGET_FILE:planepose>")

@@ -98,9 +98,7 @@ TEST(LiveRecord, LcmLogplayerPlaysTheRecordingToListen) {
   ASSERT_EQ(sh(line), 0) << slurp(w + "/listen.err");
   const std::string json = slurp(w + "/listen.json");
   const size_t live_poses = parse_pose_csv(slurp(w + "/live.csv"), "live.csv").size();
-  const size_t at = json.find("\"poses\":");
-  ASSERT_NE(at, std::string::npos) << json;
-  const long heard = std::atol(json.c_str() + at + 8);
+  const long heard = testing::parse_json(json).at("poses").get<long>();
   std::printf("[record] lcm-logplayer -> listen: %ld of %zu recorded poses\n", heard, live_poses);
   // UDP on loopback: nearly all of them.
   EXPECT_GE(heard, static_cast<long>(live_poses * 9 / 10));

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
@@ -21,6 +22,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 constexpr int64_t kPeriodNs = 10'000'000;  // 100 Hz
 
@@ -251,12 +253,13 @@ TEST(ReportFiles, TablesIndexAndCompletePngs) {
   }
   EXPECT_EQ(names, (std::vector<std::string>{"mean", "std", "rmse", "max", "within_3sigma"}));
 
-  const testing::Json j = testing::JsonParser(testing::slurp(dir / "summary.json")).document();
-  EXPECT_EQ(j.at("poses").n, 300);
-  EXPECT_EQ(j.at("degraded").n, 6);
-  EXPECT_EQ(j.at("join").s, "seq");
-  EXPECT_NEAR(j.at("errors").at("rms").at("x_mm").n, s.errors.rms[kXmm], 1e-6);
-  EXPECT_EQ(j.at("within_3sigma").at("x_mm").n, 1.0);  // |e| <= 0.5 < 1.2 mm
+  const testing::Json j = testing::parse_json(testing::slurp(dir / "summary.json"));
+  EXPECT_TRUE(j.at("poses").is_number_integer());  // counts stay integers
+  EXPECT_EQ(j.at("poses").get<int64_t>(), 300);
+  EXPECT_EQ(j.at("degraded").get<int64_t>(), 6);
+  EXPECT_EQ(j.at("join").get<std::string>(), "seq");
+  EXPECT_NEAR(j.at("errors").at("rms").at("x_mm").get<double>(), s.errors.rms[kXmm], 1e-6);
+  EXPECT_EQ(j.at("within_3sigma").at("x_mm").get<double>(), 1.0);  // |e| <= 0.5 < 1.2 mm
   EXPECT_THAT(testing::slurp(dir / "counts.csv"), HasSubstr("\ndegraded,6\n"));
 
   const std::string index = testing::slurp(dir / "index.html");
@@ -278,6 +281,29 @@ TEST(ReportFiles, TablesIndexAndCompletePngs) {
   EXPECT_TRUE(fs::exists(dir / "report.gp"));
 }
 
+// JSON has no NaN or infinity: a value that is not finite is written as null, the rest stays.
+TEST(ReportJson, NonFiniteValuesAreNull) {
+  ReportSummary s;
+  s.poses = 3;
+  s.errors.samples = 2;
+  s.errors.max[kXmm] = std::numeric_limits<double>::infinity();
+  s.errors.rms[kXmm] = std::nan("");
+  s.errors.mean[kXmm] = 0.25;
+  s.sigma_samples = 1;
+  s.within_3sigma[kXmm] = -std::numeric_limits<double>::infinity();
+  s.duration_s = std::nan("");
+  const std::string text = json_text(report_json(s));
+  EXPECT_THAT(text, Not(HasSubstr("nan")));
+  EXPECT_THAT(text, Not(HasSubstr("inf")));
+  const testing::Json j = testing::parse_json(text);
+  EXPECT_TRUE(j.at("duration_s").is_null());
+  EXPECT_TRUE(j.at("errors").at("max").at("x_mm").is_null());
+  EXPECT_TRUE(j.at("errors").at("rms").at("x_mm").is_null());
+  EXPECT_TRUE(j.at("within_3sigma").at("x_mm").is_null());
+  EXPECT_EQ(j.at("errors").at("mean").at("x_mm").get<double>(), 0.25);
+  EXPECT_EQ(j.at("poses").get<int64_t>(), 3);
+}
+
 // --- the command ---
 
 TEST(ReportCli, WritesTheReportAndPrintsWhere) {
@@ -296,8 +322,8 @@ TEST(ReportCli, WritesTheReportAndPrintsWhere) {
       (dir / "truth.csv").string() + " --out " + (dir / "out2").string());
   EXPECT_EQ(j.code, 0) << j.err;
   EXPECT_EQ(j.out, testing::slurp(dir / "out2" / "summary.json"));
-  const testing::Json doc = testing::JsonParser(j.out).document();
-  EXPECT_EQ(doc.at("compared").n, 294);
+  const testing::Json doc = testing::parse_json(j.out);
+  EXPECT_EQ(doc.at("compared").get<int64_t>(), 294);
   EXPECT_FALSE(fs::exists(dir / "out2" / "attitude.png"));
 }
 
