@@ -299,7 +299,10 @@ void Associator::Impl::label_fan(int f, int d) {
 
   // Each offset mod pi is two rotations in the plane: they differ in which end of every beam
   // meets which wall.
-  for (const auto& [s, o] : offsets) {
+  // Not a structured binding: clang 14 (the fuzz build) cannot capture one in the lambda below.
+  for (const auto& offset : offsets) {
+    const int s = offset.first;
+    const double o = offset.second;
     match(s, o);
     for (double turn : {0.0, kPi}) {
       if (static_cast<size_t>(labelling_count) == labellings.size()) labellings.emplace_back();

@@ -982,21 +982,30 @@ static size_t first_bad_text_byte(const std::string& text, std::string* what) {
   return n;
 }
 
-// The first byte at which flow collections ([...] and {...}) nest deeper than `max_depth`, or
-// text.size(). No configuration nests more than a few levels; yaml-cpp stops a runaway nesting at
-// its own limit with the bare message "bad file", so this finds it first and says what it is.
-// Brackets inside quotes and comments do not count, nor one inside a plain scalar in block
-// context (`a[1]`): a bracket opens a collection there only where a value begins.
-static size_t first_too_deep_byte(const std::string& text, int max_depth) {
+// The first byte of a structure yaml-cpp 0.7 mishandles, or text.size(); *what says which.
+// - Flow collections ([...] and {...}) nested deeper than `max_depth`: no configuration nests
+//   more than a few levels, and yaml-cpp stops a runaway nesting at its own limit with the bare
+//   message "bad file".
+// - A block value that begins with ',' (a flow indicator, which YAML does not allow to start a
+//   plain scalar): yaml-cpp loops forever, taking memory, on a document that begins so.
+// Brackets and commas inside quotes and comments do not count, nor those inside a plain scalar
+// in block context (`a[1]`, `x,y`): a value begins only at a line's start, after "- ", ": " or
+// "? ", or after an anchor or tag there.
+static size_t first_bad_structure_byte(const std::string& text, int max_depth, std::string* what) {
   int depth = 0;
   char quote = 0;
   bool comment = false;
-  char last = '\n';  // the last byte outside quotes and comments that is not a space or tab
+  bool property = false;  // inside an anchor (&a) or tag (!t) where a block value begins
+  char last = '\n';       // the last byte outside quotes and comments that is not a space or tab
+  bool spaced = true;     // a space or tab came after `last`
   for (size_t i = 0; i < text.size(); ++i) {
     const char c = text[i];
     if (comment) {
       comment = c != '\n';
-      if (!comment) last = '\n';
+      if (!comment) {
+        last = '\n';
+        spaced = true;
+      }
       continue;
     }
     if (quote) {
@@ -1008,23 +1017,48 @@ static size_t first_too_deep_byte(const std::string& text, int max_depth) {
         } else {
           quote = 0;
           last = c;
+          spaced = false;
         }
       }
       continue;
     }
+    const bool blank = c == ' ' || c == '\t' || c == '\r';
+    if (property) {
+      property = !blank && c != '\n';
+      if (property) continue;
+    }
+    const bool block_indicator = (last == '-' || last == ':' || last == '?') && spaced;
     const bool value_starts =
         depth > 0 ? last == '[' || last == '{' || last == ',' || last == ':' || last == '?'
-                  : last == '\n' || last == ':' || last == '-' || last == '?';
+                  : last == '\n' || block_indicator;
     if (c == '#' && (i == 0 || text[i - 1] == ' ' || text[i - 1] == '\t' || text[i - 1] == '\n')) {
       comment = true;
     } else if ((c == '"' || c == '\'') && value_starts) {
       quote = c;
     } else if ((c == '[' || c == '{') && (depth > 0 || value_starts)) {
-      if (++depth > max_depth) return i;
+      if (++depth > max_depth) {
+        *what = "lists and maps nested more than " + std::to_string(max_depth) +
+                " deep; expected a configuration value";
+        return i;
+      }
     } else if ((c == ']' || c == '}') && depth > 0) {
       --depth;
+    } else if (c == ',' && depth == 0 && value_starts) {
+      *what = "a value begins with ','; expected a value (quote text that starts with a comma)";
+      return i;
+    } else if ((c == '&' || c == '!') && depth == 0 && value_starts) {
+      property = true;  // what follows the property still begins the value
+      continue;
     }
-    if (c != ' ' && c != '\t' && c != '\r') last = c;
+    if (c == '\n') {
+      last = '\n';
+      spaced = true;
+    } else if (blank) {
+      spaced = true;
+    } else {
+      last = c;
+      spaced = false;
+    }
   }
   return text.size();
 }
@@ -1051,10 +1085,10 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
                  std::string("byte ") + hex + " is " + bad_what + "; expected UTF-8 text");
   }
   constexpr int kMaxFlowDepth = 64;
-  if (const size_t deep = first_too_deep_byte(yaml_text, kMaxFlowDepth); deep < yaml_text.size())
-    fail_at_byte(r, yaml_text, deep,
-                 "lists and maps nested more than " + std::to_string(kMaxFlowDepth) +
-                     " deep; expected a configuration value");
+  std::string structure_what;
+  if (const size_t at = first_bad_structure_byte(yaml_text, kMaxFlowDepth, &structure_what);
+      at < yaml_text.size())
+    fail_at_byte(r, yaml_text, at, structure_what);
   std::vector<YAML::Node> docs;
   try {
     docs = YAML::LoadAll(yaml_text);

@@ -736,6 +736,54 @@ TEST(BadConfigFile, GarbageYaml) {
   EXPECT_THAT(std::string(indent.what()), HasSubstr("indent.yaml:2: invalid YAML"));
 }
 
+// Bytes that are not UTF-8 text, and control characters, are named by line, byte offset and
+// column before YAML sees them (yaml-cpp would take them into strings).
+TEST(BadConfigFile, BytesThatAreNotText) {
+  const struct {
+    std::string bad;
+    const char* what;
+  } cases[] = {{"\xff", "byte 0xFF is not UTF-8"},
+               {"\xc0\x80", "byte 0xC0 is not UTF-8"},          // overlong NUL
+               {"\xed\xa0\x80", "byte 0xED is not UTF-8"},      // a surrogate
+               {"\xf4\x90\x80\x80", "byte 0xF4 is not UTF-8"},  // above U+10FFFF
+               {std::string(1, '\0'), "byte 0x00 is a control character"},
+               {"\x7f", "byte 0x7F is a control character"}};
+  const std::string base = kBase;
+  ASSERT_EQ(base.find("walls:\n  - id: wall1"), 0u);
+  const size_t at = base.find("id: wall1") + 4;  // inside the value, line 2
+  const std::string column = std::to_string(at - base.find('\n'));
+  for (const auto& c : cases) {
+    const ConfigError e = error_of(base.substr(0, at) + c.bad + base.substr(at), "bytes.yaml");
+    EXPECT_EQ(e.line(), 2) << c.what;
+    EXPECT_THAT(std::string(e.what()),
+                HasSubstr("bytes.yaml:2: byte offset " + std::to_string(at) + " (column " + column +
+                          "): " + c.what + "; expected UTF-8 text"));
+  }
+  // Multi-byte UTF-8 (the shipped files' comments hold a few) and tabs are text.
+  EXPECT_NO_THROW(parse_config("# \xe2\x80\x94 \xf0\x9f\x93\xb7\t\n" + base, "utf8.yaml"));
+}
+
+// Structures yaml-cpp 0.7 mishandles are refused first: a runaway nesting (its own limit says
+// only "bad file"), and a document whose value begins with ',' (it loops forever on one).
+TEST(BadConfigFile, RunawayNestingAndALeadingComma) {
+  const std::string deep = "walls: " + std::string(65, '[') + std::string(65, ']') + "\n";
+  const ConfigError d = error_of(deep, "deep.yaml");
+  EXPECT_EQ(d.line(), 1);
+  EXPECT_THAT(std::string(d.what()),
+              HasSubstr("deep.yaml:1: byte offset 71 (column 72): lists and maps nested more "
+                        "than 64 deep"));
+  for (const char* text : {",a\n", "# comment\n,a\n", "--- ,a\n", "---\n,a\n", "&x ,a\n", "!t ,a\n",
+                           "walls: ,a\n", "walls:\n  - ,a\n"}) {
+    const ConfigError e = error_of(text, "comma.yaml");
+    EXPECT_THAT(std::string(e.what()), HasSubstr("a value begins with ','")) << text;
+  }
+  // Commas inside values, quotes, comments and flow collections are not that.
+  std::string fine = kBase;
+  fine.replace(fine.find("id: wall1"), 9, "id: wall1  # a, b\n  # ,c");
+  EXPECT_NO_THROW(parse_config(fine + "pipeline: {queue_capacity: 16\n  , tracking: true}\n# ,d\n",
+                               "fine.yaml"));
+}
+
 TEST(BadConfigFile, NotAMap) {
   const ConfigError e = error_of("\n- just\n- a list\n", "list.yaml");
   EXPECT_EQ(e.line(), 2);
