@@ -1023,8 +1023,8 @@ static size_t first_bad_structure_byte(const std::string& text, int max_depth, s
       continue;
     }
     const bool blank = c == ' ' || c == '\t' || c == '\r';
-    if (property) {
-      property = !blank && c != '\n';
+    if (property) {  // it ends at a blank or a flow indicator, and the value begins there
+      property = !blank && c != '\n' && c != ',' && c != '[' && c != ']' && c != '{' && c != '}';
       if (property) continue;
     }
     const bool block_indicator = (last == '-' || last == ':' || last == '?') && spaced;
