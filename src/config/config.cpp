@@ -4,6 +4,7 @@
 #include "planepose/config.hpp"
 
 #include <arpa/inet.h>
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -1075,6 +1076,25 @@ static size_t first_bad_structure_byte(const std::string& text, int max_depth, s
              "): " + what);
 }
 
+namespace {
+// Records where each document begins and ignores the nodes: the parse that counts documents.
+struct DocumentStarts final : YAML::EventHandler {
+  std::vector<YAML::Mark> marks;
+  void OnDocumentStart(const YAML::Mark& mark) override { marks.push_back(mark); }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                  YAML::EmitterStyle::value) override {}
+  void OnMapEnd() override {}
+};
+}  // namespace
+
 Config parse_config(const std::string& yaml_text, const std::string& name) {
   const Reader r(name);
   std::string bad_what;
@@ -1089,16 +1109,28 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
   if (const size_t at = first_bad_structure_byte(yaml_text, kMaxFlowDepth, &structure_what);
       at < yaml_text.size())
     fail_at_byte(r, yaml_text, at, structure_what);
-  std::vector<YAML::Node> docs;
+  // yaml-cpp 0.7's LoadAll loops forever, taking memory, on a document whose first token no
+  // node can begin with (it pushes an empty document without consuming the token): parse at
+  // most two documents with the Parser instead, so any input ends, and load only the first.
+  YAML::Node root;
   try {
-    docs = YAML::LoadAll(yaml_text);
+    std::istringstream stream(yaml_text);
+    YAML::Parser parser(stream);
+    DocumentStarts starts;
+    for (int n = 0; n < 2 && parser.HandleNextDocument(starts); ++n) {
+    }
+    if (starts.marks.size() > 1) {
+      const YAML::Mark& second = starts.marks[1];
+      r.fail(line_of(second), "",
+             "byte offset " + std::to_string(second.pos) + " (column " +
+                 std::to_string(second.column + 1) +
+                 "): expected one YAML document, but a second begins here (a '---', or text "
+                 "that cannot continue the first, such as a ',' outside [ ] or { })");
+    }
+    if (!starts.marks.empty()) root = YAML::Load(yaml_text);
   } catch (const YAML::Exception& e) {
     r.fail(line_of(e.mark), "", "invalid YAML: " + e.msg);
   }
-  if (docs.size() > 1)
-    r.fail(line_of(docs[1].Mark()), "",
-           "expected one YAML document, found " + std::to_string(docs.size()));
-  const YAML::Node root = docs.empty() ? YAML::Node() : docs[0];
   if (root.IsNull())
     r.fail(0, "",
            "the configuration is empty; expected a map with the keys walls, cameras, target, "

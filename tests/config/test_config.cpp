@@ -792,8 +792,28 @@ TEST(BadConfigFile, NotAMap) {
 }
 
 TEST(BadConfigFile, TwoDocuments) {
-  const ConfigError e = error_of(std::string(kBase) + "---\nwalls: []\n", "two.yaml");
-  EXPECT_THAT(std::string(e.what()), HasSubstr("expected one YAML document, found 2"));
+  const std::string text = std::string(kBase) + "---\nwalls: []\n";
+  const ConfigError e = error_of(text, "two.yaml");
+  const auto second_line = 1 + std::count(text.begin(), text.begin() + text.find("---"), '\n');
+  EXPECT_EQ(e.line(), second_line);
+  EXPECT_THAT(std::string(e.what()), HasSubstr("expected one YAML document, but a second begins"));
+}
+
+// Inputs on which yaml-cpp 0.7's LoadAll looped forever, found by fuzz_config: after a complete
+// root node, a token no node begins with made it push empty documents without end. Each must
+// end in an error that names the file and the place.
+TEST(BadConfigFile, InputsThatHungTheYamlParserEndInAnError) {
+  const auto quotes = [](size_t n) { return std::string(n, '\''); };
+  for (const std::string& text :
+       {std::string("'a','b'\n"), std::string("\"a\",\n"), std::string("[1],2\n"),
+        std::string("{a: 1},\n"), std::string("'a'\n\n,b\n"), std::string("'a' !t ,\n"),
+        std::string("walls: 1\n...\n'a',\n"),
+        // the 76 bytes fuzz_config found
+        quotes(18) + "!" + quotes(31) + "," + quotes(7) + "rate_hz" + quotes(9) + "=a"}) {
+    const ConfigError e = error_of(text, "hang.yaml");
+    EXPECT_THAT(std::string(e.what()), HasSubstr("hang.yaml:")) << text;
+    EXPECT_GT(e.line(), 0) << text;
+  }
 }
 
 TEST(BadConfigFile, MissingTopLevelKey) {
