@@ -68,6 +68,9 @@ class Pairer {
     bool draining = false;            // stop(): nothing more comes, solve what is queued
     bool stop_requested = false;      // stop(): choose the stop's boundary now
     bool source_finished = false;     // a replay that delivered everything
+    // A replay: its source has delivered every frame stamped before this (INT64_MIN: unknown;
+    // FrameSource::delivered_before_ns), read with source_finished.
+    int64_t delivered_before_ns = INT64_MIN;
   };
 
   // Throws std::invalid_argument for more than kMaxCameras cameras (start-up).

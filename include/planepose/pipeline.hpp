@@ -136,6 +136,12 @@ class FrameSource {
   virtual void health(std::vector<CameraHealth>* out) const = 0;
   // A finite source (replay) that has delivered everything.
   virtual bool finished() const { return false; }
+  // A replay that offers its frames in timestamp order: every frame it has with a timestamp
+  // before this one has been taken by the sink (INT64_MIN: no such promise). Read before the
+  // stages' queues, it tells the pairing that a camera with nothing queued has no frame for an
+  // earlier instant: without it, a partner that never comes is waited for while the source
+  // waits for room in the other camera's full queue.
+  virtual int64_t delivered_before_ns() const { return INT64_MIN; }
   // Frames come at the pace of the cameras (live): the pairing waits for a missing partner
   // until a deadline on the host clock. A source that is not real-time (a replay at full
   // speed) is waited for instead, so that its pairing does not depend on the machine's load.

@@ -285,6 +285,9 @@ class ReplaySource final : public FrameSource {
   void stop() override;
   void health(std::vector<CameraHealth>* out) const override;
   bool finished() const override;
+  // An image folder's frames go in timestamp order; a recording's in the order they were
+  // recorded, which is not (its pairing record says which cameras an instant has instead).
+  int64_t delivered_before_ns() const override;
   bool realtime() const override { return false; }
 
   struct Progress {

@@ -153,9 +153,9 @@ PairDecision Pairer::decide(const View& v) {
   }
   if (!complete && waiting) {
     if (!opt_.realtime) {
-      // A replay: its partner frames come unless the source has finished and nothing is still
-      // on its way through a detection stage.
-      bool pending = !v.source_finished;
+      // A replay: its partner frames come unless the source has finished (or has delivered
+      // every frame of this instant) and nothing is still on its way through a detection stage.
+      bool pending = !v.source_finished && v.delivered_before_ns <= t_min + opt_.tolerance_ns;
       for (int c = 0; c < n && !pending; ++c) {
         const Camera& k = v.cameras[c];
         pending = !k.has_head && (k.queued || k.detecting_ns != kIdle || k.head_after);

@@ -431,6 +431,7 @@ struct Pipeline::Impl final : FrameSink {
         view.now_ns = realtime_ns();
       } else {
         view.source_finished = source->finished();
+        view.delivered_before_ns = source->delivered_before_ns();
         for (int c = 0; c < n; ++c)
           if (Pairer::Camera& k = pair_view[c]; !k.has_head) {
             k.queued = cams[c]->in.size() > 0;

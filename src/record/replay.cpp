@@ -80,6 +80,7 @@ struct ReplaySource::Impl {
   FrameSink* sink = nullptr;
   std::thread thread;
   std::atomic<bool> stop_flag{false}, done{false};
+  std::atomic<int64_t> delivered_before_ns{INT64_MIN};  // an image folder (in timestamp order)
   std::atomic<int64_t> delivered{0};
   std::atomic<double> fraction{0}, position_s{0};
   mutable std::mutex problems_mutex;
@@ -296,6 +297,9 @@ struct ReplaySource::Impl {
                      "'; frame skipped"});
         continue;
       }
+      // Every frame before this one has been taken (or skipped): the pairing need not wait for
+      // a camera that has nothing queued for an earlier instant.
+      delivered_before_ns.store(f->timestamp_ns, std::memory_order_release);
       pace(f->timestamp_ns);
       Buffer* b = free_buffer(c);
       if (!b) break;
@@ -500,6 +504,10 @@ void ReplaySource::health(std::vector<CameraHealth>* out) const {
 
 bool ReplaySource::finished() const {
   return impl_->done.load(std::memory_order_acquire);
+}
+
+int64_t ReplaySource::delivered_before_ns() const {
+  return impl_->delivered_before_ns.load(std::memory_order_acquire);
 }
 
 ReplaySource::Progress ReplaySource::progress() const {

@@ -324,6 +324,31 @@ TEST_F(PairerTest, ReplayWaitsForAPartnerWhateverTheClock) {
   expect(decide(0), PairAction::kSolve, 0b01, kT0);
 }
 
+// An image folder whose camera 1 has no frames for a stretch (it was missing from the live run
+// those instants): the source blocks on camera 0's full queue, so "finished" never comes. The
+// source's promise that every frame before a later timestamp was delivered ends the wait.
+TEST_F(PairerTest, ReplayStopsWaitingOnceTheSourceHasDeliveredPastTheInstant) {
+  make(2, false);
+  head(0, kT0);
+  for (const int64_t before : {INT64_MIN, kT0, kT0 + kTol}) {  // a partner may still come
+    view_.delivered_before_ns = before;
+    const PairDecision d = decide(0);
+    expect(d, PairAction::kWait, 0, kT0);
+    EXPECT_EQ(d.replay_waiting_ns, kT0) << before;
+  }
+  // Past the tolerance, but a frame is still on its way through camera 1's detection: waited.
+  view_.delivered_before_ns = kT0 + kTol + 1;
+  cam(1).detecting_ns = kT0;
+  EXPECT_EQ(decide(0).replay_waiting_ns, kT0);
+  cam(1).detecting_ns = Pairer::kIdle;
+  expect(decide(0), PairAction::kSolve, 0b01, kT0);
+  // The partner of the next instant is waited for again until the source has passed it.
+  head(0, kT0 + kPeriod);
+  EXPECT_EQ(decide(0).action, PairAction::kWait);
+  view_.delivered_before_ns = kT0 + kPeriod + kTol + 1;
+  expect(decide(0), PairAction::kSolve, 0b01, kT0 + kPeriod);
+}
+
 TEST_F(PairerTest, ReplayWaitsForAnEarlierFrameStillInDetection) {
   make(3, false);
   head(0, kT0);

@@ -26,6 +26,7 @@
 #include <random>
 #include <set>
 #include <thread>
+#include <tuple>
 
 #include "planepose/config.hpp"
 #include "planepose/record.hpp"
@@ -653,6 +654,52 @@ TEST(Record, ImageFolderWithMissingAndUnreadableImages) {
   EXPECT_EQ(r.problems[1].line, 9);
   EXPECT_EQ(r.frames, 18);
   EXPECT_GE(r.rows.size(), 9u);
+}
+
+// Camera 2 missing for most of the run (as when it was missing from a live run's instants):
+// camera 1's queue fills while the replay holds its next frame, and camera 2 has nothing
+// queued. The replay must solve those instants without camera 2, not wait for it forever.
+TEST(Record, ImageFolderWithACameraMissingLongerThanAQueueReplaysToTheEnd) {
+  const LiveRun& run = live();
+  const std::string dir = temp_dir("gap");
+  std::set<int64_t> instants;
+  int64_t cam2_first = INT64_MAX, cam2_last = INT64_MIN;
+  std::vector<std::tuple<std::string, int64_t, frame_t>> frames;
+  {
+    RecordingReader r(run.file, {});
+    for (RecordingReader::Item item; (item = r.next()) != RecordingReader::Item::kEnd;)
+      if (item == RecordingReader::Item::kFrame) {
+        frames.emplace_back(r.frame().camera_id, r.frame().timestamp_ns, r.frame());
+        if (r.frame().camera_id == run.cfg.rig.cameras[1].id) {
+          cam2_first = std::min(cam2_first, r.frame().timestamp_ns);
+          cam2_last = std::max(cam2_last, r.frame().timestamp_ns);
+        }
+      }
+  }
+  ASSERT_GT(frames.size(), 2u * static_cast<size_t>(run.cfg.pipeline.queue_capacity) + 4);
+  {
+    ImageFolderWriter w(dir, false);
+    int n = 0;
+    for (auto& [camera, t, f] : frames) {
+      if (camera == run.cfg.rig.cameras[1].id && t != cam2_first && t != cam2_last) continue;
+      instants.insert(t);
+      ImageView v;
+      v.data = f.data.data();
+      v.width = f.width;
+      v.height = f.height;
+      v.stride = f.stride;
+      w.add_frame(n, camera, t, "f" + std::to_string(n) + ".png", v);
+      ++n;
+    }
+    w.close();
+  }
+  const ReplayResult r = replay(dir, run.cfg);
+  EXPECT_TRUE(r.problems.empty());
+  // One pose per instant: OK where both cameras have a frame, without camera 2 elsewhere.
+  ASSERT_EQ(r.poses.size(), instants.size());
+  size_t ok = 0;
+  for (const PoseRecord& p : r.poses) ok += p.status == PoseStatus::kOk;
+  EXPECT_LE(ok, 2u);
 }
 
 TEST(Record, SpotsOnlyLogIsResolvedToTheLivePoses) {
