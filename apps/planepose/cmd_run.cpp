@@ -341,6 +341,9 @@ int cmd_run(int argc, char** argv) {
     pipeline.stop();
     return kExitUsage;
   }
+  if (const std::string priority = pipeline.thread_priority(); !priority.empty())
+    log_line(priority.rfind("normal", 0) == 0 ? kWarning : kInfo,
+             "run: stage threads (detection, solve, output) at " + priority);
   if (replay)
     log_line(kNotice,
              "run: replaying " + args.get("replay") + " (" +

@@ -262,8 +262,20 @@ struct PipelineOptions {
   int64_t frame_period_ns = 10'000'000;  // from the cameras' rate (not a config key)
   bool tracking = true;                  // tracking-window detection around the predicted spots
   double health_period_s = 1.0;
+  // SCHED_RR priority of the stage threads (detection, pairing and solve, output) when the
+  // source is live: above every ordinary process, so that a busy machine delays no pose, and
+  // below the acquisition threads (acquisition.thread_priority), whose packets come first.
+  // Where SCHED_RR is not permitted, nice -10, else as they are. 0 leaves them alone. A replay
+  // never raises them: it would hold the cores for as long as it runs.
+  int thread_priority = 5;
   std::string check() const;
 };
+
+// Raises the calling thread to SCHED_RR `priority` (not inherited across fork), else to nice
+// -10; 0 leaves it alone. Says what it got, for the log; *raised: it got one of the two.
+// Directly, not through arv_make_thread_realtime(), whose rtkit fallback opens a D-Bus
+// connection (and its thread) and lowers the process' RLIMIT_RTTIME.
+std::string raise_thread_priority(int priority, bool* raised);
 
 class Pipeline {
  public:
@@ -283,6 +295,9 @@ class Pipeline {
   // For a finite source: true once everything it delivered has been published.
   bool drained() const;
   HealthSnapshot health() const;
+  // What the stage threads got of PipelineOptions::thread_priority (after start), for the log:
+  // e.g. "SCHED_RR 5", or why not; empty when they were left alone.
+  std::string thread_priority() const;
 
  private:
   struct Impl;

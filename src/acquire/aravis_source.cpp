@@ -154,26 +154,6 @@ bool gvcp_answers(const std::string& address, int timeout_ms) {
   return answered;
 }
 
-// Raises the calling thread: SCHED_RR `priority`, else nice -10. Returns what it got.
-std::string raise_thread_priority(int priority, bool* raised) {
-  *raised = false;
-  if (priority <= 0) return "left as is (thread_priority 0)";
-  const pid_t tid = static_cast<pid_t>(syscall(SYS_gettid));
-  sched_param p{};
-  p.sched_priority = priority;
-  if (sched_setscheduler(tid, SCHED_RR | SCHED_RESET_ON_FORK, &p) == 0) {
-    *raised = true;
-    return "SCHED_RR " + std::to_string(priority);
-  }
-  const std::string rr_error = std::strerror(errno);
-  if (setpriority(PRIO_PROCESS, static_cast<id_t>(tid), -10) == 0) {
-    *raised = true;
-    return "nice -10 (SCHED_RR " + std::to_string(priority) + " not permitted: " + rr_error + ")";
-  }
-  return "normal priority (SCHED_RR " + std::to_string(priority) + ": " + rr_error +
-         "; nice -10: " + std::strerror(errno) + "; needs CAP_SYS_NICE or an rtprio limit)";
-}
-
 int64_t read_rmem_max() {
   std::ifstream in("/proc/sys/net/core/rmem_max");
   int64_t v = -1;

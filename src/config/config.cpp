@@ -753,6 +753,7 @@ void read_pairing(const Reader& r, const Map& m, const std::vector<Camera>& cams
 
 void read_pipeline(const Reader& r, const Map& m, const Config& cfg, PipelineOptions& o) {
   if (const auto v = m.get("queue_capacity")) o.queue_capacity = r.integer(*v);
+  if (const auto v = m.get("thread_priority")) o.thread_priority = r.integer(*v);
   if (const auto v = m.get("max_wait_periods")) o.max_wait_periods = r.number(*v);
   if (const auto v = m.get("tracking")) o.tracking = r.boolean(*v);
   if (const auto v = m.get("health_period_s")) o.health_period_s = r.number(*v);
@@ -1171,10 +1172,11 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
            "fan_angle_tolerance_deg", "max_hypotheses", "lost_frames_before_reacquire"}),
       rig.target, cfg.association);
   read_pairing(r, Map(r, section(top, "pairing"), {"tolerance_us"}), rig.cameras, cfg.pipeline);
-  read_pipeline(r,
-                Map(r, section(top, "pipeline"),
-                    {"queue_capacity", "max_wait_periods", "tracking", "health_period_s"}),
-                cfg, cfg.pipeline);
+  read_pipeline(
+      r,
+      Map(r, section(top, "pipeline"),
+          {"queue_capacity", "max_wait_periods", "tracking", "health_period_s", "thread_priority"}),
+      cfg, cfg.pipeline);
   read_acquisition(
       r,
       Map(r, section(top, "acquisition"),
@@ -1328,6 +1330,7 @@ std::string effective_config_yaml(const Config& c) {
   w.put(2, "max_wait_periods: " + num(pipe.max_wait_periods));
   w.put(2, std::string("tracking: ") + (pipe.tracking ? "true" : "false"));
   w.put(2, "health_period_s: " + num(pipe.health_period_s));
+  w.put(2, "thread_priority: " + std::to_string(pipe.thread_priority));
 
   const AcquisitionOptions& aq = c.acquisition;
   w.put(0, "acquisition:");

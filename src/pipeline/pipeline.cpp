@@ -9,6 +9,7 @@
 // the health period. The solve thread hands each camera's detection thread the tracking windows
 // of the next instant through a triple buffer (latest value, wait-free both sides).
 #include <linux/futex.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -18,6 +19,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <ctime>
 #include <mutex>
 #include <sstream>
@@ -95,7 +97,28 @@ std::string PipelineOptions::check() const {
       << frame_period_ns / 2000.0 << " us), found " << tolerance_us;
   else if (!(health_period_s > 0))
     e << "pipeline.health_period_s: expected a number > 0, found " << health_period_s;
+  else if (thread_priority < 0 || thread_priority > 98)
+    e << "pipeline.thread_priority: expected an integer from 0 to 98, found " << thread_priority;
   return e.str();
+}
+
+std::string raise_thread_priority(int priority, bool* raised) {
+  *raised = false;
+  if (priority <= 0) return "left as is (thread_priority 0)";
+  const pid_t tid = static_cast<pid_t>(syscall(SYS_gettid));
+  sched_param p{};
+  p.sched_priority = priority;
+  if (sched_setscheduler(tid, SCHED_RR | SCHED_RESET_ON_FORK, &p) == 0) {
+    *raised = true;
+    return "SCHED_RR " + std::to_string(priority);
+  }
+  const std::string rr_error = std::strerror(errno);
+  if (setpriority(PRIO_PROCESS, static_cast<id_t>(tid), -10) == 0) {
+    *raised = true;
+    return "nice -10 (SCHED_RR " + std::to_string(priority) + " not permitted: " + rr_error + ")";
+  }
+  return "normal priority (SCHED_RR " + std::to_string(priority) + ": " + rr_error +
+         "; nice -10: " + std::strerror(errno) + "; needs CAP_SYS_NICE or an rtprio limit)";
 }
 
 namespace {
@@ -299,7 +322,19 @@ struct Pipeline::Impl final : FrameSink {
 
   // --- detection, one thread per camera ---
 
+  // A live source's stage threads, at their start (PipelineOptions::thread_priority).
+  void raise_stage_thread() {
+    if (source_realtime && opt.thread_priority > 0) {
+      bool raised = false;
+      std::string text = raise_thread_priority(opt.thread_priority, &raised);
+      std::lock_guard<std::mutex> lock(stats_mutex);
+      if (priority_text.empty() || !raised) priority_text = std::move(text);  // the worst one
+    }
+    threads_ready.fetch_add(1, std::memory_order_release);
+  }
+
   void detection_loop(int c) {
+    raise_stage_thread();
     Camera& cam = *cams[c];
     const double gate2 = associator.options().gate_px * associator.options().gate_px;
     for (;;) {
@@ -408,6 +443,7 @@ struct Pipeline::Impl final : FrameSink {
   // --- pairing, association and solve ---
 
   void solve_loop() {
+    raise_stage_thread();
     const int n = static_cast<int>(cams.size());
     for (;;) {
       const uint32_t ticket = solve_waker.ticket();
@@ -625,6 +661,7 @@ struct Pipeline::Impl final : FrameSink {
   // --- outputs and health ---
 
   void output_loop() {
+    raise_stage_thread();
     const auto period_ns = static_cast<int64_t>(opt.health_period_s * 1e9);
     int64_t next_health = realtime_ns() + period_ns;
     for (;;) {
@@ -761,6 +798,9 @@ struct Pipeline::Impl final : FrameSink {
       cams[c]->thread = std::thread([this, c] { detection_loop(static_cast<int>(c)); });
     solve_thread = std::thread([this] { solve_loop(); });
     output_thread = std::thread([this] { output_loop(); });
+    // Every stage thread at its priority before the first frame comes.
+    while (threads_ready.load(std::memory_order_acquire) < static_cast<int>(cams.size()) + 2)
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
     started = true;
     source->start(this);
   }
@@ -825,6 +865,8 @@ struct Pipeline::Impl final : FrameSink {
   SpscRing<PoseOutput> outq;
   Pairer pairer;  // the solve thread's; its const checks are read by every thread
   std::thread solve_thread, output_thread;
+  std::string priority_text;  // what the stage threads got (stats_mutex)
+  std::atomic<int> threads_ready{0};
   Waker solve_waker, output_waker;
   std::atomic<bool> stop_detection{false}, stop_solve{false}, stop_output{false};
   std::atomic<bool> urgent_health{false};
@@ -880,6 +922,11 @@ bool Pipeline::drained() const {
 HealthSnapshot Pipeline::health() const {
   std::lock_guard<std::mutex> lock(impl_->stats_mutex);
   return impl_->last_health;
+}
+
+std::string Pipeline::thread_priority() const {
+  std::lock_guard<std::mutex> lock(impl_->stats_mutex);
+  return impl_->priority_text;
 }
 
 }  // namespace planepose
