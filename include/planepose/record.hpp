@@ -38,6 +38,10 @@ struct RecordOptions {
   int queue_frames = 32;                   // frame buffers per camera in the writer's queue
   int queue_messages = 1024;               // outputs (poses, spots, health) waiting
   double flush_period_s = 0.5;             // written data reaches the kernel this often
+  // SCHED_RR priority of the writer thread (nice -10 where not permitted; 0: left alone): a
+  // recording written at ~260 MB/s keeps up on a machine kept busy by ordinary processes,
+  // below the stage threads (pipeline.thread_priority), whose poses come first.
+  int thread_priority = 4;
   std::string check() const;
 };
 

@@ -788,6 +788,8 @@ void read_record(const Reader& r, const Map& m, RecordOptions& o) {
   if (const auto v = m.get("queue_frames")) o.queue_frames = static_cast<int>(r.integer(*v));
   if (const auto v = m.get("queue_messages")) o.queue_messages = static_cast<int>(r.integer(*v));
   if (const auto v = m.get("flush_period_s")) o.flush_period_s = r.number(*v);
+  if (const auto v = m.get("thread_priority"))
+    o.thread_priority = static_cast<int>(r.integer(*v));
   if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
 }
 
@@ -1192,7 +1194,7 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
   read_record(r,
               Map(r, section(top, "record"),
                   {"max_bytes", "min_free_bytes", "rotate_bytes", "queue_frames", "queue_messages",
-                   "flush_period_s"}),
+                   "flush_period_s", "thread_priority"}),
               cfg.record);
   read_simulation(r,
                   Map(r, section(top, "simulation"),
@@ -1363,6 +1365,7 @@ std::string effective_config_yaml(const Config& c) {
   w.put(2, "queue_frames: " + std::to_string(c.record.queue_frames));
   w.put(2, "queue_messages: " + std::to_string(c.record.queue_messages));
   w.put(2, "flush_period_s: " + num(c.record.flush_period_s));
+  w.put(2, "thread_priority: " + std::to_string(c.record.thread_priority));
 
   const SimulationOptions& sim = c.simulation;
   w.put(0, "simulation:");

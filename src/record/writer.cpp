@@ -80,6 +80,8 @@ std::string RecordOptions::check() const {
   else if (!(flush_period_s > 0) || flush_period_s > 0.5)
     e << "record.flush_period_s: expected a number in (0, 0.5] (crash safety), found "
       << flush_period_s;
+  else if (thread_priority < 0 || thread_priority > 98)
+    e << "record.thread_priority: expected an integer from 0 to 98, found " << thread_priority;
   return e.str();
 }
 
@@ -287,6 +289,11 @@ struct RecordWriter::Impl {
   }
 
   void run() {
+    if (opt.thread_priority > 0) {
+      bool raised = false;
+      const std::string priority = raise_thread_priority(opt.thread_priority, &raised);
+      if (log) log(raised ? 6 : 4, "record: writer thread at " + priority);
+    }
     const auto period = static_cast<int64_t>(opt.flush_period_s * 1e9);
     next_flush_ns = realtime_ns() + period;
     for (;;) {

@@ -90,11 +90,15 @@ TEST(LiveRecord, LcmLogplayerPlaysTheRecordingToListen) {
   REQUIRE_NETNS();
   const std::string w = live_recording();
   const std::string cfg = testing::live_rig_config("record");
-  // Outputs only (frames are far beyond a datagram: never on the network at frame rate).
-  const std::string line = kBinary + " listen --config " + cfg + " --duration 4 --json >" + w +
-                           "/listen.json 2>" + w + "/listen.err & L=$!; sleep 0.5; " + "for f in " +
-                           w + "/rec/*.lcmlog; do lcm-logplayer -s 2 -e " +
-                           "'^PLANEPOSE_(POSE|SPOTS|HEALTH)$' $f; done; wait $L";
+  // Outputs only (frames are far beyond a datagram: never on the network at frame rate). The
+  // listener runs from its subscription (its first line) until the player has played every
+  // file, however long reading past the frames takes on a busy machine; then SIGINT ends it.
+  const std::string line =
+      kBinary + " listen --config " + cfg + " --json >" + w + "/listen.json 2>" + w +
+      "/listen.err & L=$!; for i in $(seq 400); do grep -q '^planepose listen:' " + w +
+      "/listen.err && break; sleep 0.05; done; for f in " + w +
+      "/rec/*.lcmlog; do lcm-logplayer -s 2 -e '^PLANEPOSE_(POSE|SPOTS|HEALTH)$' $f; done; " +
+      "sleep 0.5; kill -INT $L; wait $L";
   ASSERT_EQ(sh(line), 0) << slurp(w + "/listen.err");
   const std::string json = slurp(w + "/listen.json");
   const size_t live_poses = parse_pose_csv(slurp(w + "/live.csv"), "live.csv").size();

@@ -16,6 +16,7 @@
 #include <string>
 
 #include "planepose/core.hpp"
+#include "planepose/pipeline.hpp"
 
 namespace planepose::testing {
 
@@ -84,6 +85,10 @@ Digest digest(const uint8_t* data, size_t size) {
 
 GrabResult grab(const GrabOptions& o, std::atomic<bool>* started,
                 const std::atomic<int64_t>* stop_at_ns) {
+  // The thread that takes the frames (and digests them) runs as the daemon's stage threads do
+  // (pipeline.thread_priority): a busy machine must not keep the buffers from going back.
+  bool raised = false;
+  raise_thread_priority(PipelineOptions{}.thread_priority, &raised);
   GrabResult r;
   GError* error = nullptr;
   ArvCamera* camera = arv_camera_new(o.address.c_str(), &error);
