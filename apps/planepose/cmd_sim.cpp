@@ -25,11 +25,12 @@ namespace planepose::app {
 
 namespace {
 
-// --pause and --freeze may be given many times, which ArgParser refuses: take them out of argv
-// first (with the values of the other options skipped, so a value is never read as a flag).
+// --pause, --freeze and --lose may be given many times, which ArgParser refuses: take them out
+// of argv first (with the values of the other options skipped, so a value is never read as a
+// flag).
 struct SplitArgs {
   std::vector<char*> rest;
-  std::vector<std::string> pauses, freezes;
+  std::vector<std::string> pauses, freezes, losses;
 };
 
 SplitArgs split_repeated(int argc, char** argv, const std::vector<std::string>& valued) {
@@ -38,11 +39,16 @@ SplitArgs split_repeated(int argc, char** argv, const std::vector<std::string>& 
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     bool taken = false;
-    for (const char* name : {"pause", "freeze"}) {
+    for (const char* name : {"pause", "freeze", "lose"}) {
       const std::string flag = std::string("--") + name;
-      std::vector<std::string>& list = std::string(name) == "pause" ? out.pauses : out.freezes;
+      const bool lose = std::string(name) == "lose";
+      std::vector<std::string>& list = std::string(name) == "pause" ? out.pauses
+                                       : lose                       ? out.losses
+                                                                    : out.freezes;
       if (arg == flag) {
-        if (i + 1 >= argc) throw UsageError("sim: " + flag + " expects CAMERA:START:LENGTH");
+        if (i + 1 >= argc)
+          throw UsageError("sim: " + flag + " expects CAMERA:START:LENGTH" +
+                           (lose ? ":PERMIL" : ""));
         list.push_back(argv[++i]);
         taken = true;
       } else if (arg.rfind(flag + "=", 0) == 0) {
@@ -73,6 +79,7 @@ void print_status(double t_s, const std::vector<SimCameraStats>& now,
                  static_cast<double>(frames) / dt_s, render_ms,
                  static_cast<double>(a.render_max_ns) / 1e6);
     if (a.paused) std::fprintf(stderr, " PAUSED");
+    if (a.losing) std::fprintf(stderr, " LOSING");
     if (a.frozen > b.frozen) std::fprintf(stderr, " FROZEN");
     if (a.skipped > 0) std::fprintf(stderr, " skipped %lld", static_cast<long long>(a.skipped));
     if (a.bad_geometry > 0)
@@ -96,7 +103,7 @@ int cmd_sim(int argc, char** argv) {
       "sim",
       "planepose sim --config FILE [--trajectory NAME|CSV] [--duration S] [--seed S] "
       "[--truth-csv FILE] [--lost-packets PERMIL] [--pause CAMERA:START:LENGTH]... "
-      "[--freeze CAMERA:START:LENGTH]...",
+      "[--freeze CAMERA:START:LENGTH]... [--lose CAMERA:START:LENGTH:PERMIL]...",
       "Serves the rig's cameras as simulated GigE Vision cameras (one Aravis fake camera per\n"
       "camera, on its configured address, with its resolution, pixel format, rate and packet\n"
       "size) whose frames are rendered for the vehicle moving along the trajectory. The cameras\n"
@@ -108,7 +115,8 @@ int cmd_sim(int argc, char** argv) {
       "(trajectory time 0 = T0; instant k triggers at T0 + k P), then a status line per second\n"
       "on stderr. Runs until --duration or SIGINT/SIGTERM. Faults, in seconds from T0: --pause\n"
       "unplugs a camera (no GVCP/GVSP, sockets closed; it comes back powered up afresh, so a\n"
-      "client reconnects), --freeze repeats one image with fresh timestamps.\n"
+      "client reconnects), --freeze repeats one image with fresh timestamps, --lose drops the\n"
+      "camera's packets at PERMIL per thousand instead of the --lost-packets rate.\n"
       "Two cameras need two addresses: run inside a private network namespace (docs/network.md).");
   args.option("config", "FILE", "rig configuration (YAML)");
   args.option("trajectory", "NAME",
@@ -125,6 +133,9 @@ int cmd_sim(int argc, char** argv) {
               "unplug camera CAMERA (id or index) from START for LENGTH seconds; repeatable");
   args.option("freeze", "CAMERA:START:LENGTH",
               "camera CAMERA repeats one image from START for LENGTH seconds; repeatable");
+  args.option("lose", "CAMERA:START:LENGTH:PERMIL",
+              "a packet-loss burst: camera CAMERA drops each GVSP packet with probability "
+              "PERMIL/1000 from START for LENGTH seconds; repeatable");
   SplitArgs split = split_repeated(
       argc, argv, {"config", "trajectory", "duration", "seed", "truth-csv", "lost-packets"});
   if (!args.parse(static_cast<int>(split.rest.size()), split.rest.data(), 1)) return kExitOk;
@@ -149,6 +160,7 @@ int cmd_sim(int argc, char** argv) {
       o.pauses.push_back(parse_fault_window("pause", v, config.rig));
     for (const std::string& v : split.freezes)
       o.freezes.push_back(parse_fault_window("freeze", v, config.rig));
+    for (const std::string& v : split.losses) o.losses.push_back(parse_loss_window(v, config.rig));
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("sim: ") + e.what());
   }

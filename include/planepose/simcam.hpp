@@ -56,6 +56,17 @@ FaultWindow parse_fault_window(const std::string& flag, const std::string& value
 // Throws std::invalid_argument whose message starts with "--lost-packets".
 double parse_lost_packets(const std::string& value);
 
+// A packet-loss burst (--lose): one camera's fault window in which its packets are dropped
+// with probability permil / 1000 instead of the --lost-packets rate.
+struct LossWindow {
+  FaultWindow window;
+  double permil = 0.0;
+};
+
+// Parses CAMERA:START:LENGTH:PERMIL: the window as parse_fault_window, then a rate as
+// parse_lost_packets. Throws std::invalid_argument whose message starts with "--lose VALUE:".
+LossWindow parse_loss_window(const std::string& value, const Rig& rig);
+
 struct SimOptions {
   Trajectory trajectory{TrajectoryKind::kPaper52};
   uint64_t seed = 1;
@@ -66,6 +77,7 @@ struct SimOptions {
   double lost_packets_permil = 0.0;
   std::vector<FaultWindow> pauses;   // the camera is unplugged: no GVCP, no GVSP, no sockets
   std::vector<FaultWindow> freezes;  // frames keep coming with fresh timestamps, same image
+  std::vector<LossWindow> losses;    // packet-loss bursts at their own rate
 
   // Empty when fine, else what is wrong, naming the option as the command line spells it
   // ("--pause cam1:...: ..."). Also checks what the fake camera can serve of the rig.
@@ -98,6 +110,7 @@ struct SimCameraStats {
   int64_t render_ns = 0;      // total render time
   int64_t render_max_ns = 0;  // slowest render
   bool paused = false;        // unplugged now
+  bool losing = false;        // in a --lose window now
   int64_t unplugged_ns = 0;  // host time its latest pause had closed it (no packet after); 0: never
   int64_t restarts = 0;      // times it came back after a pause
   int priority = -1;         // ThreadPriority its thread got; -1 before its first frame

@@ -1,4 +1,5 @@
 // Parsing and checks of the simulated cameras' options: pure code, no Aravis.
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -115,6 +116,33 @@ FaultWindow parse_fault_window(const std::string& flag, const std::string& value
   return w;
 }
 
+LossWindow parse_loss_window(const std::string& value, const Rig& rig) {
+  const std::string head = "--lose " + value + ": ";
+  // The rate is the last field; what is before it is a --pause/--freeze window (whose own
+  // messages then name --lose and the whole value).
+  const size_t d = value.rfind(':');
+  const std::string window = d == std::string::npos ? std::string() : value.substr(0, d);
+  if (d == std::string::npos || std::count(window.begin(), window.end(), ':') < 2)
+    throw std::invalid_argument(head +
+                                "expected CAMERA:START:LENGTH:PERMIL (a camera id or 0-based "
+                                "index, seconds from the start, a duration in seconds, then "
+                                "packets lost per thousand)");
+  LossWindow w;
+  try {
+    w.window = parse_fault_window("lose", window, rig);
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what(), inner = "--lose " + window + ": ";
+    throw std::invalid_argument(head + what.substr(what.rfind(inner, 0) == 0 ? inner.size() : 0));
+  }
+  const std::string rate = value.substr(d + 1);
+  if (!parse_number(rate, &w.permil) || w.permil < 0.0 || w.permil > 1000.0)
+    throw std::invalid_argument(head +
+                                "PERMIL must be packets lost per thousand, a number in "
+                                "[0, 1000] (fractions allowed), got '" +
+                                rate + "'");
+  return w;
+}
+
 double parse_lost_packets(const std::string& value) {
   double permil = 0.0;
   if (!parse_number(value, &permil) || permil < 0.0 || permil > 1000.0)
@@ -177,6 +205,14 @@ std::string SimOptions::check(const Rig& rig) const {
     return "--duration: expected a number of seconds > 0, found " + num(duration_s);
   if (std::string e = check_windows("pause", pauses, rig); !e.empty()) return e;
   if (std::string e = check_windows("freeze", freezes, rig); !e.empty()) return e;
+  std::vector<FaultWindow> loss_windows;
+  for (const LossWindow& l : losses) {
+    if (!(l.permil >= 0.0 && l.permil <= 1000.0))
+      return "--lose " + window_text(rig, l.window) + ":" + num(l.permil) +
+             ": PERMIL must be a number in [0, 1000]";
+    loss_windows.push_back(l.window);
+  }
+  if (std::string e = check_windows("lose", loss_windows, rig); !e.empty()) return e;
   return {};
 }
 

@@ -169,6 +169,7 @@ struct CameraSlot {
   std::atomic<int64_t> frames{0}, frozen{0}, skipped{0}, bad_geometry{0};
   std::atomic<int64_t> render_ns{0}, render_max_ns{0}, restarts{0};
   std::atomic<bool> paused{false};
+  std::atomic<bool> losing{false};  // in a --lose window (set by the control thread)
   std::atomic<int64_t> unplugged_ns{0};
   std::atomic<int> priority{-1};  // ThreadPriority of its thread; -1 before its first frame
 };
@@ -422,6 +423,22 @@ void Simulator::Impl::run_control() {
   for (const FaultWindow& w : options.pauses)
     pauses.push_back({w.camera, origin + std::llround(w.start_s * 1e9),
                       origin + std::llround((w.start_s + w.length_s) * 1e9)});
+  // --lose: the camera's lost-packet ratio, the same one --lost-packets sets at construction,
+  // switched at the window's edges. The camera's thread reads it for every packet without a
+  // lock; GObject's setter stores the double whole, so a frame in flight at an edge is sent
+  // partly at the old and partly at the new rate, either of which is right there.
+  struct Loss {
+    int camera;
+    int64_t begin_ns, end_ns;  // absolute
+    double permil;
+  };
+  std::vector<Loss> losses;
+  for (const LossWindow& l : options.losses)
+    losses.push_back({l.window.camera, origin + std::llround(l.window.start_s * 1e9),
+                      origin + std::llround((l.window.start_s + l.window.length_s) * 1e9),
+                      l.permil});
+  // The rate each camera now sends at (create_camera sets --lost-packets' rate).
+  std::vector<double> applied(slots.size(), options.lost_packets_permil);
   bool sink_ok = true;
   int64_t next_k = 0;
 
@@ -450,6 +467,7 @@ void Simulator::Impl::run_control() {
       if (p.down && now >= p.up_ns && now >= p.retry_ns) {
         try {
           slot.gv = create_camera(p.camera);
+          applied[static_cast<size_t>(p.camera)] = options.lost_packets_permil;
           slot.paused.store(false);
           slot.restarts.fetch_add(1);
           p.down = false;
@@ -462,6 +480,27 @@ void Simulator::Impl::run_control() {
       }
       if (!p.down && !p.done) wake = std::min(wake, p.down_ns);
       if (p.down) wake = std::min(wake, std::max(p.up_ns, p.retry_ns));
+    }
+    if (!losses.empty()) {
+      std::vector<double> want(slots.size(), options.lost_packets_permil);
+      std::vector<bool> losing(slots.size(), false);
+      for (const Loss& l : losses) {
+        if (now >= l.begin_ns && now < l.end_ns) {
+          want[static_cast<size_t>(l.camera)] = l.permil;
+          losing[static_cast<size_t>(l.camera)] = true;
+        }
+        if (now < l.begin_ns) wake = std::min(wake, l.begin_ns);
+        if (now < l.end_ns) wake = std::min(wake, l.end_ns);
+      }
+      for (size_t c = 0; c < slots.size(); ++c) {
+        CameraSlot& slot = *slots[c];
+        slot.losing.store(losing[c]);
+        // An unplugged camera gets its rate when it comes back (above, then here).
+        if (slot.gv != nullptr && want[c] != applied[c]) {
+          g_object_set(slot.gv, "gvsp-lost-ratio", want[c] / 1000.0, nullptr);
+          applied[c] = want[c];
+        }
+      }
     }
     lock.lock();
     const int64_t wait = wake - realtime_ns();
@@ -615,6 +654,7 @@ std::vector<SimCameraStats> Simulator::stats() const {
     st.render_ns = s->render_ns.load();
     st.render_max_ns = s->render_max_ns.load();
     st.paused = s->paused.load();
+    st.losing = s->losing.load();
     st.unplugged_ns = s->unplugged_ns.load();
     st.restarts = s->restarts.load();
     st.priority = s->priority.load();

@@ -32,6 +32,11 @@ foreach(case
     "pause_syntax|--pause cam1-1|--pause cam1-1: expected CAMERA:START:LENGTH"
     "freeze_length|--freeze cam1:1:0|--freeze cam1:1:0: LENGTH"
     "freeze_overlap|--freeze cam1:1:2 --freeze cam1:2:2|overlaps --freeze cam1:1:2"
+    "lose_syntax|--lose cam1:1:2|--lose cam1:1:2: expected CAMERA:START:LENGTH:PERMIL"
+    "lose_camera|--lose cam9:1:2:5|--lose cam9:1:2:5: no camera"
+    "lose_permil|--lose cam1:1:2:1001|--lose cam1:1:2:1001: PERMIL must be packets lost per thousand"
+    "lose_overlap|--lose cam2:1:2:5 --lose cam2:2:2:5|overlaps --lose cam2:1:2"
+    "lose_no_value|--lose|--lose expects CAMERA:START:LENGTH:PERMIL"
     "lost_packets|--lost-packets 1001|--lost-packets"
     "lost_packets_word|--lost-packets many|--lost-packets"
     "duration|--duration 0|--duration"
@@ -46,3 +51,4 @@ foreach(case
 endforeach()
 planepose_cli_test(app_sim_exit2_no_config EXIT 2 MATCH "--config" COMMAND ${PP} sim)
 planepose_cli_test(app_sim_help MATCH "--pause CAMERA:START:LENGTH" COMMAND ${PP} sim --help)
+planepose_cli_test(app_sim_help_lose MATCH "--lose CAMERA:START:LENGTH:PERMIL" COMMAND ${PP} sim --help)

@@ -692,6 +692,53 @@ TEST(SimFaults, LostPacketsLoseFrames) {
   EXPECT_GT(r.missing_packets, 0u);
 }
 
+TEST(SimFaults, LoseDropsPacketsOnlyInsideItsWindow) {
+  REQUIRE_NETNS();
+  const Config config = load_config(kConfig);
+  Rig rig = config.rig;
+  rig.cameras.resize(1);
+  SimOptions o;
+  // 50 permil of ~166 packets a frame: 1 - 0.95^166, every frame loses some, from 1 s to 2 s.
+  o.losses.push_back({{0, 1.0, 1.0}, 50});
+  Simulator sim(rig, config.simulation.render_options(), o);
+  sim.start();
+  const int64_t origin = sim.origin_ns();
+  std::atomic<int64_t> stop_at{origin + 3'000'000'000};
+  GrabOptions g;
+  g.address = rig.cameras[0].address;
+  g.digests = false;
+  GrabResult r;
+  std::thread grabber([&] { r = testing::grab(g, nullptr, &stop_at); });
+  sleep_until_realtime(origin + 500'000'000);
+  EXPECT_FALSE(sim.stats()[0].losing);
+  sleep_until_realtime(origin + 1'500'000'000);
+  EXPECT_TRUE(sim.stats()[0].losing);
+  sleep_until_realtime(origin + 2'500'000'000);
+  EXPECT_FALSE(sim.stats()[0].losing);
+  grabber.join();
+  sim.stop();
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  // The window's edges are switched by the control thread within about a period: count with a
+  // margin of 50 ms on each side.
+  size_t before = 0, inside = 0, after = 0;
+  for (const GrabbedFrame& f : r.frames) {
+    const int64_t t = f.timestamp_ns - origin;
+    before += t < 950'000'000;
+    inside += t >= 1'050'000'000 && t < 1'950'000'000;
+    after += t >= 2'050'000'000;
+  }
+  std::printf(
+      "lose 50 permil from 1 s to 2 s: complete frames before %zu, inside %zu, after %zu; "
+      "failures %llu, missing packets %llu\n",
+      before, inside, after, static_cast<unsigned long long>(r.failures),
+      static_cast<unsigned long long>(r.missing_packets));
+  EXPECT_LE(inside, 2u);  // each frame survives with probability 0.95^166 = 0.0002
+  EXPECT_GE(before, frames_in(0.3));
+  EXPECT_GE(after, frames_in(0.6));
+  EXPECT_GE(r.failures, frames_in(0.3));
+  EXPECT_GT(r.missing_packets, 0u);
+}
+
 }  // namespace
 }  // namespace planepose
 

@@ -76,11 +76,48 @@ TEST(LostPackets, AcceptsFractionalPermilInRange) {
   }
 }
 
+std::string loss_error_of(const std::string& value) {
+  try {
+    parse_loss_window(value, paper_rig());
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(accepted)";
+}
+
+TEST(LossWindow, ParsesAWindowThenItsRate) {
+  const LossWindow a = parse_loss_window("cam2:1.5:0.25:20", paper_rig());
+  EXPECT_EQ(a.window.camera, 1);
+  EXPECT_DOUBLE_EQ(a.window.start_s, 1.5);
+  EXPECT_DOUBLE_EQ(a.window.length_s, 0.25);
+  EXPECT_DOUBLE_EQ(a.permil, 20.0);
+  const LossWindow b = parse_loss_window("0:0:3:0.5", paper_rig());
+  EXPECT_EQ(b.window.camera, 0);
+  EXPECT_DOUBLE_EQ(b.permil, 0.5);
+  EXPECT_DOUBLE_EQ(parse_loss_window("cam1:1:1:1000", paper_rig()).permil, 1000.0);
+  Rig rig = paper_rig();
+  rig.cameras[1].id = "left:upper";
+  EXPECT_EQ(parse_loss_window("left:upper:1:2:3", rig).window.camera, 1);
+}
+
+TEST(LossWindow, RejectsMalformedValuesNamingTheFlagAndTheWholeValue) {
+  for (const char* bad : {"", "cam1", "cam1:1", "cam1:1:2", ":1:2:3", "cam1:1:2:", "cam1::2:3"})
+    EXPECT_THAT(loss_error_of(bad), StartsWith(std::string("--lose ") + bad + ": "))
+        << "'" << bad << "'";
+  EXPECT_THAT(loss_error_of("cam1:1:2"), HasSubstr("expected CAMERA:START:LENGTH:PERMIL"));
+  EXPECT_THAT(loss_error_of("cam9:1:2:3"), StartsWith("--lose cam9:1:2:3: no camera 'cam9'"));
+  EXPECT_THAT(loss_error_of("cam1:-1:2:3"), HasSubstr("START must be a number of seconds >= 0"));
+  EXPECT_THAT(loss_error_of("cam1:1:0:3"), HasSubstr("LENGTH must be a number of seconds > 0"));
+  for (const char* bad : {"cam1:1:2:-1", "cam1:1:2:1000.5", "cam1:1:2:many", "cam1:1:2:nan"})
+    EXPECT_THAT(loss_error_of(bad), HasSubstr("PERMIL must be packets lost per thousand")) << bad;
+}
+
 TEST(SimOptionsCheck, AcceptsThePaperRigWithFaults) {
   SimOptions o;
   o.pauses = {{0, 1, 2}, {0, 3, 1}, {1, 0, 1}};
   o.freezes = {{1, 0.5, 4}};
   o.lost_packets_permil = 0.5;
+  o.losses = {{{0, 1, 2}, 20}, {{1, 1, 2}, 5}};  // beside a pause of the same camera: fine
   EXPECT_EQ(o.check(paper_rig()), "");
   EXPECT_EQ(sim_period_ns(paper_rig()), 10'000'000);
 }
@@ -93,6 +130,11 @@ TEST(SimOptionsCheck, RejectsOverlappingWindowsOfOneCamera) {
   EXPECT_EQ(o.check(paper_rig()), "");
   o.freezes = {{1, 0, 1}, {1, 0.5, 1}};
   EXPECT_THAT(o.check(paper_rig()), StartsWith("--freeze"));
+  o.freezes.clear();
+  o.losses = {{{1, 0, 1}, 5}, {{1, 0.5, 1}, 5}};
+  EXPECT_THAT(o.check(paper_rig()), StartsWith("--lose cam2:0.5:1: overlaps --lose cam2:0:1"));
+  o.losses = {{{1, 0, 1}, 2000}};
+  EXPECT_THAT(o.check(paper_rig()), StartsWith("--lose cam2:0:1:2000: PERMIL"));
 }
 
 TEST(SimOptionsCheck, RejectsWhatTheFakeCameraCannotServe) {
