@@ -190,7 +190,8 @@ int cmd_run(int argc, char** argv) {
       "the pose of every frame instant (spots -> association -> intersected planes) and publishes\n"
       "it on LCM (PLANEPOSE_POSE, PLANEPOSE_SPOTS per camera frame, PLANEPOSE_HEALTH at 1 Hz).\n"
       "Runs in the foreground and logs to stderr; stops on SIGINT/SIGTERM (or --frames,\n"
-      "--duration), drains and publishes a final health message. A camera that goes away is\n"
+      "--duration), drains and publishes a final health message; SIGHUP is logged and changes\n"
+      "nothing (no reload: restart for a changed configuration). A camera that goes away is\n"
       "reported at once (DEGRADED) and reconnected; the daemon never exits for it.\n"
       "--check-config validates the configuration without opening cameras.");
   args.option("config", "FILE", "rig configuration (YAML)");
@@ -256,9 +257,9 @@ int cmd_run(int argc, char** argv) {
     return kExitOk;
   }
 
-  // SIGINT/SIGTERM are taken here by sigtimedwait; blocked before any thread exists so that
-  // every thread inherits the mask.
-  const sigset_t stop_signals = block_stop_signals();
+  // SIGINT/SIGTERM (stop) and SIGHUP (logged, see daemon.hpp) are taken here by sigtimedwait;
+  // blocked before any thread exists so that every thread inherits the mask.
+  const sigset_t daemon_signals = block_daemon_signals();
   const std::string config_name = args.has("config") ? args.get("config") : args.get("replay");
 
   log_line(kInfo, "planepose run: configuration " + config_name + " (effective):");
@@ -362,11 +363,12 @@ int cmd_run(int argc, char** argv) {
   for (;;) {
     timespec ts{0, replay ? 5'000'000 : 20'000'000};
     siginfo_t info{};
-    const int sig = sigtimedwait(&stop_signals, &info, &ts);
+    const int sig = sigtimedwait(&daemon_signals, &info, &ts);
     if (sig == SIGINT || sig == SIGTERM) {
       stop_signal = sig;
       break;
     }
+    if (sig == SIGHUP) log_line(kNotice, sighup_log_text());
     const auto now = std::chrono::steady_clock::now();
     if (sink.done()) break;
     if (duration > 0 && now - started >= std::chrono::duration<double>(duration)) break;

@@ -1,5 +1,7 @@
 #include "daemon.hpp"
 
+#include <pthread.h>
+#include <signal.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -91,6 +93,24 @@ int64_t watchdog_interval_us() {
   if (!usec) return 0;
   if (const char* pid = std::getenv("WATCHDOG_PID"); pid && std::atol(pid) != getpid()) return 0;
   return std::atoll(usec);
+}
+
+sigset_t block_daemon_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  return set;
+}
+
+std::string sighup_log_text() {
+  // The configuration is applied once, at start-up (cameras opened with it, the recording's
+  // files stamped with it), and the recorder rotates its files by size on its own: there is
+  // nothing a hangup could cheaply reload or reopen, so it changes nothing.
+  return "run: SIGHUP received: nothing is reloaded (the configuration is read at start-up "
+         "only; restart the daemon to apply a changed one); measuring goes on";
 }
 
 }  // namespace planepose::app

@@ -3,6 +3,8 @@
 // (READY, WATCHDOG, STOPPING) spoken directly on $NOTIFY_SOCKET, so that no libsystemd is needed.
 #pragma once
 
+#include <signal.h>
+
 #include <cstdint>
 #include <string>
 
@@ -21,5 +23,14 @@ bool notify_service_manager(const std::string& state);
 
 // The service manager's watchdog interval ($WATCHDOG_USEC, for this process), 0 when none.
 int64_t watchdog_interval_us();
+
+// Blocks SIGINT, SIGTERM and SIGHUP in the calling thread (call it before any thread exists, so
+// that every thread inherits the mask) and returns that set, for the daemon's sigtimedwait. The
+// first two stop the daemon; SIGHUP, whose default action would kill it (a closed terminal, an
+// operator's or a service manager's `kill -HUP` meant as "reload"), is taken and logged.
+sigset_t block_daemon_signals();
+
+// The log line for a SIGHUP: what it does (nothing is reloaded) and what to do instead.
+std::string sighup_log_text();
 
 }  // namespace planepose::app

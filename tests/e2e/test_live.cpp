@@ -2,7 +2,8 @@
 // Vision, `planepose run` measures and publishes over LCM multicast, `planepose listen --truth`
 // (or this test's own LCM subscriber, where it needs the timing of single messages) checks
 // the pose stream against the simulator's truth. Real processes, real sockets, inside a private
-// network namespace (docs/network.md). Faults: a camera unplugged for 3 s, lost packets, SIGTERM.
+// network namespace (docs/network.md). Faults: a camera unplugged for 3 s, lost packets, SIGTERM,
+// SIGHUP.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -344,6 +345,48 @@ TEST(Live, SigtermDrainsAndPublishesAFinalHealth) {
   EXPECT_EQ(health.back().message.find("lost"), std::string::npos) << health.back().message;
   EXPECT_EQ(health.back().connected, std::vector<bool>(2, true)) << health.back().message;
   EXPECT_NE(slurp(run.err).find("final health published"), std::string::npos);
+}
+
+TEST(Live, SighupIsLoggedAndTheDaemonMeasuresOn) {
+  REQUIRE_NETNS();
+  const std::string cfg = testing::live_rig_config("e2e");
+  Subscriber sub;
+  ASSERT_TRUE(sub.good());
+  Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "12"});
+  ASSERT_GT(sim_origin(sim, 10), 0) << slurp(sim.err);
+  Child run = spawn("run", {"run", "--config", cfg});
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+  while (slurp(run.err).find("run: measuring") == std::string::npos &&
+         std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  // Twice: a handled signal stays handled.
+  for (int i = 0; i < 2; ++i) {
+    kill(run.pid, SIGHUP);
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+  const int64_t hup_ns = realtime_ns();
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  ASSERT_FALSE(run.exited()) << "SIGHUP ended the daemon (status " << run.status << ")\n"
+                             << slurp(run.err);
+  kill(run.pid, SIGTERM);
+  EXPECT_EQ(run.wait_exit(20), 0) << slurp(run.err);
+  kill(sim.pid, SIGTERM);
+  sim.wait_exit(20);
+  // Poses kept coming after the hangups, at about the rate (2 s: 2 * kRateHz instants).
+  int64_t after = 0;
+  for (const Subscriber::Pose& p : sub.poses()) after += p.arrived_ns > hup_ns;
+  EXPECT_GE(after, kRateHz) << slurp(run.err);
+  const std::string log = slurp(run.err);
+  size_t hups = 0;
+  for (size_t at = log.find("SIGHUP received"); at != std::string::npos;
+       at = log.find("SIGHUP received", at + 1))
+    ++hups;
+  EXPECT_EQ(hups, 2u) << log.substr(0, 4000);
+  EXPECT_NE(log.find("nothing is reloaded"), std::string::npos);
+  const auto health = sub.health();
+  ASSERT_FALSE(health.empty());
+  EXPECT_TRUE(health.back().final_report) << health.back().message;
 }
 
 }  // namespace
