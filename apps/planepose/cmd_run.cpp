@@ -52,6 +52,8 @@ class DaemonSink final : public PoseSink {
         << c.drops() << " reconnects " << c.reconnects;
     for (const StageHealth& st : h.stages)
       if (st.drops > 0) s << "; stage " << st.name << " dropped " << st.drops;
+    if (h.instants_without_frames > 0)
+      s << "; " << h.instants_without_frames << " instants without any frame";
     if (!h.message.empty()) s << " (" << h.message << ")";
     if (h.final) s << " [final]";
     log_line(h.state == HealthState::kOk || h.state == HealthState::kStarting ? kInfo : kWarning,

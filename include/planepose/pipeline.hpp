@@ -233,6 +233,10 @@ struct HealthSnapshot {
   std::vector<CameraHealth> cameras;
   std::vector<StageHealth> stages;
   int64_t poses = 0, ok = 0, degraded = 0, invalid = 0;
+  // Instants of the frame grid between two solved ones for which no camera's frame reached
+  // the solve stage (lost, dropped, or never sent: a missed trigger, a stalled camera): they
+  // have no pose. poses + output drops + this = the instants from the first pose to the last.
+  int64_t instants_without_frames = 0;
   double latency_p50_ms = 0, latency_p99_ms = 0, latency_max_ms = 0;  // frame complete -> ready
   double cpu_percent = 0;  // process CPU use, percent of one core, since the last snapshot
   HealthState state = HealthState::kOk;

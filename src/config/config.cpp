@@ -788,8 +788,7 @@ void read_record(const Reader& r, const Map& m, RecordOptions& o) {
   if (const auto v = m.get("queue_frames")) o.queue_frames = static_cast<int>(r.integer(*v));
   if (const auto v = m.get("queue_messages")) o.queue_messages = static_cast<int>(r.integer(*v));
   if (const auto v = m.get("flush_period_s")) o.flush_period_s = r.number(*v);
-  if (const auto v = m.get("thread_priority"))
-    o.thread_priority = static_cast<int>(r.integer(*v));
+  if (const auto v = m.get("thread_priority")) o.thread_priority = static_cast<int>(r.integer(*v));
   if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
 }
 

@@ -442,6 +442,16 @@ struct Pipeline::Impl final : FrameSink {
 
   // --- pairing, association and solve ---
 
+  // Grid instants between the last solved instant and this one: none of their frames came.
+  void count_skipped_instants(int64_t instant_ns) {
+    if (previous_solved_ns >= 0 && instant_ns > previous_solved_ns) {
+      const int64_t periods = std::llround(static_cast<double>(instant_ns - previous_solved_ns) /
+                                           static_cast<double>(opt.frame_period_ns));
+      if (periods > 1) instants_without_frames.fetch_add(periods - 1, std::memory_order_relaxed);
+    }
+    previous_solved_ns = instant_ns;
+  }
+
   void solve_loop() {
     raise_stage_thread();
     const int n = static_cast<int>(cams.size());
@@ -494,6 +504,7 @@ struct Pipeline::Impl final : FrameSink {
           drop_heads(d.cameras, d.action == PairAction::kDropLate);
           break;
         case PairAction::kSolve:
+          count_skipped_instants(d.instant_ns);
           solve_instant(d.instant_ns, d.cameras);
           break;
       }
@@ -732,6 +743,7 @@ struct Pipeline::Impl final : FrameSink {
       h->degraded = counts.degraded;
       h->invalid = counts.invalid;
     }
+    h->instants_without_frames = instants_without_frames.load(std::memory_order_relaxed);
     scratch.assign(latencies.begin(), latencies.end());
     h->latency_p50_ms = percentile(scratch, 0.5);
     h->latency_p99_ms = percentile(scratch, 0.99);
@@ -867,6 +879,8 @@ struct Pipeline::Impl final : FrameSink {
   std::thread solve_thread, output_thread;
   std::string priority_text;  // what the stage threads got (stats_mutex)
   std::atomic<int> threads_ready{0};
+  int64_t previous_solved_ns = -1;  // solve thread
+  std::atomic<int64_t> instants_without_frames{0};
   Waker solve_waker, output_waker;
   std::atomic<bool> stop_detection{false}, stop_solve{false}, stop_output{false};
   std::atomic<bool> urgent_health{false};

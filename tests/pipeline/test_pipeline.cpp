@@ -122,6 +122,7 @@ TEST(Pipeline, EveryInstantGivesAVerifiedPoseNearTheTruth) {
   ASSERT_FALSE(sink.health.empty());
   EXPECT_TRUE(sink.health.back().final);
   EXPECT_EQ(sink.health.back().poses, frames);
+  EXPECT_EQ(sink.health.back().instants_without_frames, 0);
   for (const StageHealth& st : sink.health.back().stages) EXPECT_EQ(st.drops, 0) << st.name;
   for (const CameraHealth& c : sink.health.back().cameras) EXPECT_EQ(c.drops(), 0) << c.id;
 }
@@ -152,6 +153,33 @@ TEST(Pipeline, MissingFramesAreFlaggedAndNeverPairedAcrossInstants) {
   }
   // Tracking resumes at once when the camera is back.
   EXPECT_GE(after_ok, 29);
+}
+
+// Instants that no camera delivered have no pose; health counts them, so that the poses, the
+// output stage's drops and these account for every instant of the grid.
+TEST(Pipeline, InstantsWithoutAnyFrameAreCountedInHealth) {
+  RigSetup s;
+  CollectSink sink;
+  const int frames = 100;
+  RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), frames,
+                      10'000'000, 9);
+  source.skip(0, 60, 64);  // both cameras miss four triggers
+  source.skip(1, 60, 64);
+  source.skip(1, 30, 35);  // and camera 2 five more on its own: those instants have poses
+  Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, s.options(), &sink);
+  pipeline.start(&source);
+  wait_drained(pipeline, kDrainTimeoutS);
+  pipeline.stop();
+  ASSERT_EQ(static_cast<int>(sink.poses.size()), frames - 4);
+  for (const Record& r : sink.poses) EXPECT_TRUE(r.seq < 60 || r.seq >= 64) << r.seq;
+  ASSERT_FALSE(sink.health.empty());
+  const HealthSnapshot& last = sink.health.back();
+  EXPECT_TRUE(last.final);
+  EXPECT_EQ(last.instants_without_frames, 4);
+  int64_t output_drops = 0;
+  for (const StageHealth& st : last.stages)
+    if (st.name == "output") output_drops = st.drops;
+  EXPECT_EQ(last.poses + output_drops + last.instants_without_frames, frames);
 }
 
 TEST(Pipeline, CameraLossReportsDegradedHealthAtOnce) {
