@@ -5,10 +5,14 @@
 // The producers never wait: a full ring leaves the item out and counts it. The writer writes
 // the frames in timestamp order across cameras (a replay feeds them in file order), flushes
 // every flush period, rotates files by size and stops the recording on a budget or I/O error.
+#include <stdio_ext.h>
+#include <sys/stat.h>
 #include <sys/statvfs.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -138,6 +142,9 @@ struct RecordWriter::Impl {
   // Writer thread state.
   std::thread thread;
   std::unique_ptr<lcm::LogFile> file;
+  // Where the file's latest events end (more than a stdio buffer holds): cut_to_whole_events.
+  std::array<int64_t, 256> event_ends{};
+  size_t next_event_end = 0;
   int file_index = -1;
   std::atomic<int> files{0};  // file_index + 1, for stats() on other threads
   int64_t file_bytes = 0;
@@ -157,6 +164,24 @@ struct RecordWriter::Impl {
     return (std::filesystem::path(dir) / name).string();
   }
 
+  // A write that failed (a full disk) leaves part of an event at the file's end, and part of
+  // the stdio buffer unwritten: the file is cut back to the end of the last event that is
+  // whole on the disk, and what is still buffered is discarded, so that the recording ends
+  // cleanly and replays without a truncated event.
+  void cut_to_whole_events() {
+    FILE* f = file->getFilePtr();
+    struct stat st {};
+    if (fstat(fileno(f), &st) != 0) return;
+    const int64_t on_disk = static_cast<int64_t>(st.st_size);
+    int64_t whole = 0;
+    for (size_t i = 0; i < event_ends.size(); ++i)
+      if (event_ends[i] <= on_disk) whole = std::max(whole, event_ends[i]);
+    if (whole < on_disk && ftruncate(fileno(f), static_cast<off_t>(whole)) != 0) return;
+    __fpurge(f);
+    bytes.fetch_sub(file_bytes - whole, std::memory_order_relaxed);
+    file_bytes = whole;
+  }
+
   void fail(const std::string& why) {
     if (failed.exchange(true)) return;
     active.store(false, std::memory_order_release);
@@ -164,7 +189,10 @@ struct RecordWriter::Impl {
       std::lock_guard<std::mutex> lock(message_mutex);
       failure = why;
     }
-    if (file) std::fflush(file->getFilePtr());
+    if (file) {
+      std::fflush(file->getFilePtr());
+      cut_to_whole_events();
+    }
     log(3, "record: recording stopped: " + why + " (" + std::to_string(bytes.load()) +
                " bytes in " + std::to_string(files.load()) +
                " files up to here replay; measuring goes on)");
@@ -187,6 +215,7 @@ struct RecordWriter::Impl {
     file_index = index;
     files.store(index + 1, std::memory_order_relaxed);
     file_bytes = 0;
+    event_ends.fill(0);
     const int64_t utime = realtime_ns() / 1000;
     record_format_t format{};
     format.utime = utime;
@@ -222,6 +251,7 @@ struct RecordWriter::Impl {
       return false;
     }
     file_bytes += event;
+    event_ends[next_event_end++ % event_ends.size()] = file_bytes;
     bytes.fetch_add(event, std::memory_order_relaxed);
     return true;
   }

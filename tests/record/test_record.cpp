@@ -897,13 +897,27 @@ TEST(Record, FullDiskEndsTheRecordingWithTheReason) {
     RecordingHealth h;
     w.health(&h);
     std::fprintf(stderr, "[record] full disk: %s\n", h.message.c_str());
-    _exit(h.failed && h.message.find("the disk is full") != std::string::npos ? 0 : 1);
+    if (!h.failed || h.message.find("the disk is full") == std::string::npos) _exit(1);
+    // The file was cut back to its last whole event: it reads to the end without a problem,
+    // with every frame the writer counted as written.
+    RecordingReader r(dir + "/rec", {});
+    int64_t frames = 0;
+    for (RecordingReader::Item item; (item = r.next()) != RecordingReader::Item::kEnd;)
+      frames += item == RecordingReader::Item::kFrame;
+    for (const ReplayProblem& p : r.problems())
+      std::fprintf(stderr, "[record] full disk: %s\n", p.message().c_str());
+    std::fprintf(stderr, "[record] full disk: %lld frames read, %lld written, %lld bytes\n",
+                 static_cast<long long>(frames), static_cast<long long>(w.stats().frames[0]),
+                 static_cast<long long>(w.stats().bytes));
+    _exit(r.problems().empty() && frames == w.stats().frames[0] && frames > 0 ? 0 : 2);
   }
   int status = 0;
   waitpid(child, &status, 0);
   ASSERT_TRUE(WIFEXITED(status));
   if (WEXITSTATUS(status) == 77) GTEST_SKIP() << "no private mount namespace here";
-  EXPECT_EQ(WEXITSTATUS(status), 0) << "the recording did not stop with 'the disk is full'";
+  EXPECT_NE(WEXITSTATUS(status), 1) << "the recording did not stop with 'the disk is full'";
+  EXPECT_NE(WEXITSTATUS(status), 2) << "the recording does not read cleanly to its end";
+  EXPECT_EQ(WEXITSTATUS(status), 0);
 }
 
 TEST(Record, RotatedFilesEachStartWithTheConfiguration) {
