@@ -60,17 +60,13 @@ guint64 frame_id_of(int64_t k) {
 // The simulated cameras stand in for hardware, which never waits for a CPU: where the process
 // may (root, CAP_SYS_NICE), their threads run SCHED_RR above the priority GigE Vision clients
 // give their stream threads (10, arv-viewer's and arv-camera-test's), so that no client thread
-// can hold a camera back for a round-robin slice (100 ms); else at nice -10, else as they are.
-// Directly, not through arv_make_thread_realtime(), whose rtkit fallback opens a D-Bus
-// connection (and its thread) and lowers the process' RLIMIT_RTTIME.
-ThreadPriority raise_thread_priority() {
-  const pid_t tid = static_cast<pid_t>(syscall(SYS_gettid));
-  sched_param p{};
-  p.sched_priority = kCameraRtPriority;
-  if (sched_setscheduler(tid, SCHED_RR | SCHED_RESET_ON_FORK, &p) == 0)
-    return ThreadPriority::kRealtime;
-  if (setpriority(PRIO_PROCESS, static_cast<id_t>(tid), -10) == 0) return ThreadPriority::kHigh;
-  return ThreadPriority::kNormal;
+// can hold a camera back for a round-robin slice (100 ms); else at nice -10, else as they are
+// (the pipeline's raise_thread_priority, which says which it got).
+ThreadPriority raise_camera_thread() {
+  bool raised = false;
+  const std::string got = raise_thread_priority(kCameraRtPriority, &raised);
+  if (!raised) return ThreadPriority::kNormal;
+  return got.rfind("SCHED_RR", 0) == 0 ? ThreadPriority::kRealtime : ThreadPriority::kHigh;
 }
 
 void atomic_max(std::atomic<int64_t>& a, int64_t v) {
@@ -230,7 +226,7 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   thread_local bool prioritized = false;
   if (!prioritized) {
     prioritized = true;
-    slot.priority.store(static_cast<int>(raise_thread_priority()));
+    slot.priority.store(static_cast<int>(raise_camera_thread()));
   }
   const auto t_begin = std::chrono::steady_clock::now();
   // The fake camera wakes at (or just after) a whole multiple of its period since the epoch;
@@ -439,6 +435,8 @@ void Simulator::Impl::run_control() {
                       l.permil});
   // The rate each camera now sends at (create_camera sets --lost-packets' rate).
   std::vector<double> applied(slots.size(), options.lost_packets_permil);
+  std::vector<double> want;  // per control step, sized once
+  std::vector<bool> losing;
   bool sink_ok = true;
   int64_t next_k = 0;
 
@@ -482,8 +480,8 @@ void Simulator::Impl::run_control() {
       if (p.down) wake = std::min(wake, std::max(p.up_ns, p.retry_ns));
     }
     if (!losses.empty()) {
-      std::vector<double> want(slots.size(), options.lost_packets_permil);
-      std::vector<bool> losing(slots.size(), false);
+      want.assign(slots.size(), options.lost_packets_permil);
+      losing.assign(slots.size(), false);
       for (const Loss& l : losses) {
         if (now >= l.begin_ns && now < l.end_ns) {
           want[static_cast<size_t>(l.camera)] = l.permil;
@@ -520,7 +518,7 @@ void Simulator::Impl::run_control() {
 // client that vanished without letting go loses control (and its stream) after that timeout
 // instead of being streamed to until some GVCP packet happens to come.
 void Simulator::Impl::run_waker() {
-  raise_thread_priority();
+  raise_camera_thread();
   const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
   if (fd < 0) {
     set_error(std::string("waker: cannot create a UDP socket: ") + std::strerror(errno));
