@@ -7,8 +7,14 @@ include(GoogleTest)
 # cameras, LCM multicast, the whole chain; `ctest -L live`). ctest -L matches labels as regular
 # expressions: a test that is both carries one label, live_threaded (gtest_discover_tests cannot
 # pass a list of labels).
+#
+# ONE_PROCESS_SUITES Suite ...: the tests of each such suite share something costly that the
+# suite makes once per process (test_record's recorded real-time run), so ctest runs each suite
+# as one entry, named after it, in one process, instead of one process per test each making it
+# anew. Any test of the suite failing fails the entry (gtest's output names it); a skip inside
+# also fails it, since one skip must not hide the others' results.
 function(planepose_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS;ONE_PROCESS_SUITES" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gmock GTest::gtest_main
                                         nlohmann_json::nlohmann_json)
@@ -21,7 +27,21 @@ function(planepose_test name)
   if(ARG_LABELS)
     list(APPEND props LABELS "${ARG_LABELS}")
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
+  set(filter "")
+  foreach(suite ${ARG_ONE_PROCESS_SUITES})
+    list(APPEND filter "${suite}.*")
+    add_test(NAME ${suite} COMMAND ${name} --gtest_filter=${suite}.*)
+    set_tests_properties(${suite} PROPERTIES TIMEOUT 900 FAIL_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+    if(ARG_LABELS)
+      set_tests_properties(${suite} PROPERTIES LABELS "${ARG_LABELS}")
+    endif()
+  endforeach()
+  if(filter)
+    list(JOIN filter ":" filter)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${filter}" PROPERTIES ${props})
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
+  endif()
 endfunction()
 
 # planepose_cli_test(NAME [EXIT N] [MATCH REGEX] [STDOUT_MATCH REGEX] [CONTAINS TEXT] [LABELS l ...]

@@ -133,6 +133,13 @@ class Simulator {
   // control thread. Idempotent; safe to call at any time after construction.
   void stop();
 
+  // After start(): unplugs `camera` from now for length_s, as a --pause window would; for a
+  // test that must unplug a camera once its client streams, whenever that is. Any thread.
+  // Throws std::invalid_argument for a camera the rig does not have or a length not > 0, and
+  // std::logic_error before start(), after stop(), or when the window overlaps another pause of
+  // that camera.
+  void pause(int camera, double length_s);
+
   // After start(): the grid and the time origin.
   int64_t origin_ns() const;
   int64_t period_ns() const;

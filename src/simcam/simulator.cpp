@@ -189,6 +189,14 @@ struct Simulator::Impl {
   std::mutex mu;
   std::condition_variable cv;
   bool stopping = false;  // guarded by mu
+  // Simulator::pause() calls not yet taken by the control thread: (camera, down, up) absolute ns.
+  struct PauseRequest {
+    int camera;
+    int64_t down_ns, up_ns;
+  };
+  std::vector<PauseRequest> pause_requests;  // guarded by mu
+  std::vector<PauseRequest> pause_windows;   // every pause, --pause and pause(); guarded by mu
+  bool control_started = false;              // guarded by mu
   bool started = false;
   std::atomic<bool> finished{false};
   std::atomic<int64_t> truth_count{0};
@@ -405,6 +413,10 @@ void Simulator::Impl::emit_truth(int64_t k, bool* sink_ok) {
 }
 
 void Simulator::Impl::run_control() {
+  // The trigger's truth and the fault windows are hardware's too: at normal priority, two CPU
+  // hogs held this thread runnable for 0.6 s (sched_switch trace), the truth of 60 instants
+  // came late at once and the faults began late.
+  raise_camera_thread();
   const int64_t limit =
       options.duration_s > 0.0
           ? static_cast<int64_t>(std::ceil(options.duration_s * 1e9 / static_cast<double>(period)))
@@ -442,6 +454,8 @@ void Simulator::Impl::run_control() {
 
   std::unique_lock<std::mutex> lock(mu);
   while (!stopping) {
+    for (const PauseRequest& r : pause_requests) pauses.push_back({r.camera, r.down_ns, r.up_ns});
+    pause_requests.clear();
     lock.unlock();
     const int64_t now = realtime_ns();
     // Truth: every instant that has triggered, in order, exactly once (a late wake-up catches
@@ -598,6 +612,13 @@ void Simulator::start(TruthSink sink) {
     for (size_t c = 0; c < m.slots.size(); ++c) m.destroy_camera(static_cast<int>(c));
     throw;
   }
+  {
+    std::lock_guard<std::mutex> lock(m.mu);
+    m.control_started = true;
+    for (const FaultWindow& w : m.options.pauses)
+      m.pause_windows.push_back({w.camera, m.origin + std::llround(w.start_s * 1e9),
+                                 m.origin + std::llround((w.start_s + w.length_s) * 1e9)});
+  }
   m.control = std::thread([&m] { m.run_control(); });
   m.waker = std::thread([&m] { m.run_waker(); });
 }
@@ -615,6 +636,30 @@ void Simulator::stop() {
   m.waker_stop.store(true);  // it sleeps at most one period
   if (m.waker.joinable()) m.waker.join();
   for (size_t c = 0; c < m.slots.size(); ++c) m.destroy_camera(static_cast<int>(c));
+}
+
+void Simulator::pause(int camera, double length_s) {
+  Impl& m = *impl_;
+  if (camera < 0 || camera >= static_cast<int>(m.slots.size()))
+    throw std::invalid_argument("Simulator::pause: no camera " + std::to_string(camera));
+  if (!(length_s > 0.0) || !std::isfinite(length_s))
+    throw std::invalid_argument("Simulator::pause: length must be a positive number of seconds");
+  const int64_t now = realtime_ns();
+  const Impl::PauseRequest r{camera, now, now + std::llround(length_s * 1e9)};
+  {
+    std::lock_guard<std::mutex> lock(m.mu);
+    if (!m.control_started || m.stopping)
+      throw std::logic_error("Simulator::pause before start() or after stop()");
+    // Two windows of one camera must not overlap (as SimOptions::check requires of --pause):
+    // the first one's end would plug in the camera the second one has unplugged.
+    for (const Impl::PauseRequest& w : m.pause_windows)
+      if (w.camera == camera && w.down_ns < r.up_ns && r.down_ns < w.up_ns)
+        throw std::logic_error("Simulator::pause: camera " + std::to_string(camera) +
+                               " is already paused, or will be, in that window");
+    m.pause_windows.push_back(r);
+    m.pause_requests.push_back(r);
+  }
+  m.cv.notify_all();
 }
 
 int64_t Simulator::origin_ns() const {

@@ -23,6 +23,7 @@
 #include <mutex>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -650,20 +651,26 @@ TEST(AcquireLive, BinningIsSetAndReadBackAndTheCameraSendsTheBinnedImage) {
 TEST(AcquireLive, AnUnpluggedCameraIsLostWithinThreePeriodsAndReconnectsAfterItReturns) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);
-  SimOptions so;
-  // cam1 unplugged from 1.5 s to 3.5 s: well after start() (which makes and checks each
-  // camera's stream, ~0.4 s per camera under a sanitizer), so that the loss is one in steady
-  // streaming.
-  so.pauses.push_back({0, 1.5, 2.0});
-  Simulator sim(config.rig, config.simulation.render_options(), so);
+  Simulator sim(config.rig, config.simulation.render_options(), SimOptions{});
   sim.start();
-  const int64_t origin = sim.origin_ns();
   LogLines log;
   TestSink sink(TestSink::Options{});
   AravisSource source(by_address(config.rig), test_options(), log.fn());
   source.start(&sink);
-  const int64_t pause_at = origin + 1'500'000'000, back = origin + 3'500'000'000;
-  ASSERT_LT(realtime_ns(), pause_at - 300'000'000) << "start() too slow for the fault schedule";
+  // cam1 unplugged for 2 s once both cameras have streamed for half a second, so that the loss
+  // is one in steady streaming however long start() took (it makes and checks each camera's
+  // stream: ~0.4 s per camera under a sanitizer, more on a loaded machine).
+  const int64_t streaming_by = realtime_ns() + 20'000'000'000;
+  for (;;) {
+    int64_t cam1 = 0, cam2 = 0;
+    for (const Received& f : sink.frames()) ++(f.camera == 0 ? cam1 : cam2);
+    if (std::min(cam1, cam2) >= 50) break;
+    ASSERT_LT(realtime_ns(), streaming_by) << "the cameras did not stream within 20 s of start()";
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  const int64_t pause_at = realtime_ns(), back = pause_at + 2'000'000'000;
+  sim.pause(0, 2.0);
+  EXPECT_THROW(sim.pause(0, 0.5), std::logic_error) << "a second pause inside the first";
   // Until reconnected and streaming again (at most 2 s after the return), then 0.5 s more.
   const int64_t give_up = back + 4'000'000'000;
   for (;;) {

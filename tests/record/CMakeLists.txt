@@ -2,7 +2,8 @@
 # --record -> run --replay, lcm-logplayer -> listen) in a private network namespace.
 planepose_test(test_record SOURCES test_record.cpp
                DEPS planepose::record planepose::simcam planepose::config planepose::trajectory
-                    PkgConfig::XXHASH)
+                    PkgConfig::XXHASH
+               ONE_PROCESS_SUITES RecordedRun)
 
 add_executable(test_record_live test_record_live.cpp)
 target_link_libraries(test_record_live PRIVATE planepose::imageio planepose_test_netns GTest::gtest

@@ -139,7 +139,9 @@ ReplayResult replay(const std::string& path, const Config& cfg, ReplayOptions ro
 }
 
 // One real-time run of the pipeline on prerendered frames (tracking windows, the pairing's
-// host-clock deadline), recorded: the "live" run of these tests.
+// host-clock deadline), recorded: the "live" run of the RecordedRun tests, made once per
+// process (~2 s in Release, ~25 s under TSan); ctest runs that suite in one process
+// (ONE_PROCESS_SUITES in CMakeLists.txt), so that it is made once.
 struct LiveRun {
   Config cfg = rig_config();
   std::string dir = temp_dir("live");
@@ -250,7 +252,7 @@ std::map<std::pair<int, int64_t>, int32_t> recorded_pairing(const std::vector<ui
 // pose it published. How many instants make a pose is the machine's business (a sanitized build
 // on a loaded machine misses the real-time deadlines of some); that none goes missing unseen is
 // the recording's: an instant has a pose exactly when one of its recorded frames was paired.
-TEST(Record, TheLiveRunIsRecordedCompletely) {
+TEST(RecordedRun, TheLiveRunIsRecordedCompletely) {
   const LiveRun& run = live();
   ASSERT_FALSE(run.rows.empty());
   EXPECT_FALSE(run.stats.failed) << run.log;
@@ -289,7 +291,7 @@ TEST(Record, TheLiveRunIsRecordedCompletely) {
   EXPECT_EQ(ReplaySource::recorded_config(run.dir), effective_config_yaml(run.cfg));
 }
 
-TEST(Record, ReplayGivesTheLivePosesTwiceOver) {
+TEST(RecordedRun, ReplayGivesTheLivePosesTwiceOver) {
   const LiveRun& run = live();
   const ReplayResult a = replay(run.dir, run.cfg);
   const ReplayResult b = replay(run.dir, run.cfg);
@@ -303,7 +305,7 @@ TEST(Record, ReplayGivesTheLivePosesTwiceOver) {
   EXPECT_EQ(replay(run.dir, run.cfg, paced).rows, run.rows);
 }
 
-TEST(Record, FromAndToCutTheReplay) {
+TEST(RecordedRun, FromAndToCutTheReplay) {
   const LiveRun& run = live();
   ReplayOptions ro;
   ro.from = ReplayBound::parse("0.1", "--from");
@@ -326,7 +328,7 @@ TEST(Record, FromAndToCutTheReplay) {
   EXPECT_FALSE(ReplayBound::parse("1765000000123456789", "--from").relative);
 }
 
-TEST(Record, TruncationAtManyOffsetsKeepsEveryWholeFrame) {
+TEST(RecordedRun, TruncationAtManyOffsetsKeepsEveryWholeFrame) {
   const LiveRun& run = live();
   const std::vector<Event> ev = events_of(run.bytes);
   std::mt19937_64 rng(5);
@@ -394,7 +396,7 @@ void expect_bit_flips_lose_only_their_event(const std::vector<uint8_t>& bytes,
   }
 }
 
-TEST(Record, BitFlipsLoseOnlyTheEventTheyHit) {
+TEST(RecordedRun, BitFlipsLoseOnlyTheEventTheyHit) {
   const LiveRun& run = live();
   expect_bit_flips_lose_only_their_event(run.bytes, run.cfg.lcm, 6);
 }
@@ -464,7 +466,7 @@ std::string damaged_copy(const LiveRun& run, size_t after) {
   return dir;
 }
 
-TEST(Record, UnknownChannelAndWrongSizeFrameAreSkippedAndNamed) {
+TEST(RecordedRun, UnknownChannelAndWrongSizeFrameAreSkippedAndNamed) {
   const LiveRun& run = live();
   const std::string dir = damaged_copy(run, 40);
   const ReplayResult r = replay(dir, run.cfg);
@@ -529,7 +531,7 @@ const LegacyRun& legacy() {
 
 // Every checked event of a new recording (and its format event) ends in the XXH3-64 of the bytes
 // before, computed here with xxHash itself, as a reader in another language would.
-TEST(Record, NewRecordingsAreCheckedWithXxh3) {
+TEST(RecordedRun, NewRecordingsAreCheckedWithXxh3) {
   const LiveRun& run = live();
   EventLogReader log(run.bytes.data(), run.bytes.size(), "mem");
   LogEventView ev;
@@ -557,7 +559,7 @@ TEST(Record, NewRecordingsAreCheckedWithXxh3) {
   EXPECT_EQ(reader.checksum_kind(), ChecksumKind::kXxh3);
 }
 
-TEST(Record, LegacyRecordingsStillRead) {
+TEST(RecordedRun, LegacyRecordingsStillRead) {
   const LiveRun& run = live();
   const LegacyRun& old = legacy();
   const ReadResult r = read_frames(old.bytes.data(), old.bytes.size(), run.cfg.lcm);
@@ -572,12 +574,12 @@ TEST(Record, LegacyRecordingsStillRead) {
   EXPECT_EQ(replayed.rows, run.rows);
 }
 
-TEST(Record, BitFlipsInALegacyRecordingLoseOnlyTheEventTheyHit) {
+TEST(RecordedRun, BitFlipsInALegacyRecordingLoseOnlyTheEventTheyHit) {
   expect_bit_flips_lose_only_their_event(legacy().bytes, live().cfg.lcm, 7);
 }
 
 // A damaged format event costs only itself: the file's events are then taken in either kind.
-TEST(Record, DamagedFormatEventLosesOnlyItself) {
+TEST(RecordedRun, DamagedFormatEventLosesOnlyItself) {
   const LiveRun& run = live();
   const std::vector<Event> ev = events_of(run.bytes);
   ASSERT_EQ(ev.at(0).channel, kRecordFormatChannel);
@@ -592,7 +594,7 @@ TEST(Record, DamagedFormatEventLosesOnlyItself) {
 
 // A sound format event of a kind this planepose does not know: one problem naming the file and
 // the byte offset, and the file's events are not taken (they cannot be checked).
-TEST(Record, UnknownChecksumKindIsNamedWithFileAndOffset) {
+TEST(RecordedRun, UnknownChecksumKindIsNamedWithFileAndOffset) {
   const LiveRun& run = live();
   int events = 0;
   const std::string dir =
@@ -621,7 +623,7 @@ TEST(Record, UnknownChecksumKindIsNamedWithFileAndOffset) {
   EXPECT_EQ(problem_summary(r.problems()), "1 unsupported file");
 }
 
-TEST(Record, ImageFolderWithMissingAndUnreadableImages) {
+TEST(RecordedRun, ImageFolderWithMissingAndUnreadableImages) {
   const LiveRun& run = live();
   const std::string dir = temp_dir("folder");
   {
@@ -659,7 +661,7 @@ TEST(Record, ImageFolderWithMissingAndUnreadableImages) {
 // Camera 2 missing for most of the run (as when it was missing from a live run's instants):
 // camera 1's queue fills while the replay holds its next frame, and camera 2 has nothing
 // queued. The replay must solve those instants without camera 2, not wait for it forever.
-TEST(Record, ImageFolderWithACameraMissingLongerThanAQueueReplaysToTheEnd) {
+TEST(RecordedRun, ImageFolderWithACameraMissingLongerThanAQueueReplaysToTheEnd) {
   const LiveRun& run = live();
   const std::string dir = temp_dir("gap");
   std::set<int64_t> instants;
@@ -702,7 +704,7 @@ TEST(Record, ImageFolderWithACameraMissingLongerThanAQueueReplaysToTheEnd) {
   EXPECT_LE(ok, 2u);
 }
 
-TEST(Record, SpotsOnlyLogIsResolvedToTheLivePoses) {
+TEST(RecordedRun, SpotsOnlyLogIsResolvedToTheLivePoses) {
   const LiveRun& run = live();
   const std::string dir = temp_dir("spots");
   fs::create_directories(dir);

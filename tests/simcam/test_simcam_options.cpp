@@ -164,5 +164,17 @@ TEST(SimOptionsCheck, RejectsWhatTheFakeCameraCannotServe) {
   EXPECT_THAT(o.check(paper_rig()), StartsWith("--lost-packets"));
 }
 
+// Simulator::pause() refuses what --pause would, and a call before start() (no network needed:
+// the simulator is constructed, not started).
+TEST(SimulatorPause, RefusesAnUnknownCameraABadLengthAndACallBeforeStart) {
+  const Config config = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
+  Simulator sim(config.rig, config.simulation.render_options(), SimOptions{});
+  EXPECT_THROW(sim.pause(2, 1.0), std::invalid_argument);
+  EXPECT_THROW(sim.pause(-1, 1.0), std::invalid_argument);
+  for (double bad : {0.0, -1.0, std::nan("")})
+    EXPECT_THROW(sim.pause(0, bad), std::invalid_argument);
+  EXPECT_THROW(sim.pause(0, 1.0), std::logic_error);
+}
+
 }  // namespace
 }  // namespace planepose
