@@ -19,6 +19,7 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <sched.h>
+#include <sys/mman.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/syscall.h>
@@ -193,6 +194,33 @@ void release_buffer(void* context, void* token) {
   if (buffer != nullptr) g_object_unref(buffer);
   ctx->lent->fetch_sub(1, std::memory_order_relaxed);
   unref_context(ctx);
+}
+
+// A stream buffer's memory: its own mapping, unmapped when Aravis finalises the buffer. From
+// malloc, the 64 frames of each reconnection's new pool (1.3 MB each, above glibc's mmap
+// threshold only until the first such free raises it) landed in the heap, which the old pool's
+// frees, seconds later on a reaper thread, fragmented: a 60-minute soak with 64 reconnections
+// ended with the daemon's RSS 136 MB above its warm-up. Unmapped, a retired pool's memory goes
+// back to the system whole.
+struct FrameMapping {
+  void* data;
+  size_t bytes;
+};
+
+void unmap_frame(gpointer mapping) {
+  auto* m = static_cast<FrameMapping*>(mapping);
+  munmap(m->data, m->bytes);
+  delete m;
+}
+
+// A buffer of `bytes` in its own mapping, every page touched (see add_buffers); nullptr when the
+// system has no memory for it.
+ArvBuffer* new_mapped_buffer(size_t bytes) {
+  void* data = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (data == MAP_FAILED) return nullptr;
+  auto* bytes_of = static_cast<volatile uint8_t*>(data);
+  for (size_t at = 0; at < bytes; at += static_cast<size_t>(kPageBytes)) bytes_of[at] = 0;
+  return arv_buffer_new_full(bytes, data, new FrameMapping{data, bytes}, unmap_frame);
 }
 
 // Stream info ids (arv_stream_get_info_uint64) of the figures health() reports; -1 if absent.
@@ -582,8 +610,34 @@ struct AravisSource::Impl {
 
   std::mutex event_mu;  // one event at a time to the sink
 
+  // Threads finalising the Aravis objects of connections to cameras that no longer answer
+  // (reap()). Each says when it is done; the next reap() joins the finished ones, stop() all.
+  struct Reaper {
+    std::thread thread;
+    std::shared_ptr<std::atomic<bool>> done;
+  };
   std::mutex reaper_mu;
-  std::vector<std::thread> reapers;
+  std::vector<Reaper> reapers;  // guarded by reaper_mu
+
+  // Takes the reapers out of `reapers` (the finished ones only, unless `all`) and joins them.
+  void join_reapers(bool all) {
+    std::vector<Reaper> joining;
+    {
+      std::lock_guard<std::mutex> lock(reaper_mu);
+      for (auto it = reapers.begin(); it != reapers.end();) {
+        if (all || it->done->load(std::memory_order_acquire)) {
+          joining.push_back(std::move(*it));
+          it = reapers.erase(it);
+        } else {
+          ++it;
+        }
+      }
+    }
+    if (all && !joining.empty())
+      log(kLogInfo, "waiting for the Aravis teardown of " + std::to_string(joining.size()) +
+                        " lost connection(s) (GVCP timeouts)");
+    for (Reaper& r : joining) r.thread.join();
+  }
 
   void log(int level, const std::string& line) {
     std::lock_guard<std::mutex> lock(log_mu);
@@ -1029,14 +1083,16 @@ void AravisSource::Impl::add_buffers(CameraState& c, Connection* conn) {
   }
   const int n = std::max(1, c.cfg.buffers);
   for (int i = 0; i < n; ++i) {
-    ArvBuffer* buffer = arv_buffer_new(static_cast<size_t>(payload), nullptr);
-    // Touched here, a byte a page, before acquisition starts: a fresh pool is untouched memory,
-    // and the first write of every page (~20 000 per camera) would otherwise fall on Aravis'
-    // receive thread during the first frames (measured: it took most of the daemon's CPU in its
-    // first 0.5 s, and the cameras' frames of those instants came late or not at all).
-    if (auto* data =
-            static_cast<volatile uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, nullptr))))
-      for (int64_t at = 0; at < payload; at += kPageBytes) data[at] = 0;
+    // Touched as they are made, a byte a page, before acquisition starts: a fresh pool is
+    // untouched memory, and the first write of every page (~20 000 per camera) would otherwise
+    // fall on Aravis' receive thread during the first frames (measured: it took most of the
+    // daemon's CPU in its first 0.5 s, and the cameras' frames of those instants came late or
+    // not at all).
+    ArvBuffer* buffer = new_mapped_buffer(static_cast<size_t>(payload));
+    if (buffer == nullptr)
+      throw std::runtime_error(c.label + ": no memory for stream buffer " + std::to_string(i + 1) +
+                               " of " + std::to_string(n) + " (" + std::to_string(payload) +
+                               " bytes each): " + std::strerror(errno));
     arv_stream_push_buffer(conn->stream, buffer);
   }
 }
@@ -1117,14 +1173,21 @@ void AravisSource::Impl::teardown(CameraState& c, Connection conn, Liveness live
 }
 
 void AravisSource::Impl::reap(ArvStream* stream, ArvCamera* camera, const std::string& label) {
+  // Finished reapers are joined here, not only at stop(): a daemon running for days would
+  // otherwise keep every one (and its stack) to the end; a 60-minute soak ended with 64.
+  join_reapers(false);
+  auto done = std::make_shared<std::atomic<bool>>(false);
   std::lock_guard<std::mutex> lock(reaper_mu);
-  reapers.emplace_back([this, stream, camera, label] {
-    const int64_t t0 = mono_ns();
-    if (stream != nullptr) g_object_unref(stream);
-    if (camera != nullptr) g_object_unref(camera);
-    log(kLogDebug, label + ": released the lost connection's Aravis objects in " +
-                       fmt("%.1f", static_cast<double>(mono_ns() - t0) / 1e9) + " s");
-  });
+  reapers.push_back({std::thread([this, stream, camera, label, done] {
+                       const int64_t t0 = mono_ns();
+                       if (stream != nullptr) g_object_unref(stream);
+                       if (camera != nullptr) g_object_unref(camera);
+                       log(kLogDebug,
+                           label + ": released the lost connection's Aravis objects in " +
+                               fmt("%.1f", static_cast<double>(mono_ns() - t0) / 1e9) + " s");
+                       done->store(true, std::memory_order_release);
+                     }),
+                     done});
 }
 
 // One reconnect attempt: open by the known address, reapply the config, new stream.
@@ -1543,12 +1606,7 @@ void AravisSource::start(FrameSink* sink) {
   auto cleanup = [&] {
     for (size_t i = 0; i < conns.size(); ++i)
       m.teardown(*m.cams[i], conns[i], Impl::Liveness::kProbe);
-    std::vector<std::thread> reapers;
-    {
-      std::lock_guard<std::mutex> lock(m.reaper_mu);
-      reapers.swap(m.reapers);
-    }
-    for (std::thread& t : reapers) t.join();
+    m.join_reapers(true);
   };
   try {
     const int64_t rmem_max = read_rmem_max();
@@ -1636,15 +1694,7 @@ void AravisSource::stop() {
     m.teardown(c, conn, Impl::Liveness::kProbe);
     c.connected.store(false);
   }
-  std::vector<std::thread> reapers;
-  {
-    std::lock_guard<std::mutex> lock(m.reaper_mu);
-    reapers.swap(m.reapers);
-  }
-  if (!reapers.empty())
-    m.log(kLogInfo, "waiting for the Aravis teardown of " + std::to_string(reapers.size()) +
-                        " lost connection(s) (GVCP timeouts)");
-  for (std::thread& t : reapers) t.join();
+  m.join_reapers(true);
   m.started = false;
   m.sink = nullptr;
 }
