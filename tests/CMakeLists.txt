@@ -12,7 +12,8 @@ include(GoogleTest)
 # suite makes once per process (test_record's recorded real-time run), so ctest runs each suite
 # as one entry, named after it, in one process, instead of one process per test each making it
 # anew. Any test of the suite failing fails the entry (gtest's output names it); a skip inside
-# also fails it, since one skip must not hide the others' results.
+# also fails it, since one skip must not hide the others' results, and so does a suite name that
+# selects no test.
 function(planepose_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS;ONE_PROCESS_SUITES" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -31,7 +32,9 @@ function(planepose_test name)
   foreach(suite ${ARG_ONE_PROCESS_SUITES})
     list(APPEND filter "${suite}.*")
     add_test(NAME ${suite} COMMAND ${name} --gtest_filter=${suite}.*)
-    set_tests_properties(${suite} PROPERTIES TIMEOUT 900 FAIL_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+    # A skip fails it, and so does a filter that selects nothing (gtest then exits 0).
+    set_tests_properties(${suite} PROPERTIES TIMEOUT 900 FAIL_REGULAR_EXPRESSION
+                                  "\\[  SKIPPED \\];\\] 0 tests from 0 test suites ran")
     if(ARG_LABELS)
       set_tests_properties(${suite} PROPERTIES LABELS "${ARG_LABELS}")
     endif()
