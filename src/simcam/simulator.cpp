@@ -189,7 +189,7 @@ struct Simulator::Impl {
   std::mutex mu;
   std::condition_variable cv;
   bool stopping = false;  // guarded by mu
-  // Simulator::pause() calls not yet taken by the control thread: (camera, down, up) absolute ns.
+  // Pauses (--pause, Simulator::pause()) not yet taken by the control thread: absolute ns.
   struct PauseRequest {
     int camera;
     int64_t down_ns, up_ns;
@@ -427,10 +427,7 @@ void Simulator::Impl::run_control() {
     bool down = false, done = false;
     int64_t retry_ns = 0;
   };
-  std::vector<Pause> pauses;
-  for (const FaultWindow& w : options.pauses)
-    pauses.push_back({w.camera, origin + std::llround(w.start_s * 1e9),
-                      origin + std::llround((w.start_s + w.length_s) * 1e9)});
+  std::vector<Pause> pauses;  // --pause's windows and pause()'s, from pause_requests
   // --lose: the camera's lost-packet ratio, the same one --lost-packets sets at construction,
   // switched at the window's edges. The camera's thread reads it for every packet without a
   // lock; GObject's setter stores the double whole, so a frame in flight at an edge is sent
@@ -618,6 +615,7 @@ void Simulator::start(TruthSink sink) {
     for (const FaultWindow& w : m.options.pauses)
       m.pause_windows.push_back({w.camera, m.origin + std::llround(w.start_s * 1e9),
                                  m.origin + std::llround((w.start_s + w.length_s) * 1e9)});
+    m.pause_requests = m.pause_windows;  // the control thread takes them before its first step
   }
   m.control = std::thread([&m] { m.run_control(); });
   m.waker = std::thread([&m] { m.run_waker(); });
