@@ -7,7 +7,29 @@
 #include <cmath>
 #include <sstream>
 
+#if defined(__SANITIZE_THREAD__)
+#include <sanitizer/common_interface_defs.h>
+#endif
+
 namespace planepose {
+
+#if defined(__SANITIZE_THREAD__)
+namespace {
+// ThreadSanitizer builds only. TSan symbolises every report, the suppressed ones too (races
+// inside the uninstrumented GLib, GIO and Aravis, tests/tsan.supp), on the thread that made the
+// access, and the first symbolisation of a process loads the debug info: 200-300 ms. A
+// software-trigger thread whose TriggerSoftware met the first such report (GIO's recv on the
+// socket it shares with Aravis's heartbeat) stalled that long and its camera missed 3-8
+// instants in most TSan runs. Loading it here, before any thread runs, costs the same 200 ms
+// once at start-up instead.
+struct WarmSymbolizer {
+  WarmSymbolizer() {
+    char text[128];
+    __sanitizer_symbolize_pc(__builtin_return_address(0), "%F", text, sizeof text);
+  }
+} warm_symbolizer;
+}  // namespace
+#endif
 
 Quat Rigid3::quaternion() const {
   Quat q(rotation);

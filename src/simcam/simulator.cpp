@@ -44,6 +44,14 @@ constexpr int64_t kRestartRetryNs = 1'000'000'000;
 constexpr int kCameraRtPriority = 20;
 // The wake-up datagram goes out this long after each grid instant (see run_waker).
 constexpr int64_t kWakeDelayNs = 500'000;
+// A triggered fake camera looks for a pending TriggerSoftware only at whole multiples of its
+// trigger period since the epoch, and its register holds one trigger. At the rig's own period
+// its ticks fall on the instants the host triggers at: a trigger that came just after a tick
+// waited a whole period, and the next one landed on it, so one frame went for two instants
+// (26 of 28 instants in a TSan run with no trigger missed). A real camera exposes within
+// microseconds of a trigger: this one looks this many times a period, so that it fires within
+// a tenth of a period, for the instant the trigger was sent at.
+constexpr int kTriggerPollsPerPeriod = 10;
 
 int64_t floor_div(int64_t a, int64_t b) {
   const int64_t q = a / b;
@@ -237,13 +245,19 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
     slot.priority.store(static_cast<int>(raise_camera_thread()));
   }
   const auto t_begin = std::chrono::steady_clock::now();
-  // The fake camera wakes at (or just after) a whole multiple of its period since the epoch;
-  // the instant at or before now is the one it fires for. The first frame after
-  // AcquisitionStart wakes off the grid and waits for the next instant (below).
+  // Free-running, the fake camera wakes at (or just after) a whole multiple of its period since
+  // the epoch; triggered, within a tenth of a period after the trigger (kTriggerPollsPerPeriod).
+  // Either way the instant at or before now is the one it fires for. The first free-running
+  // frame after AcquisitionStart wakes off the grid and waits for the next instant (below); a
+  // triggered one is the trigger's.
+  guint32 trigger_mode = 0;
+  ArvFakeCamera* const fake = slot.fake.load(std::memory_order_acquire);
+  if (fake != nullptr)
+    arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, &trigger_mode);
   int64_t k = floor_div(realtime_ns() - origin, period);
   if (slot.last_k != INT64_MIN && k <= slot.last_k) k = slot.last_k + 1;  // never stamp twice
   const int64_t gap = slot.last_k == INT64_MIN ? INT64_MAX / period : k - slot.last_k;
-  if (gap * period >= kRestartGapNs) {
+  if (gap * period >= kRestartGapNs && trigger_mode == 0) {
     // The first frame of an acquisition: the fake camera fires it at its idle poll, off the
     // grid, and one late in its period makes the camera skip the next instant. A real camera
     // exposes its first frame at its next exposure tick (or trigger): so does this one, at the
@@ -257,9 +271,10 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   }
   if (gap > 1 && gap * period >= kRestartGapNs) {
     slot.stream_frames = 0;  // a new acquisition
-  } else if (gap > 1 && slot.stream_frames >= 2) {
+  } else if (gap > 1 && slot.stream_frames >= 2 && trigger_mode == 0) {
     // Late: the thread woke more than a period after its instant. (Not after a stream's
-    // first, off-grid frame, whose send may run past the next instant by design.)
+    // first, off-grid frame, whose send may run past the next instant by design. Triggered,
+    // a gap is an instant the host did not trigger, which it counts itself.)
     slot.skipped.fetch_add(gap - 1, std::memory_order_relaxed);
   }
   ++slot.stream_frames;
@@ -283,7 +298,7 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   // different image, which the renderer cannot draw. (The callback runs on the camera's thread,
   // the one that writes its registers.)
   guint32 bin_x = 1, bin_y = 1;
-  if (ArvFakeCamera* fake = slot.fake.load(std::memory_order_acquire); fake != nullptr) {
+  if (fake != nullptr) {
     arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_BINNING_HORIZONTAL, &bin_x);
     arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_BINNING_VERTICAL, &bin_y);
   }
@@ -359,7 +374,8 @@ ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
   ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(gv);
   slots[static_cast<size_t>(c)]->fake.store(fake, std::memory_order_release);
   arv_fake_camera_set_fill_pattern(fake, &Impl::fill_pattern, slots[static_cast<size_t>(c)].get());
-  arv_fake_camera_set_trigger_frequency(fake, cam.rate_hz);  // read only while triggered
+  // Read only while triggered (TriggerMode On).
+  arv_fake_camera_set_trigger_frequency(fake, cam.rate_hz * kTriggerPollsPerPeriod);
   // The camera's thread already runs and answers GVCP from its register memory, which has no
   // lock: writing it from here would race with any client's reads (a client reconnecting
   // after --pause reads Width at once). Its own GVCP handler writes them instead, on its

@@ -783,22 +783,11 @@ void stall_and_continue(TriggerMode trigger) {
   waitpid(child, nullptr, 0);
   print_health(health);
   const std::vector<Event> events = sink.events();
-  // Lost and found again, in turn. Under a sanitizer the software-triggered fake camera also
-  // stalls by itself now and then (see ASoftwareTriggeredCameraIsTriggeredAtTheRate): more
-  // pairs may come, and the one around the stop is the one checked.
-  if (!kSanitized || trigger != TriggerMode::kSoftware) {
-    ASSERT_EQ(events.size(), 2u) << "expected one kLost and one kReconnected";
-  }
-  ASSERT_TRUE(events.size() >= 2 && events.size() % 2 == 0) << events.size() << " events";
-  for (size_t i = 0; i < events.size(); ++i)
-    EXPECT_EQ(events[i].event, i % 2 == 0 ? CameraEvent::kLost : CameraEvent::kReconnected) << i;
-  // The loss that spans the stop: the first whose kReconnected comes after SIGSTOP (a
-  // sanitized camera's own stall may have begun just before it and run into it).
-  size_t at = 0;
-  while (at + 1 < events.size() && events[at + 1].t_ns <= t_stop) at += 2;
-  ASSERT_LT(at + 1, events.size()) << "no kLost and kReconnected around SIGSTOP";
-  const Event& lost = events[at];
-  const Event& found = events[at + 1];
+  // Lost and found again, once.
+  ASSERT_EQ(events.size(), 2u) << "expected one kLost and one kReconnected";
+  const Event& lost = events[0];
+  const Event& found = events[1];
+  EXPECT_GT(lost.t_ns, t_stop);
   int64_t last_before = 0, first_after = 0;
   for (const Received& f : sink.frames()) {
     if (f.host_ns < lost.t_ns) last_before = std::max(last_before, f.host_ns);
@@ -925,8 +914,13 @@ TEST(AcquireLive, ASoftwareTriggeredCameraIsTriggeredAtTheRate) {
   const SimCameraStats sim_stats = sim.stats()[0];
   sim.stop();
   print_health(health);
-  std::printf("simulated camera: %lld frames, %lld instants skipped\n",
-              static_cast<long long>(sim_stats.frames), static_cast<long long>(sim_stats.skipped));
+  std::printf(
+      "simulated camera: %lld frames, %lld instants skipped, render mean %.1f ms max %.1f ms\n",
+      static_cast<long long>(sim_stats.frames), static_cast<long long>(sim_stats.skipped),
+      sim_stats.frames > 0
+          ? static_cast<double>(sim_stats.render_ns) / 1e6 / static_cast<double>(sim_stats.frames)
+          : 0.0,
+      static_cast<double>(sim_stats.render_max_ns) / 1e6);
   std::set<int64_t> seen;
   for (const Received& f : sink.frames())
     if (f.timestamp_ns >= t0 && f.timestamp_ns < t1)
@@ -939,17 +933,8 @@ TEST(AcquireLive, ASoftwareTriggeredCameraIsTriggeredAtTheRate) {
       static_cast<long long>(health[0].missed_triggers), sink.events().size());
   EXPECT_EQ(source.applied(0).trigger_mode, "On");
   EXPECT_EQ(health[0].reconnects, 0);
-  if (!kSanitized) {
-    EXPECT_GE(static_cast<int64_t>(seen.size()) * 100, instants * 90);
-    EXPECT_TRUE(sink.events().empty());
-  } else {
-    // The fake camera answers GVCP on the thread that renders, and under a sanitizer it
-    // stalls now and then for 200-300 ms: a TriggerSoftware waits that long for its
-    // acknowledgement and the instants it spans are counted as missed triggers. That is longer
-    // than the watchdog's three periods, so the camera may be lost and found again, but it is
-    // triggered throughout and never reconnected.
-    EXPECT_GE(static_cast<int64_t>(seen.size()) * 100, instants * 75);
-  }
+  EXPECT_GE(static_cast<int64_t>(seen.size()) * 100, instants * 90);
+  EXPECT_TRUE(sink.events().empty());
 }
 
 TEST(AcquireLive, ALine0CameraWithoutTriggersIsLostAndReopenedWithBackoff) {
