@@ -8,7 +8,7 @@ function(planepose_library name)
   add_library(planepose::${name} ALIAS planepose_${name})
 endfunction()
 
-planepose_library(core SOURCES core/core.cpp DEPS Eigen3::Eigen)
+planepose_library(core SOURCES core/core.cpp core/options.cpp DEPS Eigen3::Eigen)
 planepose_library(image SOURCES image/image.cpp image/detector.cpp DEPS planepose::core)
 planepose_library(geometry SOURCES geometry/camera.cpp geometry/fit.cpp DEPS planepose::core)
 planepose_library(rig SOURCES rig/rig.cpp DEPS planepose::geometry planepose::image)

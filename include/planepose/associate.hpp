@@ -40,6 +40,9 @@ struct AssociationOptions {
   std::string check() const;  // "association.KEY: what was expected, found ..."
 };
 
+// The `association` section of the config (options.hpp).
+const OptionSection<AssociationOptions>& association_options_section();
+
 // One detected spot given its identity.
 struct AssignedSpot {
   SpotLabel label;

@@ -14,6 +14,8 @@
 
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace planepose {
 
@@ -53,5 +55,8 @@ Config load_config(const std::string& path);
 Config parse_config(const std::string& yaml_text, const std::string& name);
 // The configuration as loaded, defaults filled in, as YAML that load_config accepts again.
 std::string effective_config_yaml(const Config& config);
+// The Markdown key tables of the sections the modules declare (options.hpp), by section name,
+// as config/README.md carries them.
+std::vector<std::pair<std::string, std::string>> config_key_tables();
 
 }  // namespace planepose

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "planepose/core.hpp"
+#include "planepose/options.hpp"
 
 namespace planepose {
 
@@ -86,6 +87,9 @@ struct DetectorOptions {
   // Empty when consistent, else "KEY: what was expected, found ..." (keys as in the config).
   std::string check() const;
 };
+
+// The `detector` section of the config: keys, rules, defaults, docs (options.hpp).
+const OptionSection<DetectorOptions>& detector_options_section();
 
 // Why a blob did not become a spot.
 enum class BlobReason : int8_t {

@@ -3,29 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 #include "planepose/associate.hpp"
 
 namespace planepose {
-
-namespace {
-
-std::string num(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
-std::string positive(const char* key, double v) {
-  return check_positive("association", key, v);
-}
-
-std::string at_least(const char* key, double v, double lo, const char* what) {
-  return check_at_least("association", key, v, lo, what);
-}
-
-}  // namespace
 
 const char* to_string(AssociationStatus s) {
   switch (s) {
@@ -39,28 +20,55 @@ const char* to_string(AssociationStatus s) {
   return "?";
 }
 
+const OptionSection<AssociationOptions>& association_options_section() {
+  using O = AssociationOptions;
+  static const OptionSection<O> section{
+      "association",
+      {
+          option<O>("gate_px", &O::gate_px, positive(),
+                    "a detection further than this from a beam's predicted spot is never that "
+                    "beam's spot"),
+          option<O>("verify_max_px", &O::verify_max_px, positive(),
+                    "verification: every assigned spot must lie within this of the solved pose's "
+                    "reprojection (the worst is dropped and the rest re-solved until they do)",
+                    "number in (0, `gate_px`]"),
+          option<O>("verify_rms_px", &O::verify_rms_px, positive(),
+                    "... and their RMS within this"),
+          // Two disks of three spots each: the fewest any pose is solved from.
+          option<O>("min_spots", &O::min_spots, at_least(6, "two disks of 3 spots"),
+                    "fewest verified spots for a pose (two disks of 3; the `solver`'s per-disk "
+                    "rules apply on top); at most the target's number of beam ends (2 x its "
+                    "beams)",
+                    "integer >= 6"),
+          option<O>("fan_tolerance_mm", &O::fan_tolerance_mm, positive(),
+                    "re-acquisition: a spot belongs to a hypothesised fan when its wall point lies "
+                    "within this of the fan plane and its beam line passes this close to the fan "
+                    "centre"),
+          option<O>("fan_angle_tolerance_deg", &O::fan_angle_tolerance_deg, positive(),
+                    "... and its beam's angle in the fan matches a model beam within this",
+                    "number in (0, 45)"),
+          option<O>("max_hypotheses", &O::max_hypotheses, at_least(1),
+                    "labelled hypotheses verified per re-acquisition, at most"),
+          option<O>("lost_frames_before_reacquire", &O::lost_frames_before_reacquire, at_least(1),
+                    "frames without a verified pose before the tracker stops predicting and "
+                    "re-acquires"),
+      },
+      [](const O& o) -> OptionError {
+        if (o.verify_max_px > o.gate_px)
+          return {"verify_max_px", "expected at most gate_px = " + format_number(o.gate_px) +
+                                       " (a spot outside the gate is never assigned), found " +
+                                       format_number(o.verify_max_px)};
+        // Beams closer than twice the tolerance could not be told apart; 45 deg is far beyond.
+        if (o.fan_angle_tolerance_deg >= 45.0)
+          return {"fan_angle_tolerance_deg", "expected less than 45 degrees, found " +
+                                                 format_number(o.fan_angle_tolerance_deg)};
+        return {};
+      }};
+  return section;
+}
+
 std::string AssociationOptions::check() const {
-  for (const auto& e : {
-           positive("gate_px", gate_px),
-           positive("verify_max_px", verify_max_px),
-           positive("verify_rms_px", verify_rms_px),
-           // Two disks of three spots each: the fewest any pose is solved from.
-           at_least("min_spots", min_spots, 6, "an integer >= 6 (two disks of 3 spots)"),
-           positive("fan_tolerance_mm", fan_tolerance_mm),
-           positive("fan_angle_tolerance_deg", fan_angle_tolerance_deg),
-           at_least("max_hypotheses", max_hypotheses, 1, "an integer >= 1"),
-           at_least("lost_frames_before_reacquire", lost_frames_before_reacquire, 1,
-                    "an integer >= 1"),
-       })
-    if (!e.empty()) return e;
-  if (verify_max_px > gate_px)
-    return "association.verify_max_px: expected at most gate_px = " + num(gate_px) +
-           " (a spot outside the gate is never assigned), found " + num(verify_max_px);
-  // Beams closer than twice the tolerance could not be told apart; 45 deg is far beyond that.
-  if (fan_angle_tolerance_deg >= 45.0)
-    return "association.fan_angle_tolerance_deg: expected less than 45 degrees, found " +
-           num(fan_angle_tolerance_deg);
-  return {};
+  return check_options(association_options_section(), *this);
 }
 
 double solve_assignment(std::span<const double> cost, int rows, int cols, double forbidden,

@@ -644,6 +644,50 @@ Item key_or_section(const Map& m, const std::string& name) {
   return {YAML::Node(), m.child(name), m.self().line};
 }
 
+// A section declared by its module (options.hpp): each key present is read by its kind, then
+// the module's rules are checked; a broken rule names its key, at the key's line when the file
+// has it, else at the section's.
+template <class T>
+void read_options(const Reader& r, const Map& m, const OptionSection<T>& section, T& o) {
+  for (const OptionField<T>& f : section.fields) {
+    const auto v = m.get(f.key);
+    if (!v) continue;
+    if (f.kind() == OptionKind::kChoice) {
+      std::vector<std::string> names;
+      for (const OptionChoice& c : f.choices) names.emplace_back(c.name);
+      bool found = false;
+      if (v->node.IsScalar())
+        for (const OptionChoice& c : f.choices)
+          if (v->node.Scalar() == c.name) {
+            f.set_choice(o, c.value);
+            found = true;
+          }
+      if (!found) r.fail(*v, "expected one of " + join(names) + ", found " + describe(v->node));
+      continue;
+    }
+    std::visit(
+        [&](auto member) {
+          auto& field = o.*member;
+          using V = std::remove_cvref_t<decltype(field)>;
+          if constexpr (std::is_same_v<V, double>)
+            field = r.number(*v);
+          else if constexpr (std::is_same_v<V, int>)
+            field = r.integer(*v);
+          else if constexpr (std::is_same_v<V, int64_t>)
+            field = r.integer64(*v);
+          else if constexpr (std::is_same_v<V, bool>)
+            field = r.boolean(*v);
+          else
+            field = r.string(*v);
+        },
+        f.member);
+  }
+  if (const OptionError e = validate_options(section, o)) {
+    const auto at = m.get(e.key);
+    r.fail(at ? at->line : m.self().line, m.child(e.key), e.what);
+  }
+}
+
 void read_solver(const Reader& r, const Map& m, Config& cfg) {
   SolverOptions& s = cfg.solver;
   if (const auto v = m.get("method")) s.method = r.choice(*v, kMethods);
@@ -679,48 +723,8 @@ void read_solver(const Reader& r, const Map& m, Config& cfg) {
                num(s.min_normals_angle_deg));
 }
 
-void read_detector(const Reader& r, const Map& m, DetectorOptions& o) {
-  const auto real = [&](const char* key, double& field) {
-    if (const auto v = m.get(key)) field = r.number(*v);
-  };
-  const auto whole = [&](const char* key, int& field) {
-    if (const auto v = m.get(key)) field = r.integer(*v);
-  };
-  real("spot_sigma_px", o.spot_sigma_px);
-  real("threshold_sigma", o.threshold_sigma);
-  whole("min_area_px", o.min_area_px);
-  whole("max_area_px", o.max_area_px);
-  whole("window_radius_px", o.window_radius_px);
-  whole("tile_px", o.tile_px);
-  real("gain_dn_per_e", o.gain_dn_per_e);
-  real("saturation_dn", o.saturation_dn);
-  real("min_sigma_ratio", o.min_sigma_ratio);
-  real("max_sigma_ratio", o.max_sigma_ratio);
-  real("max_elongation", o.max_elongation);
-  real("peak_flux_tolerance", o.peak_flux_tolerance);
-  whole("track_radius_px", o.track_radius_px);
-  whole("max_spots", o.max_spots);
-  real("tolerance_px", o.tolerance_px);
-  whole("max_iterations", o.max_iterations);
-  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
-}
-
 void read_association(const Reader& r, const Map& m, const Target& target, AssociationOptions& o) {
-  const auto real = [&](const char* key, double& field) {
-    if (const auto v = m.get(key)) field = r.number(*v);
-  };
-  const auto whole = [&](const char* key, int& field) {
-    if (const auto v = m.get(key)) field = r.integer(*v);
-  };
-  real("gate_px", o.gate_px);
-  real("verify_max_px", o.verify_max_px);
-  real("verify_rms_px", o.verify_rms_px);
-  whole("min_spots", o.min_spots);
-  real("fan_tolerance_mm", o.fan_tolerance_mm);
-  real("fan_angle_tolerance_deg", o.fan_angle_tolerance_deg);
-  whole("max_hypotheses", o.max_hypotheses);
-  whole("lost_frames_before_reacquire", o.lost_frames_before_reacquire);
-  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
+  read_options(r, m, association_options_section(), o);
   // A pose that needs more spots than the target has beam ends would never be verified.
   int ends = 0;
   for (const Disk& d : target.disks) ends += 2 * static_cast<int>(d.beam_directions_in_body.size());
@@ -894,21 +898,7 @@ Item section(const Map& root, const std::string& name) {
 // --- writing ---
 
 std::string quote(const std::string& s) {
-  std::string out = "\"";
-  for (const char ch : s) {
-    const auto c = static_cast<unsigned char>(ch);
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += ch;
-    } else if (c < 0x20 || c == 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\x%02x", c);
-      out += buf;
-    } else {
-      out += ch;
-    }
-  }
-  return out + "\"";
+  return quote_string(s);
 }
 
 std::string list_text(const Vec3& v) {
@@ -930,6 +920,12 @@ class Writer {
     put(indent + 2, "translation_mm: " + list_text(t.translation));
     put(indent + 2, "rotation:");
     for (int i = 0; i < 3; ++i) put(indent + 4, "- " + list_text(t.rotation.row(i).transpose()));
+  }
+  template <class T>
+  void section(const char* name, const OptionSection<T>& s, const T& o) {
+    put(0, std::string(name) + ":");
+    for (const OptionField<T>& f : s.fields)
+      put(2, std::string(f.key) + ": " + option_value_text(f, o));
   }
   const std::string& str() const { return out_; }
 
@@ -1159,19 +1155,10 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
                    "min_normals_angle_deg", "max_plane_rms_mm", "ml_max_iterations",
                    "ml_robust_sigma", "ml_outlier_p", "ml_consistency_p"}),
               cfg);
-  read_detector(r,
-                Map(r, section(top, "detector"),
-                    {"spot_sigma_px", "threshold_sigma", "min_area_px", "max_area_px",
-                     "window_radius_px", "tile_px", "gain_dn_per_e", "saturation_dn",
-                     "min_sigma_ratio", "max_sigma_ratio", "max_elongation", "peak_flux_tolerance",
-                     "track_radius_px", "max_spots", "tolerance_px", "max_iterations"}),
-                cfg.detector);
-  read_association(
-      r,
-      Map(r, section(top, "association"),
-          {"gate_px", "verify_max_px", "verify_rms_px", "min_spots", "fan_tolerance_mm",
-           "fan_angle_tolerance_deg", "max_hypotheses", "lost_frames_before_reacquire"}),
-      rig.target, cfg.association);
+  read_options(r, Map(r, section(top, "detector"), detector_options_section().keys()),
+               detector_options_section(), cfg.detector);
+  read_association(r, Map(r, section(top, "association"), association_options_section().keys()),
+                   rig.target, cfg.association);
   read_pairing(r, Map(r, section(top, "pairing"), {"tolerance_us"}), rig.cameras, cfg.pipeline);
   read_pipeline(
       r,
@@ -1292,35 +1279,8 @@ std::string effective_config_yaml(const Config& c) {
   w.put(2, "ml_outlier_p: " + num(s.ml_outlier_p));
   w.put(2, "ml_consistency_p: " + num(s.ml_consistency_p));
 
-  const DetectorOptions& det = c.detector;
-  w.put(0, "detector:");
-  w.put(2, "spot_sigma_px: " + num(det.spot_sigma_px));
-  w.put(2, "threshold_sigma: " + num(det.threshold_sigma));
-  w.put(2, "min_area_px: " + std::to_string(det.min_area_px));
-  w.put(2, "max_area_px: " + std::to_string(det.max_area_px));
-  w.put(2, "window_radius_px: " + std::to_string(det.window_radius_px));
-  w.put(2, "tile_px: " + std::to_string(det.tile_px));
-  w.put(2, "gain_dn_per_e: " + num(det.gain_dn_per_e));
-  w.put(2, "saturation_dn: " + num(det.saturation_dn));
-  w.put(2, "min_sigma_ratio: " + num(det.min_sigma_ratio));
-  w.put(2, "max_sigma_ratio: " + num(det.max_sigma_ratio));
-  w.put(2, "max_elongation: " + num(det.max_elongation));
-  w.put(2, "peak_flux_tolerance: " + num(det.peak_flux_tolerance));
-  w.put(2, "track_radius_px: " + std::to_string(det.track_radius_px));
-  w.put(2, "max_spots: " + std::to_string(det.max_spots));
-  w.put(2, "tolerance_px: " + num(det.tolerance_px));
-  w.put(2, "max_iterations: " + std::to_string(det.max_iterations));
-
-  const AssociationOptions& as = c.association;
-  w.put(0, "association:");
-  w.put(2, "gate_px: " + num(as.gate_px));
-  w.put(2, "verify_max_px: " + num(as.verify_max_px));
-  w.put(2, "verify_rms_px: " + num(as.verify_rms_px));
-  w.put(2, "min_spots: " + std::to_string(as.min_spots));
-  w.put(2, "fan_tolerance_mm: " + num(as.fan_tolerance_mm));
-  w.put(2, "fan_angle_tolerance_deg: " + num(as.fan_angle_tolerance_deg));
-  w.put(2, "max_hypotheses: " + std::to_string(as.max_hypotheses));
-  w.put(2, "lost_frames_before_reacquire: " + std::to_string(as.lost_frames_before_reacquire));
+  w.section("detector", detector_options_section(), c.detector);
+  w.section("association", association_options_section(), c.association);
 
   w.put(0, "pairing:");
   w.put(2, "tolerance_us: " + num(c.pipeline.tolerance_us));
@@ -1398,6 +1358,11 @@ std::string effective_config_yaml(const Config& c) {
                  num(o.x_min_mm) + ", " + num(o.x_max_mm) + "], y_range_mm: [" + num(o.y_min_mm) +
                  ", " + num(o.y_max_mm) + "]}");
   return w.str();
+}
+
+std::vector<std::pair<std::string, std::string>> config_key_tables() {
+  return {{"detector", options_table(detector_options_section())},
+          {"association", options_table(association_options_section())}};
 }
 
 }  // namespace planepose

@@ -19,3 +19,7 @@ else()
            COMMAND ${CMAKE_COMMAND} -E echo "systemd-analyze not found (package systemd)")
   set_tests_properties(config_service_unit_security PROPERTIES WILL_FAIL TRUE)
 endif()
+
+# config/README.md's key tables against the schemas; every config/ file's print against the saved
+# one (tests/config/effective/).
+planepose_test(test_config_docs SOURCES test_config_docs.cpp DEPS planepose::config)

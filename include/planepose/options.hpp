@@ -1,0 +1,218 @@
+// Option schemas: each module declares the keys of its config section once, next to its
+// options struct (key, member, rule, one-line doc), and everything else follows from that
+// declaration: the struct's check(), the loader's reading and key list, the effective-config
+// print and the key tables of config/README.md. Pure data and functions, no YAML: the config
+// layer composes the sections, the modules stay free of it.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <span>
+#include <string>
+#include <type_traits>
+#include <variant>
+#include <vector>
+
+#include "planepose/core.hpp"
+
+namespace planepose {
+
+// Where a number must lie. Bounds are inclusive unless open; infinite bounds are absent.
+// Non-finite values never pass a rule with a bound.
+struct OptionRule {
+  double lo = -std::numeric_limits<double>::infinity();
+  double hi = std::numeric_limits<double>::infinity();
+  bool lo_open = false, hi_open = false;
+  const char* noun = nullptr;  // "angle", "probability"; else "number" or "integer"
+  const char* note = nullptr;  // appended in parentheses: "0: no limit"
+
+  bool bounded() const {
+    return lo > -std::numeric_limits<double>::infinity() ||
+           hi < std::numeric_limits<double>::infinity();
+  }
+};
+
+// The usual rules.
+inline OptionRule any_value() {
+  return {};
+}
+inline OptionRule positive(const char* note = nullptr) {
+  return {0.0, std::numeric_limits<double>::infinity(), true, false, nullptr, note};
+}
+inline OptionRule at_least(double lo, const char* note = nullptr) {
+  return {lo, std::numeric_limits<double>::infinity(), false, false, nullptr, note};
+}
+// [lo, hi]; `open` makes it (lo, hi) ("()"), (lo, hi] ("(]") or [lo, hi) ("[)").
+inline OptionRule in_range(double lo, double hi, const char* ends = "[]",
+                           const char* noun = nullptr, const char* note = nullptr) {
+  return {lo, hi, ends[0] == '(', ends[1] == ')', noun, note};
+}
+
+// The text of a rule for a value of `integer` kind: "a number > 0", "an integer in [2, 4096]",
+// "an angle in (0, 90)", "an integer >= 6 (two disks of 3 spots)". `article` false: without
+// "a"/"an", as the tables print it.
+std::string rule_text(const OptionRule& rule, bool integer, bool article = true);
+bool rule_passes(const OptionRule& rule, double v);
+
+// A key's enum names: the config's spelling and the enumerator's value.
+struct OptionChoice {
+  const char* name;
+  int value;
+};
+
+// A broken rule: the key as its section spells it and what was wrong ("expected ..., found ...").
+struct OptionError {
+  std::string key;
+  std::string what;
+  explicit operator bool() const { return !key.empty(); }
+};
+
+enum class OptionKind { kNumber, kInteger, kInteger64, kBoolean, kString, kChoice };
+
+template <class T>
+struct OptionField {
+  using Member = std::variant<double T::*, int T::*, int64_t T::*, bool T::*, std::string T::*>;
+  const char* key = "";
+  Member member{};
+  OptionRule rule{};
+  const char* doc = "";
+  // Enumerations (kind kChoice): their names and how to get and set them as int.
+  std::span<const OptionChoice> choices{};
+  std::function<int(const T&)> get_choice{};
+  std::function<void(T&, int)> set_choice{};
+  // For the tables where the rule's text does not say it all ("integer >= `min_area_px`").
+  const char* type = nullptr;
+
+  OptionKind kind() const {
+    if (!choices.empty()) return OptionKind::kChoice;
+    switch (member.index()) {
+      case 0:
+        return OptionKind::kNumber;
+      case 1:
+        return OptionKind::kInteger;
+      case 2:
+        return OptionKind::kInteger64;
+      case 3:
+        return OptionKind::kBoolean;
+      default:
+        return OptionKind::kString;
+    }
+  }
+};
+
+template <class T>
+OptionField<T> option(const char* key, typename OptionField<T>::Member member, OptionRule rule,
+                      const char* doc, const char* type = nullptr) {
+  OptionField<T> f;
+  f.key = key;
+  f.member = member;
+  f.rule = rule;
+  f.doc = doc;
+  f.type = type;
+  return f;
+}
+
+template <class T, class E, size_t N>
+OptionField<T> choice_option(const char* key, E T::*member, const OptionChoice (&choices)[N],
+                             const char* doc) {
+  OptionField<T> f;
+  f.key = key;
+  f.doc = doc;
+  f.choices = std::span<const OptionChoice>(choices, N);
+  f.get_choice = [member](const T& o) { return static_cast<int>(o.*member); };
+  f.set_choice = [member](T& o, int v) { o.*member = static_cast<E>(v); };
+  return f;
+}
+
+// One config section: its name, its keys in the order they are printed, and the rules between
+// keys (max >= min, ...), which see a value that passed every key's own rule.
+template <class T>
+struct OptionSection {
+  const char* name = "";
+  std::vector<OptionField<T>> fields;
+  std::function<OptionError(const T&)> relations{};
+
+  std::vector<std::string> keys() const {
+    std::vector<std::string> out;
+    for (const auto& f : fields) out.push_back(f.key);
+    return out;
+  }
+};
+
+// The name of an enumerator, "?" when it has none.
+const char* choice_name(std::span<const OptionChoice> choices, int value);
+
+// A field's value as the effective config prints it: numbers by format_number, booleans as
+// true/false, strings double-quoted with \" \\ and \xNN escapes, enumerations by name.
+std::string quote_string(const std::string& s);
+template <class T>
+std::string option_value_text(const OptionField<T>& f, const T& o) {
+  if (f.kind() == OptionKind::kChoice) return choice_name(f.choices, f.get_choice(o));
+  return std::visit(
+      [&o](auto m) -> std::string {
+        using V = std::remove_cvref_t<decltype(o.*m)>;
+        if constexpr (std::is_same_v<V, double>) {
+          return format_number(o.*m);
+        } else if constexpr (std::is_same_v<V, bool>) {
+          return o.*m ? "true" : "false";
+        } else if constexpr (std::is_same_v<V, std::string>) {
+          return quote_string(o.*m);
+        } else {
+          return std::to_string(o.*m);
+        }
+      },
+      f.member);
+}
+
+// The first key whose value breaks its rule, then the first broken relation; empty if none.
+template <class T>
+OptionError validate_options(const OptionSection<T>& s, const T& o) {
+  for (const auto& f : s.fields) {
+    if (f.kind() == OptionKind::kChoice || f.kind() == OptionKind::kBoolean ||
+        f.kind() == OptionKind::kString || !f.rule.bounded())
+      continue;
+    const bool integer = f.kind() != OptionKind::kNumber;
+    const double v = std::visit(
+        [&o](auto m) -> double {
+          using V = std::remove_cvref_t<decltype(o.*m)>;
+          if constexpr (std::is_arithmetic_v<V>)
+            return static_cast<double>(o.*m);
+          else
+            return 0.0;
+        },
+        f.member);
+    if (!rule_passes(f.rule, v))
+      return {f.key, "expected " + rule_text(f.rule, integer) + ", found " +
+                         (integer ? option_value_text(f, o) : format_number(v))};
+  }
+  if (s.relations) return s.relations(o);
+  return {};
+}
+
+// check()'s text: "section.key: expected ..., found ...", empty if the options pass.
+template <class T>
+std::string check_options(const OptionSection<T>& s, const T& o) {
+  const OptionError e = validate_options(s, o);
+  return e ? std::string(s.name) + "." + e.key + ": " + e.what : std::string();
+}
+
+// The section's Markdown table: key | type | default | meaning, defaults from T{}.
+std::string option_type_text(OptionKind kind, const OptionRule& rule,
+                             std::span<const OptionChoice> choices, const char* type);
+template <class T>
+std::string options_table(const OptionSection<T>& s, const T& defaults = T{}) {
+  std::string out = "| key | type | default | meaning |\n| --- | --- | --- | --- |\n";
+  for (const auto& f : s.fields) {
+    std::string value = option_value_text(f, defaults);
+    // Strings without their quotes, unless empty.
+    if (f.kind() == OptionKind::kString && value.size() > 2)
+      value = value.substr(1, value.size() - 2);
+    out += std::string("| `") + f.key + "` | " +
+           option_type_text(f.kind(), f.rule, f.choices, f.type) + " | `" + value + "` | " + f.doc +
+           " |\n";
+  }
+  return out;
+}
+
+}  // namespace planepose
