@@ -104,13 +104,7 @@ struct OptionField {
 template <class T>
 OptionField<T> option(const char* key, typename OptionField<T>::Member member, OptionRule rule,
                       const char* doc, const char* type = nullptr) {
-  OptionField<T> f;
-  f.key = key;
-  f.member = member;
-  f.rule = rule;
-  f.doc = doc;
-  f.type = type;
-  return f;
+  return {.key = key, .member = member, .rule = rule, .doc = doc, .type = type};
 }
 
 template <class T, class E, size_t N>

@@ -897,10 +897,6 @@ Item section(const Map& root, const std::string& name) {
 
 // --- writing ---
 
-std::string quote(const std::string& s) {
-  return quote_string(s);
-}
-
 std::string list_text(const Vec3& v) {
   // Appended, not "[" + std::string&&: GCC 12 warns falsely (-Wrestrict, its bug 105651) there.
   std::string out = "[";
@@ -1217,7 +1213,7 @@ std::string effective_config_yaml(const Config& c) {
 
   w.put(0, "walls:");
   for (const Wall& wall : rig.walls) {
-    w.put(2, "- id: " + quote(wall.id));
+    w.put(2, "- id: " + quote_string(wall.id));
     w.transform(4, "world_from_wall", wall.world_from_wall);
     w.put(4, "x_range_mm: [" + num(wall.x_min_mm) + ", " + num(wall.x_max_mm) + "]");
     w.put(4, "y_range_mm: [" + num(wall.y_min_mm) + ", " + num(wall.y_max_mm) + "]");
@@ -1226,11 +1222,11 @@ std::string effective_config_yaml(const Config& c) {
   w.put(0, "cameras:");
   for (const Camera& cam : rig.cameras) {
     const CameraModel& m = cam.model;
-    w.put(2, "- id: " + quote(cam.id));
-    w.put(4, "wall: " + quote(rig.walls.at(static_cast<size_t>(cam.wall)).id));
-    w.put(4, "address: " + quote(cam.address));
-    w.put(4, "serial: " + quote(cam.serial));
-    w.put(4, "user_id: " + quote(cam.user_id));
+    w.put(2, "- id: " + quote_string(cam.id));
+    w.put(4, "wall: " + quote_string(rig.walls.at(static_cast<size_t>(cam.wall)).id));
+    w.put(4, "address: " + quote_string(cam.address));
+    w.put(4, "serial: " + quote_string(cam.serial));
+    w.put(4, "user_id: " + quote_string(cam.user_id));
     w.put(4, "resolution: [" + std::to_string(m.width) + ", " + std::to_string(m.height) + "]");
     w.put(4, std::string("pixel_format: ") + name_of(kPixelFormats, cam.pixel_format));
     w.put(4, "rate_hz: " + num(cam.rate_hz));
@@ -1254,7 +1250,7 @@ std::string effective_config_yaml(const Config& c) {
   w.put(2, "min_disk_angle_deg: " + num(c.min_disk_angle_deg));
   w.put(2, "disks:");
   for (const Disk& disk : rig.target.disks) {
-    w.put(4, "- id: " + quote(disk.id));
+    w.put(4, "- id: " + quote_string(disk.id));
     w.put(6, "center_mm: " + list_text(disk.center_in_body));
     w.put(6, "beams:");
     for (const Vec3& b : disk.beam_directions_in_body) w.put(8, "- " + list_text(b));
@@ -1311,11 +1307,11 @@ std::string effective_config_yaml(const Config& c) {
   w.put(2, std::string("center_roi: ") + (aq.center_roi ? "true" : "false"));
 
   w.put(0, "lcm:");
-  w.put(2, "url: " + quote(c.lcm.url));
-  w.put(2, "pose_channel: " + quote(c.lcm.pose_channel));
-  w.put(2, "spots_channel: " + quote(c.lcm.spots_channel));
-  w.put(2, "health_channel: " + quote(c.lcm.health_channel));
-  w.put(2, "truth_channel: " + quote(c.lcm.truth_channel));
+  w.put(2, "url: " + quote_string(c.lcm.url));
+  w.put(2, "pose_channel: " + quote_string(c.lcm.pose_channel));
+  w.put(2, "spots_channel: " + quote_string(c.lcm.spots_channel));
+  w.put(2, "health_channel: " + quote_string(c.lcm.health_channel));
+  w.put(2, "truth_channel: " + quote_string(c.lcm.truth_channel));
 
   w.put(0, "record:");
   w.put(2, "max_bytes: " + std::to_string(c.record.max_bytes));
@@ -1354,9 +1350,9 @@ std::string effective_config_yaml(const Config& c) {
                ", offset_mm: " + num(rf.offset_mm) + ", widen: " + num(rf.widen) + "}");
   w.put(2, sim.occlusions.empty() ? "occlusions: []" : "occlusions:");
   for (const WallOcclusion& o : sim.occlusions)
-    w.put(4, "- {wall: " + quote(rig.walls.at(static_cast<size_t>(o.wall)).id) + ", x_range_mm: [" +
-                 num(o.x_min_mm) + ", " + num(o.x_max_mm) + "], y_range_mm: [" + num(o.y_min_mm) +
-                 ", " + num(o.y_max_mm) + "]}");
+    w.put(4, "- {wall: " + quote_string(rig.walls.at(static_cast<size_t>(o.wall)).id) +
+                 ", x_range_mm: [" + num(o.x_min_mm) + ", " + num(o.x_max_mm) + "], y_range_mm: [" +
+                 num(o.y_min_mm) + ", " + num(o.y_max_mm) + "]}");
   return w.str();
 }
 
