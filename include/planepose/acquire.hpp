@@ -76,6 +76,9 @@ struct AcquisitionOptions {
   std::string check() const;
 };
 
+// The `acquisition` section of the config (options.hpp).
+const OptionSection<AcquisitionOptions>& acquisition_options_section();
+
 // Log levels of the log callback (syslog / sd-daemon numbering).
 enum LogLevel : int { kLogError = 3, kLogWarning = 4, kLogNotice = 5, kLogInfo = 6, kLogDebug = 7 };
 // One line per call, no timestamp, no trailing newline (journald adds both). May be called from

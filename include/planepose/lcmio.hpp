@@ -31,6 +31,9 @@ struct LcmOptions {
   std::string check() const;
 };
 
+// The `lcm` section of the config (options.hpp).
+const OptionSection<LcmOptions>& lcm_options_section();
+
 // --- conversions (pure) ---
 
 // Longest strings the messages carry (lcm_types/*.lcm): ids and stage names, health message.

@@ -275,6 +275,11 @@ struct PipelineOptions {
   std::string check() const;
 };
 
+// The config sections of these options (options.hpp): `pairing` holds tolerance_us, `pipeline`
+// the rest (frame_period_ns follows the cameras and is no key).
+const OptionSection<PipelineOptions>& pairing_options_section();
+const OptionSection<PipelineOptions>& pipeline_options_section();
+
 // Raises the calling thread to SCHED_RR `priority` (not inherited across fork), else to nice
 // -10; 0 leaves it alone. Says what it got, for the log; *raised: it got one of the two.
 // Directly, not through arv_make_thread_realtime(), whose rtkit fallback opens a D-Bus

@@ -45,6 +45,9 @@ struct RecordOptions {
   std::string check() const;
 };
 
+// The `record` section of the config (options.hpp).
+const OptionSection<RecordOptions>& record_options_section();
+
 // Channels of a recording besides LcmOptions' pose, spots, health and truth channels.
 inline constexpr const char* kFrameChannel = "PLANEPOSE_FRAME";
 inline constexpr const char* kRecordConfigChannel = "PLANEPOSE_RECORD_CONFIG";

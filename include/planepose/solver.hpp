@@ -6,6 +6,7 @@
 
 #include "planepose/core.hpp"
 #include "planepose/geometry.hpp"
+#include "planepose/options.hpp"
 #include "planepose/rig.hpp"
 
 #include <memory>
@@ -39,6 +40,9 @@ struct SolverOptions {
   // Returns an empty string when consistent, else what is wrong (names the option).
   std::string check() const;
 };
+
+// The `solver` section of the config (options.hpp).
+const OptionSection<SolverOptions>& solver_options_section();
 
 // A spot measured on a wall, back in world frame, with its identity.
 struct WorldSpot {

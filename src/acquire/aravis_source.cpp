@@ -496,32 +496,66 @@ std::string excluded(ArvCamera* camera, const char* name, const FeatureValue& v,
 
 }  // namespace
 
+const OptionSection<AcquisitionOptions>& acquisition_options_section() {
+  using O = AcquisitionOptions;
+  static const OptionSection<O> section{
+      "acquisition",
+      {
+          option<O>("packet_delay_ns", &O::packet_delay_ns, at_least(0),
+                    "inter-packet delay (GevSCPD)"),
+          option<O>("socket_buffer_bytes", &O::socket_buffer_bytes,
+                    at_least(0, "0: Aravis' auto mode"),
+                    "stream socket receive buffer (0: Aravis' auto mode, one frame, which loses "
+                    "frames of two cameras on plain UDP sockets); the kernel clamps it to "
+                    "`net.core.rmem_max`",
+                    "integer >= 0"),
+          option<O>("packet_resend", &O::packet_resend, any_value(),
+                    "ask the camera to resend missing packets"),
+          option<O>("packet_timeout_ms", &O::packet_timeout_ms, positive(),
+                    "Aravis' packet timeout before a resend request (less than "
+                    "`frame_retention_ms`, or no resend is ever asked)"),
+          option<O>("frame_retention_ms", &O::frame_retention_ms, positive(),
+                    "how long Aravis keeps an incomplete frame; it completes frames in order, so "
+                    "an incomplete frame holds back the frames after it this long"),
+          option<O>("open_timeout_s", &O::open_timeout_s, positive(),
+                    "how long a camera may take to answer at start-up (then exit 2 naming it)"),
+          option<O>("first_frame_timeout_s", &O::first_frame_timeout_s, positive(),
+                    "how long a (re)started camera may take to send its first frame"),
+          option<O>("reconnect_initial_s", &O::reconnect_initial_s, positive(),
+                    "first reconnect backoff; doubles per attempt"),
+          option<O>("reconnect_max_s", &O::reconnect_max_s, positive(), "longest reconnect backoff",
+                    "number >= `reconnect_initial_s`"),
+          option<O>("rediscover_after_s", &O::rediscover_after_s, positive(),
+                    "a camera configured by serial that has not answered at its last address for "
+                    "this long is looked for by serial (a ~1 s discovery, repeated at this "
+                    "interval) and reopened wherever it answers"),
+          option<O>("lost_after_periods", &O::lost_after_periods, at_least(1),
+                    "a camera that sends nothing for this many frame periods is lost: DEGRADED "
+                    "health at once, then reconnected"),
+          option<O>("thread_priority", &O::thread_priority, in_range(0, 99),
+                    "SCHED_RR priority of the stream threads (nice -10 where not permitted; 0 "
+                    "leaves them alone)"),
+          option<O>("packet_socket", &O::packet_socket, any_value(),
+                    "let Aravis receive through a packet socket where it may (CAP_NET_RAW): no "
+                    "socket buffer to size, less CPU, but Aravis hands the socket's packets over "
+                    "in 2 MiB blocks, a partly filled block after a 5 ms timer, so a frame "
+                    "reaches the pipeline up to 5 ms after its last packet (see below)"),
+          option<O>("center_roi", &O::center_roi, any_value(),
+                    "centre the sensor ROI (the configured resolution) on the sensor, else at "
+                    "offset 0, 0"),
+      },
+      [](const O& o) -> OptionError {
+        if (!(o.reconnect_max_s >= o.reconnect_initial_s))
+          return {"reconnect_max_s", "expected a number >= reconnect_initial_s = " +
+                                         format_number(o.reconnect_initial_s) + ", found " +
+                                         format_number(o.reconnect_max_s)};
+        return {};
+      }};
+  return section;
+}
+
 std::string AcquisitionOptions::check() const {
-  std::ostringstream o;
-  if (packet_delay_ns < 0)
-    o << "packet_delay_ns must be >= 0 (got " << packet_delay_ns << ")";
-  else if (socket_buffer_bytes < 0)
-    o << "socket_buffer_bytes must be >= 0, 0 for Aravis' auto mode (got " << socket_buffer_bytes
-      << ")";
-  else if (!(packet_timeout_ms > 0))
-    o << "packet_timeout_ms must be > 0";
-  else if (!(frame_retention_ms > 0))
-    o << "frame_retention_ms must be > 0";
-  else if (!(open_timeout_s > 0))
-    o << "open_timeout_s must be > 0";
-  else if (!(first_frame_timeout_s > 0))
-    o << "first_frame_timeout_s must be > 0";
-  else if (!(reconnect_initial_s > 0))
-    o << "reconnect_initial_s must be > 0";
-  else if (!(reconnect_max_s >= reconnect_initial_s))
-    o << "reconnect_max_s must be >= reconnect_initial_s (" << reconnect_initial_s << ")";
-  else if (!(rediscover_after_s > 0))
-    o << "rediscover_after_s must be > 0";
-  else if (!(lost_after_periods >= 1.0))
-    o << "lost_after_periods must be >= 1 (got " << lost_after_periods << ")";
-  else if (thread_priority < 0 || thread_priority > 99)
-    o << "thread_priority must be 0..99 (got " << thread_priority << ")";
-  return o.str();
+  return check_options(acquisition_options_section(), *this);
 }
 
 namespace {

@@ -63,9 +63,6 @@ constexpr Choice<PixelFormat> kPixelFormats[] = {{"Mono8", PixelFormat::kMono8},
 constexpr Choice<TriggerMode> kTriggers[] = {{"free-run", TriggerMode::kFreeRun},
                                              {"line0", TriggerMode::kLine0},
                                              {"software", TriggerMode::kSoftware}};
-constexpr Choice<SolverMethod> kMethods[] = {{"pm", SolverMethod::kPm}, {"ml", SolverMethod::kMl}};
-constexpr Choice<CenterMethod> kCenters[] = {{"paper", CenterMethod::kPaper},
-                                             {"least-squares", CenterMethod::kLeastSquares}};
 
 template <class E, size_t N>
 const char* name_of(const Choice<E> (&choices)[N], E value) {
@@ -690,17 +687,7 @@ void read_options(const Reader& r, const Map& m, const OptionSection<T>& section
 
 void read_solver(const Reader& r, const Map& m, Config& cfg) {
   SolverOptions& s = cfg.solver;
-  if (const auto v = m.get("method")) s.method = r.choice(*v, kMethods);
-  if (const auto v = m.get("center")) s.center = r.choice(*v, kCenters);
-  if (const auto v = m.get("min_spots_per_disk")) s.min_spots_per_disk = r.integer(*v);
-  if (const auto v = m.get("min_plane_conditioning")) s.min_plane_conditioning = r.number(*v);
-  if (const auto v = m.get("min_normals_angle_deg")) s.min_normals_angle_deg = r.number(*v);
-  if (const auto v = m.get("max_plane_rms_mm")) s.max_plane_rms_mm = r.number(*v);
-  if (const auto v = m.get("ml_max_iterations")) s.ml_max_iterations = r.integer(*v);
-  if (const auto v = m.get("ml_robust_sigma")) s.ml_robust_sigma = r.number(*v);
-  if (const auto v = m.get("ml_outlier_p")) s.ml_outlier_p = r.number(*v);
-  if (const auto v = m.get("ml_consistency_p")) s.ml_consistency_p = r.number(*v);
-  if (const std::string e = s.check(); !e.empty()) fail_check(r, m, e);
+  read_options(r, m, solver_options_section(), s);
 
   // Settings the target can never satisfy would leave every frame without a pose.
   for (const Disk& d : cfg.rig.target.disks) {
@@ -739,9 +726,7 @@ void read_association(const Reader& r, const Map& m, const Target& target, Assoc
 // pairing.tolerance_us goes into the pipeline's options, which the pipeline section reads next.
 void read_pairing(const Reader& r, const Map& m, const std::vector<Camera>& cams,
                   PipelineOptions& o) {
-  if (const auto v = m.get("tolerance_us")) o.tolerance_us = r.number(*v);
-  if (const std::string e = expect_positive("pairing.tolerance_us", o.tolerance_us); !e.empty())
-    fail_check(r, m, e);
+  read_options(r, m, pairing_options_section(), o);
   // Beyond half a frame period a frame could pair with its neighbour's partner as well.
   const Camera* fastest = nullptr;
   for (const Camera& c : cams)
@@ -756,53 +741,10 @@ void read_pairing(const Reader& r, const Map& m, const std::vector<Camera>& cams
 }
 
 void read_pipeline(const Reader& r, const Map& m, const Config& cfg, PipelineOptions& o) {
-  if (const auto v = m.get("queue_capacity")) o.queue_capacity = r.integer(*v);
-  if (const auto v = m.get("thread_priority")) o.thread_priority = r.integer(*v);
-  if (const auto v = m.get("max_wait_periods")) o.max_wait_periods = r.number(*v);
-  if (const auto v = m.get("tracking")) o.tracking = r.boolean(*v);
-  if (const auto v = m.get("health_period_s")) o.health_period_s = r.number(*v);
+  read_options(r, m, pipeline_options_section(), o);
   double rate = 0;
   for (const Camera& c : cfg.rig.cameras) rate = std::max(rate, c.rate_hz);
   if (rate > 0) o.frame_period_ns = static_cast<int64_t>(std::llround(1e9 / rate));
-  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
-}
-
-void read_acquisition(const Reader& r, const Map& m, AcquisitionOptions& o) {
-  if (const auto v = m.get("packet_delay_ns")) o.packet_delay_ns = r.integer(*v);
-  if (const auto v = m.get("socket_buffer_bytes")) o.socket_buffer_bytes = r.integer(*v);
-  if (const auto v = m.get("packet_resend")) o.packet_resend = r.boolean(*v);
-  if (const auto v = m.get("packet_timeout_ms")) o.packet_timeout_ms = r.number(*v);
-  if (const auto v = m.get("frame_retention_ms")) o.frame_retention_ms = r.number(*v);
-  if (const auto v = m.get("open_timeout_s")) o.open_timeout_s = r.number(*v);
-  if (const auto v = m.get("first_frame_timeout_s")) o.first_frame_timeout_s = r.number(*v);
-  if (const auto v = m.get("reconnect_initial_s")) o.reconnect_initial_s = r.number(*v);
-  if (const auto v = m.get("reconnect_max_s")) o.reconnect_max_s = r.number(*v);
-  if (const auto v = m.get("rediscover_after_s")) o.rediscover_after_s = r.number(*v);
-  if (const auto v = m.get("lost_after_periods")) o.lost_after_periods = r.number(*v);
-  if (const auto v = m.get("thread_priority")) o.thread_priority = r.integer(*v);
-  if (const auto v = m.get("packet_socket")) o.packet_socket = r.boolean(*v);
-  if (const auto v = m.get("center_roi")) o.center_roi = r.boolean(*v);
-  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
-}
-
-void read_record(const Reader& r, const Map& m, RecordOptions& o) {
-  if (const auto v = m.get("max_bytes")) o.max_bytes = r.integer64(*v);
-  if (const auto v = m.get("min_free_bytes")) o.min_free_bytes = r.integer64(*v);
-  if (const auto v = m.get("rotate_bytes")) o.rotate_bytes = r.integer64(*v);
-  if (const auto v = m.get("queue_frames")) o.queue_frames = static_cast<int>(r.integer(*v));
-  if (const auto v = m.get("queue_messages")) o.queue_messages = static_cast<int>(r.integer(*v));
-  if (const auto v = m.get("flush_period_s")) o.flush_period_s = r.number(*v);
-  if (const auto v = m.get("thread_priority")) o.thread_priority = static_cast<int>(r.integer(*v));
-  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
-}
-
-void read_lcm(const Reader& r, const Map& m, LcmOptions& o) {
-  if (const auto v = m.get("url")) o.url = r.string(*v);
-  if (const auto v = m.get("pose_channel")) o.pose_channel = r.string(*v);
-  if (const auto v = m.get("spots_channel")) o.spots_channel = r.string(*v);
-  if (const auto v = m.get("health_channel")) o.health_channel = r.string(*v);
-  if (const auto v = m.get("truth_channel")) o.truth_channel = r.string(*v);
-  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
 }
 
 // A distractor's sub-map of simulation: its keys, then its own check at its own lines.
@@ -1145,39 +1087,21 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
   rig.world_from_ground =
       read_transform(r, frames.need("world_from_ground", "the vehicle's zero pose in world"));
 
-  read_solver(r,
-              Map(r, section(top, "solver"),
-                  {"method", "center", "min_spots_per_disk", "min_plane_conditioning",
-                   "min_normals_angle_deg", "max_plane_rms_mm", "ml_max_iterations",
-                   "ml_robust_sigma", "ml_outlier_p", "ml_consistency_p"}),
-              cfg);
+  read_solver(r, Map(r, section(top, "solver"), solver_options_section().keys()), cfg);
   read_options(r, Map(r, section(top, "detector"), detector_options_section().keys()),
                detector_options_section(), cfg.detector);
   read_association(r, Map(r, section(top, "association"), association_options_section().keys()),
                    rig.target, cfg.association);
-  read_pairing(r, Map(r, section(top, "pairing"), {"tolerance_us"}), rig.cameras, cfg.pipeline);
-  read_pipeline(
-      r,
-      Map(r, section(top, "pipeline"),
-          {"queue_capacity", "max_wait_periods", "tracking", "health_period_s", "thread_priority"}),
-      cfg, cfg.pipeline);
-  read_acquisition(
-      r,
-      Map(r, section(top, "acquisition"),
-          {"packet_delay_ns", "socket_buffer_bytes", "packet_resend", "packet_timeout_ms",
-           "frame_retention_ms", "open_timeout_s", "first_frame_timeout_s", "reconnect_initial_s",
-           "reconnect_max_s", "rediscover_after_s", "lost_after_periods", "thread_priority",
-           "packet_socket", "center_roi"}),
-      cfg.acquisition);
-  read_lcm(r,
-           Map(r, section(top, "lcm"),
-               {"url", "pose_channel", "spots_channel", "health_channel", "truth_channel"}),
-           cfg.lcm);
-  read_record(r,
-              Map(r, section(top, "record"),
-                  {"max_bytes", "min_free_bytes", "rotate_bytes", "queue_frames", "queue_messages",
-                   "flush_period_s", "thread_priority"}),
-              cfg.record);
+  read_pairing(r, Map(r, section(top, "pairing"), pairing_options_section().keys()), rig.cameras,
+               cfg.pipeline);
+  read_pipeline(r, Map(r, section(top, "pipeline"), pipeline_options_section().keys()), cfg,
+                cfg.pipeline);
+  read_options(r, Map(r, section(top, "acquisition"), acquisition_options_section().keys()),
+               acquisition_options_section(), cfg.acquisition);
+  read_options(r, Map(r, section(top, "lcm"), lcm_options_section().keys()), lcm_options_section(),
+               cfg.lcm);
+  read_options(r, Map(r, section(top, "record"), record_options_section().keys()),
+               record_options_section(), cfg.record);
   read_simulation(r,
                   Map(r, section(top, "simulation"),
                       {"spot_sigma_px", "spot_peak_dn", "background_dn", "read_noise_dn",
@@ -1262,65 +1186,15 @@ std::string effective_config_yaml(const Config& c) {
   w.put(0, "frames:");
   w.transform(2, "world_from_ground", rig.world_from_ground);
 
-  const SolverOptions& s = c.solver;
-  w.put(0, "solver:");
-  w.put(2, std::string("method: ") + name_of(kMethods, s.method));
-  w.put(2, std::string("center: ") + name_of(kCenters, s.center));
-  w.put(2, "min_spots_per_disk: " + std::to_string(s.min_spots_per_disk));
-  w.put(2, "min_plane_conditioning: " + num(s.min_plane_conditioning));
-  w.put(2, "min_normals_angle_deg: " + num(s.min_normals_angle_deg));
-  w.put(2, "max_plane_rms_mm: " + num(s.max_plane_rms_mm));
-  w.put(2, "ml_max_iterations: " + std::to_string(s.ml_max_iterations));
-  w.put(2, "ml_robust_sigma: " + num(s.ml_robust_sigma));
-  w.put(2, "ml_outlier_p: " + num(s.ml_outlier_p));
-  w.put(2, "ml_consistency_p: " + num(s.ml_consistency_p));
-
+  w.section("solver", solver_options_section(), c.solver);
   w.section("detector", detector_options_section(), c.detector);
   w.section("association", association_options_section(), c.association);
 
-  w.put(0, "pairing:");
-  w.put(2, "tolerance_us: " + num(c.pipeline.tolerance_us));
-
-  const PipelineOptions& pipe = c.pipeline;
-  w.put(0, "pipeline:");
-  w.put(2, "queue_capacity: " + std::to_string(pipe.queue_capacity));
-  w.put(2, "max_wait_periods: " + num(pipe.max_wait_periods));
-  w.put(2, std::string("tracking: ") + (pipe.tracking ? "true" : "false"));
-  w.put(2, "health_period_s: " + num(pipe.health_period_s));
-  w.put(2, "thread_priority: " + std::to_string(pipe.thread_priority));
-
-  const AcquisitionOptions& aq = c.acquisition;
-  w.put(0, "acquisition:");
-  w.put(2, "packet_delay_ns: " + std::to_string(aq.packet_delay_ns));
-  w.put(2, "socket_buffer_bytes: " + std::to_string(aq.socket_buffer_bytes));
-  w.put(2, std::string("packet_resend: ") + (aq.packet_resend ? "true" : "false"));
-  w.put(2, "packet_timeout_ms: " + num(aq.packet_timeout_ms));
-  w.put(2, "frame_retention_ms: " + num(aq.frame_retention_ms));
-  w.put(2, "open_timeout_s: " + num(aq.open_timeout_s));
-  w.put(2, "first_frame_timeout_s: " + num(aq.first_frame_timeout_s));
-  w.put(2, "reconnect_initial_s: " + num(aq.reconnect_initial_s));
-  w.put(2, "reconnect_max_s: " + num(aq.reconnect_max_s));
-  w.put(2, "rediscover_after_s: " + num(aq.rediscover_after_s));
-  w.put(2, "lost_after_periods: " + num(aq.lost_after_periods));
-  w.put(2, "thread_priority: " + std::to_string(aq.thread_priority));
-  w.put(2, std::string("packet_socket: ") + (aq.packet_socket ? "true" : "false"));
-  w.put(2, std::string("center_roi: ") + (aq.center_roi ? "true" : "false"));
-
-  w.put(0, "lcm:");
-  w.put(2, "url: " + quote_string(c.lcm.url));
-  w.put(2, "pose_channel: " + quote_string(c.lcm.pose_channel));
-  w.put(2, "spots_channel: " + quote_string(c.lcm.spots_channel));
-  w.put(2, "health_channel: " + quote_string(c.lcm.health_channel));
-  w.put(2, "truth_channel: " + quote_string(c.lcm.truth_channel));
-
-  w.put(0, "record:");
-  w.put(2, "max_bytes: " + std::to_string(c.record.max_bytes));
-  w.put(2, "min_free_bytes: " + std::to_string(c.record.min_free_bytes));
-  w.put(2, "rotate_bytes: " + std::to_string(c.record.rotate_bytes));
-  w.put(2, "queue_frames: " + std::to_string(c.record.queue_frames));
-  w.put(2, "queue_messages: " + std::to_string(c.record.queue_messages));
-  w.put(2, "flush_period_s: " + num(c.record.flush_period_s));
-  w.put(2, "thread_priority: " + std::to_string(c.record.thread_priority));
+  w.section("pairing", pairing_options_section(), c.pipeline);
+  w.section("pipeline", pipeline_options_section(), c.pipeline);
+  w.section("acquisition", acquisition_options_section(), c.acquisition);
+  w.section("lcm", lcm_options_section(), c.lcm);
+  w.section("record", record_options_section(), c.record);
 
   const SimulationOptions& sim = c.simulation;
   w.put(0, "simulation:");
@@ -1357,8 +1231,14 @@ std::string effective_config_yaml(const Config& c) {
 }
 
 std::vector<std::pair<std::string, std::string>> config_key_tables() {
-  return {{"detector", options_table(detector_options_section())},
-          {"association", options_table(association_options_section())}};
+  return {{"solver", options_table(solver_options_section())},
+          {"detector", options_table(detector_options_section())},
+          {"association", options_table(association_options_section())},
+          {"pairing", options_table(pairing_options_section())},
+          {"pipeline", options_table(pipeline_options_section())},
+          {"acquisition", options_table(acquisition_options_section())},
+          {"lcm", options_table(lcm_options_section())},
+          {"record", options_table(record_options_section())}};
 }
 
 }  // namespace planepose

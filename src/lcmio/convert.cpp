@@ -44,28 +44,54 @@ void assign_truncated(std::string* out, const std::string& in, size_t max_bytes)
 
 }  // namespace lcmio_detail
 
+const OptionSection<LcmOptions>& lcm_options_section() {
+  using O = LcmOptions;
+  static const OptionSection<O> section{
+      "lcm",
+      {
+          option<O>("url", &O::url, any_value(),
+                    "where the messages go; ttl=0: this machine only, ttl=1 reaches the local "
+                    "network",
+                    "LCM URL (`provider://...`)"),
+          option<O>("pose_channel", &O::pose_channel, any_value(), "the poses (`pose_t`)",
+                    "channel name"),
+          option<O>("spots_channel", &O::spots_channel, any_value(),
+                    "the detected spots (`spots_t`)", "channel name"),
+          option<O>("health_channel", &O::health_channel, any_value(), "the health (`health_t`)",
+                    "channel name"),
+          option<O>("truth_channel", &O::truth_channel, any_value(),
+                    "the ground truth (`truth_t`, from `sim` or a replayed recording)",
+                    "channel name"),
+      },
+      [](const O& o) -> OptionError {
+        // LCM URLs are provider://network?options (udpm://, file://, memq://).
+        if (o.url.find("://") == std::string::npos)
+          return {"url", "expected an LCM URL like udpm://239.255.76.67:7667?ttl=0, found '" +
+                             o.url + "'"};
+        const std::pair<const char*, const std::string*> channels[] = {
+            {"pose_channel", &o.pose_channel},
+            {"spots_channel", &o.spots_channel},
+            {"health_channel", &o.health_channel},
+            {"truth_channel", &o.truth_channel}};
+        for (size_t i = 0; i < 4; ++i) {
+          const std::string& c = *channels[i].second;
+          if (!is_channel_name(c))
+            return {channels[i].first,
+                    "expected an upper-case channel name (A-Z, 0-9, _; starting with a letter), "
+                    "found '" +
+                        c + "'"};
+          for (size_t j = 0; j < i; ++j)
+            if (*channels[j].second == c)
+              return {channels[i].first, "expected a channel of its own, found '" + c +
+                                             "', which lcm." + channels[j].first + " uses already"};
+        }
+        return {};
+      }};
+  return section;
+}
+
 std::string LcmOptions::check() const {
-  // LCM URLs are provider://network?options (udpm://, file://, memq://).
-  if (url.find("://") == std::string::npos)
-    return "lcm.url: expected an LCM URL like udpm://239.255.76.67:7667?ttl=0, found '" + url + "'";
-  const std::pair<const char*, const std::string*> channels[] = {
-      {"lcm.pose_channel", &pose_channel},
-      {"lcm.spots_channel", &spots_channel},
-      {"lcm.health_channel", &health_channel},
-      {"lcm.truth_channel", &truth_channel}};
-  for (size_t i = 0; i < 4; ++i) {
-    const std::string& c = *channels[i].second;
-    if (!is_channel_name(c))
-      return std::string(channels[i].first) +
-             ": expected an upper-case channel name (A-Z, 0-9, _; starting with a letter), "
-             "found '" +
-             c + "'";
-    for (size_t j = 0; j < i; ++j)
-      if (*channels[j].second == c)
-        return std::string(channels[i].first) + ": expected a channel of its own, found '" + c +
-               "', which " + channels[j].first + " uses already";
-  }
-  return {};
+  return check_options(lcm_options_section(), *this);
 }
 
 void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t* out) {

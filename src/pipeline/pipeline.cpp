@@ -82,23 +82,50 @@ const char* to_string(HealthState s) {
   return "?";
 }
 
+const OptionSection<PipelineOptions>& pairing_options_section() {
+  using O = PipelineOptions;
+  static const OptionSection<O> section{
+      "pairing",
+      {option<O>("tolerance_us", &O::tolerance_us, positive(),
+                 "frames of different cameras further apart than this never pair; must be less "
+                 "than half the frame period of the fastest camera")}};
+  return section;
+}
+
+const OptionSection<PipelineOptions>& pipeline_options_section() {
+  using O = PipelineOptions;
+  static const OptionSection<O> section{
+      "pipeline",
+      {
+          option<O>("queue_capacity", &O::queue_capacity, at_least(2),
+                    "items per ring between two stages; a stage that finds the next ring full "
+                    "drops the item and counts it (acquisition never blocks)"),
+          option<O>("max_wait_periods", &O::max_wait_periods, positive(),
+                    "how long after a camera's frame the pairing waits for the other cameras' "
+                    "frames of its instant before it solves without them, in frame periods"),
+          option<O>("tracking", &O::tracking, any_value(),
+                    "detect in windows around the spots predicted from the motion (full frame "
+                    "when a predicted spot is missing)"),
+          option<O>("health_period_s", &O::health_period_s, positive(),
+                    "period of `PLANEPOSE_HEALTH` (a camera loss publishes one at once)"),
+          option<O>("thread_priority", &O::thread_priority, in_range(0, 98),
+                    "SCHED_RR priority of the stage threads (detection, solve, output) with live "
+                    "cameras: above ordinary processes, below `acquisition.thread_priority`; "
+                    "nice -10 where not permitted; 0 leaves them alone; a replay never raises "
+                    "them"),
+      }};
+  return section;
+}
+
 std::string PipelineOptions::check() const {
+  if (std::string e = check_options(pairing_options_section(), *this); !e.empty()) return e;
+  if (std::string e = check_options(pipeline_options_section(), *this); !e.empty()) return e;
   std::ostringstream e;
-  if (queue_capacity < 2)
-    e << "pipeline.queue_capacity: expected an integer >= 2, found " << queue_capacity;
-  else if (!(tolerance_us > 0))
-    e << "pairing.tolerance_us: expected a number > 0, found " << tolerance_us;
-  else if (!(max_wait_periods > 0))
-    e << "pipeline.max_wait_periods: expected a number > 0, found " << max_wait_periods;
-  else if (frame_period_ns <= 0)
+  if (frame_period_ns <= 0)
     e << "cameras[].rate_hz: expected a frame period > 0, found " << frame_period_ns << " ns";
   else if (tolerance_us * 1e3 >= 0.5 * static_cast<double>(frame_period_ns))
     e << "pairing.tolerance_us: expected less than half the frame period ("
       << frame_period_ns / 2000.0 << " us), found " << tolerance_us;
-  else if (!(health_period_s > 0))
-    e << "pipeline.health_period_s: expected a number > 0, found " << health_period_s;
-  else if (thread_priority < 0 || thread_priority > 98)
-    e << "pipeline.thread_priority: expected an integer from 0 to 98, found " << thread_priority;
   return e.str();
 }
 

@@ -69,24 +69,43 @@ struct MessageSlot {
 
 }  // namespace
 
+const OptionSection<RecordOptions>& record_options_section() {
+  using O = RecordOptions;
+  static const OptionSection<O> section{
+      "record",
+      {
+          option<O>("max_bytes", &O::max_bytes, at_least(0, "0: no limit"),
+                    "the recording's files together stop growing here (0: no limit)",
+                    "integer >= 0"),
+          option<O>("min_free_bytes", &O::min_free_bytes, at_least(0),
+                    "free space (statvfs, for unprivileged users) the recording leaves on its "
+                    "file system"),
+          option<O>("rotate_bytes", &O::rotate_bytes, at_least(1 << 20, "1 MiB"),
+                    "a file that reaches this size is closed and the next one started "
+                    "(`rec-000001.lcmlog`, ...); every file begins with the format and "
+                    "configuration events",
+                    "integer >= 1048576"),
+          option<O>("queue_frames", &O::queue_frames, in_range(2, 4096),
+                    "frame buffers per camera, allocated at start (a 1280 x 1024 Mono8 frame is "
+                    "1.3 MB); rounded up to a power of two"),
+          option<O>("queue_messages", &O::queue_messages, in_range(16, 1 << 20),
+                    "encoded outputs (poses, spots, health, truth) waiting for the writer; "
+                    "rounded up to a power of two"),
+          option<O>("flush_period_s", &O::flush_period_s,
+                    in_range(0, 0.5, "(]", nullptr, "crash safety"),
+                    "how often written data is handed to the kernel: after a SIGKILL everything "
+                    "up to the last flush replays",
+                    "number in (0, 0.5]"),
+          option<O>("thread_priority", &O::thread_priority, in_range(0, 98),
+                    "SCHED_RR priority of the writer thread, below `pipeline.thread_priority` "
+                    "(nice -10 where not permitted; 0 leaves it alone): the recording keeps up on "
+                    "a busy machine"),
+      }};
+  return section;
+}
+
 std::string RecordOptions::check() const {
-  std::ostringstream e;
-  if (max_bytes < 0)
-    e << "record.max_bytes: expected an integer >= 0 (0: no limit), found " << max_bytes;
-  else if (min_free_bytes < 0)
-    e << "record.min_free_bytes: expected an integer >= 0, found " << min_free_bytes;
-  else if (rotate_bytes < (int64_t{1} << 20))
-    e << "record.rotate_bytes: expected an integer >= 1048576 (1 MiB), found " << rotate_bytes;
-  else if (queue_frames < 2 || queue_frames > 4096)
-    e << "record.queue_frames: expected an integer in [2, 4096], found " << queue_frames;
-  else if (queue_messages < 16 || queue_messages > 1 << 20)
-    e << "record.queue_messages: expected an integer in [16, 1048576], found " << queue_messages;
-  else if (!(flush_period_s > 0) || flush_period_s > 0.5)
-    e << "record.flush_period_s: expected a number in (0, 0.5] (crash safety), found "
-      << flush_period_s;
-  else if (thread_priority < 0 || thread_priority > 98)
-    e << "record.thread_priority: expected an integer from 0 to 98, found " << thread_priority;
-  return e.str();
+  return check_options(record_options_section(), *this);
 }
 
 PoseRecord pose_record(const PoseOutput& pose) {

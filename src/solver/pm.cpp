@@ -38,24 +38,57 @@ const char* to_string(SolveReason r) {
   return "?";
 }
 
+const OptionChoice kSolverMethods[] = {{"pm", static_cast<int>(SolverMethod::kPm)},
+                                       {"ml", static_cast<int>(SolverMethod::kMl)}};
+const OptionChoice kCenterMethods[] = {
+    {"paper", static_cast<int>(CenterMethod::kPaper)},
+    {"least-squares", static_cast<int>(CenterMethod::kLeastSquares)}};
+
+const OptionSection<SolverOptions>& solver_options_section() {
+  using O = SolverOptions;
+  static const OptionSection<O> section{
+      "solver",
+      {
+          choice_option<O>("method", &O::method, kSolverMethods,
+                           "`pm`: the intersected-planes method alone; `ml`: PM, then the "
+                           "maximum-likelihood refinement of the 6-DoF pose from the associated "
+                           "spots' centroids, weighted by their covariances, with a 6x6 covariance "
+                           "per pose (published in `pose_t`); where ML fails or finds the spots "
+                           "inconsistent, the PM pose is published without a covariance"),
+          choice_option<O>("center", &O::center, kCenterMethods,
+                           "disk centre: the paper's 1/d-weighted pairwise intersections (eq. "
+                           "25-27) or the least-squares point of all beams"),
+          option<O>("min_spots_per_disk", &O::min_spots_per_disk,
+                    at_least(3, "a plane needs at least 3 spots"),
+                    "fewer spots on a disk: no normal from it; at most 2 x the disk's beams",
+                    "integer >= 3"),
+          option<O>("min_plane_conditioning", &O::min_plane_conditioning, in_range(0, 1, "()"),
+                    "sigma2 / sigma1 of a disk's spots; below: collinear"),
+          option<O>("min_normals_angle_deg", &O::min_normals_angle_deg,
+                    in_range(0, 90, "()", "angle"),
+                    "fitted normals closer than this give no attitude; must not exceed the "
+                    "largest angle between two disk planes of the target"),
+          option<O>("max_plane_rms_mm", &O::max_plane_rms_mm, positive(),
+                    "a disk whose spots scatter more than this off their plane is rejected"),
+          option<O>("ml_max_iterations", &O::ml_max_iterations, at_least(1),
+                    "ML: Levenberg-Marquardt iterations per solve (PM's start is within a few "
+                    "sigma; 2-4 are used)"),
+          option<O>("ml_robust_sigma", &O::ml_robust_sigma, positive(),
+                    "ML: Huber loss beyond this whitened residual (sigmas of the spot's own "
+                    "covariance); the final solve is plain least squares over the inliers"),
+          option<O>("ml_outlier_p", &O::ml_outlier_p, in_range(0, 1, "()", "probability"),
+                    "ML: a spot whose whitened residual is this unlikely (chi-square, 2 dof) is "
+                    "an outlier: flagged, excluded and published unlabelled"),
+          option<O>("ml_consistency_p", &O::ml_consistency_p, in_range(0, 1, "()", "probability"),
+                    "ML: when the inliers' total chi-square is this unlikely (or more than a "
+                    "quarter of the spots are outliers) the spots do not fit the pose and the PM "
+                    "pose stands"),
+      }};
+  return section;
+}
+
 std::string SolverOptions::check() const {
-  if (min_spots_per_disk < 3)
-    return "solver.min_spots_per_disk: a plane needs at least 3 spots, got " +
-           std::to_string(min_spots_per_disk);
-  if (!(min_plane_conditioning > 0.0 && min_plane_conditioning < 1.0))
-    return "solver.min_plane_conditioning: expected a value in (0, 1)";
-  if (!(min_normals_angle_deg > 0.0 && min_normals_angle_deg < 90.0))
-    return "solver.min_normals_angle_deg: expected an angle in (0, 90) degrees";
-  if (!(max_plane_rms_mm > 0.0)) return "solver.max_plane_rms_mm: expected a positive length";
-  if (ml_max_iterations < 1)
-    return "solver.ml_max_iterations: expected at least 1, found " +
-           std::to_string(ml_max_iterations);
-  if (!(ml_robust_sigma > 0.0)) return "solver.ml_robust_sigma: expected a positive number";
-  if (!(ml_outlier_p > 0.0 && ml_outlier_p < 1.0))
-    return "solver.ml_outlier_p: expected a probability in (0, 1)";
-  if (!(ml_consistency_p > 0.0 && ml_consistency_p < 1.0))
-    return "solver.ml_consistency_p: expected a probability in (0, 1)";
-  return {};
+  return check_options(solver_options_section(), *this);
 }
 
 std::optional<Vec3> normals_intersection(const Vec3& center_a, const Vec3& normal_a,

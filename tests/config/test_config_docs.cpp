@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include "planepose/config.hpp"
 
@@ -26,16 +27,15 @@ std::string slurp(const std::string& path) {
   return s.str();
 }
 
-// Replaces the table between "<!-- keys: NAME -->" and "<!-- /keys -->"; false when the markers
-// are missing.
-bool replace_table(std::string* text, const std::string& name, const std::string& table) {
+// The text between "<!-- keys: NAME -->" and "<!-- /keys -->": where it begins and how long
+// it is; npos when the markers are missing.
+std::pair<size_t, size_t> table_span(const std::string& text, const std::string& name) {
   const std::string open = "<!-- keys: " + name + " -->\n", close = "<!-- /keys -->";
-  const size_t begin = text->find(open);
-  if (begin == std::string::npos) return false;
-  const size_t end = text->find(close, begin);
-  if (end == std::string::npos) return false;
-  text->replace(begin + open.size(), end - begin - open.size(), table);
-  return true;
+  const size_t begin = text.find(open);
+  if (begin == std::string::npos) return {std::string::npos, 0};
+  const size_t end = text.find(close, begin);
+  if (end == std::string::npos) return {std::string::npos, 0};
+  return {begin + open.size(), end - begin - open.size()};
 }
 
 TEST(ConfigDocs, KeyTablesOfTheReadmeAreTheGeneratedOnes) {
@@ -43,18 +43,23 @@ TEST(ConfigDocs, KeyTablesOfTheReadmeAreTheGeneratedOnes) {
   const std::string committed = slurp(path);
   ASSERT_FALSE(committed.empty()) << path;
   std::string generated = committed;
-  for (const auto& [name, table] : config_key_tables())
-    EXPECT_TRUE(replace_table(&generated, name, table))
-        << path << ": no <!-- keys: " << name << " --> ... <!-- /keys --> block";
+  for (const auto& [name, table] : config_key_tables()) {
+    const auto [at, length] = table_span(generated, name);
+    if (at == std::string::npos) {
+      ADD_FAILURE() << path << ": no <!-- keys: " << name << " --> ... <!-- /keys --> block";
+      continue;
+    }
+    EXPECT_EQ(generated.substr(at, length), table)
+        << path << ": the `" << name << "` table differs from the one its option schema "
+        << "generates; regenerate the tables with PLANEPOSE_UPDATE_DOCS=1 ctest -R ConfigDocs";
+    generated.replace(at, length, table);
+  }
   // PLANEPOSE_UPDATE_DOCS=1 writes the generated tables into the file instead of failing.
   if (const char* update = std::getenv("PLANEPOSE_UPDATE_DOCS");
       update != nullptr && std::string(update) == "1" && generated != committed) {
     std::ofstream(path, std::ios::binary) << generated;
     GTEST_SKIP() << "rewrote the key tables of " << path;
   }
-  EXPECT_EQ(generated, committed)
-      << path << " differs from the tables the option schemas generate; regenerate them with "
-      << "PLANEPOSE_UPDATE_DOCS=1 ctest -R ConfigDocs";
 }
 
 class EffectiveConfig : public ::testing::TestWithParam<const char*> {};
