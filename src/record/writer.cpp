@@ -287,6 +287,13 @@ struct RecordWriter::Impl {
       if (statvfs(dir.c_str(), &fs) == 0) {
         const int64_t free_bytes =
             static_cast<int64_t>(fs.f_bavail) * static_cast<int64_t>(fs.f_frsize);
+        // The event not fitting at all is the same end as a write's ENOSPC, found a write
+        // earlier; which of the two sees it first depends on when this check last ran.
+        if (free_bytes < event) {
+          fail("the disk is full: " + std::to_string(free_bytes) + " bytes left on the disk of " +
+               dir + " for an event of " + std::to_string(event));
+          return false;
+        }
         if (free_bytes - event < opt.min_free_bytes) {
           fail("less than record.min_free_bytes (" + std::to_string(opt.min_free_bytes) +
                " bytes) free on the disk of " + dir + " (" + std::to_string(free_bytes) + " left)");
