@@ -19,10 +19,12 @@ planepose_library(solver SOURCES solver/pm.cpp solver/ml.cpp solver/tm.cpp
 planepose_library(associate SOURCES associate/assignment.cpp associate/associator.cpp
                   associate/reacquire.cpp associate/tracker.cpp associate/motion.cpp
                   DEPS planepose::solver planepose::image)
-# The live pipeline: stage threads, SPSC rings, the pairing policy (pairer.cpp, pure); the only
-# library with threads besides the simulated cameras and the acquisition.
+# The live pipeline: its stages (stages.hpp), their wiring, threads and SPSC rings (pipeline.cpp)
+# and the pairing policy (pairer.cpp, pure); the only library with threads besides the simulated
+# cameras and the acquisition.
 find_package(Threads REQUIRED)
 planepose_library(pipeline SOURCES pipeline/pipeline.cpp pipeline/pairer.cpp
+                  pipeline/detect_stage.cpp pipeline/solve_stage.cpp pipeline/output_stage.cpp
                   DEPS planepose::associate Threads::Threads)
 planepose_library(trajectory SOURCES trajectory/trajectory.cpp DEPS planepose::core)
 planepose_library(study SOURCES study/montecarlo.cpp study/error_stats.cpp study/sweep.cpp

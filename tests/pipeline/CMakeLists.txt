@@ -7,3 +7,7 @@ planepose_test(test_pipeline_ml SOURCES test_pipeline_ml.cpp
                DEPS planepose::pipeline planepose::simcam planepose::config planepose::study)
 # The pairing policy (pairer.hpp) without threads: every branch of the solve stage's decisions.
 planepose_test(test_pairer SOURCES test_pairer.cpp DEPS planepose::pipeline)
+# The stages (src/pipeline/stages.hpp, internal) one at a time on the test's thread.
+planepose_test(test_stages SOURCES test_stages.cpp
+               DEPS planepose::pipeline planepose::render planepose::config)
+target_include_directories(test_stages PRIVATE ${PROJECT_SOURCE_DIR}/src/pipeline)
