@@ -63,26 +63,11 @@ Vec3 parse_vec3(const std::string& option, const std::string& s) {
 
 // --- the YAML sections ---
 
-std::string num9(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
-std::string vec_text(const Vec3& v) {
-  std::string s = "[";
-  s.append(num9(v.x())).append(", ").append(num9(v.y())).append(", ").append(num9(v.z()));
-  return s.append("]");
-}
-
-// A transform block, one line per entry, without indentation (the caller indents it).
-std::vector<std::string> transform_lines(const std::string& key, const Rigid3& t,
-                                         const std::string& comment) {
-  std::vector<std::string> l = {key + ":  # " + comment};
-  l.push_back("  rotation:");
-  for (int i = 0; i < 3; ++i) l.push_back("    - " + vec_text(t.rotation.row(i).transpose()));
-  l.push_back("  translation_mm: " + vec_text(t.translation));
-  return l;
+// A block of the configuration writer (config.hpp) with the calibration's stamp on its first
+// line, so that a file shows where and when its values came from.
+std::vector<std::string> stamped(std::vector<std::string> block, const std::string& comment) {
+  block.front() += "  # " + comment;
+  return block;
 }
 
 int indent_of(const std::string& line) {
@@ -353,8 +338,8 @@ int run_walls(int argc, char** argv) {
   for (size_t k = 0; k < c.walls.size(); ++k) {
     const WallFit& w = c.walls[k];
     o.section += "  - id: " + w.id + "\n";
-    const auto block = transform_lines("world_from_wall", c.world_from_wall[k],
-                                       "planepose calibrate walls " + utc_now());
+    const auto block = stamped(transform_yaml("world_from_wall", c.world_from_wall[k]),
+                               "planepose calibrate walls " + utc_now());
     for (const std::string& l : block) o.section += "    " + l + "\n";
     o.section += "    x_range_mm: [" +
                  f("%.0f, %.0f", std::floor(w.x_min_mm), std::ceil(w.x_max_mm)) +
@@ -483,13 +468,9 @@ int run_camera(int argc, char** argv) {
          " |\n";
   const std::string stamp =
       "planepose calibrate camera " + utc_now() + f(", RMS %.3f px", c.rms_px);
-  const auto block = transform_lines("camera_from_wall", c.model.camera_from_wall, stamp);
+  const auto block = stamped(transform_yaml("camera_from_wall", c.model.camera_from_wall), stamp);
   o.section = "cameras:\n  - id: " + cam->id + "\n";
-  std::vector<std::string> intr_lines = {"intrinsics: {fx: " + num9(k.fx) + ", fy: " + num9(k.fy) +
-                                             ", cx: " + num9(k.cx) + ", cy: " + num9(k.cy) + "}",
-                                         "distortion: [" + num9(d.k1) + ", " + num9(d.k2) + ", " +
-                                             num9(d.p1) + ", " + num9(d.p2) + ", " + num9(d.k3) +
-                                             "]"};
+  const std::vector<std::string> intr_lines = {intrinsics_yaml(c.model), distortion_yaml(c.model)};
   if (co.estimate_intrinsics) {
     for (const std::string& l : intr_lines) o.section += "    " + l + "\n";
     o.edits.push_back({"cameras", cam->id, "intrinsics", {intr_lines[0]}});
@@ -585,8 +566,8 @@ int run_zero(int argc, char** argv) {
     for (size_t i = 0; i < z.ids.size(); ++i)
       r += "| " + z.ids[i] + f(" | %.3f |\n", z.residuals_mm[i]);
   }
-  const auto block = transform_lines("world_from_ground", z.world_from_ground,
-                                     "planepose calibrate zero " + utc_now());
+  const auto block = stamped(transform_yaml("world_from_ground", z.world_from_ground),
+                             "planepose calibrate zero " + utc_now());
   o.section = "frames:\n";
   for (const std::string& l : block) o.section += "  " + l + "\n";
   o.edits.push_back({"frames", "", "world_from_ground", block});
@@ -719,14 +700,7 @@ int run_target(int argc, char** argv) {
          f("%.1f +- %.1f | ", b.straightness_arcsec, b.straightness_sigma_arcsec) +
          f("%.1f +- %.1f | ", b.off_plane_arcsec, b.off_plane_sigma_arcsec) +
          (b.bent ? "BENT" : "") + " |\n";
-  std::vector<std::string> block = {"disks:  # planepose calibrate target " + utc_now()};
-  for (const Disk& d : t.target.disks) {
-    block.push_back("  - id: " + d.id);
-    block.push_back("    center_mm: " + vec_text(d.center_in_body));
-    block.push_back("    beams:");
-    for (const Vec3& b : d.beam_directions_in_body) block.push_back("      - " + vec_text(b));
-    block.push_back("    normal: " + vec_text(d.normal_in_body));
-  }
+  const auto block = stamped(disks_yaml(t.target), "planepose calibrate target " + utc_now());
   o.section = "target:\n";
   for (const std::string& l : block) o.section += "  " + l + "\n";
   o.edits.push_back({"target", "", "disks", block});

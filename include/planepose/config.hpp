@@ -55,6 +55,14 @@ Config load_config(const std::string& path);
 Config parse_config(const std::string& yaml_text, const std::string& name);
 // The configuration as loaded, defaults filled in, as YAML that load_config accepts again.
 std::string effective_config_yaml(const Config& config);
+// Blocks of a rig file as the effective configuration writes them, one line each, without the
+// indentation of their place (`calibrate` puts them into a user's file in place of the old
+// ones): a transform (KEY, translation_mm, rotation), a camera's intrinsics and distortion
+// lines, and the target's disks list.
+std::vector<std::string> transform_yaml(const std::string& key, const Rigid3& t);
+std::string intrinsics_yaml(const CameraModel& model);
+std::string distortion_yaml(const CameraModel& model);
+std::vector<std::string> disks_yaml(const Target& target);
 // The Markdown key tables of the sections the modules declare (options.hpp), by section name,
 // as config/README.md carries them.
 std::vector<std::pair<std::string, std::string>> config_key_tables();

@@ -853,11 +853,8 @@ class Writer {
     out_ += text;
     out_ += '\n';
   }
-  void transform(int indent, const std::string& key, const Rigid3& t) {
-    put(indent, key + ":");
-    put(indent + 2, "translation_mm: " + list_text(t.translation));
-    put(indent + 2, "rotation:");
-    for (int i = 0; i < 3; ++i) put(indent + 4, "- " + list_text(t.rotation.row(i).transpose()));
+  void lines(int indent, const std::vector<std::string>& block) {
+    for (const std::string& l : block) put(indent, l);
   }
   template <class T>
   void section(const char* name, const OptionSection<T>& s, const T& o) {
@@ -872,6 +869,36 @@ class Writer {
 };
 
 }  // namespace
+
+std::vector<std::string> transform_yaml(const std::string& key, const Rigid3& t) {
+  std::vector<std::string> out = {key + ":", "  translation_mm: " + list_text(t.translation),
+                                  "  rotation:"};
+  for (int i = 0; i < 3; ++i) out.push_back("    - " + list_text(t.rotation.row(i).transpose()));
+  return out;
+}
+
+std::string intrinsics_yaml(const CameraModel& m) {
+  return "intrinsics: {fx: " + num(m.intrinsics.fx) + ", fy: " + num(m.intrinsics.fy) +
+         ", cx: " + num(m.intrinsics.cx) + ", cy: " + num(m.intrinsics.cy) + "}";
+}
+
+std::string distortion_yaml(const CameraModel& m) {
+  const Distortion& d = m.distortion;
+  return "distortion: [" + num(d.k1) + ", " + num(d.k2) + ", " + num(d.p1) + ", " + num(d.p2) +
+         ", " + num(d.k3) + "]";
+}
+
+std::vector<std::string> disks_yaml(const Target& target) {
+  std::vector<std::string> out = {"disks:"};
+  for (const Disk& disk : target.disks) {
+    out.push_back("  - id: " + quote_string(disk.id));
+    out.push_back("    center_mm: " + list_text(disk.center_in_body));
+    out.push_back("    beams:");
+    for (const Vec3& b : disk.beam_directions_in_body) out.push_back("      - " + list_text(b));
+    out.push_back("    normal: " + list_text(disk.normal_in_body));
+  }
+  return out;
+}
 
 ConfigError::ConfigError(std::string file, int line, std::string key, const std::string& message)
     : std::runtime_error(compose_message(file, line, key, message)),
@@ -1138,7 +1165,7 @@ std::string effective_config_yaml(const Config& c) {
   w.put(0, "walls:");
   for (const Wall& wall : rig.walls) {
     w.put(2, "- id: " + quote_string(wall.id));
-    w.transform(4, "world_from_wall", wall.world_from_wall);
+    w.lines(4, transform_yaml("world_from_wall", wall.world_from_wall));
     w.put(4, "x_range_mm: [" + num(wall.x_min_mm) + ", " + num(wall.x_max_mm) + "]");
     w.put(4, "y_range_mm: [" + num(wall.y_min_mm) + ", " + num(wall.y_max_mm) + "]");
   }
@@ -1161,30 +1188,20 @@ std::string effective_config_yaml(const Config& c) {
     w.put(4, "packet_size: " + std::to_string(cam.packet_size));
     w.put(4, "buffers: " + std::to_string(cam.buffers));
     w.put(4, "binning: " + std::to_string(cam.binning));
-    w.put(4, "intrinsics: {fx: " + num(m.intrinsics.fx) + ", fy: " + num(m.intrinsics.fy) +
-                 ", cx: " + num(m.intrinsics.cx) + ", cy: " + num(m.intrinsics.cy) + "}");
-    const Distortion& d = m.distortion;
-    w.put(4, "distortion: [" + num(d.k1) + ", " + num(d.k2) + ", " + num(d.p1) + ", " + num(d.p2) +
-                 ", " + num(d.k3) + "]");
-    w.transform(4, "camera_from_wall", m.camera_from_wall);
+    w.put(4, intrinsics_yaml(m));
+    w.put(4, distortion_yaml(m));
+    w.lines(4, transform_yaml("camera_from_wall", m.camera_from_wall));
   }
 
   w.put(0, "target:");
   w.put(2, "coplanarity_tolerance_deg: " + num(c.coplanarity_tolerance_deg));
   w.put(2, "min_disk_angle_deg: " + num(c.min_disk_angle_deg));
-  w.put(2, "disks:");
-  for (const Disk& disk : rig.target.disks) {
-    w.put(4, "- id: " + quote_string(disk.id));
-    w.put(6, "center_mm: " + list_text(disk.center_in_body));
-    w.put(6, "beams:");
-    for (const Vec3& b : disk.beam_directions_in_body) w.put(8, "- " + list_text(b));
-    w.put(6, "normal: " + list_text(disk.normal_in_body));
-  }
+  w.lines(2, disks_yaml(rig.target));
   w.put(2, "tm_points_mm:");
   for (const Vec3& p : rig.target.tm_points_in_body) w.put(4, "- " + list_text(p));
 
   w.put(0, "frames:");
-  w.transform(2, "world_from_ground", rig.world_from_ground);
+  w.lines(2, transform_yaml("world_from_ground", rig.world_from_ground));
 
   w.section("solver", solver_options_section(), c.solver);
   w.section("detector", detector_options_section(), c.detector);
