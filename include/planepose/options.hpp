@@ -26,16 +26,24 @@ struct OptionRule {
   bool lo_open = false, hi_open = false;
   const char* noun = nullptr;  // "angle", "probability"; else "number" or "integer"
   const char* note = nullptr;  // appended in parentheses: "0: no limit"
+  bool finite = false;         // any finite number (no bounds)
 
   bool bounded() const {
     return lo > -std::numeric_limits<double>::infinity() ||
            hi < std::numeric_limits<double>::infinity();
   }
+  bool checks() const { return finite || bounded(); }
 };
 
 // The usual rules.
 inline OptionRule any_value() {
   return {};
+}
+inline OptionRule finite_number() {
+  OptionRule r;
+  r.noun = "finite number";
+  r.finite = true;
+  return r;
 }
 inline OptionRule positive(const char* note = nullptr) {
   return {0.0, std::numeric_limits<double>::infinity(), true, false, nullptr, note};
@@ -68,11 +76,19 @@ struct OptionError {
   explicit operator bool() const { return !key.empty(); }
 };
 
-enum class OptionKind { kNumber, kInteger, kInteger64, kBoolean, kString, kChoice };
+enum class OptionKind { kNumber, kInteger, kInteger64, kBoolean, kString, kChoice, kNumberPair };
+
+// Two number members written as one key, "[a, b]" (gradient_dn: [x, y]); the rule holds for each.
+template <class T>
+struct NumberPair {
+  double T::*first;
+  double T::*second;
+};
 
 template <class T>
 struct OptionField {
-  using Member = std::variant<double T::*, int T::*, int64_t T::*, bool T::*, std::string T::*>;
+  using Member =
+      std::variant<double T::*, int T::*, int64_t T::*, bool T::*, std::string T::*, NumberPair<T>>;
   const char* key = "";
   Member member{};
   OptionRule rule{};
@@ -95,8 +111,10 @@ struct OptionField {
         return OptionKind::kInteger64;
       case 3:
         return OptionKind::kBoolean;
-      default:
+      case 4:
         return OptionKind::kString;
+      default:
+        return OptionKind::kNumberPair;
     }
   }
 };
@@ -140,20 +158,32 @@ const char* choice_name(std::span<const OptionChoice> choices, int value);
 // A field's value as the effective config prints it: numbers by format_number, booleans as
 // true/false, strings double-quoted with \" \\ and \xNN escapes, enumerations by name.
 std::string quote_string(const std::string& s);
+inline std::string member_text(double v) {
+  return format_number(v);
+}
+inline std::string member_text(bool v) {
+  return v ? "true" : "false";
+}
+inline std::string member_text(const std::string& v) {
+  return quote_string(v);
+}
+inline std::string member_text(int v) {
+  return std::to_string(v);
+}
+inline std::string member_text(int64_t v) {
+  return std::to_string(v);
+}
 template <class T>
 std::string option_value_text(const OptionField<T>& f, const T& o) {
   if (f.kind() == OptionKind::kChoice) return choice_name(f.choices, f.get_choice(o));
   return std::visit(
       [&o](auto m) -> std::string {
-        using V = std::remove_cvref_t<decltype(o.*m)>;
-        if constexpr (std::is_same_v<V, double>) {
-          return format_number(o.*m);
-        } else if constexpr (std::is_same_v<V, bool>) {
-          return o.*m ? "true" : "false";
-        } else if constexpr (std::is_same_v<V, std::string>) {
-          return quote_string(o.*m);
+        if constexpr (std::is_same_v<decltype(m), NumberPair<T>>) {
+          std::string out = "[";  // appended: GCC 12's false -Wrestrict on "[" + std::string&&
+          out += format_number(o.*m.first) + ", " + format_number(o.*m.second) + "]";
+          return out;
         } else {
-          return std::to_string(o.*m);
+          return member_text(o.*m);
         }
       },
       f.member);
@@ -164,21 +194,28 @@ template <class T>
 OptionError validate_options(const OptionSection<T>& s, const T& o) {
   for (const auto& f : s.fields) {
     if (f.kind() == OptionKind::kChoice || f.kind() == OptionKind::kBoolean ||
-        f.kind() == OptionKind::kString || !f.rule.bounded())
+        f.kind() == OptionKind::kString || !f.rule.checks())
       continue;
-    const bool integer = f.kind() != OptionKind::kNumber;
-    const double v = std::visit(
-        [&o](auto m) -> double {
-          using V = std::remove_cvref_t<decltype(o.*m)>;
-          if constexpr (std::is_arithmetic_v<V>)
-            return static_cast<double>(o.*m);
-          else
-            return 0.0;
+    const bool integer = f.kind() != OptionKind::kNumber && f.kind() != OptionKind::kNumberPair;
+    const auto broken = std::visit(
+        [&](auto m) -> bool {
+          if constexpr (std::is_same_v<decltype(m), NumberPair<T>>) {
+            return !rule_passes(f.rule, o.*m.first) || !rule_passes(f.rule, o.*m.second);
+          } else {
+            using V = std::remove_cvref_t<decltype(o.*m)>;
+            if constexpr (std::is_arithmetic_v<V>)
+              return !rule_passes(f.rule, static_cast<double>(o.*m));
+            else
+              return false;
+          }
         },
         f.member);
-    if (!rule_passes(f.rule, v))
-      return {f.key, "expected " + rule_text(f.rule, integer) + ", found " +
-                         (integer ? option_value_text(f, o) : format_number(v))};
+    if (broken) {
+      const std::string what = f.kind() == OptionKind::kNumberPair
+                                   ? "2 numbers, each " + rule_text(f.rule, false, false)
+                                   : rule_text(f.rule, integer);
+      return {f.key, "expected " + what + ", found " + option_value_text(f, o)};
+    }
   }
   if (s.relations) return s.relations(o);
   return {};

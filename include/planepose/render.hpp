@@ -17,6 +17,7 @@
 
 #include "planepose/core.hpp"
 #include "planepose/image.hpp"
+#include "planepose/options.hpp"
 #include "planepose/rig.hpp"
 #include "planepose/trajectory.hpp"
 
@@ -232,5 +233,12 @@ struct SimulationOptions {
   // The renderer's options for this section (accuracy settings at their defaults).
   RenderOptions render_options() const;
 };
+
+// The `simulation` section of the config (options.hpp): its scalar keys, and the keys of its
+// maps plumes, glints and reflections.
+const OptionSection<SimulationOptions>& simulation_options_section();
+const OptionSection<PlumeOptions>& plume_options_section();
+const OptionSection<GlintOptions>& glint_options_section();
+const OptionSection<ReflectionOptions>& reflection_options_section();
 
 }  // namespace planepose

@@ -292,27 +292,6 @@ class Map {
   std::vector<std::pair<std::string, Item>> entries_;
 };
 
-// Turns the message of an options check() ("section.key: what") into a ConfigError at that
-// key's line when the key is in the file, else at the section.
-[[noreturn]] void fail_check(const Reader& r, const Map& section, const std::string& message) {
-  std::string text = message;
-  const std::string prefix = section.self().key + ".";
-  if (text.rfind(prefix, 0) == 0) text = text.substr(prefix.size());
-  const auto colon = text.find(": ");
-  if (colon != std::string::npos) {
-    const std::string field = text.substr(0, colon);
-    const bool identifier = !field.empty() && std::all_of(field.begin(), field.end(), [](char c) {
-      return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
-    });
-    if (identifier) {
-      const auto it = section.get(field);
-      const int line = it ? it->line : section.self().line;
-      r.fail(line, section.child(field), text.substr(colon + 2));
-    }
-  }
-  r.fail(section.self(), message);
-}
-
 const std::vector<std::string> kTransformKeys = {"translation_mm", "rotation", "euler_deg"};
 
 Rigid3 read_transform(const Reader& r, const Item& item) {
@@ -664,18 +643,25 @@ void read_options(const Reader& r, const Map& m, const OptionSection<T>& section
     }
     std::visit(
         [&](auto member) {
-          auto& field = o.*member;
-          using V = std::remove_cvref_t<decltype(field)>;
-          if constexpr (std::is_same_v<V, double>)
-            field = r.number(*v);
-          else if constexpr (std::is_same_v<V, int>)
-            field = r.integer(*v);
-          else if constexpr (std::is_same_v<V, int64_t>)
-            field = r.integer64(*v);
-          else if constexpr (std::is_same_v<V, bool>)
-            field = r.boolean(*v);
-          else
-            field = r.string(*v);
+          if constexpr (std::is_same_v<decltype(member), NumberPair<T>>) {
+            const auto pair = r.numbers(*v, 2, "[a, b] (2 numbers)");
+            o.*member.first = pair[0];
+            o.*member.second = pair[1];
+            return;
+          } else {
+            auto& field = o.*member;
+            using V = std::remove_cvref_t<decltype(field)>;
+            if constexpr (std::is_same_v<V, double>)
+              field = r.number(*v);
+            else if constexpr (std::is_same_v<V, int>)
+              field = r.integer(*v);
+            else if constexpr (std::is_same_v<V, int64_t>)
+              field = r.integer64(*v);
+            else if constexpr (std::is_same_v<V, bool>)
+              field = r.boolean(*v);
+            else
+              field = r.string(*v);
+          }
         },
         f.member);
   }
@@ -747,17 +733,6 @@ void read_pipeline(const Reader& r, const Map& m, const Config& cfg, PipelineOpt
   if (rate > 0) o.frame_period_ns = static_cast<int64_t>(std::llround(1e9 / rate));
 }
 
-// A distractor's sub-map of simulation: its keys, then its own check at its own lines.
-template <class Options, class Fill>
-void read_distractor(const Reader& r, const Map& m, const std::string& name,
-                     std::vector<std::string> keys, Options& o, Fill&& fill) {
-  const auto v = m.get(name);
-  if (!v) return;
-  const Map sub(r, *v, std::move(keys));
-  fill(sub);
-  if (const std::string e = o.check(); !e.empty()) fail_check(r, sub, "simulation." + e);
-}
-
 std::vector<WallOcclusion> read_occlusions(const Reader& r, const Item& item,
                                            const std::vector<Wall>& walls) {
   std::vector<WallOcclusion> out;
@@ -779,52 +754,21 @@ std::vector<WallOcclusion> read_occlusions(const Reader& r, const Item& item,
   return out;
 }
 
-void read_simulation(const Reader& r, const Map& m, const std::vector<Wall>& walls,
+// The simulation section: its scalar keys, its maps (each a section of its own) and occlusions.
+void read_simulation(const Reader& r, const Item& item, const std::vector<Wall>& walls,
                      SimulationOptions& o) {
-  if (const auto v = m.get("spot_sigma_px")) o.spot_sigma_px = r.number(*v);
-  if (const auto v = m.get("spot_peak_dn")) o.spot_peak_dn = r.number(*v);
-  if (const auto v = m.get("background_dn")) o.background_dn = r.number(*v);
-  if (const auto v = m.get("read_noise_dn")) o.read_noise_dn = r.number(*v);
-  if (const auto v = m.get("noise_3d_mm")) o.noise_3d_mm = r.number(*v);
-  if (const auto v = m.get("noise_px")) o.noise_px = r.number(*v);
-  if (const auto v = m.get("frame_rate_hz")) o.frame_rate_hz = r.number(*v);
-  if (const auto v = m.get("duration_s")) o.duration_s = r.number(*v);
-  if (const auto v = m.get("gain_dn_per_e")) o.gain_dn_per_e = r.number(*v);
-  if (const auto v = m.get("gradient_dn")) {
-    const auto g = r.numbers(*v, 2, "[x, y] in DN (2 numbers)");
-    o.gradient_x_dn = g[0];
-    o.gradient_y_dn = g[1];
-  }
-  if (const auto v = m.get("hot_pixel_fraction")) o.hot_pixel_fraction = r.number(*v);
-  if (const auto v = m.get("hot_pixel_dn")) o.hot_pixel_dn = r.number(*v);
-  if (const auto v = m.get("drop_probability")) o.drop_probability = r.number(*v);
-  read_distractor(r, m, "plumes",
-                  {"count", "radius_px", "peak_dn", "flicker", "flicker_hz", "speed_px_per_s"},
-                  o.plumes, [&](const Map& p) {
-                    if (const auto v = p.get("count")) o.plumes.count = r.integer(*v);
-                    if (const auto v = p.get("radius_px")) o.plumes.radius_px = r.number(*v);
-                    if (const auto v = p.get("peak_dn")) o.plumes.peak_dn = r.number(*v);
-                    if (const auto v = p.get("flicker")) o.plumes.flicker = r.number(*v);
-                    if (const auto v = p.get("flicker_hz")) o.plumes.flicker_hz = r.number(*v);
-                    if (const auto v = p.get("speed_px_per_s"))
-                      o.plumes.speed_px_per_s = r.number(*v);
-                  });
-  read_distractor(r, m, "glints", {"count", "sigma_px", "peak_dn", "probability"}, o.glints,
-                  [&](const Map& g) {
-                    if (const auto v = g.get("count")) o.glints.count = r.integer(*v);
-                    if (const auto v = g.get("sigma_px")) o.glints.sigma_px = r.number(*v);
-                    if (const auto v = g.get("peak_dn")) o.glints.peak_dn = r.number(*v);
-                    if (const auto v = g.get("probability")) o.glints.probability = r.number(*v);
-                  });
-  read_distractor(r, m, "reflections", {"fraction", "gain", "offset_mm", "widen"}, o.reflections,
-                  [&](const Map& f) {
-                    if (const auto v = f.get("fraction")) o.reflections.fraction = r.number(*v);
-                    if (const auto v = f.get("gain")) o.reflections.gain = r.number(*v);
-                    if (const auto v = f.get("offset_mm")) o.reflections.offset_mm = r.number(*v);
-                    if (const auto v = f.get("widen")) o.reflections.widen = r.number(*v);
-                  });
+  std::vector<std::string> keys = simulation_options_section().keys();
+  keys.insert(keys.end(), {"plumes", "glints", "reflections", "occlusions"});
+  const Map m(r, item, keys);
+  read_options(r, m, simulation_options_section(), o);
+  const auto map = [&](const auto& section, auto& options) {
+    if (const auto v = m.get(section.name))
+      read_options(r, Map(r, *v, section.keys()), section, options);
+  };
+  map(plume_options_section(), o.plumes);
+  map(glint_options_section(), o.glints);
+  map(reflection_options_section(), o.reflections);
   if (const auto v = m.get("occlusions")) o.occlusions = read_occlusions(r, *v, walls);
-  if (const std::string e = o.check(); !e.empty()) fail_check(r, m, e);
 }
 
 const std::vector<std::string> kTopKeys = {
@@ -855,6 +799,15 @@ class Writer {
   }
   void lines(int indent, const std::vector<std::string>& block) {
     for (const std::string& l : block) put(indent, l);
+  }
+  // A map on one line: "NAME: {key: value, ...}".
+  template <class T>
+  void flow_map(int indent, const OptionSection<T>& s, const T& o) {
+    std::string text = std::string(s.name) + ": {";
+    for (const OptionField<T>& f : s.fields)
+      text += (&f == &s.fields.front() ? "" : ", ") + std::string(f.key) + ": " +
+              option_value_text(f, o);
+    put(indent, text + "}");
   }
   template <class T>
   void section(const char* name, const OptionSection<T>& s, const T& o) {
@@ -1129,13 +1082,7 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
                cfg.lcm);
   read_options(r, Map(r, section(top, "record"), record_options_section().keys()),
                record_options_section(), cfg.record);
-  read_simulation(r,
-                  Map(r, section(top, "simulation"),
-                      {"spot_sigma_px", "spot_peak_dn", "background_dn", "read_noise_dn",
-                       "noise_3d_mm", "noise_px", "frame_rate_hz", "duration_s", "gain_dn_per_e",
-                       "gradient_dn", "hot_pixel_fraction", "hot_pixel_dn", "drop_probability",
-                       "plumes", "glints", "reflections", "occlusions"}),
-                  rig.walls, cfg.simulation);
+  read_simulation(r, section(top, "simulation"), rig.walls, cfg.simulation);
   return cfg;
 }
 
@@ -1214,31 +1161,10 @@ std::string effective_config_yaml(const Config& c) {
   w.section("record", record_options_section(), c.record);
 
   const SimulationOptions& sim = c.simulation;
-  w.put(0, "simulation:");
-  w.put(2, "spot_sigma_px: " + num(sim.spot_sigma_px));
-  w.put(2, "spot_peak_dn: " + num(sim.spot_peak_dn));
-  w.put(2, "background_dn: " + num(sim.background_dn));
-  w.put(2, "read_noise_dn: " + num(sim.read_noise_dn));
-  w.put(2, "noise_3d_mm: " + num(sim.noise_3d_mm));
-  w.put(2, "noise_px: " + num(sim.noise_px));
-  w.put(2, "frame_rate_hz: " + num(sim.frame_rate_hz));
-  w.put(2, "duration_s: " + num(sim.duration_s));
-  w.put(2, "gain_dn_per_e: " + num(sim.gain_dn_per_e));
-  w.put(2, "gradient_dn: [" + num(sim.gradient_x_dn) + ", " + num(sim.gradient_y_dn) + "]");
-  w.put(2, "hot_pixel_fraction: " + num(sim.hot_pixel_fraction));
-  w.put(2, "hot_pixel_dn: " + num(sim.hot_pixel_dn));
-  w.put(2, "drop_probability: " + num(sim.drop_probability));
-  const PlumeOptions& pl = sim.plumes;
-  w.put(2, "plumes: {count: " + std::to_string(pl.count) + ", radius_px: " + num(pl.radius_px) +
-               ", peak_dn: " + num(pl.peak_dn) + ", flicker: " + num(pl.flicker) +
-               ", flicker_hz: " + num(pl.flicker_hz) +
-               ", speed_px_per_s: " + num(pl.speed_px_per_s) + "}");
-  const GlintOptions& gl = sim.glints;
-  w.put(2, "glints: {count: " + std::to_string(gl.count) + ", sigma_px: " + num(gl.sigma_px) +
-               ", peak_dn: " + num(gl.peak_dn) + ", probability: " + num(gl.probability) + "}");
-  const ReflectionOptions& rf = sim.reflections;
-  w.put(2, "reflections: {fraction: " + num(rf.fraction) + ", gain: " + num(rf.gain) +
-               ", offset_mm: " + num(rf.offset_mm) + ", widen: " + num(rf.widen) + "}");
+  w.section("simulation", simulation_options_section(), sim);
+  w.flow_map(2, plume_options_section(), sim.plumes);
+  w.flow_map(2, glint_options_section(), sim.glints);
+  w.flow_map(2, reflection_options_section(), sim.reflections);
   w.put(2, sim.occlusions.empty() ? "occlusions: []" : "occlusions:");
   for (const WallOcclusion& o : sim.occlusions)
     w.put(4, "- {wall: " + quote_string(rig.walls.at(static_cast<size_t>(o.wall)).id) +
@@ -1255,7 +1181,11 @@ std::vector<std::pair<std::string, std::string>> config_key_tables() {
           {"pipeline", options_table(pipeline_options_section())},
           {"acquisition", options_table(acquisition_options_section())},
           {"lcm", options_table(lcm_options_section())},
-          {"record", options_table(record_options_section())}};
+          {"record", options_table(record_options_section())},
+          {"simulation", options_table(simulation_options_section())},
+          {"simulation.plumes", options_table(plume_options_section())},
+          {"simulation.glints", options_table(glint_options_section())},
+          {"simulation.reflections", options_table(reflection_options_section())}};
 }
 
 }  // namespace planepose

@@ -16,7 +16,7 @@ std::string bound_text(double v, bool integer) {
 }  // namespace
 
 bool rule_passes(const OptionRule& r, double v) {
-  if (!r.bounded()) return true;
+  if (!r.checks()) return true;
   if (!std::isfinite(v)) return false;
   if (r.lo_open ? !(v > r.lo) : !(v >= r.lo)) return false;
   if (r.hi_open ? !(v < r.hi) : !(v <= r.hi)) return false;

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "planepose/core.hpp"
+#include "planepose/options.hpp"
 #include "planepose/render.hpp"
 
 namespace planepose {
@@ -26,27 +27,56 @@ std::string first_error(const S&... errors) {
 
 }  // namespace
 
+const OptionSection<PlumeOptions>& plume_options_section() {
+  using O = PlumeOptions;
+  static const OptionSection<O> s{
+      "plumes",
+      {option<O>("count", &O::count, in_range(0, 64), "plumes per camera"),
+       option<O>("radius_px", &O::radius_px, positive(), "size (about 2 sigma of the main lobe)"),
+       option<O>("peak_dn", &O::peak_dn, at_least(0), "mean peak level above the background"),
+       option<O>("flicker", &O::flicker, at_least(0),
+                 "relative standard deviation of the brightness"),
+       option<O>("flicker_hz", &O::flicker_hz, positive(), "dominant flicker frequency"),
+       option<O>("speed_px_per_s", &O::speed_px_per_s, at_least(0), "peak drift speed")}};
+  return s;
+}
+
+const OptionSection<GlintOptions>& glint_options_section() {
+  using O = GlintOptions;
+  static const OptionSection<O> s{
+      "glints",
+      {option<O>("count", &O::count, in_range(0, 4096), "sites per camera"),
+       option<O>("sigma_px", &O::sigma_px, positive(), "footprint"),
+       option<O>("peak_dn", &O::peak_dn, at_least(0),
+                 "brightest glint; each site draws 0.5 to 1 times it"),
+       option<O>("probability", &O::probability, in_range(0, 1),
+                 "chance that a site is lit in a frame")}};
+  return s;
+}
+
+const OptionSection<ReflectionOptions>& reflection_options_section() {
+  using O = ReflectionOptions;
+  static const OptionSection<O> s{
+      "reflections",
+      {option<O>("fraction", &O::fraction, in_range(0, 1),
+                 "share of the spots that have a reflection (chosen once from the seed)"),
+       option<O>("gain", &O::gain, at_least(0), "flux of the duplicate relative to its spot"),
+       option<O>("offset_mm", &O::offset_mm, at_least(0),
+                 "distance from the spot on the wall (direction fixed per spot by the seed)"),
+       option<O>("widen", &O::widen, positive(), "footprint sigma relative to the spot's")}};
+  return s;
+}
+
 std::string PlumeOptions::check() const {
-  return first_error(expect_count("plumes.count", count, 64),
-                     expect_positive("plumes.radius_px", radius_px),
-                     expect_non_negative("plumes.peak_dn", peak_dn),
-                     expect_non_negative("plumes.flicker", flicker),
-                     expect_positive("plumes.flicker_hz", flicker_hz),
-                     expect_non_negative("plumes.speed_px_per_s", speed_px_per_s));
+  return check_options(plume_options_section(), *this);
 }
 
 std::string GlintOptions::check() const {
-  return first_error(expect_count("glints.count", count, 4096),
-                     expect_positive("glints.sigma_px", sigma_px),
-                     expect_non_negative("glints.peak_dn", peak_dn),
-                     expect_fraction("glints.probability", probability));
+  return check_options(glint_options_section(), *this);
 }
 
 std::string ReflectionOptions::check() const {
-  return first_error(expect_fraction("reflections.fraction", fraction),
-                     expect_non_negative("reflections.gain", gain),
-                     expect_non_negative("reflections.offset_mm", offset_mm),
-                     expect_positive("reflections.widen", widen));
+  return check_options(reflection_options_section(), *this);
 }
 
 std::string MarkRenderOptions::check(const Rig& rig) const {
@@ -145,27 +175,44 @@ int64_t frame_period_ns(double rate_hz) {
   return static_cast<int64_t>(std::llround(1e9 / rate_hz));
 }
 
+// The scalar keys of the simulation section; its maps (plumes, glints, reflections) have their
+// own sections and its occlusions are a list.
+const OptionSection<SimulationOptions>& simulation_options_section() {
+  using O = SimulationOptions;
+  static const OptionSection<O> s{
+      "simulation",
+      {option<O>("spot_sigma_px", &O::spot_sigma_px, positive(),
+                 "rendered spot footprint (Gaussian sigma)"),
+       option<O>("spot_peak_dn", &O::spot_peak_dn, positive(), "spot peak above background"),
+       option<O>("background_dn", &O::background_dn, at_least(0),
+                 "background level at the image centre"),
+       option<O>("read_noise_dn", &O::read_noise_dn, at_least(0), "sensor noise sigma"),
+       option<O>("noise_3d_mm", &O::noise_3d_mm, at_least(0),
+                 "Monte Carlo default 3D spot noise, per in-wall axis"),
+       option<O>("noise_px", &O::noise_px, at_least(0),
+                 "Monte Carlo default image-coordinate noise"),
+       option<O>("frame_rate_hz", &O::frame_rate_hz, positive(),
+                 "common time grid of the simulated cameras"),
+       option<O>("duration_s", &O::duration_s, positive(), "default length of a simulated run"),
+       option<O>("gain_dn_per_e", &O::gain_dn_per_e, at_least(0),
+                 "sensor gain: shot-noise variance = gain * signal (DN²); 0 = no shot noise"),
+       option<O>("gradient_dn", NumberPair<O>{&O::gradient_x_dn, &O::gradient_y_dn},
+                 finite_number(),
+                 "smooth illumination gradient: background change from the left to the right and "
+                 "from the top to the bottom image edge (the background is `background_dn` at "
+                 "the image centre)",
+                 "`[x, y]`"),
+       option<O>("hot_pixel_fraction", &O::hot_pixel_fraction, in_range(0, 1),
+                 "share of fixed-pattern hot pixels (positions fixed by the seed)"),
+       option<O>("hot_pixel_dn", &O::hot_pixel_dn, at_least(0),
+                 "level of a hot pixel above the background (each draws 0.5 to 1.5 times it)"),
+       option<O>("drop_probability", &O::drop_probability, in_range(0, 1),
+                 "laser flicker: probability that a spot is missing from a frame")}};
+  return s;
+}
+
 std::string SimulationOptions::check() const {
-  const std::pair<const char*, double> positive[] = {{"simulation.spot_sigma_px", spot_sigma_px},
-                                                     {"simulation.spot_peak_dn", spot_peak_dn},
-                                                     {"simulation.frame_rate_hz", frame_rate_hz},
-                                                     {"simulation.duration_s", duration_s}};
-  for (const auto& [name, v] : positive)
-    if (auto e = expect_positive(name, v); !e.empty()) return e;
-  const std::pair<const char*, double> non_negative[] = {
-      {"simulation.background_dn", background_dn}, {"simulation.read_noise_dn", read_noise_dn},
-      {"simulation.noise_3d_mm", noise_3d_mm},     {"simulation.noise_px", noise_px},
-      {"simulation.gain_dn_per_e", gain_dn_per_e}, {"simulation.hot_pixel_dn", hot_pixel_dn}};
-  for (const auto& [name, v] : non_negative)
-    if (auto e = expect_non_negative(name, v); !e.empty()) return e;
-  if (!std::isfinite(gradient_x_dn) || !std::isfinite(gradient_y_dn))
-    return "simulation.gradient_dn: expected 2 finite numbers";
-  const std::pair<const char*, double> fractions[] = {
-      {"simulation.hot_pixel_fraction", hot_pixel_fraction},
-      {"simulation.drop_probability", drop_probability}};
-  for (const auto& [name, v] : fractions)
-    if (!(v >= 0.0 && v <= 1.0))
-      return std::string(name) + ": expected a number in [0, 1], found " + format_number(v);
+  if (std::string e = check_options(simulation_options_section(), *this); !e.empty()) return e;
   for (const std::string& e : {plumes.check(), glints.check(), reflections.check()})
     if (!e.empty()) return "simulation." + e;
   for (size_t i = 0; i < occlusions.size(); ++i)
