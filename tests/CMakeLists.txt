@@ -76,6 +76,55 @@ function(planepose_cli_test name)
   endif()
 endfunction()
 
+# planepose_live_test(NAME SOURCES a.cpp DEPS ... [TIMEOUT S] [LABEL l] [PARALLEL]
+#                     [DEFINITIONS D=V ...])
+# A test program with its own main(): it enters a private network namespace (docs/network.md)
+# while still single-threaded, so each test process (one per test) gets its own loopback with
+# 127.0.0.1 and 127.0.0.2; a test that cannot create the namespace is reported as skipped, with
+# the reason. RUN_SERIAL unless PARALLEL: the simulated rig, the daemon and their clients take
+# most of the 2-core machine, and beside other tests the completeness figures (99% of the
+# instants) would measure the machine. LABEL defaults to live; TIMEOUT to 120 s.
+function(planepose_live_test name)
+  cmake_parse_arguments(ARG "PARALLEL" "TIMEOUT;LABEL" "SOURCES;DEPS;DEFINITIONS" ${ARGN})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 120)
+  endif()
+  if(NOT ARG_LABEL)
+    set(ARG_LABEL live)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} planepose_test_netns GTest::gtest GTest::gmock
+                                        nlohmann_json::nlohmann_json)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  target_compile_definitions(${name} PRIVATE PLANEPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             PLANEPOSE_BINARY="$<TARGET_FILE:planepose>"
+                                             ${ARG_DEFINITIONS})
+  add_dependencies(${name} planepose)
+  set(serial TRUE)
+  if(ARG_PARALLEL)
+    set(serial FALSE)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL ${serial}
+                                  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" LABELS ${ARG_LABEL})
+endfunction()
+
+# planepose_cli_exit2_cases(PREFIX COMMAND ... CASES "name|args|expected" ...)
+# Usage errors: for each case, COMMAND with its args exits 2 and prints `expected`; the test is
+# PREFIX_name.
+function(planepose_cli_exit2_cases prefix)
+  cmake_parse_arguments(ARG "" "" "COMMAND;CASES" ${ARGN})
+  foreach(case ${ARG_CASES})
+    string(REPLACE "|" ";" parts "${case}")
+    list(GET parts 0 name)
+    list(GET parts 1 args)
+    list(GET parts 2 expected)
+    separate_arguments(args UNIX_COMMAND "${args}")
+    planepose_cli_test(${prefix}_${name} EXIT 2 CONTAINS "${expected}"
+                       COMMAND ${ARG_COMMAND} ${args})
+  endforeach()
+endfunction()
+
 # A private network namespace for the tests that run GigE Vision or LCM multicast (docs/network.md).
 add_library(planepose_test_netns STATIC support/netns.cpp)
 target_include_directories(planepose_test_netns PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -157,6 +157,10 @@ struct MonteCarloResult {
   // The Cramer-Rao bound of the spot noise (SpotNoise of the options) over the trajectory.
   bool has_crlb = false;
   ErrorVector crlb_rms{};
+  // The method of that name ("PM", "ML", ...), null when the study did not run it.
+  const MethodResult* find(const std::string& name) const;
+  // The same, std::out_of_range when missing.
+  const MethodResult& method(const std::string& name) const;
 };
 
 // Runs the study on `rig` (its target is the true and the modelled one; perturbations make the

@@ -30,12 +30,6 @@ struct SweepLayout {
   int columns = 0;
 };
 
-const MethodResult* find_method(const MonteCarloResult& r, const std::string& name) {
-  for (const MethodResult& m : r.methods)
-    if (m.name == name) return &m;
-  return nullptr;
-}
-
 SweepLayout layout_of(const SweepResult& s) {
   SweepLayout l;
   l.value_columns = {s.options.kind == SweepKind::kNoisePx        ? "noise_px"
@@ -115,7 +109,7 @@ std::string sweep_csv(const SweepResult& s) {
       add(o, number(p.value * s.options.extrinsic_mm_per_deg));
     add(o, std::to_string(p.result.options.trials));
     for (const MethodColumns& c : l.methods) {
-      const MethodResult* m = find_method(p.result, c.name);
+      const MethodResult* m = p.result.find(c.name);
       // A method with no pose at a value (all INVALID) has no RMS there either.
       const bool has = m != nullptr && m->errors.samples > 0;
       for (int k = 0; k < kNumErrorKeys; ++k) add(o, cell(has, has ? m->errors.rms[k] : 0));

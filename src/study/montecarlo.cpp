@@ -3,10 +3,22 @@
 #include <limits>
 #include <optional>
 #include <random>
+#include <stdexcept>
 
 #include "planepose/study.hpp"
 
 namespace planepose {
+
+const MethodResult* MonteCarloResult::find(const std::string& name) const {
+  for (const MethodResult& m : methods)
+    if (m.name == name) return &m;
+  return nullptr;
+}
+
+const MethodResult& MonteCarloResult::method(const std::string& name) const {
+  if (const MethodResult* m = find(name)) return *m;
+  throw std::out_of_range("the study has no method " + name);
+}
 
 std::string MonteCarloOptions::check() const {
   if (trials < 1) return "--trials: expected a positive number of trials";

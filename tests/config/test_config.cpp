@@ -343,6 +343,12 @@ void expect_same_vec(const Vec3& a, const Vec3& b, const std::string& what) {
       << what << ": " << a.transpose() << " vs " << b.transpose();
 }
 
+template <class T>
+void expect_same_options(const OptionSection<T>& section, const T& a, const T& b) {
+  for (const OptionField<T>& f : section.fields)
+    EXPECT_EQ(option_value_text(f, a), option_value_text(f, b)) << section.name << "." << f.key;
+}
+
 void expect_same_config(const Config& a, const Config& b) {
   ASSERT_EQ(a.rig.walls.size(), b.rig.walls.size());
   for (size_t i = 0; i < a.rig.walls.size(); ++i) {
@@ -401,52 +407,21 @@ void expect_same_config(const Config& a, const Config& b) {
   for (size_t k = 0; k < ta.tm_points_in_body.size(); ++k)
     expect_same_vec(ta.tm_points_in_body[k], tb.tm_points_in_body[k], "tm point");
   expect_same_transform(a.rig.world_from_ground, b.rig.world_from_ground, "world_from_ground");
-  EXPECT_EQ(a.solver.method, b.solver.method);
-  EXPECT_EQ(a.solver.center, b.solver.center);
-  EXPECT_EQ(a.solver.min_spots_per_disk, b.solver.min_spots_per_disk);
-  EXPECT_EQ(a.solver.min_plane_conditioning, b.solver.min_plane_conditioning);
-  EXPECT_EQ(a.solver.min_normals_angle_deg, b.solver.min_normals_angle_deg);
-  EXPECT_EQ(a.solver.max_plane_rms_mm, b.solver.max_plane_rms_mm);
-  EXPECT_EQ(a.detector.spot_sigma_px, b.detector.spot_sigma_px);
-  EXPECT_EQ(a.detector.threshold_sigma, b.detector.threshold_sigma);
-  EXPECT_EQ(a.detector.min_area_px, b.detector.min_area_px);
-  EXPECT_EQ(a.detector.max_area_px, b.detector.max_area_px);
-  EXPECT_EQ(a.detector.window_radius_px, b.detector.window_radius_px);
-  EXPECT_EQ(a.detector.tile_px, b.detector.tile_px);
-  EXPECT_EQ(a.detector.gain_dn_per_e, b.detector.gain_dn_per_e);
-  EXPECT_EQ(a.detector.saturation_dn, b.detector.saturation_dn);
-  EXPECT_EQ(a.detector.min_sigma_ratio, b.detector.min_sigma_ratio);
-  EXPECT_EQ(a.detector.max_sigma_ratio, b.detector.max_sigma_ratio);
-  EXPECT_EQ(a.detector.max_elongation, b.detector.max_elongation);
-  EXPECT_EQ(a.detector.peak_flux_tolerance, b.detector.peak_flux_tolerance);
-  EXPECT_EQ(a.detector.track_radius_px, b.detector.track_radius_px);
-  EXPECT_EQ(a.detector.max_spots, b.detector.max_spots);
-  EXPECT_EQ(a.detector.tolerance_px, b.detector.tolerance_px);
-  EXPECT_EQ(a.detector.max_iterations, b.detector.max_iterations);
-  const AssociationOptions &xa = a.association, &xb = b.association;
-  EXPECT_EQ(xa.gate_px, xb.gate_px);
-  EXPECT_EQ(xa.verify_max_px, xb.verify_max_px);
-  EXPECT_EQ(xa.verify_rms_px, xb.verify_rms_px);
-  EXPECT_EQ(xa.min_spots, xb.min_spots);
-  EXPECT_EQ(xa.fan_tolerance_mm, xb.fan_tolerance_mm);
-  EXPECT_EQ(xa.fan_angle_tolerance_deg, xb.fan_angle_tolerance_deg);
-  EXPECT_EQ(xa.max_hypotheses, xb.max_hypotheses);
-  EXPECT_EQ(xa.lost_frames_before_reacquire, xb.lost_frames_before_reacquire);
-  EXPECT_EQ(a.pipeline.tolerance_us, b.pipeline.tolerance_us);
-  EXPECT_EQ(a.lcm.url, b.lcm.url);
-  EXPECT_EQ(a.lcm.pose_channel, b.lcm.pose_channel);
-  EXPECT_EQ(a.lcm.spots_channel, b.lcm.spots_channel);
-  EXPECT_EQ(a.lcm.health_channel, b.lcm.health_channel);
-  EXPECT_EQ(a.lcm.truth_channel, b.lcm.truth_channel);
-  const SimulationOptions &sa = a.simulation, &sb = b.simulation;
-  EXPECT_EQ(sa.spot_sigma_px, sb.spot_sigma_px);
-  EXPECT_EQ(sa.spot_peak_dn, sb.spot_peak_dn);
-  EXPECT_EQ(sa.background_dn, sb.background_dn);
-  EXPECT_EQ(sa.read_noise_dn, sb.read_noise_dn);
-  EXPECT_EQ(sa.noise_3d_mm, sb.noise_3d_mm);
-  EXPECT_EQ(sa.noise_px, sb.noise_px);
-  EXPECT_EQ(sa.frame_rate_hz, sb.frame_rate_hz);
-  EXPECT_EQ(sa.duration_s, sb.duration_s);
+  // Every key of every section its module declares, by its printed value (shortest round-trip
+  // numbers: the same text is the same double).
+  expect_same_options(solver_options_section(), a.solver, b.solver);
+  expect_same_options(detector_options_section(), a.detector, b.detector);
+  expect_same_options(association_options_section(), a.association, b.association);
+  expect_same_options(pairing_options_section(), a.pipeline, b.pipeline);
+  expect_same_options(pipeline_options_section(), a.pipeline, b.pipeline);
+  expect_same_options(acquisition_options_section(), a.acquisition, b.acquisition);
+  expect_same_options(lcm_options_section(), a.lcm, b.lcm);
+  expect_same_options(record_options_section(), a.record, b.record);
+  expect_same_options(simulation_options_section(), a.simulation, b.simulation);
+  expect_same_options(plume_options_section(), a.simulation.plumes, b.simulation.plumes);
+  expect_same_options(glint_options_section(), a.simulation.glints, b.simulation.glints);
+  expect_same_options(reflection_options_section(), a.simulation.reflections,
+                      b.simulation.reflections);
   EXPECT_EQ(a.coplanarity_tolerance_deg, b.coplanarity_tolerance_deg);
   EXPECT_EQ(a.min_disk_angle_deg, b.min_disk_angle_deg);
 }

@@ -12,18 +12,9 @@ find_program(PLANEPOSE_LCM_LOGGER lcm-logger DOC "lcm-logger from liblcm-bin")
 if(NOT PLANEPOSE_LCM_LOGGER)
   set(PLANEPOSE_LCM_LOGGER "")
 endif()
-add_executable(test_lcmio_live test_lcmio_live.cpp)
-target_include_directories(test_lcmio_live PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(test_lcmio_live PRIVATE planepose::lcmio planepose::report
-                                              planepose_test_netns GTest::gtest GTest::gmock
-                                              nlohmann_json::nlohmann_json)
-target_compile_definitions(test_lcmio_live PRIVATE
-                           PLANEPOSE_BINARY="$<TARGET_FILE:planepose>"
-                           LCM_LOGGER="${PLANEPOSE_LCM_LOGGER}")
-add_dependencies(test_lcmio_live planepose)
-gtest_discover_tests(test_lcmio_live DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
-                                LABELS live_threaded)
+planepose_live_test(test_lcmio_live SOURCES test_lcmio_live.cpp
+                    DEPS planepose::lcmio planepose::report PARALLEL LABEL live_threaded
+                    DEFINITIONS LCM_LOGGER="${PLANEPOSE_LCM_LOGGER}")
 
 # Replaces the global allocation functions to count them.
 add_executable(test_lcmio_alloc test_lcmio_alloc.cpp)
@@ -35,7 +26,7 @@ gtest_discover_tests(test_lcmio_alloc DISCOVERY_TIMEOUT 60
 
 # Usage errors exit 2 with a message naming the option, before LCM is touched.
 set(_listen $<TARGET_FILE:planepose>)
-foreach(case
+planepose_cli_exit2_cases(app_listen_exit2 COMMAND ${_listen} listen CASES
     "duration_zero|--duration 0|--duration expects a number of seconds > 0"
     "duration_word|--duration soon|--duration"
     "channel_regex|--channel PLANEPOSE_.*|--channel expects a channel name"
@@ -44,14 +35,6 @@ foreach(case
     "unknown_option|--rate 5|unknown option --rate"
     "positional|PLANEPOSE_POSE|unexpected argument"
     "missing_config|--config /nonexistent/rig.yaml|/nonexistent/rig.yaml")
-  string(REPLACE "|" ";" parts "${case}")
-  list(GET parts 0 name)
-  list(GET parts 1 args)
-  list(GET parts 2 expected)
-  separate_arguments(args UNIX_COMMAND "${args}")
-  planepose_cli_test(app_listen_exit2_${name} EXIT 2 CONTAINS "${expected}"
-                     COMMAND ${_listen} listen ${args})
-endforeach()
 planepose_cli_test(app_listen_help
   MATCH "planepose listen \\[--config FILE\\] \\[--channel C\\] \\[--truth\\]"
   COMMAND ${_listen} listen --help)

@@ -758,6 +758,21 @@ FrameHandle test_frame(std::vector<uint8_t>& pixels, const Camera& cam, int c, i
   return FrameHandle(v, info, nullptr, nullptr, nullptr);
 }
 
+// Feeds `n` frames of camera 0, each paired alone, `pause` apart (the writer's thread at work
+// between them), stops the writer and returns its health.
+RecordingHealth feed_and_stop(RecordWriter& w, std::vector<uint8_t>& pixels, const Camera& cam,
+                              int n, std::chrono::milliseconds pause) {
+  for (int k = 0; k < n; ++k) {
+    w.on_frame(test_frame(pixels, cam, 0, 1'000'000'000 + k * 10'000'000), -1);
+    w.on_paired(0, 1'000'000'000 + k * 10'000'000, 1);
+    std::this_thread::sleep_for(pause);
+  }
+  w.stop();
+  RecordingHealth h;
+  w.health(&h);
+  return h;
+}
+
 TEST(Record, SigkillWhileRecordingLeavesEverythingUpToTheLastFlush) {
   const Config cfg = rig_config();
   const std::string dir = temp_dir("killed");
@@ -824,14 +839,8 @@ TEST(Record, DiskBudgetAndFreeSpaceReserveEndTheRecordingNotTheCaller) {
     cfg.record.max_bytes = 10 * frame_bytes;
     const std::string dir = temp_dir("budget");
     RecordWriter w(dir, cfg.record, cfg.rig, cfg.lcm, effective_config_yaml(cfg), nullptr);
-    for (int k = 0; k < 40; ++k) {
-      w.on_frame(test_frame(pixels, cfg.rig.cameras[0], 0, 1'000'000'000 + k * 10'000'000), -1);
-      w.on_paired(0, 1'000'000'000 + k * 10'000'000, 1);
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    }
-    w.stop();
-    RecordingHealth h;
-    w.health(&h);
+    const RecordingHealth h =
+        feed_and_stop(w, pixels, cfg.rig.cameras[0], 40, std::chrono::milliseconds(2));
     EXPECT_TRUE(h.failed);
     EXPECT_FALSE(h.active);
     EXPECT_NE(h.message.find("record.max_bytes"), std::string::npos) << h.message;
@@ -849,11 +858,8 @@ TEST(Record, DiskBudgetAndFreeSpaceReserveEndTheRecordingNotTheCaller) {
     cfg.record.max_bytes = 0;
     cfg.record.min_free_bytes = int64_t{1} << 60;  // more than any disk here has
     RecordWriter w(temp_dir("reserve"), cfg.record, cfg.rig, cfg.lcm, "", nullptr);
-    w.on_frame(test_frame(pixels, cfg.rig.cameras[0], 0, 1'000'000'000), -1);
-    w.on_paired(0, 1'000'000'000, 1);
-    w.stop();
-    RecordingHealth h;
-    w.health(&h);
+    const RecordingHealth h =
+        feed_and_stop(w, pixels, cfg.rig.cameras[0], 1, std::chrono::milliseconds(0));
     EXPECT_TRUE(h.failed);
     EXPECT_NE(h.message.find("record.min_free_bytes"), std::string::npos) << h.message;
   }
@@ -890,14 +896,8 @@ TEST(Record, FullDiskEndsTheRecordingWithTheReason) {
     std::vector<uint8_t> pixels(
         static_cast<size_t>(cfg.rig.cameras[0].model.width) * cfg.rig.cameras[0].model.height, 1);
     RecordWriter w(dir + "/rec", cfg.record, cfg.rig, cfg.lcm, "", nullptr);
-    for (int k = 0; k < 20; ++k) {
-      w.on_frame(test_frame(pixels, cfg.rig.cameras[0], 0, 1'000'000'000 + k * 10'000'000), -1);
-      w.on_paired(0, 1'000'000'000 + k * 10'000'000, 1);
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
-    w.stop();
-    RecordingHealth h;
-    w.health(&h);
+    const RecordingHealth h =
+        feed_and_stop(w, pixels, cfg.rig.cameras[0], 20, std::chrono::milliseconds(5));
     std::fprintf(stderr, "[record] full disk: %s\n", h.message.c_str());
     if (!h.failed || h.message.find("the disk is full") == std::string::npos) _exit(1);
     // The file was cut back to its last whole event: it reads to the end without a problem,

@@ -10,17 +10,11 @@
 namespace planepose {
 namespace {
 
-const MethodResult& method(const MonteCarloResult& r, const std::string& name) {
-  for (const MethodResult& m : r.methods)
-    if (m.name == name) return m;
-  throw std::runtime_error("no method " + name);
-}
-
 void expect_issue7_numbers(const MonteCarloResult& r, const std::string& what) {
   ASSERT_TRUE(r.has_crlb) << what;
-  const MethodResult& ml = method(r, "ML");
-  const MethodResult& pm = method(r, "PM");
-  const MethodResult& ls = method(r, "PM-LS");
+  const MethodResult& ml = r.method("ML");
+  const MethodResult& pm = r.method("PM");
+  const MethodResult& ls = r.method("PM-LS");
   EXPECT_EQ(ml.errors.failures, 0) << what;
   for (int k = 0; k < kNumErrorKeys; ++k)
     EXPECT_NEAR(ml.errors.rms[k] / r.crlb_rms[k], 1.0, 0.15) << what << " " << kErrorKeyNames[k];

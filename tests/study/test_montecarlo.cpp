@@ -10,12 +10,6 @@
 namespace planepose {
 namespace {
 
-const MethodResult& method(const MonteCarloResult& r, const std::string& name) {
-  for (const MethodResult& m : r.methods)
-    if (m.name == name) return m;
-  throw std::runtime_error("no method " + name);
-}
-
 // One test, one study: ctest runs each test in its own process, so splitting the checks would
 // repeat the 20 x 1000-pose study for each of them.
 TEST(PaperSimulation, Table2StudyMeetsTheAcceptanceFigures) {
@@ -30,7 +24,7 @@ TEST(PaperSimulation, Table2StudyMeetsTheAcceptanceFigures) {
   }
 
   // PM attitude within the paper's Table 2 PM figures.
-  const MethodResult& pm = method(result, "PM");
+  const MethodResult& pm = result.method("PM");
   EXPECT_LE(pm.errors.max[kAlphaDeg], 0.112);
   EXPECT_LE(pm.errors.max[kBetaDeg], 0.133);
   EXPECT_LE(pm.errors.max[kGammaDeg], 0.072);
@@ -39,16 +33,16 @@ TEST(PaperSimulation, Table2StudyMeetsTheAcceptanceFigures) {
   const auto largest = [](const MethodResult& m) {
     return std::max({m.errors.max[kAlphaDeg], m.errors.max[kBetaDeg], m.errors.max[kGammaDeg]});
   };
-  EXPECT_GE(largest(method(result, "TM")), 1.5 * largest(pm));
+  EXPECT_GE(largest(result.method("TM")), 1.5 * largest(pm));
 
   // First-order prediction within 20% of the trials: every key of PM-LS and TM, PM's attitude.
-  const MethodResult& ls = method(result, "PM-LS");
+  const MethodResult& ls = result.method("PM-LS");
   ASSERT_TRUE(ls.has_prediction);
   for (int k = 0; k < kNumErrorKeys; ++k)
     EXPECT_NEAR(ls.errors.rms[k] / ls.predicted_rms[k], 1.0, 0.2) << "PM-LS " << kErrorKeyNames[k];
   for (int k : {kAlphaDeg, kBetaDeg, kGammaDeg})
     EXPECT_NEAR(pm.errors.rms[k] / pm.predicted_rms[k], 1.0, 0.2) << "PM " << kErrorKeyNames[k];
-  const MethodResult& tm = method(result, "TM");
+  const MethodResult& tm = result.method("TM");
   for (int k = 0; k < kNumErrorKeys; ++k)
     EXPECT_NEAR(tm.errors.rms[k] / tm.predicted_rms[k], 1.0, 0.2) << "TM " << kErrorKeyNames[k];
 
@@ -102,7 +96,7 @@ TEST(MonteCarlo, ImageNoiseAndCalibrationErrorsPropagate) {
     if (which == 1) opt.extrinsic_deg = 0.01;
     if (which == 2) opt.straightness_deg = 0.005;
     const auto r = run_montecarlo(rig, SolverOptions{}, opt);
-    const MethodResult& ls = method(r, "PM-LS");
+    const MethodResult& ls = r.method("PM-LS");
     EXPECT_EQ(ls.errors.failures, 0);
     for (int k = 0; k < kNumErrorKeys; ++k) {
       EXPECT_GT(ls.errors.rms[k], 0.0) << which << " " << kErrorKeyNames[k];
