@@ -188,27 +188,14 @@ int cmd_sim(int argc, char** argv) {
   const std::string channel = config.lcm.truth_channel;
   std::atomic<int64_t> publish_failures{0};  // counted by the control thread
   auto sink = [&](const TruthSample& s) {
-    planepose::truth_t m;
-    m.utime = s.mid_exposure_ns / 1000;
-    m.seq = s.seq;
-    m.timestamp_ns = s.mid_exposure_ns;
-    const Vec3& p = s.ground_from_body.translation;
-    const Quat q = s.ground_from_body.quaternion();
-    const Euler e = euler_from_rotation(s.ground_from_body.rotation);
-    for (int i = 0; i < 3; ++i) m.position_mm[i] = p[i];
-    m.orientation[0] = q.w();
-    m.orientation[1] = q.x();
-    m.orientation[2] = q.y();
-    m.orientation[3] = q.z();
-    m.euler_deg[0] = rad_to_deg(e.pitch);
-    m.euler_deg[1] = rad_to_deg(e.yaw);
-    m.euler_deg[2] = rad_to_deg(e.roll);
+    const planepose::truth_t m = truth_message(s.seq, s.mid_exposure_ns, s.ground_from_body);
     if (lcm.publish(channel, &m) != 0) publish_failures.fetch_add(1);
     if (csv.is_open()) {
       char line[512];
       std::snprintf(line, sizeof line, "%lld,%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
-                    static_cast<long long>(s.seq), static_cast<long long>(s.mid_exposure_ns), p.x(),
-                    p.y(), p.z(), q.w(), q.x(), q.y(), q.z());
+                    static_cast<long long>(s.seq), static_cast<long long>(s.mid_exposure_ns),
+                    m.position_mm[0], m.position_mm[1], m.position_mm[2], m.orientation[0],
+                    m.orientation[1], m.orientation[2], m.orientation[3]);
       csv << line;
       if (!csv)
         throw std::runtime_error(csv_path + ": write failed (" + std::strerror(errno) + ")");

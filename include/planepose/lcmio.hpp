@@ -65,6 +65,9 @@ void to_lcm(const HealthSnapshot& health, health_t* out);
 void from_lcm(const pose_t& msg, PoseOutput* out);
 // The truth's ground_from_body (normalised quaternion).
 Rigid3 ground_from_body(const truth_t& msg);
+// The truth message of frame instant `seq` at mid-exposure (what `planepose sim` publishes):
+// position, orientation and Euler angles as pose_t carries them.
+truth_t truth_message(int64_t seq, int64_t mid_exposure_ns, const Rigid3& ground_from_body);
 
 // Names of the codes as the listener prints them ("OK", "TOO_FEW_SPOTS", "PM"; "?" unknown).
 const char* lcm_status_name(int8_t status);

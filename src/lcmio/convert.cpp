@@ -94,13 +94,11 @@ std::string LcmOptions::check() const {
   return check_options(lcm_options_section(), *this);
 }
 
-void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t* out) {
-  out->utime = ns_to_us(pose.t_ns);
-  out->seq = pose.seq;
-  out->status = static_cast<int8_t>(pose.status);
-  out->reason = static_cast<int8_t>(pose.reason);
+namespace {
 
-  const Rigid3& g = pose.ground_from_body;
+// A pose as pose_t and truth_t carry it: position, orientation (w, x, y, z), Euler angles.
+template <class Msg>
+Euler write_pose(const Rigid3& g, Msg* out) {
   for (int i = 0; i < 3; ++i) out->position_mm[i] = g.translation[i];
   const Quat q = g.quaternion();
   out->orientation[0] = q.w();
@@ -111,6 +109,27 @@ void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t
   out->euler_deg[0] = rad_to_deg(e.pitch);
   out->euler_deg[1] = rad_to_deg(e.yaw);
   out->euler_deg[2] = rad_to_deg(e.roll);
+  return e;
+}
+
+}  // namespace
+
+truth_t truth_message(int64_t seq, int64_t mid_exposure_ns, const Rigid3& ground_from_body) {
+  truth_t m{};
+  m.utime = ns_to_us(mid_exposure_ns);
+  m.seq = seq;
+  m.timestamp_ns = mid_exposure_ns;
+  write_pose(ground_from_body, &m);
+  return m;
+}
+
+void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t* out) {
+  out->utime = ns_to_us(pose.t_ns);
+  out->seq = pose.seq;
+  out->status = static_cast<int8_t>(pose.status);
+  out->reason = static_cast<int8_t>(pose.reason);
+
+  const Euler e = write_pose(pose.ground_from_body, out);
   out->euler_singular = e.singular || kPi / 2 - std::abs(e.yaw) <= kEulerSingularTolerance;
 
   // Already in pose_t's frame: the pipeline converts ML's world-frame covariance to the ground

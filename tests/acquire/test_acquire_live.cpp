@@ -235,6 +235,12 @@ struct LogLines {
       lines.push_back(line);
     };
   }
+  // Some line holds `text`.
+  bool has(const std::string& text) {
+    std::lock_guard<std::mutex> lock(mu);
+    return std::any_of(lines.begin(), lines.end(),
+                       [&](const std::string& l) { return l.find(text) != std::string::npos; });
+  }
 };
 
 void print_health(const std::vector<CameraHealth>& hs) {
@@ -642,10 +648,7 @@ TEST(AcquireLive, BinningIsSetAndReadBackAndTheCameraSendsTheBinnedImage) {
   }
   EXPECT_GT(frames, 2 * frames_in(0.3));
   EXPECT_EQ(wrong_after, wrong) << "frames of the binned client were not the rig's image";
-  bool logged = false;
-  for (const std::string& line : log.lines)
-    logged = logged || line.find("binned 2x2") != std::string::npos;
-  EXPECT_TRUE(logged) << "the start-up line does not say the camera is binned";
+  EXPECT_TRUE(log.has("binned 2x2")) << "the start-up line does not say the camera is binned";
 }
 
 TEST(AcquireLive, AnUnpluggedCameraIsLostWithinThreePeriodsAndReconnectsAfterItReturns) {
@@ -884,10 +887,8 @@ TEST(AcquireLive, ACameraThatReturnsAtAnotherAddressIsFoundAgainByItsSerial) {
   EXPECT_EQ(health[0].reconnects, 1);
   EXPECT_TRUE(health[0].connected);
   EXPECT_GE(after, frames_in(0.3)) << "too few frames from the camera at its new address";
-  bool noted = false;
-  for (const std::string& line : log.lines)
-    noted = noted || line.find("answers at 127.0.0.1, no longer at 127.0.0.2") != std::string::npos;
-  EXPECT_TRUE(noted) << "the log does not say where the camera went";
+  EXPECT_TRUE(log.has("answers at 127.0.0.1, no longer at 127.0.0.2"))
+      << "the log does not say where the camera went";
 }
 
 TEST(AcquireLive, ASoftwareTriggeredCameraIsTriggeredAtTheRate) {

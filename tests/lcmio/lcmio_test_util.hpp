@@ -112,22 +112,7 @@ inline PoseOutput make_pose(int64_t seq, int64_t k, int64_t t_ns, int spots_per_
 
 inline truth_t make_truth(int64_t k, int64_t mid_exposure_ns) {
   // As `planepose sim` fills it (apps/planepose/cmd_sim.cpp).
-  truth_t m{};
-  const Rigid3 g = truth_pose(k);
-  m.utime = mid_exposure_ns / 1000;
-  m.seq = k;
-  m.timestamp_ns = mid_exposure_ns;
-  const Quat q = g.quaternion();
-  const Euler e = euler_from_rotation(g.rotation);
-  for (int i = 0; i < 3; ++i) m.position_mm[i] = g.translation[i];
-  m.orientation[0] = q.w();
-  m.orientation[1] = q.x();
-  m.orientation[2] = q.y();
-  m.orientation[3] = q.z();
-  m.euler_deg[0] = rad_to_deg(e.pitch);
-  m.euler_deg[1] = rad_to_deg(e.yaw);
-  m.euler_deg[2] = rad_to_deg(e.roll);
-  return m;
+  return truth_message(k, mid_exposure_ns, truth_pose(k));
 }
 
 inline HealthSnapshot make_health(int cameras, int stages, int64_t t_ns) {
