@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <random>
 
+#include "paper_rig.hpp"
 #include "planepose/associate.hpp"
 #include "planepose/config.hpp"
 #include "support/rigs.hpp"
@@ -106,14 +107,15 @@ void print(const char* name, const Stats& s) {
       s.worst_deg);
 }
 
-TEST(Reacquire, DefaultRigRandomPosesWithDistractorsAndMissingSpots) {
-  const Config cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
+class Reacquire : public testing::PaperRigAssociation {};
+
+TEST_F(Reacquire, DefaultRigRandomPosesWithDistractorsAndMissingSpots) {
   const Stats s = run_random_poses(cfg.rig, cfg.solver, cfg.association, kPoses, 4, 31);
   print("paper-rig", s);
   EXPECT_EQ(s.reacquired, s.frames);
 }
 
-TEST(Reacquire, ThreeBeamsPerDiskAtUnequalAngles) {
+TEST_F(Reacquire, ThreeBeamsPerDiskAtUnequalAngles) {
   testing::RigSpec spec;
   spec.angles_a_deg = {-6.0, 1.0, 7.5};
   spec.angles_b_deg = {-5.0, 1.5, 8.0};
@@ -123,14 +125,10 @@ TEST(Reacquire, ThreeBeamsPerDiskAtUnequalAngles) {
   EXPECT_EQ(s.reacquired, s.frames);
 }
 
-TEST(Reacquire, ASymmetricPatternResolvesToThePoseNearestThePrior) {
+TEST_F(Reacquire, ASymmetricPatternResolvesToThePoseNearestThePrior) {
   // The default rig's fans are symmetric about the body z axis: the vehicle turned 180 deg
   // about it leaves exactly the same spots. Which pose is reported follows the prior.
-  const Config cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
-  const Rig& rig = cfg.rig;
-  Associator assoc(rig, cfg.solver, cfg.association);
   std::mt19937_64 rng(33);
-  AssociationResult r;
   for (int i = 0; i < 20; ++i) {
     const Rigid3 truth = world_from_body(rig, random_envelope_pose(rng, 100.0));
     Rigid3 turned = truth;
@@ -170,14 +168,10 @@ TEST(Reacquire, ASymmetricPatternResolvesToThePoseNearestThePrior) {
   }
 }
 
-TEST(Reacquire, AGlareFrameWithHundredsOfBlobsKeepsTheStrongestSpots) {
+TEST_F(Reacquire, AGlareFrameWithHundredsOfBlobsKeepsTheStrongestSpots) {
   // 300 weaker blobs per camera beside the 16 spots: the search keeps the spots with the best
   // signal-to-noise ratio per wall and stays bounded.
-  const Config cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
-  const Rig& rig = cfg.rig;
-  Associator assoc(rig, cfg.solver, cfg.association);
   std::mt19937_64 rng(35);
-  AssociationResult r;
   for (int i = 0; i < 3; ++i) {
     const Rigid3 truth = world_from_body(rig, random_envelope_pose(rng, 100.0));
     SyntheticFrame f = synthetic_frame(rig, truth, kNoisePx, rng);
@@ -197,12 +191,8 @@ TEST(Reacquire, AGlareFrameWithHundredsOfBlobsKeepsTheStrongestSpots) {
   }
 }
 
-TEST(Reacquire, TooFewSpotsOrOneWallGiveNoPose) {
-  const Config cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
-  const Rig& rig = cfg.rig;
-  Associator assoc(rig, cfg.solver, cfg.association);
+TEST_F(Reacquire, TooFewSpotsOrOneWallGiveNoPose) {
   std::mt19937_64 rng(34);
-  AssociationResult r;
   const Rigid3 truth = world_from_body(rig, random_envelope_pose(rng, 100.0));
   SyntheticFrame f = synthetic_frame(rig, truth, kNoisePx, rng);
   f.per_camera[0].spots.clear();

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <random>
 
+#include "paper_rig.hpp"
 #include "planepose/associate.hpp"
 #include "planepose/config.hpp"
 #include "support/rigs.hpp"
@@ -22,11 +23,6 @@ using testing::synthetic_frame;
 using testing::SyntheticFrame;
 
 constexpr double kNoisePx = 0.02;
-
-const Config& paper_rig() {
-  static const Config c = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
-  return c;
-}
 
 // A prediction off the truth by a small rotation and shift, and how far it moves the spots.
 Rigid3 perturbed(const Rigid3& world_from_body, std::mt19937_64& rng, double rot_deg,
@@ -71,12 +67,10 @@ void expect_pose_near(const Rig& rig, const SolverOptions& solver, const Synthet
   EXPECT_LT(rotation_error_deg(r.pose.world_from_body, truth), 0.03);
 }
 
-TEST(Track, PredictionAFewPixelsOffLabelsEverySpotRight) {
-  const Config& cfg = paper_rig();
-  const Rig& rig = cfg.rig;
-  Associator assoc(rig, cfg.solver, cfg.association);
+class Track : public testing::PaperRigAssociation {};
+
+TEST_F(Track, PredictionAFewPixelsOffLabelsEverySpotRight) {
   std::mt19937_64 rng(21);
-  AssociationResult r;
   double min_off = 1e9, max_off = 0.0, worst_mm = 0.0, worst_deg = 0.0, worst_rms = 0.0;
   for (int i = 0; i < 200; ++i) {
     const Rigid3 truth = world_from_body(rig, random_envelope_pose(rng, 100.0));
@@ -110,12 +104,8 @@ TEST(Track, PredictionAFewPixelsOffLabelsEverySpotRight) {
   EXPECT_LT(max_off, 0.8 * cfg.association.gate_px);
 }
 
-TEST(Track, DistractorsNearThePredictionsAndAnywhereAreNeverAssigned) {
-  const Config& cfg = paper_rig();
-  const Rig& rig = cfg.rig;
-  Associator assoc(rig, cfg.solver, cfg.association);
+TEST_F(Track, DistractorsNearThePredictionsAndAnywhereAreNeverAssigned) {
   std::mt19937_64 rng(22);
-  AssociationResult r;
   int near_total = 0;
   for (int i = 0; i < 200; ++i) {
     const Rigid3 truth = world_from_body(rig, random_envelope_pose(rng, 100.0));
@@ -151,12 +141,8 @@ TEST(Track, DistractorsNearThePredictionsAndAnywhereAreNeverAssigned) {
   EXPECT_GT(near_total, 800);
 }
 
-TEST(Track, AFalseSpotWhereAMissingSpotShouldBeIsDroppedByTheVerification) {
-  const Config& cfg = paper_rig();
-  const Rig& rig = cfg.rig;
-  Associator assoc(rig, cfg.solver, cfg.association);
+TEST_F(Track, AFalseSpotWhereAMissingSpotShouldBeIsDroppedByTheVerification) {
   std::mt19937_64 rng(23);
-  AssociationResult r;
   int dropped = 0;
   for (int i = 0; i < 200; ++i) {
     const Rigid3 truth = world_from_body(rig, random_envelope_pose(rng, 100.0));
@@ -182,12 +168,8 @@ TEST(Track, AFalseSpotWhereAMissingSpotShouldBeIsDroppedByTheVerification) {
   EXPECT_EQ(dropped, 200);
 }
 
-TEST(Track, APredictionFarOffOrOneWallAloneGivesNoPose) {
-  const Config& cfg = paper_rig();
-  const Rig& rig = cfg.rig;
-  Associator assoc(rig, cfg.solver, cfg.association);
+TEST_F(Track, APredictionFarOffOrOneWallAloneGivesNoPose) {
   std::mt19937_64 rng(24);
-  AssociationResult r;
   const Rigid3 truth = world_from_body(rig, random_envelope_pose(rng, 100.0));
   SyntheticFrame f = synthetic_frame(rig, truth, kNoisePx, rng);
   // 3 degrees off moves every spot by about 200 px: nothing inside the gate.
@@ -207,18 +189,15 @@ TEST(Track, APredictionFarOffOrOneWallAloneGivesNoPose) {
   EXPECT_EQ(r.detections, 0);
 }
 
-TEST(Track, SpotsThePredictionMissedArePickedUpFromTheVerifiedPose) {
+TEST_F(Track, SpotsThePredictionMissedArePickedUpFromTheVerifiedPose) {
   // A gate of 2.5 px and a prediction rolled by 1.5 deg about the body z axis: the outer beams'
   // spots (7.5 deg from the axis) move by about 3 px, out of the gate; the inner ones by about
   // 1 px. The first pass verifies a pose from the inner beams alone, the second pass from that
   // pose finds the outer spots.
-  const Config& cfg = paper_rig();
-  const Rig& rig = cfg.rig;
   AssociationOptions o = cfg.association;
   o.gate_px = 2.5;
   Associator tight(rig, cfg.solver, o);
   std::mt19937_64 rng(25);
-  AssociationResult r;
   for (int i = 0; i < 50; ++i) {
     const Rigid3 truth = world_from_body(rig, random_envelope_pose(rng, 50.0));
     SyntheticFrame f = synthetic_frame(rig, truth, kNoisePx, rng);
@@ -241,7 +220,7 @@ TEST(Track, SpotsThePredictionMissedArePickedUpFromTheVerifiedPose) {
   }
 }
 
-TEST(Track, RejectsBadOptionsAtConstruction) {
+TEST_F(Track, RejectsBadOptionsAtConstruction) {
   const Rig rig = testing::make_rig();
   AssociationOptions o;
   o.min_spots = 2;
