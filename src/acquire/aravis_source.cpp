@@ -1440,7 +1440,10 @@ void AravisSource::Impl::run_keeper(CameraState* cp) {
     // of lost frames): its stream keeps running, and if complete frames come again within
     // first_frame_timeout_s it is back without a reconnect (kReconnected, reconnects
     // unchanged). A reconnect would cost it ~0.2 s of frames.
-    const bool alive = c.address.empty() || gvcp_answers(c.address, kProbeTeardownMs);
+    // Two tries, as GVCP itself retries a command: a camera that stalled (a frozen process, a
+    // paused sender) may resume during the first and answer only a fresh request.
+    const bool alive = c.address.empty() || gvcp_answers(c.address, kProbeTeardownMs) ||
+                       gvcp_answers(c.address, kProbeTeardownMs);
     if (alive && c.got_frame.load()) {
       const int64_t until = t_lost + static_cast<int64_t>(options.first_frame_timeout_s * 1e9);
       bool resumed = false;
