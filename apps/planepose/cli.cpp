@@ -1,5 +1,6 @@
 #include "cli.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -20,6 +21,16 @@ void ArgParser::option(const std::string& name, const std::string& value_name,
 
 void ArgParser::flag(const std::string& name, const std::string& help) {
   specs_.push_back({name, "", help, "", false});
+}
+
+void ArgParser::required(const std::string& name, const std::string& value_name,
+                         const std::string& help) {
+  specs_.push_back({name, value_name, help, "", true, true});
+}
+
+void ArgParser::repeatable(const std::string& name, const std::string& value_name,
+                           const std::string& help) {
+  specs_.push_back({name, value_name, help + "; repeatable", "", true, false, true});
 }
 
 const ArgParser::Spec& ArgParser::spec(const std::string& name) const {
@@ -53,13 +64,20 @@ bool ArgParser::parse(int argc, char** argv, int first) {
     } else if (inline_value) {
       throw UsageError(command_ + ": --" + name + " takes no value");
     }
-    if (values_.count(name)) throw UsageError(command_ + ": --" + name + " given twice");
+    if (s->repeatable) {
+      repeated_[name].push_back(value);
+    } else if (values_.count(name)) {
+      throw UsageError(command_ + ": --" + name + " given twice");
+    }
     values_[name] = value;
   }
   if (has("help")) {
     std::cout << help();
     return false;
   }
+  for (const Spec& s : specs_)
+    if (s.required && !values_.count(s.name))
+      throw UsageError(command_ + ": --" + s.name + " is required (see " + command_ + " --help)");
   return true;
 }
 
@@ -71,6 +89,12 @@ bool ArgParser::has(const std::string& name) const {
 std::string ArgParser::get(const std::string& name) const {
   const auto it = values_.find(name);
   return it != values_.end() ? it->second : spec(name).default_value;
+}
+
+std::vector<std::string> ArgParser::get_all(const std::string& name) const {
+  spec(name);
+  const auto it = repeated_.find(name);
+  return it != repeated_.end() ? it->second : std::vector<std::string>{};
 }
 
 double ArgParser::get_double(const std::string& name) const {
@@ -93,6 +117,17 @@ long long ArgParser::get_int(const std::string& name) const {
   return n;
 }
 
+size_t ArgParser::get_choice(const std::string& name,
+                             const std::vector<std::string>& choices) const {
+  const std::string v = get(name);
+  std::string listed;
+  for (size_t i = 0; i < choices.size(); ++i) {
+    if (choices[i] == v) return i;
+    listed += (i == 0 ? "" : i + 1 == choices.size() ? " or " : ", ") + choices[i];
+  }
+  throw UsageError(command_ + ": --" + name + " expects " + listed + ", got '" + v + "'");
+}
+
 std::string ArgParser::help() const {
   std::ostringstream o;
   o << "usage: " << usage_ << "\n\n" << summary_ << "\n\noptions:\n";
@@ -103,6 +138,7 @@ std::string ArgParser::help() const {
     else
       left += "\n" + std::string(30, ' ');
     o << left << s.help;
+    if (s.required) o << " (required)";
     if (!s.default_value.empty()) o << " (default " << s.default_value << ")";
     o << "\n";
   }
@@ -123,6 +159,21 @@ std::string read_file(const std::string& path) {
   o << in.rdbuf();
   if (in.bad()) throw UsageError(path + ": read error");
   return o.str();
+}
+
+void add_config_option(ArgParser& args, Need need) {
+  const char* help = "rig configuration (YAML, config/README.md)";
+  if (need == Need::kRequired)
+    args.required("config", "FILE", help);
+  else
+    args.option("config", "FILE", help);
+}
+
+void add_trajectory_option(ArgParser& args, const std::string& default_name) {
+  args.option("trajectory", "NAME",
+              "paper-5.1, paper-5.2, static, single-axis-{pitch,yaw,roll}, or a trajectory CSV "
+              "(truth.csv layout)",
+              default_name);
 }
 
 Trajectory trajectory_from_arg(const std::string& arg) {
@@ -146,6 +197,15 @@ sigset_t block_stop_signals() {
   sigaddset(&stop_signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   return stop_signals;
+}
+
+const char* wait_for_stop_signal(const sigset_t& signals, int64_t wait_ns) {
+  wait_ns = std::max<int64_t>(wait_ns, 1'000'000);
+  const timespec ts{static_cast<time_t>(wait_ns / 1'000'000'000),
+                    static_cast<long>(wait_ns % 1'000'000'000)};
+  siginfo_t info{};
+  const int sig = sigtimedwait(&signals, &info, &ts);
+  return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : nullptr;
 }
 
 }  // namespace planepose::app

@@ -288,7 +288,7 @@ constexpr const char* kWallsHelp =
 int run_walls(int argc, char** argv) {
   ArgParser args("calibrate walls",
                  "planepose calibrate walls --points FILE [--walls ID,ID] [options]", kWallsHelp);
-  args.option("points", "FILE", "total-station points: wall,x_mm,y_mm,z_mm (instrument frame)");
+  args.required("points", "FILE", "total-station points: wall,x_mm,y_mm,z_mm (instrument frame)");
   args.option("walls", "ID,ID",
               "wall ids in order, wall 1 first (default: --config's, else the "
               "CSV's order)");
@@ -299,7 +299,6 @@ int run_walls(int argc, char** argv) {
   args.option("max-parallel-deg", "DEG", "check: facing walls' angle from parallel", "5");
   add_common(args);
   if (!args.parse(argc, argv, 2)) return kExitOk;
-  if (!args.has("points")) throw UsageError("calibrate walls: --points is required (see --help)");
   std::vector<std::string> ids = split_list(args.get("walls"));
   if (ids.empty() && args.has("config"))
     for (const Wall& w : load_config(args.get("config")).rig.walls) ids.push_back(w.id);
@@ -379,10 +378,10 @@ int run_camera(int argc, char** argv) {
       "calibrate camera",
       "planepose calibrate camera --config RIG.yaml --camera ID --marks FILE --images A[,B..]",
       kCameraHelp);
-  args.option("config", "FILE", "the rig YAML (the camera's prior model and size)");
-  args.option("camera", "ID", "camera id in the rig");
-  args.option("marks", "FILE", "surveyed marks: id,x_mm,y_mm[,z_mm] in the wall frame");
-  args.option("images", "A[,B..]", "images of the marks; the first in the measuring position");
+  args.required("config", "FILE", "the rig YAML (the camera's prior model and size)");
+  args.required("camera", "ID", "camera id in the rig");
+  args.required("marks", "FILE", "surveyed marks: id,x_mm,y_mm[,z_mm] in the wall frame");
+  args.required("images", "A[,B..]", "images of the marks; the first in the measuring position");
   args.flag("intrinsics", "also estimate fx, fy, cx, cy, k1, k2, p1, p2 (needs >= 3 images)");
   args.option("survey-sigma-mm", "MM", "total-station noise per mark coordinate", "0.3");
   args.option("gate-px", "PX", "match gate around a predicted mark", "60");
@@ -391,9 +390,6 @@ int run_camera(int argc, char** argv) {
   args.option("max-rms-px", "PX", "check: reprojection RMS", "1");
   add_common(args);
   if (!args.parse(argc, argv, 2)) return kExitOk;
-  for (const char* req : {"config", "camera", "marks", "images"})
-    if (!args.has(req))
-      throw UsageError(std::string("calibrate camera: --") + req + " is required (see --help)");
   const Config cfg = load_config(args.get("config"));
   const Camera* cam = nullptr;
   for (const Camera& c : cfg.rig.cameras)
@@ -597,17 +593,14 @@ int run_target(int argc, char** argv) {
   ArgParser args("calibrate target",
                  "planepose calibrate target --config RIG.yaml --frames DIR --attitudes FILE",
                  kTargetHelp);
-  args.option("config", "FILE", "the rig YAML (walls, cameras, ground and the nominal target)");
-  args.option("frames", "DIR", "image folder of the vehicle at the known attitudes");
-  args.option("attitudes", "FILE", "seq,alpha_deg,beta_deg,gamma_deg[,x_mm,y_mm,z_mm]");
+  args.required("config", "FILE", "the rig YAML (walls, cameras, ground and the nominal target)");
+  args.required("frames", "DIR", "image folder of the vehicle at the known attitudes");
+  args.required("attitudes", "FILE", "seq,alpha_deg,beta_deg,gamma_deg[,x_mm,y_mm,z_mm]");
   args.option("gate-px", "PX", "label a spot by the nearest prediction within this", "15");
   args.option("pixel-sigma-px", "PX", "centroid noise (the residuals scale it when larger)",
               "0.03");
   add_common(args);
   if (!args.parse(argc, argv, 2)) return kExitOk;
-  for (const char* req : {"config", "frames", "attitudes"})
-    if (!args.has(req))
-      throw UsageError(std::string("calibrate target: --") + req + " is required (see --help)");
   const Config cfg = load_config(args.get("config"));
   const double gate = args.get_double("gate-px");
   TargetCalibOptions to;

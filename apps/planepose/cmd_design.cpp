@@ -86,10 +86,8 @@ int cmd_design(int argc, char** argv) {
       "--noise-px; --noise-3d-mm adds in-wall noise. Calibration (camera extrinsic, beam\n"
       "straightness) errors are systematic per rig and not in the bound: montecarlo\n"
       "--extrinsic-deg / --straightness-deg shows their effect.");
-  args.option("config", "FILE", "rig configuration (YAML)");
-  args.option("trajectory", "NAME",
-              "paper-5.1, paper-5.2, static, single-axis-{pitch,yaw,roll}, or a CSV file",
-              "paper-5.1");
+  add_config_option(args, Need::kRequired);
+  add_trajectory_option(args, "paper-5.1");
   args.option("rate", "HZ", "trajectory sampling (default: simulation.frame_rate_hz)");
   args.option("duration", "S", "trajectory length (default: simulation.duration_s)");
   for (const char* axis : {"alpha-deg", "beta-deg", "gamma-deg", "x-mm", "y-mm", "z-mm"})
@@ -99,7 +97,6 @@ int cmd_design(int argc, char** argv) {
   args.option("noise-3d-mm", "MM", "in-wall spot noise per axis", "0");
   args.flag("json", "print one JSON object on stdout instead of the table");
   if (!args.parse(argc, argv, 1)) return kExitOk;
-  if (!args.has("config")) throw UsageError("design: --config FILE is required");
   const std::string config_path = args.get("config");
   const Config config = load_config(config_path);
   const Rig& rig = config.rig;

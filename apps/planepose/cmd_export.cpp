@@ -25,14 +25,12 @@ int cmd_export(int argc, char** argv) {
                  "are left out, so that the folder replays to the live run's poses; --all-frames\n"
                  "writes them too. Damaged events are skipped with their file and byte offset;\n"
                  "the exit code is then 2.");
-  args.option("replay", "PATH", "the recording");
-  args.option("out", "DIR", "the image folder to write (created)");
+  args.required("replay", "PATH", "the recording");
+  args.required("out", "DIR", "the image folder to write (created)");
   args.option("config", "FILE",
               "configuration for the frame period and channel names (default: the recording's)");
   args.flag("all-frames", "also the frames the live run took into no pose");
   if (!args.parse(argc, argv, 1)) return kExitOk;
-  if (!args.has("replay")) throw UsageError("export: --replay PATH is required");
-  if (!args.has("out")) throw UsageError("export: --out DIR is required");
   const std::string path = args.get("replay");
 
   Config config;

@@ -228,7 +228,7 @@ int cmd_listen(int argc, char** argv) {
       "section, else the defaults (udpm://239.255.76.67:7667?ttl=0, PLANEPOSE_*).\n"
       "--poses-csv and --truth-csv write what arrives as the pose CSV and truth.csv that\n"
       "`planepose report` reads (--truth-csv implies --truth).");
-  args.option("config", "FILE", "rig configuration (YAML) whose lcm section is used");
+  add_config_option(args, Need::kOptional);  // its lcm section
   args.option("channel", "C", "pose channel (default: lcm.pose_channel, PLANEPOSE_POSE)");
   args.flag("truth", "pair the poses with the truth channel's truth_t and report the errors");
   args.option("duration", "S", "seconds to listen (default: until SIGINT/SIGTERM)");
@@ -280,12 +280,8 @@ int cmd_listen(int argc, char** argv) {
   for (;;) {
     const int64_t now = monotonic_ns();
     if (now >= end) break;
-    const int64_t wait = std::max<int64_t>(std::min(next_line, end) - now, 1'000'000);
-    timespec ts{static_cast<time_t>(wait / 1'000'000'000), static_cast<long>(wait % 1'000'000'000)};
-    siginfo_t info{};
-    const int sig = sigtimedwait(&stop_signals, &info, &ts);
-    if (sig == SIGINT || sig == SIGTERM) {
-      stopped_by = sig == SIGINT ? "SIGINT" : "SIGTERM";
+    if (const char* sig = wait_for_stop_signal(stop_signals, std::min(next_line, end) - now)) {
+      stopped_by = sig;
       break;
     }
     const int64_t t = monotonic_ns();

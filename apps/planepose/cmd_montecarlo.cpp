@@ -94,12 +94,10 @@ int cmd_montecarlo(int argc, char** argv) {
                  "stereo feature-point baseline) estimate every pose. Reports max, RMS, mean and\n"
                  "std of the errors in pitch alpha, yaw beta, roll gamma (deg) and x, y, z (mm),\n"
                  "and the RMS predicted by first-order propagation through the same pipeline.");
-  args.option("config", "FILE", "rig configuration (YAML)");
+  add_config_option(args, Need::kRequired);
   args.option("trials", "N", "Monte Carlo trials", "20");
   args.option("seed", "S", "random seed", "1");
-  args.option("trajectory", "NAME",
-              "paper-5.1, paper-5.2, static, single-axis-{pitch,yaw,roll}, or a CSV file",
-              "paper-5.1");
+  add_trajectory_option(args, "paper-5.1");
   args.option("rate", "HZ", "pose rate", "100");
   args.option("duration", "S", "length of a trial", "10");
   args.option("noise-3d-mm", "MM",
@@ -112,7 +110,6 @@ int cmd_montecarlo(int argc, char** argv) {
   args.flag("json", "print one JSON object on stdout instead of the table");
   add_sweep_options(args);  // --sweep: the error study of Figs. 9-11 (montecarlo_sweep.cpp)
   if (!args.parse(argc, argv, 1)) return kExitOk;
-  if (!args.has("config")) throw UsageError("montecarlo: --config FILE is required");
   const Config config = load_config(args.get("config"));
 
   MonteCarloOptions o;

@@ -178,12 +178,9 @@ int cmd_render(int argc, char** argv) {
       "time-origin + start + k / rate (the cameras' common rate). The same seed and instant\n"
       "give the same bytes as the simulated cameras of `planepose sim`. Sensor model and\n"
       "distractors come from the config's simulation section; the switches below override it.");
-  args.option("config", "FILE", "rig configuration (YAML)");
-  args.option("out", "DIR", "output folder (created; must be new or empty unless --overwrite)");
-  args.option("trajectory", "NAME",
-              "paper-5.1, paper-5.2, static, single-axis-{pitch,yaw,roll}, or a trajectory CSV "
-              "(truth.csv layout)",
-              "paper-5.2");
+  add_config_option(args, Need::kRequired);
+  args.required("out", "DIR", "output folder (created; must be new or empty unless --overwrite)");
+  add_trajectory_option(args, "paper-5.2");
   args.option("frames", "N", "frames per camera", "100");
   args.option("seed", "S", "random seed of noise and distractors (integer >= 0)", "1");
   args.option("start", "S", "trajectory time of the first frame, seconds", "0");
@@ -207,8 +204,6 @@ int cmd_render(int argc, char** argv) {
             "with their reason, missed truth spots; prints per camera what was found");
   args.flag("timing", "print the render throughput (render only, one core) and write time");
   if (!args.parse(argc, argv, 1)) return kExitOk;
-  if (!args.has("config")) throw UsageError("render: --config FILE is required");
-  if (!args.has("out")) throw UsageError("render: --out DIR is required");
   const Config config = load_config(args.get("config"));
   const Rig& rig = config.rig;
   const Trajectory trajectory = trajectory_from_arg(args.get("trajectory"));
@@ -223,9 +218,7 @@ int cmd_render(int argc, char** argv) {
   const double start_s = args.get_double("start");
   if (std::abs(start_s) > 1e9) throw UsageError("render: --start is out of range");
   const long long origin_ns = args.get_int("time-origin");
-  const std::string format = args.get("format");
-  if (format != "png" && format != "tiff")
-    throw UsageError("render: --format expects png or tiff, got '" + format + "'");
+  const bool tiff = args.get_choice("format", {"png", "tiff"}) == 1;
 
   RenderOptions ro = config.simulation.render_options();
   if (args.has("noise-free")) {
@@ -285,7 +278,7 @@ int cmd_render(int argc, char** argv) {
   for (size_t i = 0; i < dirs.size(); ++i)
     for (size_t j = 0; j < i; ++j)
       if (dirs[i] == dirs[j]) dirs[i].append("_").append(std::to_string(i));
-  const std::string ext = format == "png" ? ".png" : ".tif";
+  const std::string ext = tiff ? ".tif" : ".png";
   std::vector<FrameTruth> truths(rig.cameras.size());
   const bool annotating = args.has("annotate");
   std::optional<FrameTracker> tracker;

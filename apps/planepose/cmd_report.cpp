@@ -58,9 +58,9 @@ int cmd_report(int argc, char** argv) {
       "gnuplot figures (measured and true over time, errors over time with +-3 sigma bands,\n"
       "histograms; paper Figs. 13-15) with their data files and script. Poses and truth join on\n"
       "seq when the seqs agree in time, else on the nearest timestamp within --tolerance-ms.");
-  args.option("poses", "CSV", "pose CSV (seq,timestamp_ns,x_mm,...,status,reason,sigma_...)");
-  args.option("truth", "CSV", "truth CSV (seq,timestamp_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz)");
-  args.option("out", "DIR", "report folder (created; files in it are replaced)");
+  args.required("poses", "CSV", "pose CSV (seq,timestamp_ns,x_mm,...,status,reason,sigma_...)");
+  args.required("truth", "CSV", "truth CSV (seq,timestamp_ns,x_mm,y_mm,z_mm,qw,qx,qy,qz)");
+  args.required("out", "DIR", "report folder (created; files in it are replaced)");
   args.option("join", "MODE",
               "auto (seq when the seqs agree in time, else time), seq, or time (nearest "
               "timestamp)",
@@ -71,20 +71,10 @@ int cmd_report(int argc, char** argv) {
   args.flag("no-plots", "tables and data only (no gnuplot needed)");
   args.flag("json", "print the summary as one JSON object on stdout (summary.json's)");
   if (!args.parse(argc, argv, 1)) return kExitOk;
-  for (const char* required : {"poses", "truth", "out"})
-    if (!args.has(required))
-      throw UsageError(std::string("report: --") + required + " is required (see --help)");
 
   ReportOptions o;
-  const std::string join = args.get("join");
-  if (join == "auto")
-    o.join = ReportJoin::kAuto;
-  else if (join == "seq")
-    o.join = ReportJoin::kSeq;
-  else if (join == "time")
-    o.join = ReportJoin::kTime;
-  else
-    throw UsageError("report: --join expects auto, seq or time, got '" + join + "'");
+  constexpr ReportJoin kJoins[] = {ReportJoin::kAuto, ReportJoin::kSeq, ReportJoin::kTime};
+  o.join = kJoins[args.get_choice("join", {"auto", "seq", "time"})];
   const double tol_ms = args.get_double("tolerance-ms");
   if (!(tol_ms >= 0) || !std::isfinite(tol_ms))
     throw UsageError("report: --tolerance-ms expects a time >= 0 in ms, got " +

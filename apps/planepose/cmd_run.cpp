@@ -196,7 +196,7 @@ int cmd_run(int argc, char** argv) {
       "nothing (no reload: restart for a changed configuration). A camera that goes away is\n"
       "reported at once (DEGRADED) and reconnected; the daemon never exits for it.\n"
       "--check-config validates the configuration without opening cameras.");
-  args.option("config", "FILE", "rig configuration (YAML)");
+  add_config_option(args, Need::kOptional);
   args.option("frames", "N", "stop after N poses (default: run until stopped)");
   args.option("duration", "S", "stop after S seconds (default: run until stopped)");
   args.flag("check-config", "validate the configuration and exit");

@@ -25,45 +25,6 @@ namespace planepose::app {
 
 namespace {
 
-// --pause, --freeze and --lose may be given many times, which ArgParser refuses: take them out
-// of argv first (with the values of the other options skipped, so a value is never read as a
-// flag).
-struct SplitArgs {
-  std::vector<char*> rest;
-  std::vector<std::string> pauses, freezes, losses;
-};
-
-SplitArgs split_repeated(int argc, char** argv, const std::vector<std::string>& valued) {
-  SplitArgs out;
-  out.rest.push_back(argv[0]);
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    bool taken = false;
-    for (const char* name : {"pause", "freeze", "lose"}) {
-      const std::string flag = std::string("--") + name;
-      const bool lose = std::string(name) == "lose";
-      std::vector<std::string>& list = std::string(name) == "pause" ? out.pauses
-                                       : lose                       ? out.losses
-                                                                    : out.freezes;
-      if (arg == flag) {
-        if (i + 1 >= argc)
-          throw UsageError("sim: " + flag + " expects CAMERA:START:LENGTH" +
-                           (lose ? ":PERMIL" : ""));
-        list.push_back(argv[++i]);
-        taken = true;
-      } else if (arg.rfind(flag + "=", 0) == 0) {
-        list.push_back(arg.substr(flag.size() + 1));
-        taken = true;
-      }
-    }
-    if (taken) continue;
-    out.rest.push_back(argv[i]);
-    for (const std::string& v : valued)
-      if (arg == "--" + v && i + 1 < argc) out.rest.push_back(argv[++i]);
-  }
-  return out;
-}
-
 void print_status(double t_s, const std::vector<SimCameraStats>& now,
                   const std::vector<SimCameraStats>& before, int64_t truth_now,
                   int64_t truth_before, double dt_s, int64_t publish_failures) {
@@ -118,10 +79,8 @@ int cmd_sim(int argc, char** argv) {
       "client reconnects), --freeze repeats one image with fresh timestamps, --lose drops the\n"
       "camera's packets at PERMIL per thousand instead of the --lost-packets rate.\n"
       "Two cameras need two addresses: run inside a private network namespace (docs/network.md).");
-  args.option("config", "FILE", "rig configuration (YAML)");
-  args.option("trajectory", "NAME",
-              "paper-5.1, paper-5.2, static, single-axis-{pitch,yaw,roll}, or a CSV file",
-              "paper-5.2");
+  add_config_option(args, Need::kRequired);
+  add_trajectory_option(args, "paper-5.2");
   args.option("duration", "S", "seconds to run from T0 (default: until SIGINT/SIGTERM)");
   args.option("seed", "S", "render seed (noise, distractors)", "1");
   args.option("truth-csv", "FILE", "also write the truth to FILE (truth.csv layout)");
@@ -129,17 +88,14 @@ int cmd_sim(int argc, char** argv) {
               "drop each GVSP packet with probability PERMIL/1000 (fractions allowed; the fake "
               "camera does not resend, so a lost packet loses its frame)",
               "0");
-  args.option("pause", "CAMERA:START:LENGTH",
-              "unplug camera CAMERA (id or index) from START for LENGTH seconds; repeatable");
-  args.option("freeze", "CAMERA:START:LENGTH",
-              "camera CAMERA repeats one image from START for LENGTH seconds; repeatable");
-  args.option("lose", "CAMERA:START:LENGTH:PERMIL",
-              "a packet-loss burst: camera CAMERA drops each GVSP packet with probability "
-              "PERMIL/1000 from START for LENGTH seconds; repeatable");
-  SplitArgs split = split_repeated(
-      argc, argv, {"config", "trajectory", "duration", "seed", "truth-csv", "lost-packets"});
-  if (!args.parse(static_cast<int>(split.rest.size()), split.rest.data(), 1)) return kExitOk;
-  if (!args.has("config")) throw UsageError("sim: --config FILE is required");
+  args.repeatable("pause", "CAMERA:START:LENGTH",
+                  "unplug camera CAMERA (id or index) from START for LENGTH seconds");
+  args.repeatable("freeze", "CAMERA:START:LENGTH",
+                  "camera CAMERA repeats one image from START for LENGTH seconds");
+  args.repeatable("lose", "CAMERA:START:LENGTH:PERMIL",
+                  "a packet-loss burst: camera CAMERA drops each GVSP packet with probability "
+                  "PERMIL/1000 from START for LENGTH seconds");
+  if (!args.parse(argc, argv, 1)) return kExitOk;
   const Config config = load_config(args.get("config"));
 
   SimOptions o;
@@ -156,11 +112,12 @@ int cmd_sim(int argc, char** argv) {
   }
   try {
     o.lost_packets_permil = parse_lost_packets(args.get("lost-packets"));
-    for (const std::string& v : split.pauses)
+    for (const std::string& v : args.get_all("pause"))
       o.pauses.push_back(parse_fault_window("pause", v, config.rig));
-    for (const std::string& v : split.freezes)
+    for (const std::string& v : args.get_all("freeze"))
       o.freezes.push_back(parse_fault_window("freeze", v, config.rig));
-    for (const std::string& v : split.losses) o.losses.push_back(parse_loss_window(v, config.rig));
+    for (const std::string& v : args.get_all("lose"))
+      o.losses.push_back(parse_loss_window(v, config.rig));
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("sim: ") + e.what());
   }
@@ -225,12 +182,8 @@ int cmd_sim(int argc, char** argv) {
     const int64_t now = realtime_ns();
     if (now >= end && sim.finished()) break;
     const int64_t next = std::min(last_status + 1'000'000'000, end);
-    int64_t wait = std::max<int64_t>(next - now, 1'000'000);
-    timespec ts{static_cast<time_t>(wait / 1'000'000'000), static_cast<long>(wait % 1'000'000'000)};
-    siginfo_t info{};
-    const int sig = sigtimedwait(&stop_signals, &info, &ts);
-    if (sig == SIGINT || sig == SIGTERM) {
-      stopped_by = sig == SIGINT ? "SIGINT" : "SIGTERM";
+    if (const char* sig = wait_for_stop_signal(stop_signals, next - now)) {
+      stopped_by = sig;
       break;
     }
     const int64_t t = realtime_ns();

@@ -99,17 +99,14 @@ int cmd_spots(int argc, char** argv) {
       "1-sigma uncertainty from the noise model, background-subtracted flux and peak, local\n"
       "background, SNR, saturation), every rejected blob with the reason, and the frame's\n"
       "background and noise. The image must have the camera's resolution.");
-  args.option("config", "FILE", "rig configuration (YAML)");
-  args.option("camera", "ID", "id of the camera (cameras[].id) that took the image");
-  args.option("image", "FILE", "the image (PNG or TIFF, 8 or 16 bit grayscale)");
+  add_config_option(args, Need::kRequired);
+  args.required("camera", "ID", "id of the camera (cameras[].id) that took the image");
+  args.required("image", "FILE", "the image (PNG or TIFF, 8 or 16 bit grayscale)");
   args.flag("json", "print one JSON object on stdout instead of the table (docs/cli.md)");
   args.option("annotate", "PNG",
               "also write a picture for a person: spots circled green, rejected blobs red with "
               "their reason");
   if (!args.parse(argc, argv, 1)) return kExitOk;
-  for (const char* required : {"config", "camera", "image"})
-    if (!args.has(required))
-      throw UsageError(std::string("spots: --") + required + " is required (see spots --help)");
 
   const Config config = load_config(args.get("config"));
   const std::string id = args.get("camera");

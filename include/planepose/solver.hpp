@@ -139,6 +139,8 @@ struct Observation {
 // A detected spot (centroid and its uncertainty from the detector's noise model) as an image
 // observation of camera `camera` (on wall `wall`).
 Observation image_observation(const Spot& spot, const SpotLabel& label, int camera, int wall);
+// A predicted spot as an in-wall observation (kWall) of its wall point, covariance in mm^2.
+Observation wall_observation(const PredictedSpot& spot, const Mat2& covariance);
 
 // Where the observation's beam end meets its wall at a pose (body model -> world -> wall plane
 // -> camera with distortion for kImage), and optionally the 2x6 Jacobian with respect to the

@@ -223,15 +223,13 @@ AssociationStatus Associator::Impl::track_from(std::span<const DetectionResult> 
   out->max_px = best->max_px;
   for (const Candidate& c : best->candidates) {
     if (!c.active) continue;
-    AssignedSpot a;
-    a.label = c.label;
-    a.camera = c.camera;
-    a.wall = c.wall;
-    a.index = c.index;
-    a.pixel = c.pixel;
-    a.predicted_pixel = c.reprojected;
-    a.residual_px = c.residual_px;
-    out->assigned.push_back(a);
+    out->assigned.push_back({.label = c.label,
+                             .camera = c.camera,
+                             .wall = c.wall,
+                             .index = c.index,
+                             .pixel = c.pixel,
+                             .predicted_pixel = c.reprojected,
+                             .residual_px = c.residual_px});
   }
   int ever = 0;
   for (char e : ever_assigned) ever += e;

@@ -109,14 +109,13 @@ std::string RecordOptions::check() const {
 }
 
 PoseRecord pose_record(const PoseOutput& pose) {
-  PoseRecord r;
-  r.seq = pose.seq;
-  r.timestamp_ns = pose.t_ns;
-  r.ground_from_body = pose.ground_from_body;
-  r.rms_px = pose.rms_px;
-  r.spots_used = pose.spots_used;
-  r.status = pose.status;
-  r.reason = to_string(pose.reason);
+  PoseRecord r{.seq = pose.seq,
+               .timestamp_ns = pose.t_ns,
+               .ground_from_body = pose.ground_from_body,
+               .rms_px = pose.rms_px,
+               .spots_used = pose.spots_used,
+               .status = pose.status,
+               .reason = std::string(to_string(pose.reason))};
   bool any = false;
   for (const double c : pose.covariance) any = any || c != 0.0;
   if (any && pose.status != PoseStatus::kInvalid) {

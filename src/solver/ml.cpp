@@ -37,6 +37,16 @@ Observation image_observation(const Spot& spot, const SpotLabel& label, int came
   return o;
 }
 
+Observation wall_observation(const PredictedSpot& spot, const Mat2& covariance) {
+  Observation o;
+  o.label = spot.label;
+  o.wall = spot.wall;
+  o.space = ObservationSpace::kWall;
+  o.value = spot.point_in_wall.head<2>();
+  o.covariance = covariance;
+  return o;
+}
+
 namespace {
 
 // d distort / d xn (OpenCV's five-coefficient model).

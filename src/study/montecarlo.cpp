@@ -93,6 +93,25 @@ std::optional<Mat2> image_noise_on_wall(const Rig& rig, const Observation& image
   return Mat2(sigma_px * sigma_px * a * a.transpose());
 }
 
+// A spot seen by camera `camera` at `pixel` with pixel noise sigma_px per axis, from its wall
+// observation: with in-wall noise too, the wall observation with the pixel noise carried onto
+// the wall added (nullopt where it cannot be carried); without, the image observation alone.
+std::optional<Observation> with_pixel_noise(const Rig& rig, const Observation& wall_obs, int camera,
+                                            const Vec2& pixel, double sigma_px, bool wall_noise,
+                                            const Rigid3& world_from_body) {
+  Observation img = wall_obs;
+  img.space = ObservationSpace::kImage;
+  img.camera = camera;
+  img.value = pixel;
+  img.covariance = sigma_px * sigma_px * Mat2::Identity();
+  if (!wall_noise) return img;
+  const auto on_wall = image_noise_on_wall(rig, img, world_from_body, sigma_px);
+  if (!on_wall) return std::nullopt;
+  Observation o = wall_obs;
+  o.covariance += *on_wall;
+  return o;
+}
+
 // The camera that images a spot inside its sensor, and the pixel (rig calibration); -1 if none.
 int imaging_camera(const Rig& rig, const PredictedSpot& s, Vec2* pixel) {
   for (size_t c = 0; c < rig.cameras.size(); ++c) {
@@ -113,28 +132,15 @@ void nominal_observations(const Rig& rig, const Rigid3& world_from_body, const S
   out->clear();
   const Mat2 wall_cov = noise.noise_3d_mm * noise.noise_3d_mm * Mat2::Identity();
   for (const PredictedSpot& s : predict_spots(rig, world_from_body)) {
-    Observation o;
-    o.label = s.label;
-    o.wall = s.wall;
-    o.space = ObservationSpace::kWall;
-    o.value = s.point_in_wall.head<2>();
-    o.covariance = wall_cov;
+    Observation o = wall_observation(s, wall_cov);
     if (noise.noise_px > 0) {
       Vec2 px;
       const int c = imaging_camera(rig, s, &px);
       if (c < 0) continue;
-      Observation img = o;
-      img.space = ObservationSpace::kImage;
-      img.camera = c;
-      img.value = px;
-      img.covariance = noise.noise_px * noise.noise_px * Mat2::Identity();
-      if (noise.noise_3d_mm > 0) {
-        const auto on_wall = image_noise_on_wall(rig, img, world_from_body, noise.noise_px);
-        if (!on_wall) continue;
-        o.covariance += *on_wall;
-      } else {
-        o = img;
-      }
+      const auto seen =
+          with_pixel_noise(rig, o, c, px, noise.noise_px, noise.noise_3d_mm > 0, world_from_body);
+      if (!seen) continue;
+      o = *seen;
     }
     out->push_back(o);
   }
@@ -347,11 +353,7 @@ class PerturbationModel {
       const int slot = 2 * (beam_offset_[static_cast<size_t>(s.label.disk)] + s.label.beam) +
                        (s.label.end > 0 ? 0 : 1);
       Vec3 p = s.point_in_world;
-      Observation o;
-      o.label = s.label;
-      o.wall = s.wall;
-      o.space = ObservationSpace::kWall;
-      o.covariance = opt_.noise_3d_mm * opt_.noise_3d_mm * Mat2::Identity();
+      Observation o = wall_observation(s, opt_.noise_3d_mm * opt_.noise_3d_mm * Mat2::Identity());
       if (image_path_) {
         bool seen = false;
         for (size_t c = 0; c < truth_.cameras.size() && !seen; ++c) {
@@ -367,17 +369,11 @@ class PerturbationModel {
           p = *q;
           seen = true;
           if (ml && opt_.noise_px > 0) {
-            Observation img = o;
-            img.space = ObservationSpace::kImage;
-            img.camera = static_cast<int>(c);
-            img.value = noisy;
-            img.covariance = opt_.noise_px * opt_.noise_px * Mat2::Identity();
-            if (opt_.noise_3d_mm > 0) {
-              const auto on_wall = image_noise_on_wall(rig_, img, world_from_body, opt_.noise_px);
-              if (on_wall) o.covariance += *on_wall;
-            } else {
-              o = img;
-            }
+            // Where the pixel noise cannot be carried onto the wall, the wall noise alone.
+            if (const auto with_px =
+                    with_pixel_noise(rig_, o, static_cast<int>(c), noisy, opt_.noise_px,
+                                     opt_.noise_3d_mm > 0, world_from_body))
+              o = *with_px;
           }
         }
         if (!seen) continue;

@@ -33,6 +33,7 @@
 #include "planepose/render.hpp"
 #include "planepose/simcam.hpp"
 #include "support/live_test.hpp"
+#include "support/rigs.hpp"
 
 namespace planepose {
 namespace {
@@ -449,8 +450,7 @@ TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
 TEST(AcquireLive, ASinkThatRefusesEveryFrameCountsQueueDropsWithoutStallOrLeak) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);
-  Rig rig = config.rig;
-  rig.cameras.resize(1);
+  Rig rig = testing::first_camera_only(config.rig);
   SimOptions so;
   Simulator sim(rig, config.simulation.render_options(), so);
   sim.start();
@@ -533,8 +533,7 @@ TEST(AcquireLive, OpensBySerialAndByAddressAndLateReleasesAfterStopFreeTheBuffer
 TEST(AcquireLive, ACameraThatDoesNotExistFailsStartNamingItWithinTheOpenTimeout) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);
-  Rig rig = config.rig;
-  rig.cameras.resize(1);
+  Rig rig = testing::first_camera_only(config.rig);
   rig.cameras[0].id = "cam9";
   rig.cameras[0].serial = "SIM-CAM9";
   rig.cameras[0].address = "127.0.0.9";
@@ -735,8 +734,7 @@ TEST(AcquireLive, AnUnpluggedCameraIsLostWithinThreePeriodsAndReconnectsAfterItR
 // keeper's probe: lost, then found again without a reconnect.
 void stall_and_continue(TriggerMode trigger) {
   const Config config = load_config(kConfig);
-  Rig rig = config.rig;
-  rig.cameras.resize(1);
+  Rig rig = testing::first_camera_only(config.rig);
   // The camera in a child process (forked while this one has no thread yet), so that SIGSTOP
   // can freeze it whole: for 60 ms it sends nothing, and the GVCP probe it gets meanwhile is
   // answered when it continues.
@@ -830,8 +828,7 @@ TEST(AcquireLive, ASoftwareTriggeredCameraThatStallsIsTriggeredOnAndBackWithoutA
 TEST(AcquireLive, ACameraThatReturnsAtAnotherAddressIsFoundAgainByItsSerial) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);
-  Rig rig = config.rig;
-  rig.cameras.resize(1);
+  Rig rig = testing::first_camera_only(config.rig);
   rig.cameras[0].address = "127.0.0.2";  // the namespace's two addresses: .2, then .1
   if (kSanitized) rig.cameras[0].buffers = 16;
   Rig opened = rig;
@@ -894,8 +891,7 @@ TEST(AcquireLive, ACameraThatReturnsAtAnotherAddressIsFoundAgainByItsSerial) {
 TEST(AcquireLive, ASoftwareTriggeredCameraIsTriggeredAtTheRate) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);
-  Rig rig = config.rig;
-  rig.cameras.resize(1);
+  Rig rig = testing::first_camera_only(config.rig);
   Simulator sim(rig, config.simulation.render_options(), SimOptions{});
   sim.start();
   const int64_t origin = sim.origin_ns(), period = sim.period_ns();
@@ -941,8 +937,7 @@ TEST(AcquireLive, ASoftwareTriggeredCameraIsTriggeredAtTheRate) {
 TEST(AcquireLive, ALine0CameraWithoutTriggersIsLostAndReopenedWithBackoff) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);
-  Rig rig = config.rig;
-  rig.cameras.resize(1);
+  Rig rig = testing::first_camera_only(config.rig);
   Simulator sim(rig, config.simulation.render_options(), SimOptions{});
   sim.start();
   // The fake camera accepts TriggerMode On / TriggerSource Line0 but simulates no trigger
@@ -987,8 +982,7 @@ TEST(AcquireLive, ALine0CameraWithoutTriggersIsLostAndReopenedWithBackoff) {
 TEST(AcquireLive, LostPacketsAreCountedAndNoIncompleteFrameIsDelivered) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);
-  Rig rig = config.rig;
-  rig.cameras.resize(1);
+  Rig rig = testing::first_camera_only(config.rig);
   SimOptions so;
   so.seed = 5;
   // 8000-byte packets: a 1280 x 1024 frame is 164 packets; 2 permil loses ~28% of the frames

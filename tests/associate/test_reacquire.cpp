@@ -14,14 +14,9 @@
 #include "support/rigs.hpp"
 #include "synthetic.hpp"
 
-namespace planepose {
+// In the namespace of the synthetic frames and the fixture, whose helpers the tests call.
+namespace planepose::testing {
 namespace {
-
-using testing::check_labels;
-using testing::random_envelope_pose;
-using testing::rotation_error_deg;
-using testing::synthetic_frame;
-using testing::SyntheticFrame;
 
 constexpr double kNoisePx = 0.02;
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
@@ -211,4 +206,4 @@ TEST_F(Reacquire, TooFewSpotsOrOneWallGiveNoPose) {
 }
 
 }  // namespace
-}  // namespace planepose
+}  // namespace planepose::testing

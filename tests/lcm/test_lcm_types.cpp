@@ -34,97 +34,19 @@ Msg decode(const std::vector<uint8_t>& buf) {
   return m;
 }
 
-template <class T, std::size_t N>
-void expect_array_eq(const T (&a)[N], const T (&b)[N], const char* name) {
-  for (std::size_t i = 0; i < N; ++i) EXPECT_EQ(a[i], b[i]) << name << "[" << i << "]";
-}
-
-#define EXPECT_FIELD(a, b, f) EXPECT_EQ((a).f, (b).f) << #f
-#define EXPECT_ARRAY(a, b, f) expect_array_eq((a).f, (b).f, #f)
-
-void expect_equal(const pp::pose_t& a, const pp::pose_t& b) {
-  EXPECT_FIELD(a, b, utime);
-  EXPECT_FIELD(a, b, seq);
-  EXPECT_FIELD(a, b, status);
-  EXPECT_FIELD(a, b, reason);
-  EXPECT_ARRAY(a, b, position_mm);
-  EXPECT_ARRAY(a, b, orientation);
-  EXPECT_ARRAY(a, b, euler_deg);
-  EXPECT_FIELD(a, b, euler_singular);
-  EXPECT_ARRAY(a, b, covariance);
-  EXPECT_FIELD(a, b, rms_px);
-  EXPECT_FIELD(a, b, spots_used);
-  EXPECT_FIELD(a, b, spots_expected);
-  EXPECT_FIELD(a, b, latency_us);
-  EXPECT_FIELD(a, b, host_received_utime);
-  EXPECT_FIELD(a, b, published_utime);
-  EXPECT_FIELD(a, b, solver);
-}
-
-void expect_equal(const pp::spots_t& a, const pp::spots_t& b) {
-  EXPECT_FIELD(a, b, utime);
-  EXPECT_FIELD(a, b, seq);
-  EXPECT_FIELD(a, b, camera_id);
-  EXPECT_FIELD(a, b, frame_timestamp_ns);
-  EXPECT_FIELD(a, b, num_spots);
-  EXPECT_ARRAY(a, b, u);
-  EXPECT_ARRAY(a, b, v);
-  EXPECT_ARRAY(a, b, sigma_u);
-  EXPECT_ARRAY(a, b, sigma_v);
-  EXPECT_ARRAY(a, b, flux);
-  EXPECT_ARRAY(a, b, peak);
-  EXPECT_ARRAY(a, b, saturated);
-  EXPECT_ARRAY(a, b, disk);
-  EXPECT_ARRAY(a, b, beam);
-  EXPECT_ARRAY(a, b, end);
-  EXPECT_FIELD(a, b, num_rejected);
-}
-
-void expect_equal(const pp::health_t& a, const pp::health_t& b) {
-  EXPECT_FIELD(a, b, utime);
-  EXPECT_FIELD(a, b, num_cameras);
-  EXPECT_ARRAY(a, b, camera_id);
-  EXPECT_ARRAY(a, b, frames);
-  EXPECT_ARRAY(a, b, drops);
-  EXPECT_ARRAY(a, b, incomplete);
-  EXPECT_ARRAY(a, b, timeout);
-  EXPECT_ARRAY(a, b, missing_packets);
-  EXPECT_ARRAY(a, b, resend_requests);
-  EXPECT_ARRAY(a, b, underruns);
-  EXPECT_ARRAY(a, b, reconnects);
-  EXPECT_ARRAY(a, b, connected);
-  EXPECT_FIELD(a, b, num_stages);
-  EXPECT_ARRAY(a, b, stage_name);
-  EXPECT_ARRAY(a, b, queue_depth);
-  EXPECT_ARRAY(a, b, stage_drops);
-  EXPECT_FIELD(a, b, latency_p50_ms);
-  EXPECT_FIELD(a, b, latency_p99_ms);
-  EXPECT_FIELD(a, b, latency_max_ms);
-  EXPECT_FIELD(a, b, cpu_percent);
-  EXPECT_FIELD(a, b, recording);
-  EXPECT_FIELD(a, b, recording_bytes);
-  EXPECT_FIELD(a, b, recording_dropped_frames);
-  EXPECT_FIELD(a, b, state);
-  EXPECT_FIELD(a, b, message);
-}
-
-void expect_equal(const pp::truth_t& a, const pp::truth_t& b) {
-  EXPECT_FIELD(a, b, utime);
-  EXPECT_FIELD(a, b, seq);
-  EXPECT_FIELD(a, b, timestamp_ns);
-  EXPECT_ARRAY(a, b, position_mm);
-  EXPECT_ARRAY(a, b, orientation);
-  EXPECT_ARRAY(a, b, euler_deg);
+// Two messages are equal when their encodings are: LCM encodes every field, in order, so the
+// bytes compare all of them (and NaNs compare by their bits).
+template <class Msg>
+void expect_same_message(const Msg& a, const Msg& b) {
+  EXPECT_EQ(encode(a), encode(b)) << Msg::getTypeName();
 }
 
 template <class Msg>
 void check_round_trip(const Msg& sent) {
   const std::vector<uint8_t> buf = encode(sent);
   ASSERT_GT(buf.size(), 8u);
-  const Msg got = decode<Msg>(buf);
-  expect_equal(sent, got);
-  // Re-encoding the decoded message reproduces the bytes exactly.
-  EXPECT_EQ(encode(got), buf) << Msg::getTypeName();
+  // Re-encoding the decoded message reproduces the bytes exactly: every field came back.
+  EXPECT_EQ(encode(decode<Msg>(buf)), buf) << Msg::getTypeName();
 }
 
 template <class Msg>
@@ -279,6 +201,6 @@ TEST(LcmTypes, PublishSubscribeInProcess) {
 
   EXPECT_EQ(rx.poses, 1);
   EXPECT_EQ(rx.truths, 1);
-  expect_equal(pose, rx.pose);
-  expect_equal(truth, rx.truth);
+  expect_same_message(pose, rx.pose);
+  expect_same_message(truth, rx.truth);
 }

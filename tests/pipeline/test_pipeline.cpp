@@ -71,6 +71,8 @@ struct RigSetup {
     r.noise_bank_log2 = 20;
     return r;
   }
+  // Runs `source` through a pipeline of this rig to its end: every frame in, every pose out.
+  void run_to_end(FrameSource* source, PoseSink* sink) const;
 };
 
 // A guard only (the wait ends as soon as everything is out): the sanitized builds render and
@@ -83,16 +85,20 @@ void wait_drained(const Pipeline& p, double timeout_s) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
 }
 
+void RigSetup::run_to_end(FrameSource* source, PoseSink* sink) const {
+  Pipeline pipeline(cfg.rig, cfg.detector, cfg.solver, cfg.association, options(), sink);
+  pipeline.start(source);
+  wait_drained(pipeline, kDrainTimeoutS);
+  pipeline.stop();
+}
+
 TEST(Pipeline, EveryInstantGivesAVerifiedPoseNearTheTruth) {
   RigSetup s;
   CollectSink sink;
   const int frames = 300;
   RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), frames,
                       10'000'000, 7);
-  Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, s.options(), &sink);
-  pipeline.start(&source);
-  wait_drained(pipeline, kDrainTimeoutS);
-  pipeline.stop();
+  s.run_to_end(&source, &sink);
   ASSERT_EQ(static_cast<int>(sink.poses.size()), frames);
   double max_att = 0, max_x = 0, max_y = 0, max_z = 0;
   int ok = 0;
@@ -135,10 +141,7 @@ TEST(Pipeline, MissingFramesAreFlaggedAndNeverPairedAcrossInstants) {
                       10'000'000, 8);
   source.skip(1, 40, 50);  // camera 2 misses ten triggers
   source.skip(0, 80, 81);  // camera 1 one
-  Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, s.options(), &sink);
-  pipeline.start(&source);
-  wait_drained(pipeline, kDrainTimeoutS);
-  pipeline.stop();
+  s.run_to_end(&source, &sink);
   ASSERT_EQ(static_cast<int>(sink.poses.size()), frames);
   int after_ok = 0;
   for (const Record& r : sink.poses) {
@@ -166,10 +169,7 @@ TEST(Pipeline, InstantsWithoutAnyFrameAreCountedInHealth) {
   source.skip(0, 60, 64);  // both cameras miss four triggers
   source.skip(1, 60, 64);
   source.skip(1, 30, 35);  // and camera 2 five more on its own: those instants have poses
-  Pipeline pipeline(s.cfg.rig, s.cfg.detector, s.cfg.solver, s.cfg.association, s.options(), &sink);
-  pipeline.start(&source);
-  wait_drained(pipeline, kDrainTimeoutS);
-  pipeline.stop();
+  s.run_to_end(&source, &sink);
   ASSERT_EQ(static_cast<int>(sink.poses.size()), frames - 4);
   for (const Record& r : sink.poses) EXPECT_TRUE(r.seq < 60 || r.seq >= 64) << r.seq;
   ASSERT_FALSE(sink.health.empty());

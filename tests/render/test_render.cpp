@@ -37,6 +37,14 @@ const SpotTruth* find(const FrameTruth& t, const SpotLabel& l) {
   return nullptr;
 }
 
+// Footprints of the noise-free 16-bit rig: what the spots look like before any noise.
+class RenderFootprint : public ::testing::Test {
+ protected:
+  const Rig rig = mono16(make_rig());
+  const RenderOptions o = noise_free_options();
+  Renderer r{rig, o, 5};
+};
+
 TEST(Render, SameSeedSameBytesOtherSeedOtherBytes) {
   const Rig rig = make_rig();
   const PoseFunction pose = [&](int64_t t) {
@@ -127,9 +135,7 @@ TEST(RenderGeometry, SpotsAgreeWithTheMeasurementCoresProjection) {
 
 // Noise-free Mono16: the intensity-weighted centre of a rendered spot is the projected beam hit,
 // at every sub-pixel phase, round and oblique.
-TEST(RenderGeometry, NoiseFreeCentroidIsTheProjectedBeamHit) {
-  const Rig rig = mono16(make_rig());
-  Renderer r(rig, noise_free_options(), 5);
+TEST_F(RenderFootprint, NoiseFreeCentroidIsTheProjectedBeamHit) {
   Frame f(rig.cameras[1]);
   FrameTruth truth;
   double worst = 0, worst_truth = 0, max_elongation = 1;
@@ -161,10 +167,7 @@ TEST(RenderGeometry, NoiseFreeCentroidIsTheProjectedBeamHit) {
 
 // Pixel integration, checked against brute-force integration of the truth's footprint over
 // 32 x 32 points per pixel, for an oblique (rotated) footprint.
-TEST(RenderGeometry, PixelValuesAreTheFootprintIntegratedOverEachPixel) {
-  const Rig rig = mono16(make_rig());
-  RenderOptions o = noise_free_options();
-  Renderer r(rig, o, 5);
+TEST_F(RenderFootprint, PixelValuesAreTheFootprintIntegratedOverEachPixel) {
   Frame f(rig.cameras[1]);
   FrameTruth truth;
   const Rigid3 w = pose_of(rig, 20, 28, 10);
@@ -210,10 +213,7 @@ TEST(RenderGeometry, PixelValuesAreTheFootprintIntegratedOverEachPixel) {
   EXPECT_GE(spots, 6);
 }
 
-TEST(RenderGeometry, FluxIsConservedWhateverTheFootprint) {
-  const Rig rig = mono16(make_rig());
-  RenderOptions o = noise_free_options();
-  Renderer r(rig, o, 5);
+TEST_F(RenderFootprint, FluxIsConservedWhateverTheFootprint) {
   Frame f(rig.cameras[0]);
   FrameTruth straight, oblique;
   ASSERT_EQ(r.render(0, 0, 0, fixed_pose(rig.world_from_ground), f.view(), &straight),
@@ -244,9 +244,7 @@ TEST(RenderGeometry, FluxIsConservedWhateverTheFootprint) {
 
 // Where the camera sees the wall head-on (the image centre), the footprint is the beam's
 // 1 / cos(incidence) stretch alone, along the direction of incidence.
-TEST(RenderGeometry, ObliqueIncidenceStretchesTheFootprintByOneOverCosine) {
-  const Rig rig = mono16(make_rig());
-  Renderer r(rig, noise_free_options(), 5);
+TEST_F(RenderFootprint, ObliqueIncidenceStretchesTheFootprintByOneOverCosine) {
   Frame f(rig.cameras[0]);
   FrameTruth truth;
   const Vec2 pp(rig.cameras[0].model.intrinsics.cx, rig.cameras[0].model.intrinsics.cy);
@@ -275,10 +273,7 @@ TEST(RenderGeometry, ObliqueIncidenceStretchesTheFootprintByOneOverCosine) {
   EXPECT_LT(std::abs(std::sin(pick.major_angle_rad)), 0.1);
 }
 
-TEST(RenderGeometry, MotionBlurSmearsAlongThePathAroundTheMidExposureCentre) {
-  const Rig rig = mono16(make_rig());
-  RenderOptions o = noise_free_options();
-  Renderer r(rig, o, 5);
+TEST_F(RenderFootprint, MotionBlurSmearsAlongThePathAroundTheMidExposureCentre) {
   Frame f(rig.cameras[0]);
   // Yawing at 40 deg/s: the spots move ~3 px during the 5 ms exposure.
   const PoseFunction pose = [&](int64_t t) { return pose_of(rig, 0, 40.0 * t * 1e-9, 0); };

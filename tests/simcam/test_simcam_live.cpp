@@ -36,6 +36,7 @@
 #include "planepose/simcam.hpp"
 #include "planepose/truth_t.hpp"
 #include "support/live_test.hpp"
+#include "support/rigs.hpp"
 #include "support/scratch.hpp"
 
 extern char** environ;
@@ -49,8 +50,10 @@ using testing::GrabOptions;
 using testing::GrabResult;
 using testing::realtime_ns;
 
+using ::testing::HasSubstr;
 using testing::kSanitized;
 using testing::kSanitizedRateHz;
+using ::testing::ThrowsMessage;
 const std::string kConfig = testing::live_rig_config("simcam");
 // Frame period of the rig under test, and a frame count for a window of `seconds`.
 constexpr int64_t kPeriodNs = kSanitized ? 1'000'000'000 / kSanitizedRateHz : 10'000'000;
@@ -580,28 +583,19 @@ TEST(SimCleanStop, StopWhileStreamingLeavesNoThreadsOrSockets) {
 TEST(SimStart, RefusesAnAddressNoInterfaceHasAndATakenPort) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);
-  Rig rig = config.rig;
-  rig.cameras.resize(1);
+  Rig rig = testing::first_camera_only(config.rig);
   rig.cameras[0].address = "127.0.0.9";
   {
     Simulator sim(rig, config.simulation.render_options(), SimOptions{});
-    try {
-      sim.start();
-      ADD_FAILURE() << "started a camera on 127.0.0.9";
-    } catch (const std::runtime_error& e) {
-      EXPECT_THAT(e.what(), ::testing::HasSubstr("127.0.0.9"));
-    }
+    EXPECT_THAT([&] { sim.start(); }, ThrowsMessage<std::runtime_error>(HasSubstr("127.0.0.9")))
+        << "started a camera on 127.0.0.9";
   }
   rig.cameras[0].address = "127.0.0.1";
   Simulator a(rig, config.simulation.render_options(), SimOptions{});
   a.start();
   Simulator b(rig, config.simulation.render_options(), SimOptions{});
-  try {
-    b.start();
-    ADD_FAILURE() << "two fake cameras on one GVCP port";
-  } catch (const std::runtime_error& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("not free"));
-  }
+  EXPECT_THAT([&] { b.start(); }, ThrowsMessage<std::runtime_error>(HasSubstr("not free")))
+      << "two fake cameras on one GVCP port";
 }
 
 TEST(SimFaults, FreezeRepeatsOneImageAndPauseUnplugsTheCameraForItsWindow) {
@@ -669,8 +663,7 @@ TEST(SimFaults, FreezeRepeatsOneImageAndPauseUnplugsTheCameraForItsWindow) {
 TEST(SimFaults, LostPacketsLoseFrames) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);
-  Rig rig = config.rig;
-  rig.cameras.resize(1);
+  Rig rig = testing::first_camera_only(config.rig);
   SimOptions o;
   o.lost_packets_permil = 5;  // 1 - 0.995^166 packets: ~57% of the frames lose one
   Simulator sim(rig, config.simulation.render_options(), o);
@@ -695,8 +688,7 @@ TEST(SimFaults, LostPacketsLoseFrames) {
 TEST(SimFaults, LoseDropsPacketsOnlyInsideItsWindow) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);
-  Rig rig = config.rig;
-  rig.cameras.resize(1);
+  Rig rig = testing::first_camera_only(config.rig);
   SimOptions o;
   // 50 permil of ~166 packets a frame: 1 - 0.95^166, every frame loses some, from 1 s to 2 s.
   o.losses.push_back({{0, 1.0, 1.0}, 50});

@@ -40,13 +40,7 @@ std::vector<Observation> image_observations(const Rig& rig, const Rigid3& pose, 
 std::vector<Observation> wall_observations(const Rig& rig, const Rigid3& pose, double sigma_mm) {
   std::vector<Observation> out;
   for (const PredictedSpot& s : predict_spots(rig, pose)) {
-    Observation o;
-    o.label = s.label;
-    o.wall = s.wall;
-    o.space = ObservationSpace::kWall;
-    o.value = s.point_in_wall.head<2>();
-    o.covariance = sigma_mm * sigma_mm * Mat2::Identity();
-    out.push_back(o);
+    out.push_back(wall_observation(s, sigma_mm * sigma_mm * Mat2::Identity()));
   }
   return out;
 }

@@ -8,6 +8,12 @@
 
 namespace planepose::testing {
 
+// A copy of the rig with its first camera only: the tests of one camera's stream.
+inline Rig first_camera_only(Rig rig) {
+  rig.cameras.resize(1);
+  return rig;
+}
+
 struct RigSpec {
   double wall_distance_mm = 8000.0;
   double wall2_tilt_deg = 0.0;  // rotation of wall 2 about world y: non-parallel walls
