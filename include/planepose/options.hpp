@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <iterator>
 #include <limits>
 #include <span>
 #include <string>
@@ -76,7 +77,16 @@ struct OptionError {
   explicit operator bool() const { return !key.empty(); }
 };
 
-enum class OptionKind { kNumber, kInteger, kInteger64, kBoolean, kString, kChoice, kNumberPair };
+enum class OptionKind {
+  kNumber,
+  kInteger,
+  kInteger64,
+  kBoolean,
+  kString,
+  kChoice,
+  kNumberPair,
+  kCustom,  // read, checked and printed by the section's owner; the schema gives place and row
+};
 
 // Two number members written as one key, "[a, b]" (gradient_dn: [x, y]); the rule holds for each.
 template <class T>
@@ -87,8 +97,8 @@ struct NumberPair {
 
 template <class T>
 struct OptionField {
-  using Member =
-      std::variant<double T::*, int T::*, int64_t T::*, bool T::*, std::string T::*, NumberPair<T>>;
+  using Member = std::variant<double T::*, int T::*, int64_t T::*, bool T::*, std::string T::*,
+                              NumberPair<T>, std::monostate>;
   const char* key = "";
   Member member{};
   OptionRule rule{};
@@ -99,23 +109,19 @@ struct OptionField {
   std::function<void(T&, int)> set_choice{};
   // For the tables where the rule's text does not say it all ("integer >= `min_area_px`").
   const char* type = nullptr;
+  // A key the file must give: it has no default.
+  bool required = false;
+  // kCustom keys that may be left out: the table's default column ("the 8 corners").
+  const char* default_text = nullptr;
 
   OptionKind kind() const {
     if (!choices.empty()) return OptionKind::kChoice;
-    switch (member.index()) {
-      case 0:
-        return OptionKind::kNumber;
-      case 1:
-        return OptionKind::kInteger;
-      case 2:
-        return OptionKind::kInteger64;
-      case 3:
-        return OptionKind::kBoolean;
-      case 4:
-        return OptionKind::kString;
-      default:
-        return OptionKind::kNumberPair;
-    }
+    // By the member's alternative, in Member's order.
+    constexpr OptionKind kByMember[] = {
+        OptionKind::kNumber, OptionKind::kInteger,    OptionKind::kInteger64, OptionKind::kBoolean,
+        OptionKind::kString, OptionKind::kNumberPair, OptionKind::kCustom};
+    static_assert(std::size(kByMember) == std::variant_size_v<Member>);
+    return kByMember[member.index()];
   }
 };
 
@@ -134,6 +140,29 @@ OptionField<T> choice_option(const char* key, E T::*member, const OptionChoice (
   f.choices = std::span<const OptionChoice>(choices, N);
   f.get_choice = [member](const T& o) { return static_cast<int>(o.*member); };
   f.set_choice = [member](T& o, int v) { o.*member = static_cast<E>(v); };
+  return f;
+}
+
+// A key the file must give (no default): required(option<T>(...)), required(choice_option(...)).
+template <class T>
+OptionField<T> required(OptionField<T> f) {
+  f.required = true;
+  return f;
+}
+
+// A key whose value is more than a scalar (a list, a transform, a reference to another list):
+// its owner reads, checks and prints it; the schema keeps its place among the keys and its row
+// of the table. `default_text` nullptr: required.
+template <class T>
+OptionField<T> custom_option(const char* key, const char* type, const char* default_text,
+                             const char* doc) {
+  OptionField<T> f;
+  f.key = key;
+  f.member = std::monostate{};
+  f.type = type;
+  f.doc = doc;
+  f.required = default_text == nullptr;
+  f.default_text = default_text;
   return f;
 }
 
@@ -178,7 +207,9 @@ std::string option_value_text(const OptionField<T>& f, const T& o) {
   if (f.kind() == OptionKind::kChoice) return choice_name(f.choices, f.get_choice(o));
   return std::visit(
       [&o](auto m) -> std::string {
-        if constexpr (std::is_same_v<decltype(m), NumberPair<T>>) {
+        if constexpr (std::is_same_v<decltype(m), std::monostate>) {
+          return "";  // printed by the section's owner
+        } else if constexpr (std::is_same_v<decltype(m), NumberPair<T>>) {
           std::string out = "[";  // appended: GCC 12's false -Wrestrict on "[" + std::string&&
           out += format_number(o.*m.first) + ", " + format_number(o.*m.second) + "]";
           return out;
@@ -194,12 +225,14 @@ template <class T>
 OptionError validate_options(const OptionSection<T>& s, const T& o) {
   for (const auto& f : s.fields) {
     if (f.kind() == OptionKind::kChoice || f.kind() == OptionKind::kBoolean ||
-        f.kind() == OptionKind::kString || !f.rule.checks())
+        f.kind() == OptionKind::kString || f.kind() == OptionKind::kCustom || !f.rule.checks())
       continue;
     const bool integer = f.kind() != OptionKind::kNumber && f.kind() != OptionKind::kNumberPair;
     const auto broken = std::visit(
         [&](auto m) -> bool {
-          if constexpr (std::is_same_v<decltype(m), NumberPair<T>>) {
+          if constexpr (std::is_same_v<decltype(m), std::monostate>) {
+            return false;
+          } else if constexpr (std::is_same_v<decltype(m), NumberPair<T>>) {
             return !rule_passes(f.rule, o.*m.first) || !rule_passes(f.rule, o.*m.second);
           } else {
             using V = std::remove_cvref_t<decltype(o.*m)>;
@@ -235,12 +268,20 @@ template <class T>
 std::string options_table(const OptionSection<T>& s, const T& defaults = T{}) {
   std::string out = "| key | type | default | meaning |\n| --- | --- | --- | --- |\n";
   for (const auto& f : s.fields) {
-    std::string value = option_value_text(f, defaults);
-    // Strings without their quotes, unless empty.
-    if (f.kind() == OptionKind::kString && value.size() > 2)
-      value = value.substr(1, value.size() - 2);
+    std::string value;
+    if (f.required) {
+      value = "required";
+    } else if (f.kind() == OptionKind::kCustom) {
+      value = f.default_text;
+    } else {
+      value = option_value_text(f, defaults);
+      // Strings without their quotes, unless empty.
+      if (f.kind() == OptionKind::kString && value.size() > 2)
+        value = value.substr(1, value.size() - 2);
+      value = "`" + value + "`";
+    }
     out += std::string("| `") + f.key + "` | " +
-           option_type_text(f.kind(), f.rule, f.choices, f.type) + " | `" + value + "` | " + f.doc +
+           option_type_text(f.kind(), f.rule, f.choices, f.type) + " | " + value + " | " + f.doc +
            " |\n";
   }
   return out;

@@ -6,6 +6,7 @@
 #include "planepose/core.hpp"
 #include "planepose/geometry.hpp"
 #include "planepose/image.hpp"
+#include "planepose/options.hpp"
 
 #include <optional>
 #include <string>
@@ -53,6 +54,13 @@ struct Camera {
            rate_hz / 1e6;
   }
 };
+
+// The keys of a `cameras[i]` entry, in the order the effective config prints them: the
+// acquisition settings are read, checked and printed through it; id, wall, resolution,
+// intrinsics, distortion and camera_from_wall are kCustom (names of other entries, lists, a
+// transform) and read by the config loader, which also checks what involves other cameras
+// (unique ids, addresses and serials) or the resolution (the link budget).
+const OptionSection<Camera>& camera_options_section();
 
 // One laser disk: coplanar beams through its centre; each beam is a full line and so may leave
 // a spot at either end (+ along its direction, - against it).

@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <optional>
 #include <sstream>
 #include <string_view>
@@ -52,24 +53,6 @@ std::string join(const std::vector<std::string>& items, const char* sep = ", ") 
 
 // --- names of the enumerations as the config spells them (kept here, not in to_string(), so
 // that the parser and the writer cannot drift apart) ---
-
-template <class E>
-struct Choice {
-  const char* name;
-  E value;
-};
-constexpr Choice<PixelFormat> kPixelFormats[] = {{"Mono8", PixelFormat::kMono8},
-                                                 {"Mono16", PixelFormat::kMono16}};
-constexpr Choice<TriggerMode> kTriggers[] = {{"free-run", TriggerMode::kFreeRun},
-                                             {"line0", TriggerMode::kLine0},
-                                             {"software", TriggerMode::kSoftware}};
-
-template <class E, size_t N>
-const char* name_of(const Choice<E> (&choices)[N], E value) {
-  for (const auto& c : choices)
-    if (c.value == value) return c.name;
-  return "?";
-}
 
 // --- reading ---
 
@@ -177,16 +160,6 @@ class Reader {
     return s;
   }
 
-  template <class E, size_t N>
-  E choice(const Item& it, const Choice<E> (&choices)[N]) const {
-    std::vector<std::string> names;
-    for (const auto& c : choices) names.emplace_back(c.name);
-    if (it.node.IsScalar())
-      for (const auto& c : choices)
-        if (it.node.Scalar() == c.name) return c.value;
-    fail(it, "expected one of " + join(names) + ", found " + describe(it.node));
-  }
-
   // A list; an empty value reads as an error, since every list in the schema means something.
   std::vector<Item> list(const Item& it, const std::string& expected) const {
     if (!it.node.IsSequence()) fail(it, "expected " + expected + ", found " + describe(it.node));
@@ -292,10 +265,104 @@ class Map {
   std::vector<std::pair<std::string, Item>> entries_;
 };
 
-const std::vector<std::string> kTransformKeys = {"translation_mm", "rotation", "euler_deg"};
+// The file's structure: the keys the loader reads itself (lists, transforms, names of other
+// entries), declared once for the key lists it accepts, their order and config/README.md's
+// tables; the sections of scalar options are their modules' (options.hpp). A key: its
+// section's name (as the tables spell it), the key, the table's type and default columns
+// (default nullptr: required) and a doc.
+struct StructureKey {
+  const char* section;
+  const char* key;
+  const char* type;
+  const char* default_text;
+  const char* doc;
+};
+
+constexpr StructureKey kStructureKeys[] = {
+    {"top-level", "walls", "list of `walls[i]` (at least 1)", nullptr, "the walls the beams meet"},
+    {"top-level", "cameras", "list of `cameras[i]` (at least 1)", nullptr,
+     "the cameras, each imaging one wall"},
+    {"top-level", "target", "map", nullptr, "the laser disks and the TM feature points"},
+    {"top-level", "frames", "map", nullptr, "the zero pose"},
+    {"top-level", "solver", "map", "all defaults", "pose solver options"},
+    {"top-level", "detector", "map", "all defaults", "spot detector options"},
+    {"top-level", "association", "map", "all defaults", "beam association and tracking options"},
+    {"top-level", "pairing", "map", "all defaults", "frame pairing options"},
+    {"top-level", "pipeline", "map", "all defaults", "the live pipeline's threads and rings"},
+    {"top-level", "acquisition", "map", "all defaults",
+     "GigE Vision stream settings of every camera"},
+    {"top-level", "lcm", "map", "all defaults", "LCM URL and channel names"},
+    {"top-level", "simulation", "map", "all defaults",
+     "what the simulated rig renders and the Monte Carlo study perturbs"},
+    {"top-level", "record", "map", "all defaults",
+     "recording (`planepose run --record DIR`): disk budget, file rotation, "
+     "writer queue"},
+    {"TRANSFORM", "translation_mm", "`[x, y, z]`", nullptr, "`t`, in mm"},
+    {"TRANSFORM", "rotation", "3 rows of 3 numbers", "one of the two",
+     "`R`, row-major: `[[r00, r01, r02], [r10, r11, r12], [r20, r21, "
+     "r22]]`"},
+    {"TRANSFORM", "euler_deg", "`[pitch, yaw, roll]`", "one of the two",
+     "`R = Rz(pitch) * Ry(yaw) * Rx(roll)` (the paper's section 5.1 "
+     "convention), degrees"},
+    {"walls[i]", "id", "string", nullptr, "unique name, referenced by `cameras[].wall`"},
+    {"walls[i]", "world_from_wall", "TRANSFORM", nullptr,
+     "wall frame in world; the first wall is normally the identity (world "
+     "is the wall-1 frame)"},
+    {"walls[i]", "x_range_mm", "`[min, max]`", nullptr,
+     "usable rectangle on the wall, wall x, min < max"},
+    {"walls[i]", "y_range_mm", "`[min, max]`", nullptr, "the same for wall y"},
+    {"target", "coplanarity_tolerance_deg", "angle in (0, 90)", "`0.01`",
+     "largest angle a beam may make with its disk plane; also how far a "
+     "fan's axis may be from perpendicular to its normal"},
+    {"target", "min_disk_angle_deg", "angle in (0, 90]", "`10`",
+     "two disk planes closer than this are an error (their normals give "
+     "no attitude)"},
+    {"target", "disks", "list of `target.disks[i]` (at least 2)", nullptr, "the laser disks"},
+    {"target", "tm_points_mm", "list of `[x, y, z]`", "the 8 corners (±500, ±500, ±500)",
+     "body points observed by the TM (stereo) baseline; at least 3, not "
+     "all on one line"},
+    {"target.disks[i]", "id", "string", nullptr, "unique name"},
+    {"target.disks[i]", "center_mm", "`[x, y, z]`", nullptr, "where the beams cross"},
+    {"target.disks[i]", "beams", "list of `[x, y, z]`", "one of `beams` / `fan`",
+     "beam directions (normalised on load; a zero vector is an error). Each "
+     "beam is a full line: it can leave a spot at both ends"},
+    {"target.disks[i]", "normal", "`[x, y, z]`", "with `beams` only",
+     "the disk's unit normal (normalised on load); left out: `d0 x dk` "
+     "normalised, for the first beam `k` not parallel to beam 0"},
+    {"target.disks[i]", "fan", "map", "one of `beams` / `fan`",
+     "a fan of beams (`target.disks[i].fan`)"},
+    {"target.disks[i].fan", "normal", "`[x, y, z]`", nullptr, "the fan's normal"},
+    {"target.disks[i].fan", "axis", "`[x, y, z]`", nullptr,
+     "direction of angle 0; perpendicular to `normal` within "
+     "`coplanarity_tolerance_deg` (the residue is removed)"},
+    {"target.disks[i].fan", "angles_deg", "list of numbers", nullptr,
+     "beam `i` = `cos(a_i) * axis + sin(a_i) * (normal x axis)`"},
+    {"simulation.occlusions[i]", "wall", "string", nullptr, "id of the wall"},
+    {"simulation.occlusions[i]", "x_range_mm", "`[min, max]`", nullptr,
+     "rectangle in that wall's coordinates"},
+    {"simulation.occlusions[i]", "y_range_mm", "`[min, max]`", nullptr, "the same for wall y"},
+    {"frames", "world_from_ground", "TRANSFORM", nullptr,
+     "the vehicle's zero pose: the body frame at the zero instant, in world "
+     "(paper section 3.1)"},
+};
+
+// The keys of one section of the structure, as a schema of kCustom keys: the key list the
+// loader accepts and the section's table.
+const OptionSection<StructureKey>& structure(const std::string& name) {
+  static const std::map<std::string, OptionSection<StructureKey>> sections = [] {
+    std::map<std::string, OptionSection<StructureKey>> m;
+    for (const StructureKey& k : kStructureKeys) {
+      OptionSection<StructureKey>& s = m[k.section];
+      s.name = k.section;
+      s.fields.push_back(custom_option<StructureKey>(k.key, k.type, k.default_text, k.doc));
+    }
+    return m;
+  }();
+  return sections.at(name);
+}
 
 Rigid3 read_transform(const Reader& r, const Item& item) {
-  const Map m(r, item, kTransformKeys);
+  const Map m(r, item, structure("TRANSFORM").keys());
   Rigid3 t;
   t.translation = r.vec3(m.need("translation_mm", "[x, y, z] in mm"));
   const auto rot = m.get("rotation");
@@ -342,7 +409,7 @@ std::vector<Wall> read_walls(const Reader& r, const Item& item) {
   if (items.empty()) r.fail(item, "expected at least 1 wall, found an empty list");
   std::vector<int> id_lines;
   for (const Item& wi : items) {
-    const Map m(r, wi, {"id", "world_from_wall", "x_range_mm", "y_range_mm"});
+    const Map m(r, wi, structure("walls[i]").keys());
     Wall w;
     const Item id = m.need("id", "a wall name");
     w.id = r.name(id);
@@ -359,16 +426,83 @@ std::vector<Wall> read_walls(const Reader& r, const Item& item) {
   return walls;
 }
 
+// A section declared by its module (options.hpp): each key present is read by its kind (a
+// required one must be present; kCustom keys are the caller's), then
+// the module's rules are checked; a broken rule names its key, at the key's line when the file
+// has it, else at the section's.
+template <class T>
+void read_options(const Reader& r, const Map& m, const OptionSection<T>& section, T& o) {
+  for (const OptionField<T>& f : section.fields) {
+    if (f.kind() == OptionKind::kCustom) continue;  // the caller's
+    const auto v = m.get(f.key);
+    if (!v) {
+      if (f.required) {
+        std::string expected;
+        if (f.kind() == OptionKind::kChoice) {
+          for (const OptionChoice& c : f.choices)
+            expected += (expected.empty() ? "one of " : ", ") + std::string(c.name);
+        } else if (f.kind() == OptionKind::kString) {
+          expected = "a string";
+        } else {
+          expected = rule_text(f.rule, f.kind() != OptionKind::kNumber);
+        }
+        m.need(f.key, expected);  // fails, naming the key
+      }
+      continue;
+    }
+    if (f.kind() == OptionKind::kChoice) {
+      std::vector<std::string> names;
+      for (const OptionChoice& c : f.choices) names.emplace_back(c.name);
+      bool found = false;
+      if (v->node.IsScalar())
+        for (const OptionChoice& c : f.choices)
+          if (v->node.Scalar() == c.name) {
+            f.set_choice(o, c.value);
+            found = true;
+          }
+      if (!found) r.fail(*v, "expected one of " + join(names) + ", found " + describe(v->node));
+      continue;
+    }
+    std::visit(
+        [&](auto member) {
+          if constexpr (std::is_same_v<decltype(member), std::monostate>) {
+            return;  // kCustom, skipped above
+          } else if constexpr (std::is_same_v<decltype(member), NumberPair<T>>) {
+            const auto pair = r.numbers(*v, 2, "[a, b] (2 numbers)");
+            o.*member.first = pair[0];
+            o.*member.second = pair[1];
+            return;
+          } else {
+            auto& field = o.*member;
+            using V = std::remove_cvref_t<decltype(field)>;
+            if constexpr (std::is_same_v<V, double>)
+              field = r.number(*v);
+            else if constexpr (std::is_same_v<V, int>)
+              field = r.integer(*v);
+            else if constexpr (std::is_same_v<V, int64_t>)
+              field = r.integer64(*v);
+            else if constexpr (std::is_same_v<V, bool>)
+              field = r.boolean(*v);
+            else
+              field = r.string(*v);
+          }
+        },
+        f.member);
+  }
+  if (const OptionError e = validate_options(section, o)) {
+    const auto at = m.get(e.key);
+    r.fail(at ? at->line : m.self().line, m.child(e.key), e.what);
+  }
+}
+
 // Share of a GigE link's bit rate left for image payload after GVSP/UDP/IP/Ethernet headers
 // and inter-frame gaps: 1 GbE carries about 115 MB/s of pixels.
 constexpr double kLinkPayloadShare = 0.92;
 
 Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& walls,
                    const std::vector<Camera>& others) {
-  const Map m(r, item,
-              {"id", "wall", "address", "serial", "user_id", "resolution", "pixel_format",
-               "rate_hz", "exposure_us", "gain_db", "trigger", "link_speed_mbps", "packet_size",
-               "buffers", "binning", "intrinsics", "distortion", "camera_from_wall"});
+  const OptionSection<Camera>& section = camera_options_section();
+  const Map m(r, item, section.keys());
   Camera c;
   const Item id = m.need("id", "a camera name");
   c.id = r.name(id);
@@ -382,8 +516,9 @@ Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& w
     if (walls[k].id == wall_id) c.wall = static_cast<int>(k);
   }
   if (c.wall < 0) r.fail(wall, "no wall has id '" + wall_id + "'; walls: " + join(wall_ids));
+  // The acquisition settings: their kinds, rules and the rate / exposure relation.
+  read_options(r, m, section, c);
   if (const auto a = m.get("address")) {
-    c.address = r.string(*a);
     in_addr parsed{};
     if (!c.address.empty() && inet_pton(AF_INET, c.address.c_str(), &parsed) != 1)
       r.fail(*a, "expected an IPv4 address like 192.168.1.10, found '" + c.address + "'");
@@ -392,13 +527,10 @@ Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& w
       if (!c.address.empty() && o.address == c.address)
         r.fail(*a, "camera '" + o.id + "' already has address " + c.address);
   }
-  if (const auto s = m.get("serial")) {
-    c.serial = r.string(*s);
+  if (const auto s = m.get("serial"))
     for (const Camera& o : others)
       if (!c.serial.empty() && o.serial == c.serial)
         r.fail(*s, "camera '" + o.id + "' already has serial '" + c.serial + "'");
-  }
-  if (const auto u = m.get("user_id")) c.user_id = r.string(*u);
   if (c.address.empty() && c.serial.empty() && c.user_id.empty())
     r.fail(item, "needs 'address', 'serial' or 'user_id' to find the camera");
 
@@ -408,25 +540,6 @@ Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& w
     r.fail(res, "expected [width, height] (2 integers), found " + describe(res.node));
   c.model.width = r.integer_in(res_items[0], 1, 1 << 16);
   c.model.height = r.integer_in(res_items[1], 1, 1 << 16);
-  c.pixel_format = r.choice(m.need("pixel_format", "Mono8 or Mono16"), kPixelFormats);
-  const Item rate = m.need("rate_hz", "the frame rate in Hz");
-  c.rate_hz = r.positive(rate);
-  // Frame timestamps are in ns and a GigE Vision camera needs at least tens of us per frame: a
-  // rate above 100 kHz is a typo, and it would make every period check below name another key.
-  if (c.rate_hz > 1e5)
-    r.fail(rate, "expected a frame rate of at most 100000 Hz, found " + num(c.rate_hz));
-  const Item exposure = m.need("exposure_us", "the exposure time in us");
-  c.exposure_us = r.positive(exposure);
-  const double period_us = 1e6 / c.rate_hz;
-  if (!(c.exposure_us < period_us))
-    r.fail(exposure, "expected an exposure shorter than the frame period " + num(period_us) +
-                         " us at " + num(c.rate_hz) + " Hz, found " + num(c.exposure_us) + " us");
-  if (const auto g = m.get("gain_db")) c.gain_db = r.non_negative(*g);
-  c.trigger = r.choice(m.need("trigger", "free-run, line0 or software"), kTriggers);
-  c.link_speed_mbps = r.positive(m.need("link_speed_mbps", "the link speed in Mb/s"));
-  if (const auto p = m.get("packet_size")) c.packet_size = r.integer_in(*p, 576, 16384);
-  if (const auto b = m.get("buffers")) c.buffers = r.integer_in(*b, 4, 1 << 16);
-  if (const auto b = m.get("binning")) c.binning = r.integer_in(*b, 1, 64);
 
   const Map k(r, m.need("intrinsics", "{fx, fy, cx, cy} in px"), {"fx", "fy", "cx", "cy"});
   c.model.intrinsics.fx = r.positive(k.need("fx", "the focal length in px"));
@@ -443,10 +556,9 @@ Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& w
   const double capacity = c.link_speed_mbps / 8.0 * kLinkPayloadShare;
   if (payload > capacity)
     r.fail(item, "payload " + fixed(payload, 1) + " MB/s (" + std::to_string(c.model.width) +
-                     " x " + std::to_string(c.model.height) + " " +
-                     name_of(kPixelFormats, c.pixel_format) + " at " + num(c.rate_hz) +
-                     " Hz) exceeds the " + fixed(capacity, 1) + " MB/s a " +
-                     num(c.link_speed_mbps) +
+                     " x " + std::to_string(c.model.height) + " " + to_string(c.pixel_format) +
+                     " at " + num(c.rate_hz) + " Hz) exceeds the " + fixed(capacity, 1) +
+                     " MB/s a " + num(c.link_speed_mbps) +
                      " Mb/s link carries; use a faster link (2.5/5/10 GigE), a sensor ROI or "
                      "binning, or a lower rate");
   return c;
@@ -474,7 +586,7 @@ std::string vec_text(const Vec3& v) {
 constexpr double kParallelSin = 1e-6;
 
 Disk read_disk(const Reader& r, const Item& item, double tol_deg, const std::vector<Disk>& others) {
-  const Map m(r, item, {"id", "center_mm", "beams", "normal", "fan"});
+  const Map m(r, item, structure("target.disks[i]").keys());
   Disk d;
   const Item id = m.need("id", "a disk name");
   d.id = r.name(id);
@@ -494,7 +606,7 @@ Disk read_disk(const Reader& r, const Item& item, double tol_deg, const std::vec
   std::vector<Item> beam_items;  // to blame one beam
   if (fan) {
     if (normal) r.fail(*normal, "a fan disk takes its normal inside 'fan', not beside it");
-    const Map f(r, *fan, {"normal", "axis", "angles_deg"});
+    const Map f(r, *fan, structure("target.disks[i].fan").keys());
     const Vec3 n = r.direction(f.need("normal", "[x, y, z], the fan's normal in body frame"));
     const Item axis_item = f.need("axis", "[x, y, z], the direction of angle 0 in body frame");
     Vec3 a = r.direction(axis_item);
@@ -565,8 +677,7 @@ bool collinear(const std::vector<Vec3>& pts) {
 }
 
 Target read_target(const Reader& r, const Item& item, Config& cfg) {
-  const Map m(r, item,
-              {"coplanarity_tolerance_deg", "min_disk_angle_deg", "disks", "tm_points_mm"});
+  const Map m(r, item, structure("target").keys());
   if (const auto t = m.get("coplanarity_tolerance_deg")) {
     cfg.coplanarity_tolerance_deg = r.positive(*t);
     if (!(cfg.coplanarity_tolerance_deg < 90.0))
@@ -618,57 +729,6 @@ Target read_target(const Reader& r, const Item& item, Config& cfg) {
 Item key_or_section(const Map& m, const std::string& name) {
   if (auto v = m.get(name)) return *v;
   return {YAML::Node(), m.child(name), m.self().line};
-}
-
-// A section declared by its module (options.hpp): each key present is read by its kind, then
-// the module's rules are checked; a broken rule names its key, at the key's line when the file
-// has it, else at the section's.
-template <class T>
-void read_options(const Reader& r, const Map& m, const OptionSection<T>& section, T& o) {
-  for (const OptionField<T>& f : section.fields) {
-    const auto v = m.get(f.key);
-    if (!v) continue;
-    if (f.kind() == OptionKind::kChoice) {
-      std::vector<std::string> names;
-      for (const OptionChoice& c : f.choices) names.emplace_back(c.name);
-      bool found = false;
-      if (v->node.IsScalar())
-        for (const OptionChoice& c : f.choices)
-          if (v->node.Scalar() == c.name) {
-            f.set_choice(o, c.value);
-            found = true;
-          }
-      if (!found) r.fail(*v, "expected one of " + join(names) + ", found " + describe(v->node));
-      continue;
-    }
-    std::visit(
-        [&](auto member) {
-          if constexpr (std::is_same_v<decltype(member), NumberPair<T>>) {
-            const auto pair = r.numbers(*v, 2, "[a, b] (2 numbers)");
-            o.*member.first = pair[0];
-            o.*member.second = pair[1];
-            return;
-          } else {
-            auto& field = o.*member;
-            using V = std::remove_cvref_t<decltype(field)>;
-            if constexpr (std::is_same_v<V, double>)
-              field = r.number(*v);
-            else if constexpr (std::is_same_v<V, int>)
-              field = r.integer(*v);
-            else if constexpr (std::is_same_v<V, int64_t>)
-              field = r.integer64(*v);
-            else if constexpr (std::is_same_v<V, bool>)
-              field = r.boolean(*v);
-            else
-              field = r.string(*v);
-          }
-        },
-        f.member);
-  }
-  if (const OptionError e = validate_options(section, o)) {
-    const auto at = m.get(e.key);
-    r.fail(at ? at->line : m.self().line, m.child(e.key), e.what);
-  }
 }
 
 void read_solver(const Reader& r, const Map& m, Config& cfg) {
@@ -737,7 +797,7 @@ std::vector<WallOcclusion> read_occlusions(const Reader& r, const Item& item,
                                            const std::vector<Wall>& walls) {
   std::vector<WallOcclusion> out;
   for (const Item& oi : r.list(item, "a list of {wall, x_range_mm, y_range_mm}")) {
-    const Map m(r, oi, {"wall", "x_range_mm", "y_range_mm"});
+    const Map m(r, oi, structure("simulation.occlusions[i]").keys());
     WallOcclusion o;
     const Item wall = m.need("wall", "the id of the wall the region is on");
     const std::string id = r.name(wall);
@@ -770,10 +830,6 @@ void read_simulation(const Reader& r, const Item& item, const std::vector<Wall>&
   map(reflection_options_section(), o.reflections);
   if (const auto v = m.get("occlusions")) o.occlusions = read_occlusions(r, *v, walls);
 }
-
-const std::vector<std::string> kTopKeys = {
-    "walls",   "cameras",  "target",      "frames", "solver",     "detector", "association",
-    "pairing", "pipeline", "acquisition", "lcm",    "simulation", "record"};
 
 // A section that may be left out reads as an empty map at the line of its key (0 if absent).
 Item section(const Map& root, const std::string& name) {
@@ -1052,10 +1108,10 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
            "the configuration is empty; expected a map with the keys walls, cameras, target, "
            "frames");
   if (!root.IsMap())
-    r.fail(
-        line_of(root.Mark()), "",
-        "expected a map with the top-level keys " + join(kTopKeys) + ", found " + describe(root));
-  const Map top(r, Item{root, "", line_of(root.Mark())}, kTopKeys);
+    r.fail(line_of(root.Mark()), "",
+           "expected a map with the top-level keys " + join(structure("top-level").keys()) +
+               ", found " + describe(root));
+  const Map top(r, Item{root, "", line_of(root.Mark())}, structure("top-level").keys());
 
   Config cfg;
   cfg.source = name;
@@ -1063,7 +1119,8 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
   rig.walls = read_walls(r, top.need("walls", "a list of walls"));
   rig.cameras = read_cameras(r, top.need("cameras", "a list of cameras"), rig.walls);
   rig.target = read_target(r, top.need("target", "the laser-disk target"), cfg);
-  const Map frames(r, top.need("frames", "a map with world_from_ground"), {"world_from_ground"});
+  const Map frames(r, top.need("frames", "a map with world_from_ground"),
+                   structure("frames").keys());
   rig.world_from_ground =
       read_transform(r, frames.need("world_from_ground", "the vehicle's zero pose in world"));
 
@@ -1120,24 +1177,22 @@ std::string effective_config_yaml(const Config& c) {
   w.put(0, "cameras:");
   for (const Camera& cam : rig.cameras) {
     const CameraModel& m = cam.model;
+    // The schema's keys in its order; its kCustom ones written here.
+    const std::map<std::string, std::vector<std::string>> custom = {
+        {"id", {}},
+        {"wall", {"wall: " + quote_string(rig.walls.at(static_cast<size_t>(cam.wall)).id)}},
+        {"resolution",
+         {"resolution: [" + std::to_string(m.width) + ", " + std::to_string(m.height) + "]"}},
+        {"intrinsics", {intrinsics_yaml(m)}},
+        {"distortion", {distortion_yaml(m)}},
+        {"camera_from_wall", transform_yaml("camera_from_wall", m.camera_from_wall)}};
     w.put(2, "- id: " + quote_string(cam.id));
-    w.put(4, "wall: " + quote_string(rig.walls.at(static_cast<size_t>(cam.wall)).id));
-    w.put(4, "address: " + quote_string(cam.address));
-    w.put(4, "serial: " + quote_string(cam.serial));
-    w.put(4, "user_id: " + quote_string(cam.user_id));
-    w.put(4, "resolution: [" + std::to_string(m.width) + ", " + std::to_string(m.height) + "]");
-    w.put(4, std::string("pixel_format: ") + name_of(kPixelFormats, cam.pixel_format));
-    w.put(4, "rate_hz: " + num(cam.rate_hz));
-    w.put(4, "exposure_us: " + num(cam.exposure_us));
-    w.put(4, "gain_db: " + num(cam.gain_db));
-    w.put(4, std::string("trigger: ") + name_of(kTriggers, cam.trigger));
-    w.put(4, "link_speed_mbps: " + num(cam.link_speed_mbps));
-    w.put(4, "packet_size: " + std::to_string(cam.packet_size));
-    w.put(4, "buffers: " + std::to_string(cam.buffers));
-    w.put(4, "binning: " + std::to_string(cam.binning));
-    w.put(4, intrinsics_yaml(m));
-    w.put(4, distortion_yaml(m));
-    w.lines(4, transform_yaml("camera_from_wall", m.camera_from_wall));
+    for (const OptionField<Camera>& f : camera_options_section().fields) {
+      if (f.kind() == OptionKind::kCustom)
+        w.lines(4, custom.at(f.key));
+      else
+        w.put(4, std::string(f.key) + ": " + option_value_text(f, cam));
+    }
   }
 
   w.put(0, "target:");
@@ -1174,7 +1229,16 @@ std::string effective_config_yaml(const Config& c) {
 }
 
 std::vector<std::pair<std::string, std::string>> config_key_tables() {
-  return {{"solver", options_table(solver_options_section())},
+  return {{"top-level", options_table(structure("top-level"))},
+          {"TRANSFORM", options_table(structure("TRANSFORM"))},
+          {"walls[i]", options_table(structure("walls[i]"))},
+          {"cameras[i]", options_table(camera_options_section())},
+          {"target", options_table(structure("target"))},
+          {"target.disks[i]", options_table(structure("target.disks[i]"))},
+          {"target.disks[i].fan", options_table(structure("target.disks[i].fan"))},
+          {"frames", options_table(structure("frames"))},
+          {"simulation.occlusions[i]", options_table(structure("simulation.occlusions[i]"))},
+          {"solver", options_table(solver_options_section())},
           {"detector", options_table(detector_options_section())},
           {"association", options_table(association_options_section())},
           {"pairing", options_table(pairing_options_section())},

@@ -24,6 +24,80 @@ const char* to_string(TriggerMode t) {
   return "?";
 }
 
+namespace {
+
+constexpr OptionChoice kPixelFormatChoices[] = {{"Mono8", static_cast<int>(PixelFormat::kMono8)},
+                                                {"Mono16", static_cast<int>(PixelFormat::kMono16)}};
+constexpr OptionChoice kTriggerChoices[] = {{"free-run", static_cast<int>(TriggerMode::kFreeRun)},
+                                            {"line0", static_cast<int>(TriggerMode::kLine0)},
+                                            {"software", static_cast<int>(TriggerMode::kSoftware)}};
+
+}  // namespace
+
+const OptionSection<Camera>& camera_options_section() {
+  using C = Camera;
+  static const OptionSection<Camera> section{
+      "cameras[i]",
+      {
+          custom_option<C>("id", "string", nullptr, "unique name"),
+          custom_option<C>("wall", "string", nullptr,
+                           "id of the wall the camera images (must exist)"),
+          option<C>("address", &C::address, any_value(),
+                    "IPv4 address of the camera (or of the simulated one)"),
+          option<C>("serial", &C::serial, any_value(), "serial number the camera is opened by"),
+          option<C>("user_id", &C::user_id, any_value(), "GenICam DeviceUserID"),
+          custom_option<C>("resolution", "`[width, height]` integers", nullptr,
+                           "image size in px as delivered (with a sensor ROI or binning, the "
+                           "ROI's size; the intrinsics then refer to its pixels)"),
+          required(choice_option("pixel_format", &C::pixel_format, kPixelFormatChoices,
+                                 "pixel format the camera delivers (Mono16: 16-bit words)")),
+          required(option<C>("rate_hz", &C::rate_hz, positive(), "frame rate")),
+          required(option<C>("exposure_us", &C::exposure_us, positive(),
+                             "exposure time; must be shorter than the frame period 1e6 / "
+                             "`rate_hz`")),
+          option<C>("gain_db", &C::gain_db, at_least(0), "analogue gain"),
+          required(choice_option(
+              "trigger", &C::trigger, kTriggerChoices,
+              "`free-run` for the simulated cameras (they share a time grid), `line0` for a "
+              "hardware-triggered rig; `software`: the daemon sends TriggerSoftware on the epoch "
+              "grid of `rate_hz`, one thread per camera, and an instant it cannot trigger within "
+              "half a period (the previous command still unanswered) is skipped and counted in "
+              "the camera's drops")),
+          required(option<C>("link_speed_mbps", &C::link_speed_mbps, positive(),
+                             "speed of the camera's link, Mb/s (1000, 2500, 5000, 10000)")),
+          option<C>("packet_size", &C::packet_size, in_range(576, 16384),
+                    "GVSP packet size in bytes; above 1500 the NIC and switch need jumbo frames"),
+          option<C>("buffers", &C::buffers, in_range(4, 1 << 16),
+                    "Aravis buffer pool (50-100 recommended)"),
+          option<C>("binning", &C::binning, in_range(1, 64),
+                    "sensor pixels binned into one along each axis (BinningHorizontal = "
+                    "BinningVertical); `resolution` and `intrinsics` are those of the binned "
+                    "image. Start-up fails (exit 2) when the camera refuses it"),
+          custom_option<C>("intrinsics", "`{fx, fy, cx, cy}`", nullptr,
+                           "px; `fx`, `fy` > 0; pixel origin at the centre of the top-left pixel"),
+          custom_option<C>("distortion", "5 numbers", nullptr,
+                           "OpenCV `[k1, k2, p1, p2, k3]` on normalised coordinates"),
+          custom_option<C>("camera_from_wall", "TRANSFORM", nullptr,
+                           "wall frame into the camera frame"),
+      },
+      [](const Camera& c) -> OptionError {
+        // Frame timestamps are in ns and a GigE Vision camera needs at least tens of us per
+        // frame: a rate above 100 kHz is a typo, and it would make the period check misfire.
+        constexpr double kMaxRateHz = 1e5;
+        if (c.rate_hz > kMaxRateHz)
+          return {"rate_hz", "expected a frame rate of at most " + format_number(kMaxRateHz) +
+                                 " Hz, found " + format_number(c.rate_hz)};
+        const double period_us = 1e6 / c.rate_hz;
+        if (!(c.exposure_us < period_us))
+          return {"exposure_us", "expected an exposure shorter than the frame period " +
+                                     format_number(period_us) + " us at " +
+                                     format_number(c.rate_hz) + " Hz, found " +
+                                     format_number(c.exposure_us) + " us"};
+        return {};
+      }};
+  return section;
+}
+
 int Rig::spots_expected() const {
   int n = 0;
   for (const Disk& d : target.disks) n += 2 * static_cast<int>(d.beam_directions_in_body.size());

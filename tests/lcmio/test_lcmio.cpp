@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "expect_errors.hpp"
 #include "lcmio_test_util.hpp"
 #include "planepose/lcmio.hpp"
 #include "planepose/study.hpp"
@@ -476,13 +477,7 @@ TEST(ListenStats, TruthPairingGivesTheInjectedErrors) {
   EXPECT_EQ(s.truth_matched, 290);
   EXPECT_EQ(s.truth_unmatched, 10);
   EXPECT_EQ(s.errors.samples, ok);
-  const ErrorStats want = expected.stats();
-  for (size_t i = 0; i < kNumErrorKeys; ++i) {
-    EXPECT_NEAR(s.errors.max[i], want.max[i], 1e-10) << kErrorKeyNames[i];
-    EXPECT_NEAR(s.errors.rms[i], want.rms[i], 1e-10) << kErrorKeyNames[i];
-    EXPECT_NEAR(s.errors.mean[i], want.mean[i], 1e-10) << kErrorKeyNames[i];
-    EXPECT_NEAR(s.errors.std[i], want.std[i], 1e-10) << kErrorKeyNames[i];
-  }
+  testing::expect_error_stats_near(s.errors, expected.stats(), 1e-10);
   // The injected errors' own figures, computed by hand for one key: x_mm = 0.1 (k % 11 - 5).
   EXPECT_NEAR(s.errors.max[kXmm], 0.5, 1e-10);
   EXPECT_NEAR(s.errors.max[kGammaDeg], 0.01, 1e-10);

@@ -23,6 +23,7 @@
 #include <thread>
 #include <vector>
 
+#include "expect_errors.hpp"
 #include "lcmio_test_util.hpp"
 #include "planepose/imageio.hpp"
 #include "planepose/lcmio.hpp"
@@ -237,13 +238,7 @@ TEST(LcmLive, PublisherToListenerWithTruth) {
   EXPECT_EQ(s.truths, plan.instants);
   EXPECT_EQ(s.truth_matched, 200);
   EXPECT_EQ(s.errors.samples, run.ok);
-  const ErrorStats want = run.errors.stats();
-  for (size_t i = 0; i < kNumErrorKeys; ++i) {
-    EXPECT_NEAR(s.errors.max[i], want.max[i], 1e-9) << kErrorKeyNames[i];
-    EXPECT_NEAR(s.errors.rms[i], want.rms[i], 1e-9) << kErrorKeyNames[i];
-    EXPECT_NEAR(s.errors.mean[i], want.mean[i], 1e-9) << kErrorKeyNames[i];
-    EXPECT_NEAR(s.errors.std[i], want.std[i], 1e-9) << kErrorKeyNames[i];
-  }
+  testing::expect_error_stats_near(s.errors, run.errors.stats(), 1e-9);
   EXPECT_NEAR(s.errors.max[kXmm], 0.5, 1e-9);
 
   // Health: counted by the listener, and every field decodes as sent.
