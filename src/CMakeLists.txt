@@ -9,6 +9,8 @@ function(planepose_library name)
 endfunction()
 
 planepose_library(core SOURCES core/core.cpp core/options.cpp DEPS Eigen3::Eigen)
+# A camera's clock mapped to the host's from latches of its counter (pure; issue 16).
+planepose_library(timebase SOURCES timebase/clock_map.cpp DEPS)
 planepose_library(image SOURCES image/image.cpp image/detector.cpp DEPS planepose::core)
 planepose_library(geometry SOURCES geometry/camera.cpp geometry/fit.cpp DEPS planepose::core)
 planepose_library(rig SOURCES rig/rig.cpp DEPS planepose::geometry planepose::image)

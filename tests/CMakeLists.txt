@@ -130,6 +130,7 @@ add_library(planepose_test_netns STATIC support/netns.cpp)
 target_include_directories(planepose_test_netns PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_subdirectory(core)
+add_subdirectory(timebase)
 add_subdirectory(ring)
 add_subdirectory(image)
 add_subdirectory(geometry)
