@@ -59,7 +59,8 @@ planepose_library(lcmio SOURCES lcmio/convert.cpp lcmio/publisher.cpp lcmio/list
 # Live acquisition from GigE Vision cameras (issue 5): AravisSource, a FrameSource over Aravis
 # with its own stream threads, a silence watchdog and reconnects (pipeline.hpp's interfaces).
 planepose_library(acquire SOURCES acquire/aravis_source.cpp
-                  DEPS planepose::rig planepose::pipeline PkgConfig::ARAVIS Threads::Threads)
+                  DEPS planepose::rig planepose::pipeline planepose::timebase PkgConfig::ARAVIS
+                       Threads::Threads)
 # Recording and replay (issue 6): LCM event logs of frames and outputs, the replay sources.
 planepose_library(record SOURCES record/reader.cpp record/writer.cpp record/replay.cpp
                   DEPS planepose::pipeline planepose::lcmio planepose::imageio planepose::study

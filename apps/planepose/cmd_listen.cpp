@@ -56,6 +56,14 @@ void print_json(const ListenSummary& s, bool truth, const std::string& channel, 
   // errors: null where nothing was compared (no --truth, or no OK pose met its truth).
   o["errors"] = truth && s.errors.samples > 0 ? json_error_stats(s.errors) : Json();
   o["truth_matched"] = s.truth_matched;
+  // |pose utime - truth utime| of the matched pairs: null without --truth or a match.
+  if (truth && s.truth_matched > 0) {
+    o["time_error_us"]["p50"] = s.time_error_p50_us;
+    o["time_error_us"]["p99"] = s.time_error_p99_us;
+    o["time_error_us"]["max"] = s.time_error_max_us;
+  } else {
+    o["time_error_us"] = Json();
+  }
   o["poses_before_truth"] = truth ? s.poses_before_truth : 0;
   o["health_messages"] = s.health_messages;
   o["missing"] = s.missing;
@@ -191,10 +199,11 @@ void print_summary(const ListenSummary& s, bool truth, const std::string& channe
                 static_cast<long long>(s.decode_errors));
   if (!truth) return;
   std::printf(
-      "  truth: %lld truths, %lld poses matched by utime (%lld without a truth), %lld OK "
-      "poses compared\n",
+      "  truth: %lld truths, %lld poses matched by nearest utime (%lld without a truth), %lld "
+      "OK poses compared; time error p50 %.0f us, p99 %.0f us, max %.0f us\n",
       static_cast<long long>(s.truths), static_cast<long long>(s.truth_matched),
-      static_cast<long long>(s.truth_unmatched), static_cast<long long>(s.errors.samples));
+      static_cast<long long>(s.truth_unmatched), static_cast<long long>(s.errors.samples),
+      s.time_error_p50_us, s.time_error_p99_us, s.time_error_max_us);
   if (s.errors.samples == 0) return;
   std::printf("  errors (estimate - truth):\n  %-6s", "");
   for (const char* k : kErrorKeyNames) std::printf(" %11s", k);

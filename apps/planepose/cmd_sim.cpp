@@ -64,12 +64,15 @@ int cmd_sim(int argc, char** argv) {
       "sim",
       "planepose sim --config FILE [--trajectory NAME|CSV] [--duration S] [--seed S] "
       "[--truth-csv FILE] [--lost-packets PERMIL] [--pause CAMERA:START:LENGTH]... "
-      "[--freeze CAMERA:START:LENGTH]... [--lose CAMERA:START:LENGTH:PERMIL]...",
+      "[--freeze CAMERA:START:LENGTH]... [--lose CAMERA:START:LENGTH:PERMIL]... "
+      "[--camera-clock CAMERA:SPEC]...",
       "Serves the rig's cameras as simulated GigE Vision cameras (one Aravis fake camera per\n"
       "camera, on its configured address, with its resolution, pixel format, rate and packet\n"
       "size) whose frames are rendered for the vehicle moving along the trajectory. The cameras\n"
-      "free-run on a common grid (whole multiples of the period since the Unix epoch); the\n"
-      "frames of one instant carry that instant as their timestamp. Ground truth (truth_t, the\n"
+      "free-run on a common grid (whole multiples of the period since the Unix epoch). Each\n"
+      "stamps its frames with its own clock, as real cameras do: a tick counter from its\n"
+      "power-up at its quartz's rate (default: 100-1000 s since power-up, 20-50 ppm fast or\n"
+      "slow, 1 GHz; --camera-clock), whose latches it answers. Ground truth (truth_t, the\n"
       "pose at mid-exposure) goes out on the config's lcm.truth_channel for every instant.\n"
       "Prints one line on stdout once serving:\n"
       "  sim origin_ns=T0 period_ns=P exposure_ns=E seed=S trajectory=NAME\n"
@@ -95,6 +98,10 @@ int cmd_sim(int argc, char** argv) {
   args.repeatable("lose", "CAMERA:START:LENGTH:PERMIL",
                   "a packet-loss burst: camera CAMERA drops each GVSP packet with probability "
                   "PERMIL/1000 from START for LENGTH seconds");
+  args.repeatable("camera-clock", "CAMERA:SPEC",
+                  "camera CAMERA's clock: `host` (host time in ns, as Aravis' fake camera), or "
+                  "offset_s=S,drift_ppm=P,tick_hz=F,jitter_ns=J (any of them; the others 0 s, "
+                  "0 ppm, 1 GHz, 0 ns)");
   if (!args.parse(argc, argv, 1)) return kExitOk;
   const Config config = load_config(args.get("config"));
 
@@ -118,6 +125,8 @@ int cmd_sim(int argc, char** argv) {
       o.freezes.push_back(parse_fault_window("freeze", v, config.rig));
     for (const std::string& v : args.get_all("lose"))
       o.losses.push_back(parse_loss_window(v, config.rig));
+    for (const std::string& v : args.get_all("camera-clock"))
+      o.clocks.push_back(parse_camera_clock(v, config.rig));
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("sim: ") + e.what());
   }
@@ -172,6 +181,16 @@ int cmd_sim(int argc, char** argv) {
                  c.id.c_str(), c.serial.empty() ? c.id.c_str() : c.serial.c_str(),
                  c.address.c_str(), c.model.width, c.model.height, to_string(c.pixel_format),
                  c.rate_hz, c.packet_size);
+  for (const SimCameraStats& st : sim.stats()) {
+    if (st.clock.host)
+      std::fprintf(stderr, "planepose sim: %s clock: host time (ns)\n", st.id.c_str());
+    else
+      std::fprintf(stderr,
+                   "planepose sim: %s clock: %.3f s since power-up, %+.2f ppm, %llu Hz, "
+                   "stamp jitter %.0f ns\n",
+                   st.id.c_str(), st.clock.offset_s, st.clock.drift_ppm,
+                   static_cast<unsigned long long>(st.clock.tick_hz), st.clock.jitter_ns);
+  }
 
   std::vector<SimCameraStats> last = sim.stats();
   int64_t last_truth = 0;

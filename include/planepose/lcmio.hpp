@@ -137,6 +137,10 @@ struct ListenOptions {
   double gap_factor = 1.5;  // a utime step above this many median periods is a gap
   // Poses and truths wait this long (in utime) for their partner before they are dropped.
   int64_t match_window_us = 5'000'000;
+  // A pose and a truth pair when their utimes differ by at most this (the nearest one): the
+  // pose's time is the cameras' mapped clock, the truth's the simulator's, so they differ by
+  // the mapping's error (time_error_us).
+  int64_t truth_tolerance_us = 2'000;
   bool pair_truth = true;  // pair poses with truths (PoseListener: when it subscribes to truth)
 };
 
@@ -157,7 +161,9 @@ struct ListenSummary {
   int64_t first_utime = 0, last_utime = 0;
   double latency_p50_ms = 0, latency_p99_ms = 0, latency_max_ms = 0;  // of latency_us
   int64_t truths = 0;                                                 // truth_t received
-  int64_t truth_matched = 0;    // poses paired with the truth of the same utime (any status)
+  int64_t truth_matched = 0;  // poses paired with the truth nearest in utime (any status)
+  // |pose utime - truth utime| of the pairs, us.
+  double time_error_p50_us = 0, time_error_p99_us = 0, time_error_max_us = 0;
   int64_t truth_unmatched = 0;  // poses dropped without a truth within the window
   // Poses of instants before the first truth heard (all poses while none came): their truth
   // went out before the listener subscribed, so they cannot be matched.
@@ -193,13 +199,18 @@ class ListenStats {
     int8_t status = pose_t::INVALID;
     std::array<double, 3> position_mm{}, euler_deg{};
   };
-  void match(const Sample& pose, const Sample& truth);
+  void match(const Sample& pose, const Sample& truth, int64_t time_error_us);
+  // The partner in `pending` nearest to `utime` within truth_tolerance_us, taken out of it
+  // (false: none).
+  bool take_nearest(std::map<int64_t, Sample>* pending, int64_t utime, Sample* out,
+                    int64_t* time_error_us);
   void expire(int64_t now_utime);
   double median_period_us() const;
 
   ListenOptions options_;
   ListenSummary s_;
   LatencyHistogram latency_;
+  LatencyHistogram time_error_;
   ErrorAccumulator errors_;
   // Median of the recent utime steps: a small ring of the last positive steps.
   std::array<int64_t, 63> steps_{};

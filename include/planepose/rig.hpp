@@ -29,6 +29,11 @@ struct Wall {
 enum class TriggerMode { kFreeRun, kLine0, kSoftware };
 const char* to_string(TriggerMode t);
 
+// How a camera's frame timestamps become host time (CLOCK_REALTIME): `latch` maps the camera's
+// own clock by latching its counter (timebase.hpp); `host` takes the frame's arrival on the host
+// minus its exposure, a last resort that is off by the readout and transfer.
+enum class TimeSource { kLatch, kHost };
+
 struct Camera {
   std::string id;
   int wall = -1;  // index into Rig::walls
@@ -42,6 +47,7 @@ struct Camera {
   double exposure_us = 5000.0;
   double gain_db = 0.0;
   TriggerMode trigger = TriggerMode::kFreeRun;
+  TimeSource time_source = TimeSource::kLatch;
   double link_speed_mbps = 1000.0;
   int packet_size = 1500;  // bytes, GVSP
   int buffers = 64;        // Aravis buffer pool

@@ -30,6 +30,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "planepose/core.hpp"
@@ -67,6 +68,32 @@ struct LossWindow {
 // parse_lost_packets. Throws std::invalid_argument whose message starts with "--lose VALUE:".
 LossWindow parse_loss_window(const std::string& value, const Rig& rig);
 
+// A simulated camera's clock (--camera-clock). A GigE Vision camera stamps its frames with a tick
+// counter of its own, from its power-up, at its quartz's rate; each simulated one does the same
+// and answers latches of that counter (the timestamp control register, bit 1) with its value at
+// the instant the latch command reached it, after a variable delay of 0.2-4 ms before the latch
+// bit clears, as real cameras take up to a few ms. A camera back from a pause was powered up
+// afresh: its counter starts again from 0 (a host clock goes on).
+struct CameraClock {
+  bool host = false;     // stamp host time (CLOCK_REALTIME) in ns, as Aravis' fake camera does
+  double offset_s = 0;   // the counter at the simulator's start, seconds
+  double drift_ppm = 0;  // camera seconds per host second, minus 1, in ppm
+  uint64_t tick_hz = 1'000'000'000;
+  double jitter_ns = 0;  // 1-sigma noise of each frame's stamp
+
+  // The counter, in ticks, at host time `host_ns`; `start_ns` is the simulator's start.
+  uint64_t ticks_at(int64_t host_ns, int64_t start_ns) const;
+};
+
+// Parses CAMERA:host or CAMERA:offset_s=X,drift_ppm=Y,tick_hz=F,jitter_ns=J (any of the four;
+// those not given: offset 0, 0 ppm, 1 GHz, no jitter), CAMERA an id or 0-based index. Throws
+// std::invalid_argument whose message starts with "--camera-clock VALUE:".
+std::pair<int, CameraClock> parse_camera_clock(const std::string& value, const Rig& rig);
+
+// The default clock of camera `index`: an offset of 100-1000 s since its power-up and a drift of
+// 20-50 ppm either way, from `seed`, at 1 GHz.
+CameraClock default_camera_clock(uint64_t seed, int index);
+
 struct SimOptions {
   Trajectory trajectory{TrajectoryKind::kPaper52};
   uint64_t seed = 1;
@@ -78,6 +105,8 @@ struct SimOptions {
   std::vector<FaultWindow> pauses;   // the camera is unplugged: no GVCP, no GVSP, no sockets
   std::vector<FaultWindow> freezes;  // frames keep coming with fresh timestamps, same image
   std::vector<LossWindow> losses;    // packet-loss bursts at their own rate
+  // --camera-clock: (camera, clock); the cameras not listed get default_camera_clock().
+  std::vector<std::pair<int, CameraClock>> clocks;
 
   // Empty when fine, else what is wrong, naming the option as the command line spells it
   // ("--pause cam1:...: ..."). Also checks what the fake camera can serve of the rig.
@@ -114,6 +143,8 @@ struct SimCameraStats {
   int64_t unplugged_ns = 0;  // host time its latest pause had closed it (no packet after); 0: never
   int64_t restarts = 0;      // times it came back after a pause
   int priority = -1;         // ThreadPriority its thread got; -1 before its first frame
+  int64_t latches = 0;       // latches of its counter answered
+  CameraClock clock;
 };
 
 class Simulator {

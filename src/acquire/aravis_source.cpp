@@ -48,6 +48,7 @@
 #include <vector>
 
 #include "planepose/acquire.hpp"
+#include "planepose/timebase.hpp"
 
 namespace planepose {
 
@@ -617,6 +618,14 @@ struct CameraState {
   // Buffers of this camera lent out now (all its streams).
   std::shared_ptr<std::atomic<int>> lent = std::make_shared<std::atomic<int>>(0);
 
+  // The camera's clock (time_source latch): ticks per second, the fit of host against camera
+  // time (the clock thread latches, the stream thread maps), latches that failed.
+  std::atomic<uint64_t> tick_hz{0};  // set by each (re)connection's sync, read by the latches
+  mutable std::mutex clock_mu;
+  ClockMap clock_map;  // clock_mu
+  std::thread clock_thread;
+  std::atomic<int64_t> latch_failures{0}, unsynced_frames{0};
+
   // Priority of Aravis' receive thread, from the INIT callback: 0 unknown, 1 raised, 2 not.
   std::atomic<int> arv_thread_priority{0};
   std::string arv_thread_priority_text;  // written before arv_thread_priority (release)
@@ -708,6 +717,13 @@ struct AravisSource::Impl {
   void run_keeper(CameraState* c);
   void run_watchdog();
   void run_trigger(CameraState* c);
+  // Latches of the camera's counter (time_source latch): one, bracketed by host reads; the
+  // initial burst of a (re)connection (throws std::runtime_error when the camera answers too
+  // few); the clock thread's latches four times a second.
+  bool latch_once(CameraState& c, ArvCamera* camera, LatchSample* out, std::string* why);
+  void sync_clock(CameraState& c, ArvCamera* camera);
+  void run_clock(CameraState* c);
+  void log_clock(CameraState& c, const char* what);
   void reap(ArvStream* stream, ArvCamera* camera, const std::string& label);
 };
 
@@ -1245,6 +1261,7 @@ bool AravisSource::Impl::reconnect_once(CameraState& c, std::string* why) {
   }
   try {
     configure(c, conn.camera);
+    sync_clock(c, conn.camera);  // a camera back from a power cycle counts from 0 again
     open_stream(c, &conn);
     start_acquisition(c, &conn);
   } catch (const std::exception& e) {
@@ -1317,10 +1334,24 @@ void AravisSource::Impl::run_stream(CameraState* cp, ArvStream* stream, StreamCo
         } else {
           FrameInfo fi;
           fi.camera = c.index;
-          fi.timestamp_ns = static_cast<int64_t>(arv_buffer_get_timestamp(buffer));
+          const auto camera_ns = static_cast<int64_t>(arv_buffer_get_timestamp(buffer));
+          if (c.cfg.time_source == TimeSource::kHost) {
+            fi.timestamp_ns =
+                static_cast<int64_t>(arv_buffer_get_system_timestamp(buffer)) - c.exposure_ns;
+          } else {
+            std::lock_guard<std::mutex> lock(c.clock_mu);
+            fi.timestamp_ns =
+                c.clock_map.fit().valid ? c.clock_map.fit().to_host_ns(camera_ns) : INT64_MIN;
+          }
           fi.exposure_ns = c.exposure_ns;
           fi.host_complete_ns = realtime_ns();
           fi.frame_id = arv_buffer_get_frame_id(buffer);
+          if (fi.timestamp_ns == INT64_MIN) {
+            // No mapping of its clock yet (a reconnection's burst failed): no time, no frame.
+            c.unsynced_frames.fetch_add(1, std::memory_order_relaxed);
+            arv_stream_push_buffer(stream, buffer);
+            continue;
+          }
           const ImageView view{static_cast<uint8_t*>(const_cast<void*>(data)), c.width, c.height,
                                static_cast<std::ptrdiff_t>(c.width) * bpp, c.format};
           c.last_frame_mono.store(mono_ns(), std::memory_order_relaxed);
@@ -1530,6 +1561,175 @@ void AravisSource::Impl::run_keeper(CameraState* cp) {
   }
 }
 
+// --- the camera's clock ---
+
+namespace {
+
+// GigE Vision bootstrap timestamp registers: control (bit 1 latches the counter; write-only on
+// some cameras) and the latched value, high and low word.
+constexpr guint32 kRegTimestampControl = 0x0944;
+constexpr guint32 kRegTimestampValueHigh = 0x0948;
+constexpr guint32 kRegTimestampValueLow = 0x094c;
+constexpr guint32 kTimestampLatch = 0x2;
+// A latch not answered within this is failed (real cameras take up to ~4 ms).
+constexpr int64_t kLatchTimeoutNs = 20'000'000;
+constexpr int kSyncLatches = 8, kSyncMinAccepted = 3;
+constexpr int kLatchesPerRound = 3;
+constexpr int64_t kLatchRoundNs = 250'000'000;
+
+}  // namespace
+
+bool AravisSource::Impl::latch_once(CameraState& c, ArvCamera* camera, LatchSample* out,
+                                    std::string* why) {
+  ArvDevice* device = arv_camera_get_device(camera);
+  GError* error = nullptr;
+  LatchSample s;
+  s.host_before_ns = realtime_ns();
+  arv_device_write_register(device, kRegTimestampControl, kTimestampLatch, &error);
+  s.host_after_ns = realtime_ns();
+  if (error != nullptr) {
+    *why = "latch refused: " + take_error(&error);
+    return false;
+  }
+  // The value is the camera's once the latch bit has cleared; a camera whose control register
+  // cannot be read has it at once.
+  for (;;) {
+    guint32 control = 0;
+    arv_device_read_register(device, kRegTimestampControl, &control, &error);
+    if (error != nullptr) {
+      g_clear_error(&error);
+      break;
+    }
+    if ((control & kTimestampLatch) == 0) break;
+    if (realtime_ns() - s.host_before_ns > kLatchTimeoutNs || stopping.load()) {
+      *why = "latch not answered within " + std::to_string(kLatchTimeoutNs / 1'000'000) + " ms";
+      return false;
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+  guint32 high = 0, low = 0;
+  arv_device_read_register(device, kRegTimestampValueHigh, &high, &error);
+  if (error == nullptr) arv_device_read_register(device, kRegTimestampValueLow, &low, &error);
+  if (error != nullptr) {
+    *why = "latched value unreadable: " + take_error(&error);
+    return false;
+  }
+  s.camera_ns = camera_ticks_to_ns((uint64_t{high} << 32) | low, c.tick_hz.load());
+  *out = s;
+  return true;
+}
+
+void AravisSource::Impl::sync_clock(CameraState& c, ArvCamera* camera) {
+  if (c.cfg.time_source != TimeSource::kLatch) return;
+  GError* error = nullptr;
+  const uint64_t tick_hz = arv_gv_device_get_timestamp_tick_frequency(
+      ARV_GV_DEVICE(arv_camera_get_device(camera)), &error);
+  c.tick_hz.store(tick_hz);
+  if (error != nullptr || tick_hz == 0)
+    throw std::runtime_error(
+        c.label +
+        ": time_source latch needs the camera's timestamp tick frequency (GigE Vision "
+        "bootstrap register 0x093c), " +
+        (error != nullptr ? "unreadable: " + take_error(&error) : std::string("which reads 0")));
+  // A fresh fit (the camera may have restarted its counter), made aside and then swapped in, so
+  // that no frame waits for the latches.
+  ClockMap fresh;
+  int accepted = 0;
+  std::string why;
+  for (int i = 0; i < kSyncLatches; ++i) {
+    LatchSample s;
+    if (latch_once(c, camera, &s, &why)) {
+      accepted += fresh.add(s) == LatchVerdict::kAccepted;
+    } else {
+      c.latch_failures.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lock(c.clock_mu);
+    c.clock_map = fresh;
+  }
+  if (accepted < kSyncMinAccepted)
+    throw std::runtime_error(c.label + ": its clock answered " + std::to_string(accepted) + " of " +
+                             std::to_string(kSyncLatches) + " latches (time_source latch)" +
+                             (why.empty() ? "" : ": " + why));
+}
+
+void AravisSource::Impl::log_clock(CameraState& c, const char* what) {
+  ClockFit f;
+  ClockMap::Counts n;
+  {
+    std::lock_guard<std::mutex> lock(c.clock_mu);
+    f = c.clock_map.fit();
+    n = c.clock_map.counts();
+  }
+  log(kLogInfo, c.label + ": clock " + what + ": host - camera " + fmt("%.6f", f.offset_s()) +
+                    " s, drift " + fmt("%+.2f", f.drift_ppm()) + " ppm, +-" +
+                    fmt("%.1f", f.sigma_ns(f.camera_ref_ns) * 1e-3) + " us from " +
+                    std::to_string(f.samples) + " latches (fastest round trip " +
+                    fmt("%.0f", static_cast<double>(f.fastest_round_trip_ns) * 1e-3) +
+                    " us; slow " + std::to_string(n.slow) + ", outliers " +
+                    std::to_string(n.outliers) + ", resets " + std::to_string(n.resets) +
+                    ", failed " + std::to_string(c.latch_failures.load()) + ")");
+}
+
+void AravisSource::Impl::run_clock(CameraState* cp) {
+  CameraState& c = *cp;
+  log_clock(c, "synchronised");
+  // One latch of the installed connection's camera, held by a reference of its own rather than
+  // under control_mu: a latch may wait ms for its answer, which a software trigger must not.
+  auto latch = [&] {
+    ArvCamera* camera = nullptr;
+    {
+      std::lock_guard<std::mutex> cl(c.control_mu);
+      if (c.conn.camera != nullptr) camera = ARV_CAMERA(g_object_ref(c.conn.camera));
+    }
+    if (camera == nullptr) return;
+    LatchSample s;
+    std::string why;
+    const bool ok = latch_once(c, camera, &s, &why);
+    g_object_unref(camera);
+    if (!ok) {
+      c.latch_failures.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    LatchVerdict v;
+    {
+      std::lock_guard<std::mutex> lock(c.clock_mu);
+      v = c.clock_map.add(s);
+    }
+    if (v == LatchVerdict::kReset) log_clock(c, "jumped (re-synchronised)");
+  };
+  // Each latch halfway between two instants of the epoch grid: a camera is then not busy
+  // sending a frame (a GVCP transaction it answers late would hold up the next software
+  // trigger behind it in Aravis' control channel), and a burst's latches are a period apart.
+  const int64_t period = c.period_ns;
+  int64_t next_round = realtime_ns() + kLatchRoundNs;
+  int64_t next_log = mono_ns() + 60'000'000'000;
+  std::unique_lock<std::mutex> wait_lock(trigger_mu);
+  // Sleeps until realtime `at` or stop (true).
+  auto sleep_until_realtime = [&](int64_t at) {
+    const int64_t mono_at = mono_ns() + (at - realtime_ns());
+    return trigger_cv.wait_until(wait_lock, steady_at(mono_at), [this] { return stopping.load(); });
+  };
+  while (!sleep_until_realtime(next_round)) {
+    next_round += kLatchRoundNs;
+    bool stop = false;
+    for (int i = 0; i < kLatchesPerRound && !stop; ++i) {
+      stop = sleep_until_realtime((realtime_ns() / period + 1) * period + period / 2);
+      if (stop) break;
+      wait_lock.unlock();
+      latch();
+      wait_lock.lock();
+    }
+    if (!stop && mono_ns() >= next_log) {
+      next_log += 60'000'000'000;
+      wait_lock.unlock();
+      log_clock(c, "now");
+      wait_lock.lock();
+    }
+  }
+}
+
 void AravisSource::Impl::run_trigger(CameraState* cp) {
   CameraState& c = *cp;
   // Instants on the epoch grid, as a trigger line fires them. An instant whose command cannot
@@ -1654,6 +1854,7 @@ void AravisSource::start(FrameSink* sink) {
       conns[i].camera =
           m.open_at_start(c, t0 + static_cast<int64_t>(m.options.open_timeout_s * 1e9));
       m.configure(c, conns[i].camera);
+      m.sync_clock(c, conns[i].camera);
       m.open_stream(c, &conns[i]);
       const Applied a = applied(static_cast<int>(i));
       m.log(kLogInfo,
@@ -1696,6 +1897,8 @@ void AravisSource::start(FrameSink* sink) {
     c.keeper = std::thread(&Impl::run_keeper, &m, &c);
     if (c.cfg.trigger == TriggerMode::kSoftware)
       c.trigger_thread = std::thread(&Impl::run_trigger, &m, &c);
+    if (c.cfg.time_source == TimeSource::kLatch)
+      c.clock_thread = std::thread(&Impl::run_clock, &m, &c);
   }
   m.watchdog = std::thread(&Impl::run_watchdog, &m);
 }
@@ -1710,8 +1913,10 @@ void AravisSource::stop() {
   m.watchdog_cv.notify_all();
   m.trigger_cv.notify_all();
   if (m.watchdog.joinable()) m.watchdog.join();
-  for (auto& cp : m.cams)
+  for (auto& cp : m.cams) {
     if (cp->trigger_thread.joinable()) cp->trigger_thread.join();
+    if (cp->clock_thread.joinable()) cp->clock_thread.join();
+  }
   for (auto& cp : m.cams) {
     { std::lock_guard<std::mutex> lock(cp->keeper_mu); }
     cp->keeper_cv.notify_all();

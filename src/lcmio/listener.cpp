@@ -3,6 +3,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <mutex>
 #include <thread>
 #include <type_traits>
@@ -194,13 +195,12 @@ void ListenStats::add_pose(const pose_t& m) {
     p.status = m.status;
     p.position_mm = l.position_mm;
     p.euler_deg = l.euler_deg;
-    auto t = pending_truths_.find(m.utime);
-    if (t != pending_truths_.end()) {
-      match(p, t->second);
-      pending_truths_.erase(t);
-    } else {
+    Sample t;
+    int64_t dt = 0;
+    if (take_nearest(&pending_truths_, m.utime, &t, &dt))
+      match(p, t, dt);
+    else
       pending_poses_[m.utime] = p;
-    }
     expire(m.utime);
   }
 }
@@ -218,18 +218,33 @@ void ListenStats::add_truth(const truth_t& m) {
   Sample t;
   t.position_mm = arr3(m.position_mm);
   t.euler_deg = arr3(m.euler_deg);
-  auto p = pending_poses_.find(m.utime);
-  if (p != pending_poses_.end()) {
-    match(p->second, t);
-    pending_poses_.erase(p);
-  } else {
+  Sample p;
+  int64_t dt = 0;
+  if (take_nearest(&pending_poses_, m.utime, &p, &dt))
+    match(p, t, -dt);
+  else
     pending_truths_[m.utime] = t;
-  }
   expire(m.utime);
 }
 
-void ListenStats::match(const Sample& pose, const Sample& truth) {
+bool ListenStats::take_nearest(std::map<int64_t, Sample>* pending, int64_t utime, Sample* out,
+                               int64_t* time_error_us) {
+  const int64_t tol = options_.truth_tolerance_us;
+  auto best = pending->end();
+  for (auto it = pending->lower_bound(utime - tol);
+       it != pending->end() && it->first <= utime + tol; ++it)
+    if (best == pending->end() || std::llabs(it->first - utime) < std::llabs(best->first - utime))
+      best = it;
+  if (best == pending->end()) return false;
+  *out = best->second;
+  *time_error_us = utime - best->first;
+  pending->erase(best);
+  return true;
+}
+
+void ListenStats::match(const Sample& pose, const Sample& truth, int64_t time_error_us) {
   ++s_.truth_matched;
+  time_error_.add(std::llabs(time_error_us));
   if (pose.status == pose_t::OK)
     errors_.add(error_of(pose.euler_deg, pose.position_mm, truth.euler_deg, truth.position_mm));
 }
@@ -257,6 +272,9 @@ void ListenStats::add_decode_error() {
 ListenSummary ListenStats::summary() const {
   ListenSummary s = s_;
   if (first_truth_utime_ == INT64_MAX) s.poses_before_truth = s.poses;
+  s.time_error_p50_us = time_error_.percentile_us(0.5);
+  s.time_error_p99_us = time_error_.percentile_us(0.99);
+  s.time_error_max_us = static_cast<double>(time_error_.max_us());
   const int64_t span = s.last_utime - s.first_utime;
   s.rate_hz = s.poses > 1 && span > 0
                   ? static_cast<double>(s.poses - 1) * 1e6 / static_cast<double>(span)

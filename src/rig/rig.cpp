@@ -31,6 +31,8 @@ constexpr OptionChoice kPixelFormatChoices[] = {{"Mono8", static_cast<int>(Pixel
 constexpr OptionChoice kTriggerChoices[] = {{"free-run", static_cast<int>(TriggerMode::kFreeRun)},
                                             {"line0", static_cast<int>(TriggerMode::kLine0)},
                                             {"software", static_cast<int>(TriggerMode::kSoftware)}};
+constexpr OptionChoice kTimeSourceChoices[] = {{"latch", static_cast<int>(TimeSource::kLatch)},
+                                               {"host", static_cast<int>(TimeSource::kHost)}};
 
 }  // namespace
 
@@ -63,6 +65,11 @@ const OptionSection<Camera>& camera_options_section() {
               "grid of `rate_hz`, one thread per camera, and an instant it cannot trigger within "
               "half a period (the previous command still unanswered) is skipped and counted in "
               "the camera's drops")),
+          choice_option("time_source", &C::time_source, kTimeSourceChoices,
+                        "how frame timestamps become host time: `latch` latches the camera's "
+                        "counter (GigE Vision timestamp control) four times a second and fits "
+                        "offset and drift over the last 25 s; `host` takes each frame's arrival "
+                        "minus its exposure (last resort: off by readout and transfer)"),
           required(option<C>("link_speed_mbps", &C::link_speed_mbps, positive(),
                              "speed of the camera's link, Mb/s (1000, 2500, 5000, 10000)")),
           option<C>("packet_size", &C::packet_size, in_range(576, 16384),

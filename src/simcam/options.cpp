@@ -4,8 +4,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <random>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "planepose/simcam.hpp"
 
@@ -70,6 +72,18 @@ std::string check_windows(const std::string& flag, const std::vector<FaultWindow
   return {};
 }
 
+// The camera `name` (an id, or a 0-based index) of the rig; throws naming it after `head`.
+int camera_named(const Rig& rig, const std::string& name, const std::string& head) {
+  for (size_t i = 0; i < rig.cameras.size(); ++i)
+    if (rig.cameras[i].id == name) return static_cast<int>(i);
+  if (!name.empty() && name.find_first_not_of("0123456789") == std::string::npos) {
+    const unsigned long index = std::strtoul(name.c_str(), nullptr, 10);
+    if (index < rig.cameras.size()) return static_cast<int>(index);
+  }
+  throw std::invalid_argument(head + "no camera '" + name + "' in the config (cameras: " +
+                              camera_list(rig) + ", or their 0-based index)");
+}
+
 }  // namespace
 
 const char* to_string(ThreadPriority p) {
@@ -98,15 +112,7 @@ FaultWindow parse_fault_window(const std::string& flag, const std::string& value
   const std::string length = value.substr(b + 1);
 
   FaultWindow w;
-  for (size_t i = 0; i < rig.cameras.size(); ++i)
-    if (rig.cameras[i].id == cam) w.camera = static_cast<int>(i);
-  if (w.camera < 0 && !cam.empty() && cam.find_first_not_of("0123456789") == std::string::npos) {
-    const unsigned long index = std::strtoul(cam.c_str(), nullptr, 10);
-    if (index < rig.cameras.size()) w.camera = static_cast<int>(index);
-  }
-  if (w.camera < 0)
-    throw std::invalid_argument(head + "no camera '" + cam + "' in the config (cameras: " +
-                                camera_list(rig) + ", or their 0-based index)");
+  w.camera = camera_named(rig, cam, head);
   if (!parse_number(start, &w.start_s) || w.start_s < 0.0)
     throw std::invalid_argument(head + "START must be a number of seconds >= 0, got '" + start +
                                 "'");
@@ -214,6 +220,73 @@ std::string SimOptions::check(const Rig& rig) const {
   }
   if (std::string e = check_windows("lose", loss_windows, rig); !e.empty()) return e;
   return {};
+}
+
+}  // namespace planepose
+
+namespace planepose {
+
+uint64_t CameraClock::ticks_at(int64_t host_ns, int64_t start_ns) const {
+  if (host) return static_cast<uint64_t>(host_ns);
+  // In long double: 1e18 ns keep 19 digits, a tick of 1 ns among them.
+  const long double camera_s =
+      static_cast<long double>(offset_s) + static_cast<long double>(host_ns - start_ns) * 1e-9L *
+                                               (1.0L + static_cast<long double>(drift_ppm) * 1e-6L);
+  return camera_s <= 0 ? 0 : static_cast<uint64_t>(camera_s * static_cast<long double>(tick_hz));
+}
+
+CameraClock default_camera_clock(uint64_t seed, int index) {
+  std::mt19937_64 rng(seed * 7919u + static_cast<uint64_t>(index) * 104729u + 17u);
+  std::uniform_real_distribution<double> offset(100.0, 1000.0), drift(20.0, 50.0);
+  CameraClock c;
+  c.offset_s = offset(rng);
+  c.drift_ppm = drift(rng) * ((rng() & 1u) != 0 ? 1.0 : -1.0);
+  return c;
+}
+
+std::pair<int, CameraClock> parse_camera_clock(const std::string& value, const Rig& rig) {
+  const std::string head = "--camera-clock " + value + ": ";
+  const size_t colon = value.rfind(':');
+  if (colon == std::string::npos)
+    throw std::invalid_argument(head +
+                                "expected CAMERA:host or "
+                                "CAMERA:offset_s=S,drift_ppm=P,tick_hz=F,jitter_ns=J");
+  const int camera = camera_named(rig, value.substr(0, colon), head);
+  CameraClock clock;  // what is not given: offset 0, 0 ppm, 1 GHz, no jitter
+  const std::string spec = value.substr(colon + 1);
+  if (spec == "host") {
+    clock.host = true;
+    return {camera, clock};
+  }
+  size_t at = 0;
+  while (at <= spec.size()) {
+    const size_t comma = std::min(spec.find(',', at), spec.size());
+    const std::string item = spec.substr(at, comma - at);
+    const size_t eq = item.find('=');
+    const std::string key = item.substr(0, eq),
+                      text = eq == std::string::npos ? "" : item.substr(eq + 1);
+    double v = 0;
+    if (eq == std::string::npos || !parse_number(text, &v))
+      throw std::invalid_argument(head + "'" + item +
+                                  "': expected KEY=NUMBER with KEY offset_s, drift_ppm, tick_hz "
+                                  "or jitter_ns");
+    if (key == "offset_s" && v >= 0 && v < 1e9) {
+      clock.offset_s = v;
+    } else if (key == "drift_ppm" && std::abs(v) <= 1000) {
+      clock.drift_ppm = v;
+    } else if (key == "tick_hz" && v >= 1e3 && v <= 1e10 && v == std::floor(v)) {
+      clock.tick_hz = static_cast<uint64_t>(v);
+    } else if (key == "jitter_ns" && v >= 0 && v <= 1e7) {
+      clock.jitter_ns = v;
+    } else {
+      throw std::invalid_argument(
+          head + "'" + item +
+          "': expected offset_s in [0, 1e9), drift_ppm in [-1000, 1000], tick_hz a whole number "
+          "in [1e3, 1e10] or jitter_ns in [0, 1e7]");
+    }
+    at = comma + 1;
+  }
+  return {camera, clock};
 }
 
 }  // namespace planepose

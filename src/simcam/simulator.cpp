@@ -2,6 +2,9 @@
 // rig's frames on the common time grid (see simcam.hpp for the grid and the threads).
 #include <arpa/inet.h>
 #include <arv.h>
+#include <linux/filter.h>
+#include <linux/if_ether.h>
+#include <linux/if_packet.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sched.h>
@@ -21,6 +24,7 @@
 #include <cstdio>
 #include <cstring>
 #include <mutex>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -36,6 +40,17 @@ namespace {
 // GigE Vision bootstrap register SCPS0 (stream channel 0 packet size, in its low 16 bits): the
 // fake camera sends GVSP packets of this size. Not in Aravis' public headers.
 constexpr guint32 kRegStreamPacketSize = 0x0d04;
+// GigE Vision bootstrap timestamp registers: the tick frequency (high, low word), the control
+// register (bit 1 latches the counter, bit 0 resets it) and the latched value (high, low).
+constexpr guint32 kRegTickFrequencyHigh = 0x093c;
+constexpr guint32 kRegTickFrequencyLow = 0x0940;
+constexpr guint32 kRegTimestampControl = 0x0944;
+constexpr guint32 kRegTimestampValueHigh = 0x0948;
+constexpr guint32 kRegTimestampValueLow = 0x094c;
+constexpr guint32 kTimestampLatch = 0x2;
+// A latch is answered (its bit cleared) this long after it reached the camera, at random.
+constexpr int64_t kLatchAnswerMinNs = 200'000;
+constexpr int64_t kLatchAnswerMaxNs = 4'000'000;
 constexpr guint16 kGvcpPort = 3956;
 // A gap between two frames shorter than this is a late frame (instants skipped); a longer one
 // is an acquisition restart (the fake camera's first frame comes ~100 ms after AcquisitionStart).
@@ -176,6 +191,15 @@ struct CameraSlot {
   std::atomic<bool> losing{false};  // in a --lose window (set by the control thread)
   std::atomic<int64_t> unplugged_ns{0};
   std::atomic<int> priority{-1};  // ThreadPriority of its thread; -1 before its first frame
+
+  // Its clock and the host time it counts from (the simulator's start, or the end of its latest
+  // pause, when it powered up afresh): written by start() and the control thread while the
+  // camera is down, under fake_mu for the latch thread.
+  CameraClock clock;
+  int64_t clock_start = 0;
+  std::mt19937_64 stamp_noise{1};   // the camera's Aravis thread only (clock.jitter_ns)
+  std::atomic<int64_t> latches{0};  // latches answered (the latch thread)
+  std::mutex fake_mu;               // the latch thread's use of `fake` against its destruction
 };
 
 struct Simulator::Impl {
@@ -194,6 +218,9 @@ struct Simulator::Impl {
   std::thread control;
   std::thread waker;
   std::atomic<bool> waker_stop{false};
+  // The latch thread sees GVCP commands on a packet socket.
+  int latch_fd = -1;
+  std::thread latcher;
   std::mutex mu;
   std::condition_variable cv;
   bool stopping = false;  // guarded by mu
@@ -226,6 +253,8 @@ struct Simulator::Impl {
   void destroy_camera(int c);
   void run_control();
   void run_waker();
+  void run_latcher();
+  void answer_latch(CameraSlot& slot, int64_t arrived_ns, std::mt19937_64& rng);
   void emit_truth(int64_t k, bool* sink_ok);
 };
 
@@ -342,7 +371,13 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   (void)reported;
 
   // The leader packet is built after the callback from these.
-  arv_buffer_set_timestamp(buffer, static_cast<guint64>(trigger));
+  // In ticks of the camera's own clock: the GVSP leader carries them, the client converts them
+  // with the tick frequency of the bootstrap registers.
+  int64_t stamp_at = trigger;
+  if (slot.clock.jitter_ns > 0)
+    stamp_at +=
+        std::llround(std::normal_distribution<double>(0.0, slot.clock.jitter_ns)(slot.stamp_noise));
+  arv_buffer_set_timestamp(buffer, slot.clock.ticks_at(stamp_at, slot.clock_start));
   arv_buffer_set_frame_id(buffer, frame_id_of(k));
 
   const int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -393,6 +428,10 @@ ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
        static_cast<guint32>(std::llround(cam.exposure_us))},
       // Large packets halve the loopback cost (docs/network.md); a client may renegotiate.
       {kRegStreamPacketSize, static_cast<guint32>(cam.packet_size)},
+      // The rate of its counter.
+      {kRegTickFrequencyHigh,
+       static_cast<guint32>(slots[static_cast<size_t>(c)]->clock.tick_hz >> 32)},
+      {kRegTickFrequencyLow, static_cast<guint32>(slots[static_cast<size_t>(c)]->clock.tick_hz)},
   };
   if (const std::string p = write_registers_over_gvcp(cam.address, registers); !p.empty()) {
     g_object_unref(gv);
@@ -404,10 +443,13 @@ ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
 void Simulator::Impl::destroy_camera(int c) {
   CameraSlot& slot = *slots[static_cast<size_t>(c)];
   if (slot.gv == nullptr) return;
+  {
+    std::lock_guard<std::mutex> lock(slot.fake_mu);  // no latch being answered on it
+    slot.fake.store(nullptr, std::memory_order_release);
+  }
   // Finalising joins the camera's thread and closes its sockets.
   g_object_unref(slot.gv);
   slot.gv = nullptr;
-  slot.fake.store(nullptr, std::memory_order_release);
 }
 
 void Simulator::Impl::emit_truth(int64_t k, bool* sink_ok) {
@@ -491,6 +533,12 @@ void Simulator::Impl::run_control() {
       }
       if (p.down && now >= p.up_ns && now >= p.retry_ns) {
         try {
+          // Powered up afresh: its counter starts again from 0 (a host clock goes on).
+          {
+            std::lock_guard<std::mutex> lock(slot.fake_mu);
+            slot.clock_start = now;
+            if (!slot.clock.host) slot.clock.offset_s = 0;
+          }
           slot.gv = create_camera(p.camera);
           applied[static_cast<size_t>(p.camera)] = options.lost_packets_permil;
           slot.paused.store(false);
@@ -574,6 +622,129 @@ void Simulator::Impl::run_waker() {
   close(fd);
 }
 
+namespace {
+
+// A packet socket that sees the GVCP commands sent to any camera (UDP to port 3956, unfragmented;
+// a kernel filter passes nothing else, so the streams cost it nothing), each with the time it
+// arrived. A latch is taken at that instant, as a camera's firmware takes it when the command
+// reaches it. Needs CAP_NET_RAW (in the private network namespace the tests and `sim` use, the
+// namespace's own root has it).
+int open_gvcp_watch() {
+  const int fd = socket(AF_PACKET, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, htons(ETH_P_IP));
+  if (fd < 0)
+    throw std::runtime_error(
+        std::string("the simulated cameras answer latches of their clocks from a packet socket, "
+                    "which needs CAP_NET_RAW (run sim inside its network namespace, "
+                    "docs/network.md): ") +
+        std::strerror(errno));
+  // Data starts at the IPv4 header (SOCK_DGRAM).
+  sock_filter code[] = {
+      {BPF_LD | BPF_B | BPF_ABS, 0, 0, 9},             // protocol
+      {BPF_JMP | BPF_JEQ | BPF_K, 0, 6, IPPROTO_UDP},  // not UDP: drop
+      {BPF_LD | BPF_H | BPF_ABS, 0, 0, 6},             // fragment offset
+      {BPF_JMP | BPF_JSET | BPF_K, 4, 0, 0x1fff},      // a fragment: drop
+      {BPF_LDX | BPF_B | BPF_MSH, 0, 0, 0},            // x = IPv4 header length
+      {BPF_LD | BPF_H | BPF_IND, 0, 0, 2},             // UDP destination port
+      {BPF_JMP | BPF_JEQ | BPF_K, 0, 1, kGvcpPort},
+      {BPF_RET | BPF_K, 0, 0, 0xffff},
+      {BPF_RET | BPF_K, 0, 0, 0},
+  };
+  const sock_fprog prog{static_cast<unsigned short>(sizeof code / sizeof code[0]), code};
+  const int on = 1;
+  if (setsockopt(fd, SOL_SOCKET, SO_ATTACH_FILTER, &prog, sizeof prog) != 0 ||
+      setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on) != 0) {
+    const std::string why = std::strerror(errno);
+    close(fd);
+    throw std::runtime_error("cannot filter the packet socket that sees latch commands: " + why);
+  }
+  return fd;
+}
+
+uint32_t be32(const uint8_t* p) {
+  return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | p[3];
+}
+
+}  // namespace
+
+void Simulator::Impl::run_latcher() {
+  std::vector<uint32_t> addresses;  // of the cameras, network order
+  for (const Camera& cam : rig.cameras) {
+    in_addr a{};
+    inet_pton(AF_INET, cam.address.c_str(), &a);
+    addresses.push_back(a.s_addr);
+  }
+  std::mt19937_64 rng(options.seed * 977u + 5u);
+  uint8_t packet[2048];
+  alignas(cmsghdr) char control[256];
+  while (!waker_stop.load()) {
+    pollfd pfd{latch_fd, POLLIN, 0};
+    if (poll(&pfd, 1, 100) <= 0) continue;
+    sockaddr_ll from{};
+    iovec iov{packet, sizeof packet};
+    msghdr msg{};
+    msg.msg_name = &from;
+    msg.msg_namelen = sizeof from;
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = control;
+    msg.msg_controllen = sizeof control;
+    const ssize_t n = recvmsg(latch_fd, &msg, 0);
+    // On loopback every datagram passes twice, going out and coming in: the one coming in.
+    if (n < 28 || from.sll_pkttype != PACKET_HOST) continue;
+    int64_t arrived = realtime_ns();
+    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c))
+      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+        timespec ts{};
+        std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+        arrived = static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+      }
+    const size_t ihl = static_cast<size_t>(packet[0] & 0x0f) * 4;
+    uint32_t dst = 0;
+    std::memcpy(&dst, packet + 16, sizeof dst);
+    const uint8_t* gvcp = packet + ihl + 8;
+    const size_t gvcp_len = static_cast<size_t>(n) - std::min(static_cast<size_t>(n), ihl + 8);
+    // WRITEREG_CMD (0x0082): (address, value) pairs after the 8-byte header.
+    if (gvcp_len < 16 || gvcp[0] != 0x42 || gvcp[2] != 0x00 || gvcp[3] != 0x82) continue;
+    bool latch = false;
+    for (size_t at = 8; at + 8 <= gvcp_len; at += 8)
+      latch |= be32(gvcp + at) == kRegTimestampControl && (be32(gvcp + at + 4) & kTimestampLatch);
+    if (!latch) continue;
+    for (size_t c = 0; c < addresses.size(); ++c)
+      if (addresses[c] == dst) answer_latch(*slots[c], arrived, rng);
+  }
+}
+
+void Simulator::Impl::answer_latch(CameraSlot& slot, int64_t arrived_ns, std::mt19937_64& rng) {
+  uint64_t ticks = 0;
+  {
+    std::lock_guard<std::mutex> lock(slot.fake_mu);
+    ticks = slot.clock.ticks_at(arrived_ns, slot.clock_start);
+  }
+  const int64_t answer_at = arrived_ns + std::uniform_int_distribution<int64_t>(
+                                             kLatchAnswerMinNs, kLatchAnswerMaxNs)(rng);
+  const timespec at{static_cast<time_t>(answer_at / 1'000'000'000),
+                    static_cast<long>(answer_at % 1'000'000'000)};
+  while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &at, nullptr) == EINTR) {
+  }
+  std::lock_guard<std::mutex> lock(slot.fake_mu);
+  ArvFakeCamera* fake = slot.fake.load(std::memory_order_acquire);
+  if (fake == nullptr) return;  // unplugged meanwhile
+  // The camera's own doing, as its firmware's: into its register memory directly (GVCP writes
+  // from here would be refused, a client holding the control channel). The value first, then
+  // the latch bit cleared, which is what the client waits for; the client's write of the bit
+  // has landed by now (it arrived before this answer's delay), else wait for it a little.
+  guint32 control = 0;
+  for (int i = 0; i < 100; ++i) {
+    arv_fake_camera_read_register(fake, kRegTimestampControl, &control);
+    if ((control & kTimestampLatch) != 0) break;
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
+  arv_fake_camera_write_register(fake, kRegTimestampValueHigh, static_cast<guint32>(ticks >> 32));
+  arv_fake_camera_write_register(fake, kRegTimestampValueLow, static_cast<guint32>(ticks));
+  arv_fake_camera_write_register(fake, kRegTimestampControl, control & ~kTimestampLatch);
+  slot.latches.fetch_add(1, std::memory_order_relaxed);
+}
+
 Simulator::Simulator(const Rig& rig, const RenderOptions& render, SimOptions options) {
   if (const std::string e = options.check(rig); !e.empty()) throw std::invalid_argument(e);
   impl_ = std::make_unique<Impl>(rig, render, std::move(options));
@@ -588,6 +759,10 @@ Simulator::Simulator(const Rig& rig, const RenderOptions& render, SimOptions opt
     auto slot = std::make_unique<CameraSlot>();
     slot->sim = impl_.get();
     slot->index = static_cast<int>(c);
+    slot->clock = default_camera_clock(m.options.seed, static_cast<int>(c));
+    for (const auto& [camera, clock] : m.options.clocks)
+      if (camera == static_cast<int>(c)) slot->clock = clock;
+    slot->stamp_noise.seed(m.options.seed * 31u + c);
     if (!m.freeze_ns[c].empty()) {
       const Camera& cam = m.rig.cameras[c];
       slot->frozen_image.resize(static_cast<size_t>(cam.model.width) *
@@ -618,6 +793,8 @@ void Simulator::start(TruthSink sink) {
   // first frame comes ~100 ms after a client's AcquisitionStart).
   const int64_t now = realtime_ns();
   m.origin = (floor_div(now, m.period) + (now % m.period != 0 ? 1 : 0)) * m.period;
+  for (auto& slot : m.slots) slot->clock_start = now;
+  m.latch_fd = open_gvcp_watch();
   try {
     for (size_t c = 0; c < m.slots.size(); ++c)
       m.slots[c]->gv = m.create_camera(static_cast<int>(c));
@@ -635,6 +812,7 @@ void Simulator::start(TruthSink sink) {
   }
   m.control = std::thread([&m] { m.run_control(); });
   m.waker = std::thread([&m] { m.run_waker(); });
+  m.latcher = std::thread([&m] { m.run_latcher(); });
 }
 
 void Simulator::stop() {
@@ -649,6 +827,9 @@ void Simulator::stop() {
   if (m.control.joinable()) m.control.join();
   m.waker_stop.store(true);  // it sleeps at most one period
   if (m.waker.joinable()) m.waker.join();
+  if (m.latcher.joinable()) m.latcher.join();  // it looks at waker_stop every 100 ms
+  if (m.latch_fd >= 0) close(m.latch_fd);
+  m.latch_fd = -1;
   for (size_t c = 0; c < m.slots.size(); ++c) m.destroy_camera(static_cast<int>(c));
 }
 
@@ -715,6 +896,11 @@ std::vector<SimCameraStats> Simulator::stats() const {
     st.unplugged_ns = s->unplugged_ns.load();
     st.restarts = s->restarts.load();
     st.priority = s->priority.load();
+    st.latches = s->latches.load();
+    {
+      std::lock_guard<std::mutex> lock(s->fake_mu);
+      st.clock = s->clock;
+    }
     out.push_back(st);
   }
   return out;

@@ -274,8 +274,8 @@ struct RenderCheck {
 };
 
 RenderCheck check_renders(const Config& config, const Rig& rig, const SimOptions& so,
-                          int64_t origin, const std::vector<Received>& frames,
-                          size_t max_compared) {
+                          int64_t origin, const std::vector<Received>& frames, size_t max_compared,
+                          int64_t trajectory_period_ns = kPeriodNs) {
   RenderCheck r;
   Renderer renderer(rig, config.simulation.render_options(), so.seed);
   const Trajectory trajectory = so.trajectory;
@@ -292,7 +292,14 @@ RenderCheck check_renders(const Config& config, const Rig& rig, const SimOptions
     image.assign(static_cast<size_t>(cam.model.width) * cam.model.height * bpp, 0);
     const ImageView view{image.data(), cam.model.width, cam.model.height,
                          static_cast<std::ptrdiff_t>(cam.model.width) * bpp, cam.pixel_format};
-    renderer.render(f.camera, f.timestamp_ns, pose, view);
+    // Rendered for its instant: the frame's time is the camera's clock, mapped.
+    int64_t k = 0;
+    if (!testing::grid_instant(f.timestamp_ns, origin, trajectory_period_ns, &k)) {
+      if (r.different++ == 0)
+        r.first = cam.id + " frame off the grid at " + std::to_string(f.timestamp_ns);
+      continue;
+    }
+    renderer.render(f.camera, origin + k * trajectory_period_ns, pose, view);
     ++r.compared;
     bool same = hash_bytes(image.data(), image.size()) == f.digest;
     if (!f.bytes.empty())
@@ -314,6 +321,7 @@ TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
   sim.start();
   const int64_t origin = sim.origin_ns(), period = sim.period_ns();
   ASSERT_EQ(period, kPeriodNs);
+  const int packet_sockets_before = count_packet_sockets();  // the simulator's (latches)
 
   LogLines log;
   TestSink::Options to;
@@ -355,11 +363,11 @@ TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
   int64_t off_grid = 0, bad_size = 0, bad_exposure = 0;
   std::vector<int64_t> latency_us;
   for (const Received& f : frames) {
-    if ((f.timestamp_ns - origin) % period != 0) {
+    int64_t k = 0;
+    if (!testing::grid_instant(f.timestamp_ns, origin, period, &k)) {
       ++off_grid;
       continue;
     }
-    const int64_t k = (f.timestamp_ns - origin) / period;
     if (k >= k0 && k < k1) {
       EXPECT_TRUE(seen[static_cast<size_t>(f.camera)].insert(k).second)
           << "instant " << k << " delivered twice by camera " << f.camera;
@@ -379,8 +387,8 @@ TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
   std::vector<int64_t> refused_per_camera(2, 0);
   for (const auto& [camera, timestamp_ns] : sink.refused_frames()) {
     ++refused_per_camera[static_cast<size_t>(camera)];
-    const int64_t k = (timestamp_ns - origin) / period;
-    if ((timestamp_ns - origin) % period == 0 && k >= k0 && k < k1) {
+    int64_t k = 0;
+    if (testing::grid_instant(timestamp_ns, origin, period, &k) && k >= k0 && k < k1) {
       EXPECT_TRUE(seen[static_cast<size_t>(camera)].insert(k).second)
           << "instant " << k << " delivered twice by camera " << camera;
     }
@@ -394,7 +402,7 @@ TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
   const int64_t instants = k1 - k0;
   std::sort(latency_us.begin(), latency_us.end());
   std::printf(
-      "instants %lld: cam1 %zu, cam2 %zu, both (equal timestamps) %lld; trigger->host latency "
+      "instants %lld: cam1 %zu, cam2 %zu, both %lld; trigger->host latency "
       "p50 %.2f ms p99 %.2f ms; packet sockets %d; sink held at most %d\n",
       static_cast<long long>(instants), seen[0].size(), seen[1].size(),
       static_cast<long long>(both),
@@ -424,7 +432,8 @@ TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
     EXPECT_EQ(h.reconnects, 0) << h.id;
   }
   EXPECT_TRUE(sink.events().empty()) << "camera events during a clean run";
-  EXPECT_GT(packet_sockets, 0) << "the default (packet_socket true) did not use a packet socket";
+  EXPECT_GT(packet_sockets, packet_sockets_before)
+      << "the default (packet_socket true) did not use a packet socket";
   EXPECT_EQ(source.applied(0).opened_by, "address");
   EXPECT_EQ(source.applied(0).width, 1280);
   EXPECT_EQ(source.applied(0).packet_size, 8000);
@@ -454,6 +463,8 @@ TEST(AcquireLive, ASinkThatRefusesEveryFrameCountsQueueDropsWithoutStallOrLeak) 
   SimOptions so;
   Simulator sim(rig, config.simulation.render_options(), so);
   sim.start();
+  // The simulator's own packet socket (it sees the latch commands) is not the stream's.
+  const int packet_sockets_before = count_packet_sockets();
   AcquisitionOptions o = test_options();
   o.packet_socket = false;  // the UDP-socket path (docs/network.md: test both)
   LogLines log;
@@ -483,7 +494,8 @@ TEST(AcquireLive, ASinkThatRefusesEveryFrameCountsQueueDropsWithoutStallOrLeak) 
   EXPECT_LT(h2[0].underruns, 20);
   EXPECT_EQ(source.lent(0), 0) << "refused frames not released";
   EXPECT_TRUE(sink.events().empty());
-  EXPECT_EQ(packet_sockets_during, 0) << "packet_socket false still opened a packet socket";
+  EXPECT_EQ(packet_sockets_during, packet_sockets_before)
+      << "packet_socket false still opened a packet socket";
 }
 
 TEST(AcquireLive, OpensBySerialAndByAddressAndLateReleasesAfterStopFreeTheBuffers) {
@@ -919,9 +931,12 @@ TEST(AcquireLive, ASoftwareTriggeredCameraIsTriggeredAtTheRate) {
           : 0.0,
       static_cast<double>(sim_stats.render_max_ns) / 1e6);
   std::set<int64_t> seen;
-  for (const Received& f : sink.frames())
-    if (f.timestamp_ns >= t0 && f.timestamp_ns < t1)
-      seen.insert((f.timestamp_ns - origin) / period);
+  for (const Received& f : sink.frames()) {
+    int64_t k = 0;
+    if (f.timestamp_ns >= t0 && f.timestamp_ns < t1 &&
+        testing::grid_instant(f.timestamp_ns, origin, period, &k))
+      seen.insert(k);
+  }
   const int64_t instants = (t1 - t0) / period;
   std::printf(
       "software trigger: %zu of %lld instants, TriggerMode %s; missed triggers %lld; events "

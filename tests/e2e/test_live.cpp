@@ -170,8 +170,11 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   const std::string cfg = testing::live_rig_config("e2e");
   // The simulator serves until the daemon has finished (SIGTERM below), however long the
   // daemon takes to open its cameras (seconds under a sanitizer).
-  Child sim =
-      spawn("sim", {"sim", "--config", cfg, "--trajectory", "paper-5.2", "--duration", "120"});
+  // Each camera keeps its own clock, as real ones do: counters hundreds of seconds apart, 50
+  // ppm fast and slow, at 1 GHz and 125 MHz; the daemon maps both to host time by latching them.
+  Child sim = spawn("sim", {"sim", "--config", cfg, "--trajectory", "paper-5.2", "--duration",
+                            "120", "--camera-clock", "cam1:offset_s=900.25,drift_ppm=50",
+                            "--camera-clock", "cam2:offset_s=100,drift_ppm=-50,tick_hz=125000000"});
   ASSERT_GT(sim_origin(sim, 10), 0) << slurp(sim.err);
   Child run = spawn("run", {"run", "--config", cfg, "--duration", "13"});
   // Listen for 10 s of measurement: from once the daemon has started every camera (and their
@@ -196,17 +199,20 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
       "[e2e] %d Hz, 10 s: poses %.0f, OK %.0f (%.2f%% of %.0f instants), degraded %.0f, invalid "
       "%.0f, gaps %.0f; latency (mid-exposure -> received) p50 %.3f p99 %.3f ms; max |error| "
       "alpha %.4f beta %.4f gamma %.4f deg, x %.3f y %.3f z %.3f mm; health messages %.0f; "
-      "truth matched %.0f\n",
+      "truth matched %.0f; time error (pose - truth utime) p50 %.0f p99 %.0f max %.0f us\n",
       kRateHz, j.at("poses").get<double>(), ok, 100.0 * ok / instants, instants,
       j.at("degraded").get<double>(), j.at("invalid").get<double>(), j.at("gaps").get<double>(),
       j.at("latency_ms").at("p50").get<double>(), j.at("latency_ms").at("p99").get<double>(),
       mx.at("alpha_deg").get<double>(), mx.at("beta_deg").get<double>(),
       mx.at("gamma_deg").get<double>(), mx.at("x_mm").get<double>(), mx.at("y_mm").get<double>(),
       mx.at("z_mm").get<double>(), j.at("health_messages").get<double>(),
-      j.at("truth_matched").get<double>());
+      j.at("truth_matched").get<double>(), j.at("time_error_us").at("p50").get<double>(),
+      j.at("time_error_us").at("p99").get<double>(), j.at("time_error_us").at("max").get<double>());
   if (!kSanitized) {
     EXPECT_GE(ok, 0.995 * instants);
   }
+  // The mapped clocks put each pose at its instant's mid-exposure.
+  EXPECT_LE(j.at("time_error_us").at("p99").get<double>(), 100.0);
   EXPECT_GE(ok, 0.5 * instants);
   EXPECT_GE(instants, 0.8 * 10 * kRateHz);  // the listener saw most of its 10 s
   // Every pose pairs with the truth of its own instant (no pose from mismatched instants),
@@ -227,6 +233,12 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   // The daemon's own live latency (frame complete -> published), from its health log.
   const std::string log = slurp(run.err);
   EXPECT_NE(log.find("health OK"), std::string::npos) << log.substr(0, 2000);
+  // Both clocks synchronised at start, with their offsets (host - camera) in the log.
+  size_t synced = 0;
+  for (size_t at = log.find("clock synchronised"); at != std::string::npos;
+       at = log.find("clock synchronised", at + 1))
+    ++synced;
+  EXPECT_EQ(synced, 2u) << log.substr(0, 3000);
 }
 
 TEST(Live, UnpluggedCameraIsReportedAtOnceAndComesBack) {

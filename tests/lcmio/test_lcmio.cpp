@@ -435,6 +435,13 @@ TEST(ListenStats, IntervalsRateFromUtime) {
   EXPECT_EQ(c.rate_hz, 0.0);
 }
 
+// Moves utime on past the pairing window with two truths: the poses still without a truth are
+// dropped and counted.
+void expire_pending(ListenStats* st) {
+  for (int64_t k = 300; k < 302; ++k)
+    st->add_truth(make_truth(k, kT0 + k * 10'000'000 + 6'000'000'000));
+}
+
 TEST(ListenStats, TruthPairingGivesTheInjectedErrors) {
   const Rig rig = testing::make_rig();
   ListenStats st;
@@ -469,9 +476,7 @@ TEST(ListenStats, TruthPairingGivesTheInjectedErrors) {
       EXPECT_NEAR(e[static_cast<size_t>(i)], e_study[static_cast<size_t>(i)], 1e-10);
     }
   }
-  // Move utime on past the pairing window: the poses without a truth are dropped and counted.
-  for (int64_t k = 300; k < 302; ++k)
-    st.add_truth(make_truth(k, kT0 + k * 10'000'000 + 6'000'000'000));
+  expire_pending(&st);
   const ListenSummary s = st.summary();
   EXPECT_EQ(s.truths, 292);
   EXPECT_EQ(s.truth_matched, 290);
@@ -481,6 +486,38 @@ TEST(ListenStats, TruthPairingGivesTheInjectedErrors) {
   // The injected errors' own figures, computed by hand for one key: x_mm = 0.1 (k % 11 - 5).
   EXPECT_NEAR(s.errors.max[kXmm], 0.5, 1e-10);
   EXPECT_NEAR(s.errors.max[kGammaDeg], 0.01, 1e-10);
+}
+
+// The poses' times are the cameras' clocks mapped to the host's, the truths' the simulator's:
+// they pair by nearest utime within truth_tolerance_us, and the differences are reported.
+TEST(ListenStats, TruthPairsByNearestTimeAndTheTimeErrorIsReported) {
+  const Rig rig = testing::make_rig();
+  ListenOptions o;
+  o.truth_tolerance_us = 2'000;
+  ListenStats st(o);
+  for (int64_t k = 0; k < 200; ++k) {
+    const int64_t truth_ns = kT0 + k * 10'000'000;
+    // Off by 0..99 us, either way; instants 150..159 3 ms off (beyond the tolerance).
+    const int64_t off_us = (k >= 150 && k < 160) ? 3'000 : (k % 2 == 0 ? 1 : -1) * (k % 100);
+    pose_t m{};
+    to_lcm(make_pose(k, k, truth_ns + off_us * 1000), rig, truth_ns + 4'000'000, &m);
+    if (k % 2 == 0) {
+      st.add_pose(m);
+      st.add_truth(make_truth(k, truth_ns));
+    } else {
+      st.add_truth(make_truth(k, truth_ns));
+      st.add_pose(m);
+    }
+  }
+  expire_pending(&st);
+  const ListenSummary s = st.summary();
+  EXPECT_EQ(s.truth_matched, 190);
+  EXPECT_EQ(s.truth_unmatched, 10);
+  // |off| of the 190 pairs: 0..49 and 60..99 us twice (k and k + 100), 50..59 once (150..159
+  // did not pair): the 95th of them is 47.
+  EXPECT_EQ(s.time_error_max_us, 99);
+  EXPECT_NEAR(s.time_error_p50_us, 47, 1);
+  EXPECT_NEAR(s.time_error_p99_us, 98, 1);
 }
 
 TEST(ListenStats, ErrorStatsMatchTheStudysDefinition) {

@@ -489,7 +489,7 @@ TEST(LcmLive, ListenCommandTableForADuration) {
   SCOPED_TRACE("stdout: " + out + "\nstderr: " + err);
   EXPECT_NE(out.find(" Hz  ok "), std::string::npos);  // per-second lines on stdout
   EXPECT_NE(out.find("listen: 100 poses on PLANEPOSE_POSE"), std::string::npos);
-  EXPECT_NE(out.find("100 poses matched by utime"), std::string::npos);
+  EXPECT_NE(out.find("100 poses matched by nearest utime"), std::string::npos);
   for (const char* row : {"  mean ", "  std ", "  RMSE ", "  max "})
     EXPECT_NE(out.find(row), std::string::npos) << row;
   EXPECT_NE(out.find("alpha_deg"), std::string::npos);

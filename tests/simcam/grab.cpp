@@ -90,6 +90,8 @@ GrabResult grab(const GrabOptions& o, std::atomic<bool>* started,
   bool raised = false;
   raise_thread_priority(PipelineOptions{}.thread_priority, &raised);
   GrabResult r;
+  // Packet sockets already open in the namespace (the simulator's, which sees latch commands).
+  const int packet_sockets_before = count_packet_sockets();
   GError* error = nullptr;
   ArvCamera* camera = arv_camera_new(o.address.c_str(), &error);
   if (camera == nullptr) {
@@ -154,7 +156,7 @@ GrabResult grab(const GrabOptions& o, std::atomic<bool>* started,
         if (static_cast<int>(r.frames.size()) < o.keep) f.bytes.assign(data, data + size);
         r.frames.push_back(std::move(f));
         if (!counted_sockets) {
-          r.packet_sockets_seen = count_packet_sockets();
+          r.packet_sockets_seen = count_packet_sockets() - packet_sockets_before;
           counted_sockets = true;
         }
       }

@@ -40,7 +40,8 @@ struct GrabResult {
   int64_t started_ns = 0;            // CLOCK_REALTIME after AcquisitionStart
   uint64_t completed = 0, failures = 0, underruns = 0;  // arv_stream_get_statistics
   uint64_t resent = 0, missing_packets = 0;             // arv_gv_stream_get_statistics
-  int packet_sockets_seen = -1;  // AF_PACKET sockets of this netns while streaming
+  // AF_PACKET sockets of this netns while streaming, beyond those open before the grab
+  int packet_sockets_seen = -1;
 };
 
 // Opens the camera, sets `started` when acquisition runs, grabs until CLOCK_REALTIME passes

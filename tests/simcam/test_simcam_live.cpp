@@ -55,6 +55,18 @@ using testing::kSanitized;
 using testing::kSanitizedRateHz;
 using ::testing::ThrowsMessage;
 const std::string kConfig = testing::live_rig_config("simcam");
+
+// Host time on every camera (as Aravis' fake camera stamps): the tests that judge the frames'
+// grid with a plain GigE Vision client, which has no mapping of the cameras' own clocks.
+std::vector<std::pair<int, CameraClock>> host_clocks(const Rig& rig) {
+  std::vector<std::pair<int, CameraClock>> clocks;
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    CameraClock h;
+    h.host = true;
+    clocks.push_back({static_cast<int>(c), h});
+  }
+  return clocks;
+}
 // Frame period of the rig under test, and a frame count for a window of `seconds`.
 constexpr int64_t kPeriodNs = kSanitized ? 1'000'000'000 / kSanitizedRateHz : 10'000'000;
 constexpr size_t frames_in(double seconds) {
@@ -324,7 +336,8 @@ TEST(SimAcceptance, BothCamerasServeTheRenderedFramesOnOneGridWithTruthPerInstan
   // --duration bounds the run should the test die; the test ends it with SIGTERM.
   const std::string csv_path = testing::scratch_path("truth.csv");
   Child sim({PLANEPOSE_BINARY, "sim", "--config", kConfig, "--duration", "60", "--seed",
-             std::to_string(seed), "--trajectory", trajectory_name, "--truth-csv", csv_path});
+             std::to_string(seed), "--trajectory", trajectory_name, "--truth-csv", csv_path,
+             "--camera-clock", "cam1:host", "--camera-clock", "cam2:host"});
   ASSERT_TRUE(sim.ok());
   const OriginLine origin = parse_origin_line(sim.read_line(30.0));
   ASSERT_TRUE(origin.ok) << "planepose sim printed no origin line";
@@ -553,9 +566,9 @@ TEST(SimCleanStop, StopWhileStreamingLeavesNoThreadsOrSockets) {
   {
     Simulator sim(config.rig, config.simulation.render_options(), o);
     sim.start();
-    // One Aravis thread per camera, the control and the waker thread; GVCP, GVSP and discovery
-    // sockets.
-    EXPECT_EQ(count_tasks(), tasks0 + static_cast<int>(config.rig.cameras.size()) + 2);
+    // One Aravis thread per camera, the control, the waker and the latch thread; GVCP, GVSP
+    // and discovery sockets, and the latch thread's packet socket.
+    EXPECT_EQ(count_tasks(), tasks0 + static_cast<int>(config.rig.cameras.size()) + 3);
     EXPECT_GE(count_sockets(), sockets0 + 2 * static_cast<int>(config.rig.cameras.size()));
 
     Child client({"/proc/self/exe", "--grab-child", config.rig.cameras[0].address, "3"});
@@ -603,6 +616,7 @@ TEST(SimFaults, FreezeRepeatsOneImageAndPauseUnplugsTheCameraForItsWindow) {
   const Config config = load_config(kConfig);
   SimOptions o;
   o.seed = 3;
+  o.clocks = host_clocks(config.rig);
   o.freezes.push_back({0, 1.0, 0.6});  // cam1 from 1.0 s to 1.6 s
   o.pauses.push_back({1, 1.0, 1.5});   // cam2 unplugged from 1.0 s to 2.5 s
   Simulator sim(config.rig, config.simulation.render_options(), o);
@@ -690,6 +704,7 @@ TEST(SimFaults, LoseDropsPacketsOnlyInsideItsWindow) {
   const Config config = load_config(kConfig);
   Rig rig = testing::first_camera_only(config.rig);
   SimOptions o;
+  o.clocks = host_clocks(rig);
   // 50 permil of ~166 packets a frame: 1 - 0.95^166, every frame loses some, from 1 s to 2 s.
   o.losses.push_back({{0, 1.0, 1.0}, 50});
   Simulator sim(rig, config.simulation.render_options(), o);
@@ -729,6 +744,49 @@ TEST(SimFaults, LoseDropsPacketsOnlyInsideItsWindow) {
   EXPECT_GE(after, frames_in(0.6));
   EXPECT_GE(r.failures, frames_in(0.3));
   EXPECT_GT(r.missing_packets, 0u);
+}
+
+// A camera's own clock: its frames carry its counter, from its offset at the simulator's start
+// and at its own rate, in ticks of its own frequency (bootstrap registers), as a real camera's.
+TEST(SimClock, FramesCarryTheCamerasOwnCounterAtItsRateAndTickFrequency) {
+  REQUIRE_NETNS();
+  const Config config = load_config(kConfig);
+  Rig rig = testing::first_camera_only(config.rig);
+  SimOptions o;
+  CameraClock clock;
+  clock.offset_s = 500.5;
+  clock.drift_ppm = 40;
+  clock.tick_hz = 125'000'000;
+  o.clocks = {{0, clock}};
+  Simulator sim(rig, config.simulation.render_options(), o);
+  sim.start();
+  std::atomic<int64_t> stop_at{sim.origin_ns() + 1'500'000'000};
+  GrabOptions g;
+  g.address = rig.cameras[0].address;
+  g.digests = false;
+  const GrabResult r = testing::grab(g, nullptr, &stop_at);
+  const int64_t period = sim.period_ns();
+  sim.stop();
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  ASSERT_GE(r.frames.size(), frames_in(0.5));
+  // Aravis converted the ticks with the camera's 125 MHz: camera seconds since its power-up.
+  for (const GrabbedFrame& f : r.frames) {
+    EXPECT_GT(f.timestamp_ns, 500'500'000'000);
+    EXPECT_LT(f.timestamp_ns, 520'000'000'000);
+  }
+  // Between two frames: whole periods of the host's grid, 40 ppm longer on the camera's clock,
+  // to the tick (8 ns) and the conversion's rounding.
+  int checked = 0;
+  for (size_t i = 1; i < r.frames.size(); ++i) {
+    const int64_t d = r.frames[i].timestamp_ns - r.frames[i - 1].timestamp_ns;
+    const double scaled = static_cast<double>(period) * (1 + 40e-6);
+    const double n = std::round(static_cast<double>(d) / scaled);
+    ASSERT_GE(n, 1.0);
+    EXPECT_NEAR(static_cast<double>(d), n * scaled, 17.0) << "frames " << i - 1 << " and " << i;
+    ++checked;
+  }
+  std::printf("camera clock 500.5 s, +40 ppm, 125 MHz: %d frame intervals on its rate\n", checked);
+  EXPECT_EQ(sim.stats()[0].clock.tick_hz, 125'000'000u);
 }
 
 }  // namespace

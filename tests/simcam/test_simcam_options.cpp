@@ -2,6 +2,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -110,6 +111,64 @@ TEST(LossWindow, RejectsMalformedValuesNamingTheFlagAndTheWholeValue) {
   EXPECT_THAT(loss_error_of("cam1:1:0:3"), HasSubstr("LENGTH must be a number of seconds > 0"));
   for (const char* bad : {"cam1:1:2:-1", "cam1:1:2:1000.5", "cam1:1:2:many", "cam1:1:2:nan"})
     EXPECT_THAT(loss_error_of(bad), HasSubstr("PERMIL must be packets lost per thousand")) << bad;
+}
+
+TEST(CameraClock, ParsesHostOrFieldsAndCountsTicksFromItsOffsetAtItsRate) {
+  const auto [cam, host] = parse_camera_clock("cam2:host", paper_rig());
+  EXPECT_EQ(cam, 1);
+  EXPECT_TRUE(host.host);
+  EXPECT_EQ(host.ticks_at(1'234'567'890'123, 5), 1'234'567'890'123u);
+  const auto [index, c] =
+      parse_camera_clock("0:offset_s=300.5,drift_ppm=-40,tick_hz=125000000", paper_rig());
+  EXPECT_EQ(index, 0);
+  EXPECT_FALSE(c.host);
+  EXPECT_DOUBLE_EQ(c.offset_s, 300.5);
+  EXPECT_DOUBLE_EQ(c.drift_ppm, -40);
+  EXPECT_EQ(c.tick_hz, 125'000'000u);
+  EXPECT_EQ(c.jitter_ns, 0);
+  // 300.5 s at the start; 10 s later 10 s x (1 - 40e-6) more, in 8 ns ticks.
+  const int64_t start = 1'760'000'000'000'000'000;
+  EXPECT_EQ(c.ticks_at(start, start), 37'562'500'000u);
+  EXPECT_NEAR(static_cast<double>(c.ticks_at(start + 10'000'000'000, start)),
+              (300.5 + 10.0 * (1 - 40e-6)) * 125e6, 1.0);
+  // What is not given: offset 0, 0 ppm, 1 GHz.
+  const CameraClock j = parse_camera_clock("cam1:jitter_ns=50", paper_rig()).second;
+  EXPECT_EQ(j.offset_s, 0);
+  EXPECT_EQ(j.tick_hz, 1'000'000'000u);
+  EXPECT_EQ(j.jitter_ns, 50);
+}
+
+TEST(CameraClock, DefaultsAreOfTheirOwnPerCameraAndSeed) {
+  const CameraClock a = default_camera_clock(1, 0), b = default_camera_clock(1, 1);
+  for (const CameraClock& c : {a, b}) {
+    EXPECT_FALSE(c.host);
+    EXPECT_GE(c.offset_s, 100);
+    EXPECT_LE(c.offset_s, 1000);
+    EXPECT_GE(std::abs(c.drift_ppm), 20);
+    EXPECT_LE(std::abs(c.drift_ppm), 50);
+    EXPECT_EQ(c.tick_hz, 1'000'000'000u);
+  }
+  EXPECT_NE(a.offset_s, b.offset_s);
+  EXPECT_EQ(default_camera_clock(1, 0).offset_s, a.offset_s);
+  EXPECT_NE(default_camera_clock(2, 0).offset_s, a.offset_s);
+}
+
+TEST(CameraClock, RejectsMalformedValuesNamingTheFlag) {
+  auto error = [](const std::string& v) -> std::string {
+    try {
+      parse_camera_clock(v, paper_rig());
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "(accepted)";
+  };
+  EXPECT_THAT(error("cam1"), HasSubstr("expected CAMERA:host or CAMERA:offset_s="));
+  EXPECT_THAT(error("cam9:host"), StartsWith("--camera-clock cam9:host: no camera 'cam9'"));
+  EXPECT_THAT(error("cam1:drift=3"), HasSubstr("'drift=3': expected offset_s in"));
+  EXPECT_THAT(error("cam1:drift_ppm"), HasSubstr("expected KEY=NUMBER"));
+  for (const char* bad : {"cam1:offset_s=-1", "cam1:drift_ppm=2000", "cam1:tick_hz=1.5",
+                          "cam1:tick_hz=10", "cam1:jitter_ns=nan", "cam1:offset_s=1,"})
+    EXPECT_THAT(error(bad), StartsWith(std::string("--camera-clock ") + bad + ": ")) << bad;
 }
 
 TEST(SimOptionsCheck, AcceptsThePaperRigWithFaults) {

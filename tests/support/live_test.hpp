@@ -38,6 +38,21 @@ constexpr int kSanitizedRateHz = 20;
 constexpr int kLiveRateHz = kSanitized ? kSanitizedRateHz : 100;
 constexpr int64_t kLivePeriodNs = 1'000'000'000 / kLiveRateHz;
 
+// A frame timestamp from AravisSource is the camera's own clock mapped to host time (time_source
+// latch): within tens of microseconds of its instant on the simulator's grid, not on it. The
+// instant of a frame is the nearest one when within this (a twentieth of the 100 Hz period).
+constexpr int64_t kMappedClockToleranceNs = 500'000;
+
+// The grid instant k (origin + k * period) of a mapped timestamp; false when it is further than
+// kMappedClockToleranceNs from every instant.
+inline bool grid_instant(int64_t timestamp_ns, int64_t origin_ns, int64_t period_ns, int64_t* k) {
+  const int64_t rel = timestamp_ns - origin_ns;
+  const int64_t q = (rel >= 0 ? rel + period_ns / 2 : rel - period_ns / 2) / period_ns;
+  *k = q;
+  const int64_t off = rel - q * period_ns;
+  return off <= kMappedClockToleranceNs && off >= -kMappedClockToleranceNs;
+}
+
 #ifdef PLANEPOSE_SOURCE_DIR
 // config/paper-rig.yaml, or (sanitized builds) a copy of it at kSanitizedRateHz named after
 // `tag` and this process.

@@ -32,6 +32,7 @@ cameras:
     exposure_us: 5000
     gain_db: 0
     trigger: free-run
+    time_source: latch
     link_speed_mbps: 10000
     packet_size: 8000
     buffers: 64
@@ -55,6 +56,7 @@ cameras:
     exposure_us: 5000
     gain_db: 0
     trigger: free-run
+    time_source: latch
     link_speed_mbps: 10000
     packet_size: 8000
     buffers: 64
