@@ -1571,8 +1571,9 @@ constexpr guint32 kRegTimestampControl = 0x0944;
 constexpr guint32 kRegTimestampValueHigh = 0x0948;
 constexpr guint32 kRegTimestampValueLow = 0x094c;
 constexpr guint32 kTimestampLatch = 0x2;
-// A latch not answered within this is failed (real cameras take up to ~4 ms).
-constexpr int64_t kLatchTimeoutNs = 20'000'000;
+// A latch not answered within this of its acknowledgement is failed (real cameras take up to
+// ~4 ms; a loaded host or a sanitized simulator, longer).
+constexpr int64_t kLatchTimeoutNs = 50'000'000;
 constexpr int kSyncLatches = 8, kSyncMinAccepted = 3;
 constexpr int kLatchesPerRound = 3;
 constexpr int64_t kLatchRoundNs = 250'000'000;
@@ -1601,7 +1602,7 @@ bool AravisSource::Impl::latch_once(CameraState& c, ArvCamera* camera, LatchSamp
       break;
     }
     if ((control & kTimestampLatch) == 0) break;
-    if (realtime_ns() - s.host_before_ns > kLatchTimeoutNs || stopping.load()) {
+    if (realtime_ns() - s.host_after_ns > kLatchTimeoutNs || stopping.load()) {
       *why = "latch not answered within " + std::to_string(kLatchTimeoutNs / 1'000'000) + " ms";
       return false;
     }

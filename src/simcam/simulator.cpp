@@ -624,11 +624,11 @@ void Simulator::Impl::run_waker() {
 
 namespace {
 
-// A packet socket that sees the GVCP commands sent to any camera (UDP to port 3956, unfragmented;
-// a kernel filter passes nothing else, so the streams cost it nothing), each with the time it
-// arrived. A latch is taken at that instant, as a camera's firmware takes it when the command
-// reaches it. Needs CAP_NET_RAW (in the private network namespace the tests and `sim` use, the
-// namespace's own root has it).
+// A packet socket that sees the GVCP register writes sent to any camera (WRITEREG_CMD to UDP
+// port 3956, unfragmented; a kernel filter passes nothing else, so neither the streams nor a
+// client's reads cost it anything), each with the time it arrived. A latch is taken at that
+// instant, as a camera's firmware takes it when the command reaches it. Needs CAP_NET_RAW (in the
+// private network namespace the tests and `sim` use, the namespace's own root has it).
 int open_gvcp_watch() {
   const int fd = socket(AF_PACKET, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, htons(ETH_P_IP));
   if (fd < 0)
@@ -639,16 +639,19 @@ int open_gvcp_watch() {
         std::strerror(errno));
   // Data starts at the IPv4 header (SOCK_DGRAM).
   sock_filter code[] = {
-      {BPF_LD | BPF_B | BPF_ABS, 0, 0, 9},             // protocol
-      {BPF_JMP | BPF_JEQ | BPF_K, 0, 6, IPPROTO_UDP},  // not UDP: drop
-      {BPF_LD | BPF_H | BPF_ABS, 0, 0, 6},             // fragment offset
-      {BPF_JMP | BPF_JSET | BPF_K, 4, 0, 0x1fff},      // a fragment: drop
-      {BPF_LDX | BPF_B | BPF_MSH, 0, 0, 0},            // x = IPv4 header length
-      {BPF_LD | BPF_H | BPF_IND, 0, 0, 2},             // UDP destination port
-      {BPF_JMP | BPF_JEQ | BPF_K, 0, 1, kGvcpPort},
-      {BPF_RET | BPF_K, 0, 0, 0xffff},
-      {BPF_RET | BPF_K, 0, 0, 0},
+      {BPF_LD | BPF_B | BPF_ABS, 0, 0, 9},             // 0: protocol
+      {BPF_JMP | BPF_JEQ | BPF_K, 0, 8, IPPROTO_UDP},  // 1: not UDP: drop
+      {BPF_LD | BPF_H | BPF_ABS, 0, 0, 6},             // 2: fragment offset
+      {BPF_JMP | BPF_JSET | BPF_K, 6, 0, 0x1fff},      // 3: a fragment: drop
+      {BPF_LDX | BPF_B | BPF_MSH, 0, 0, 0},            // 4: x = IPv4 header length
+      {BPF_LD | BPF_H | BPF_IND, 0, 0, 2},             // 5: UDP destination port
+      {BPF_JMP | BPF_JEQ | BPF_K, 0, 3, kGvcpPort},    // 6: not GVCP: drop
+      {BPF_LD | BPF_H | BPF_IND, 0, 0, 8 + 2},         // 7: GVCP command
+      {BPF_JMP | BPF_JEQ | BPF_K, 0, 1, 0x0082},       // 8: not WRITEREG_CMD: drop
+      {BPF_RET | BPF_K, 0, 0, 0xffff},                 // 9
+      {BPF_RET | BPF_K, 0, 0, 0},                      // 10
   };
+
   const sock_fprog prog{static_cast<unsigned short>(sizeof code / sizeof code[0]), code};
   const int on = 1;
   if (setsockopt(fd, SOL_SOCKET, SO_ATTACH_FILTER, &prog, sizeof prog) != 0 ||
@@ -667,6 +670,8 @@ uint32_t be32(const uint8_t* p) {
 }  // namespace
 
 void Simulator::Impl::run_latcher() {
+  // A camera's firmware answers at once: this thread at the camera threads' priority.
+  raise_camera_thread();
   std::vector<uint32_t> addresses;  // of the cameras, network order
   for (const Camera& cam : rig.cameras) {
     in_addr a{};

@@ -768,11 +768,15 @@ void stall_and_continue(TriggerMode trigger) {
   const bool ready = poll(&p, 1, 20'000) == 1 &&
                      read(fds[0], &origin, sizeof origin) == static_cast<ssize_t>(sizeof origin);
   close(fds[0]);
-  if (!ready) {
-    kill(child, SIGKILL);
-    waitpid(child, nullptr, 0);
-    FAIL() << "the simulator child did not start";
-  }
+  // However this test ends (a failed assertion, an exception from start()), the child goes: a
+  // child left serving would hold ctest until its timeout.
+  struct KillChild {
+    pid_t pid;
+    ~KillChild() {
+      if (pid > 0 && kill(pid, SIGKILL) == 0) waitpid(pid, nullptr, 0);
+    }
+  } reap_child{child};
+  if (!ready) FAIL() << "the simulator child did not start";
   LogLines log;
   Rig opened = by_address(rig);
   opened.cameras[0].trigger = trigger;
@@ -794,6 +798,7 @@ void stall_and_continue(TriggerMode trigger) {
   sink.finish();
   kill(child, SIGKILL);
   waitpid(child, nullptr, 0);
+  reap_child.pid = -1;
   print_health(health);
   const std::vector<Event> events = sink.events();
   // Lost and found again, once.
