@@ -51,7 +51,8 @@ planepose_library(report SOURCES report/output.cpp report/accuracy.cpp report/sw
 find_package(Threads REQUIRED)
 pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 planepose_library(simcam SOURCES simcam/options.cpp simcam/simulator.cpp simcam/render_source.cpp
-                  DEPS planepose::render planepose::pipeline PkgConfig::ARAVIS Threads::Threads)
+                  DEPS planepose::render planepose::pipeline planepose::timebase PkgConfig::ARAVIS
+                       Threads::Threads)
 # The LCM edge (docs/architecture.md): message conversions, the pose publisher, the listener.
 planepose_library(lcmio SOURCES lcmio/convert.cpp lcmio/publisher.cpp lcmio/listener.cpp
                   DEPS planepose::core planepose::rig planepose::study planepose_lcmtypes PkgConfig::LCM

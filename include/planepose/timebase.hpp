@@ -15,6 +15,19 @@
 
 namespace planepose {
 
+// The GigE Vision bootstrap registers of a camera's timestamp counter, as the daemon latches
+// them and the simulated cameras answer: the tick frequency (high, low word), the control
+// register (bit 1 latches the counter, bit 0 resets it; write-only on some cameras) and the
+// latched value (high, low word).
+namespace gev_timestamp {
+constexpr uint32_t kTickFrequencyHigh = 0x093c;
+constexpr uint32_t kTickFrequencyLow = 0x0940;
+constexpr uint32_t kControl = 0x0944;
+constexpr uint32_t kValueHigh = 0x0948;
+constexpr uint32_t kValueLow = 0x094c;
+constexpr uint32_t kLatch = 0x2;  // the control register's latch bit
+}  // namespace gev_timestamp
+
 // GigE Vision timestamps in ticks of `tick_hz` to nanoseconds, exactly as Aravis converts a
 // frame's GVSP timestamp (arv_buffer_get_timestamp), so that latched and streamed camera times
 // are on one scale. 0 for tick_hz < 1.

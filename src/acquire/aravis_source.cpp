@@ -1565,12 +1565,6 @@ void AravisSource::Impl::run_keeper(CameraState* cp) {
 
 namespace {
 
-// GigE Vision bootstrap timestamp registers: control (bit 1 latches the counter; write-only on
-// some cameras) and the latched value, high and low word.
-constexpr guint32 kRegTimestampControl = 0x0944;
-constexpr guint32 kRegTimestampValueHigh = 0x0948;
-constexpr guint32 kRegTimestampValueLow = 0x094c;
-constexpr guint32 kTimestampLatch = 0x2;
 // A latch not answered within this of its acknowledgement is failed (real cameras take up to
 // ~4 ms; a loaded host or a sanitized simulator, longer).
 constexpr int64_t kLatchTimeoutNs = 50'000'000;
@@ -1586,7 +1580,7 @@ bool AravisSource::Impl::latch_once(CameraState& c, ArvCamera* camera, LatchSamp
   GError* error = nullptr;
   LatchSample s;
   s.host_before_ns = realtime_ns();
-  arv_device_write_register(device, kRegTimestampControl, kTimestampLatch, &error);
+  arv_device_write_register(device, gev_timestamp::kControl, gev_timestamp::kLatch, &error);
   s.host_after_ns = realtime_ns();
   if (error != nullptr) {
     *why = "latch refused: " + take_error(&error);
@@ -1596,12 +1590,12 @@ bool AravisSource::Impl::latch_once(CameraState& c, ArvCamera* camera, LatchSamp
   // cannot be read has it at once.
   for (;;) {
     guint32 control = 0;
-    arv_device_read_register(device, kRegTimestampControl, &control, &error);
+    arv_device_read_register(device, gev_timestamp::kControl, &control, &error);
     if (error != nullptr) {
       g_clear_error(&error);
       break;
     }
-    if ((control & kTimestampLatch) == 0) break;
+    if ((control & gev_timestamp::kLatch) == 0) break;
     if (realtime_ns() - s.host_after_ns > kLatchTimeoutNs || stopping.load()) {
       *why = "latch not answered within " + std::to_string(kLatchTimeoutNs / 1'000'000) + " ms";
       return false;
@@ -1609,8 +1603,8 @@ bool AravisSource::Impl::latch_once(CameraState& c, ArvCamera* camera, LatchSamp
     std::this_thread::sleep_for(std::chrono::microseconds(500));
   }
   guint32 high = 0, low = 0;
-  arv_device_read_register(device, kRegTimestampValueHigh, &high, &error);
-  if (error == nullptr) arv_device_read_register(device, kRegTimestampValueLow, &low, &error);
+  arv_device_read_register(device, gev_timestamp::kValueHigh, &high, &error);
+  if (error == nullptr) arv_device_read_register(device, gev_timestamp::kValueLow, &low, &error);
   if (error != nullptr) {
     *why = "latched value unreadable: " + take_error(&error);
     return false;

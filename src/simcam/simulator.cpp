@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "planepose/simcam.hpp"
+#include "planepose/timebase.hpp"
 
 namespace planepose {
 
@@ -40,14 +41,6 @@ namespace {
 // GigE Vision bootstrap register SCPS0 (stream channel 0 packet size, in its low 16 bits): the
 // fake camera sends GVSP packets of this size. Not in Aravis' public headers.
 constexpr guint32 kRegStreamPacketSize = 0x0d04;
-// GigE Vision bootstrap timestamp registers: the tick frequency (high, low word), the control
-// register (bit 1 latches the counter, bit 0 resets it) and the latched value (high, low).
-constexpr guint32 kRegTickFrequencyHigh = 0x093c;
-constexpr guint32 kRegTickFrequencyLow = 0x0940;
-constexpr guint32 kRegTimestampControl = 0x0944;
-constexpr guint32 kRegTimestampValueHigh = 0x0948;
-constexpr guint32 kRegTimestampValueLow = 0x094c;
-constexpr guint32 kTimestampLatch = 0x2;
 // A latch is answered (its bit cleared) this long after it reached the camera, at random.
 constexpr int64_t kLatchAnswerMinNs = 200'000;
 constexpr int64_t kLatchAnswerMaxNs = 4'000'000;
@@ -429,9 +422,10 @@ ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
       // Large packets halve the loopback cost (docs/network.md); a client may renegotiate.
       {kRegStreamPacketSize, static_cast<guint32>(cam.packet_size)},
       // The rate of its counter.
-      {kRegTickFrequencyHigh,
+      {gev_timestamp::kTickFrequencyHigh,
        static_cast<guint32>(slots[static_cast<size_t>(c)]->clock.tick_hz >> 32)},
-      {kRegTickFrequencyLow, static_cast<guint32>(slots[static_cast<size_t>(c)]->clock.tick_hz)},
+      {gev_timestamp::kTickFrequencyLow,
+       static_cast<guint32>(slots[static_cast<size_t>(c)]->clock.tick_hz)},
   };
   if (const std::string p = write_registers_over_gvcp(cam.address, registers); !p.empty()) {
     g_object_unref(gv);
@@ -712,7 +706,8 @@ void Simulator::Impl::run_latcher() {
     if (gvcp_len < 16 || gvcp[0] != 0x42 || gvcp[2] != 0x00 || gvcp[3] != 0x82) continue;
     bool latch = false;
     for (size_t at = 8; at + 8 <= gvcp_len; at += 8)
-      latch |= be32(gvcp + at) == kRegTimestampControl && (be32(gvcp + at + 4) & kTimestampLatch);
+      latch |= be32(gvcp + at) == gev_timestamp::kControl &&
+               (be32(gvcp + at + 4) & gev_timestamp::kLatch);
     if (!latch) continue;
     for (size_t c = 0; c < addresses.size(); ++c)
       if (addresses[c] == dst) answer_latch(*slots[c], arrived, rng);
@@ -740,13 +735,14 @@ void Simulator::Impl::answer_latch(CameraSlot& slot, int64_t arrived_ns, std::mt
   // has landed by now (it arrived before this answer's delay), else wait for it a little.
   guint32 control = 0;
   for (int i = 0; i < 100; ++i) {
-    arv_fake_camera_read_register(fake, kRegTimestampControl, &control);
-    if ((control & kTimestampLatch) != 0) break;
+    arv_fake_camera_read_register(fake, gev_timestamp::kControl, &control);
+    if ((control & gev_timestamp::kLatch) != 0) break;
     std::this_thread::sleep_for(std::chrono::microseconds(100));
   }
-  arv_fake_camera_write_register(fake, kRegTimestampValueHigh, static_cast<guint32>(ticks >> 32));
-  arv_fake_camera_write_register(fake, kRegTimestampValueLow, static_cast<guint32>(ticks));
-  arv_fake_camera_write_register(fake, kRegTimestampControl, control & ~kTimestampLatch);
+  arv_fake_camera_write_register(fake, gev_timestamp::kValueHigh,
+                                 static_cast<guint32>(ticks >> 32));
+  arv_fake_camera_write_register(fake, gev_timestamp::kValueLow, static_cast<guint32>(ticks));
+  arv_fake_camera_write_register(fake, gev_timestamp::kControl, control & ~gev_timestamp::kLatch);
   slot.latches.fetch_add(1, std::memory_order_relaxed);
 }
 
