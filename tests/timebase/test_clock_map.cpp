@@ -206,12 +206,13 @@ TEST(ClockMap, APowerCycledCameraIsFollowedAfterThreeLatches) {
   after.host0_ns = clock.host0_ns + 20'100'000'000;
   after.offset_ns = 0;
   std::mt19937 rng(13);
-  int64_t t = after.host0_ns + 400'000'000;
+  const int64_t t = after.host0_ns + 400'000'000;
   EXPECT_EQ(map.add(latch(after, t, 150'000, rng)), LatchVerdict::kJump);
   EXPECT_EQ(map.add(latch(after, t + 2'000'000, 150'000, rng)), LatchVerdict::kJump);
   EXPECT_EQ(map.add(latch(after, t + 4'000'000, 150'000, rng)), LatchVerdict::kReset);
   EXPECT_EQ(map.counts().resets, 1);
-  // Mapped anew: within the first second's uncertainty at once, within 20 us after a minute.
+  // Mapped anew: within the first second's uncertainty at once, and within 60 us (the loaded
+  // network's bound) over the minute after.
   const int64_t soon = after.camera_at(t + 100'000'000);
   EXPECT_LE(std::abs(static_cast<double>(map.fit().to_host_ns(soon) - (t + 100'000'000))),
             3 * map.fit().sigma_ns(soon));
