@@ -7,7 +7,7 @@ target_include_directories(test_lcmio PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 # multicast route) while still single-threaded, so LCM's udpm multicast stays on the machine and
 # the test processes cannot hear each other; a test that cannot create the namespace is
 # reported as skipped, with the reason. No RUN_SERIAL: nothing they assert depends on the load
-# (rates and errors come from the messages' utimes, latency bounds are loose).
+# (rates and errors come from the messages' utimes; latency has a lower bound only).
 find_program(PLANEPOSE_LCM_LOGGER lcm-logger DOC "lcm-logger from liblcm-bin")
 if(NOT PLANEPOSE_LCM_LOGGER)
   set(PLANEPOSE_LCM_LOGGER "")
