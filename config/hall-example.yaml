@@ -43,6 +43,9 @@ cameras:
     link_speed_mbps: 5000           # 5GigE NIC and cable
     packet_size: 9000               # jumbo frames; the NIC and switch need MTU >= 9000
     buffers: 64                     # Aravis buffer pool; 50-100 rides out scheduling hiccups
+    # Further GenICam settings of this camera model, applied in order after planepose's own
+    # and read back (the syntax of `arv-tool control`; a NAME alone executes a command), e.g.
+    # features: ["GevSCBWR=10", "DeviceLinkThroughputLimitMode=Off"]
     intrinsics: {fx: 960, fy: 960, cx: 639.5, cy: 511.5}   # HALL: from calibration
     distortion: [-0.05, 0.01, 0.0002, -0.0001, 0]         # HALL: OpenCV k1, k2, p1, p2, k3
     camera_from_wall:               # HALL: from `planepose calibrate` against wall markers

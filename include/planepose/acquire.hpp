@@ -33,6 +33,31 @@
 
 namespace planepose {
 
+enum class PacketSocket { kAuto, kOn, kOff };
+
+// Which receive path a camera's stream takes, and why (for the log).
+struct StreamSocketChoice {
+  bool packet_socket = false;
+  std::string why;
+};
+
+// kAuto: plain UDP sockets where the socket receive buffer (socket_buffer_bytes, 0: one frame,
+// clamped to net.core.rmem_max; rmem_max < 0: unknown) holds two of the camera's frames, since
+// Aravis hands a packet socket's packets over in blocks, a partly filled one after a 5 ms timer,
+// so that a frame reaches the pipeline up to 5 ms late; else the packet socket, which needs no
+// socket buffer, where the process may open one (packet_socket_permitted: CAP_NET_RAW), else UDP
+// sockets with a warning that frames will be lost. kOn / kOff: as asked (kOn falls back to UDP
+// sockets without CAP_NET_RAW, as Aravis does). Pure: the caller reads rmem_max and the
+// permission.
+StreamSocketChoice choose_stream_socket(PacketSocket mode, int64_t payload_bytes,
+                                        int64_t socket_buffer_bytes, int64_t rmem_max,
+                                        bool packet_socket_permitted);
+
+// Empty when a GVSP packet of `packet_size` bytes (IP and UDP headers included, as GigE Vision
+// counts it) fits the MTU of the interface `interface_name` that reaches the camera, else the
+// problem and its fix.
+std::string packet_size_problem(int packet_size, int mtu, const std::string& interface_name);
+
 // Acquisition settings that Camera (rig.hpp) does not carry; the same for every camera.
 struct AcquisitionOptions {
   int64_t packet_delay_ns = 0;  // GevSCPD, inter-packet delay; 0 leaves none
@@ -66,9 +91,10 @@ struct AcquisitionOptions {
   // permitted, nice -10; where neither is, they stay as they are and the log says so. 0: leave
   // the threads' scheduling alone.
   int thread_priority = 10;
-  // Let Aravis receive through a packet socket where it can (CAP_NET_RAW); false sets
-  // ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED (plain UDP sockets).
-  bool packet_socket = true;
+  // How Aravis receives each camera's stream: kOn through a packet socket where it can
+  // (CAP_NET_RAW), kOff through plain UDP sockets (ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED),
+  // kAuto as choose_stream_socket() decides per camera.
+  PacketSocket packet_socket = PacketSocket::kAuto;
   // Sensor ROI = the configured resolution, centred on the sensor (else at offset 0, 0).
   bool center_roi = true;
 
@@ -121,6 +147,10 @@ class AravisSource : public FrameSource {
     int packet_size = 0;
     int64_t packet_delay_ns = 0;
     int64_t payload_bytes = 0;
+    bool packet_socket = false;  // the stream's receive path (choose_stream_socket)
+    std::string stream_socket;   // ... and why, for the log
+    // The `features` entries as read back, in order: NAME=VALUE, or NAME for a command.
+    std::vector<std::string> features;
     // CLOCK_REALTIME when the camera acknowledged AcquisitionStart (the latest connection's):
     // its first_frame_timeout_s counts from here.
     int64_t acquisition_start_ns = 0;

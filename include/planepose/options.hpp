@@ -184,6 +184,9 @@ struct OptionSection {
 // The name of an enumerator, "?" when it has none.
 const char* choice_name(std::span<const OptionChoice> choices, int value);
 
+// The items with `sep` between them ("a, b, c").
+std::string join(const std::vector<std::string>& items, const char* sep = ", ");
+
 // A field's value as the effective config prints it: numbers by format_number, booleans as
 // true/false, strings double-quoted with \" \\ and \xNN escapes, enumerations by name.
 std::string quote_string(const std::string& s);

@@ -54,12 +54,30 @@ struct Camera {
   // Sensor pixels summed into one delivered pixel along each axis (BinningHorizontal and
   // BinningVertical). `model` describes the delivered, binned image, as it was calibrated.
   int binning = 1;
+  // Further GenICam settings, applied in order after planepose's own, each in the syntax of
+  // `arv-tool control` (parse_feature_setting); kept as written, for the effective config.
+  std::vector<std::string> features;
   // Payload rate the acquisition needs, in MB/s (1e6 bytes per second).
   double payload_mb_per_s() const {
     return static_cast<double>(model.width) * model.height * bytes_per_pixel(pixel_format) *
            rate_hz / 1e6;
   }
 };
+
+// One entry of a camera's `features` list, as `arv-tool control` takes it: NAME=VALUE sets the
+// GenICam feature NAME to VALUE (read as the camera's feature is typed: integer, float, boolean,
+// enumeration entry or string); NAME alone executes the command NAME.
+struct FeatureSetting {
+  std::string name;
+  std::optional<std::string> value;  // none: a command
+};
+
+// Parses one `features` entry into *out. Empty when fine, else what is wrong: a NAME that is not
+// a GenICam name (a letter or '_', then letters, digits, '_'), an empty VALUE, or a feature that
+// planepose sets itself from a config key (the message names the key, which is then the one to
+// change: two settings of one feature would leave the camera with whichever came last, and
+// planepose's readback of it, on which the pose's timing and geometry rest, would be wrong).
+std::string parse_feature_setting(const std::string& text, FeatureSetting* out);
 
 // The keys of a `cameras[i]` entry, in the order the effective config prints them: the
 // acquisition settings are read, checked and printed through it; id, wall, resolution,

@@ -16,9 +16,12 @@
 //    of life for a camera whose frames all fail).
 #include <arpa/inet.h>
 #include <arv.h>
+#include <ifaddrs.h>
+#include <net/if.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sched.h>
+#include <sys/ioctl.h>
 #include <sys/mman.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
@@ -495,7 +498,154 @@ std::string excluded(ArvCamera* camera, const char* name, const FeatureValue& v,
   return {};
 }
 
+constexpr OptionChoice kPacketSocketChoices[] = {{"auto", static_cast<int>(PacketSocket::kAuto)},
+                                                 {"true", static_cast<int>(PacketSocket::kOn)},
+                                                 {"false", static_cast<int>(PacketSocket::kOff)}};
+
+// Whether this process may open a packet socket (CAP_NET_RAW in its network namespace), as
+// Aravis' packet-socket stream does.
+bool packet_socket_permitted() {
+  const int fd = socket(AF_PACKET, SOCK_RAW | SOCK_CLOEXEC, 0);
+  if (fd < 0) return false;
+  close(fd);
+  return true;
+}
+
+// The interface through which the kernel routes to `address` (IPv4), and its MTU: a UDP socket
+// connected there (no packet is sent) has the route's source address. False where there is no
+// route or the interface cannot be told.
+bool interface_towards(const std::string& address, std::string* name, int* mtu) {
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(3956);
+  if (inet_pton(AF_INET, address.c_str(), &to.sin_addr) != 1) return false;
+  const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return false;
+  sockaddr_in local{};
+  socklen_t len = sizeof local;
+  bool found = false;
+  if (connect(fd, reinterpret_cast<const sockaddr*>(&to), sizeof to) == 0 &&
+      getsockname(fd, reinterpret_cast<sockaddr*>(&local), &len) == 0) {
+    ifaddrs* list = nullptr;
+    if (getifaddrs(&list) == 0) {
+      for (const ifaddrs* i = list; i != nullptr && !found; i = i->ifa_next) {
+        if (i->ifa_addr == nullptr || i->ifa_addr->sa_family != AF_INET) continue;
+        if (reinterpret_cast<const sockaddr_in*>(i->ifa_addr)->sin_addr.s_addr !=
+            local.sin_addr.s_addr)
+          continue;
+        ifreq req{};
+        std::snprintf(req.ifr_name, sizeof req.ifr_name, "%s", i->ifa_name);
+        if (ioctl(fd, SIOCGIFMTU, &req) == 0) {
+          *name = i->ifa_name;
+          *mtu = req.ifr_mtu;
+          found = true;
+        }
+      }
+      freeifaddrs(list);
+    }
+  }
+  close(fd);
+  return found;
+}
+
+// A float feature's readback passes within this share of the value asked (cameras quantise).
+constexpr double kFeatureFloatTolerance = 1e-3;
+
+// One entry of the camera's `features` list, as `arv-tool control` applies it (Aravis'
+// set-from-string: an integer in decimal or 0x hex, a float, true/false/1/0, an enumeration
+// entry, a string) and then read back and compared; a command is executed. Empty when it
+// was, else what went wrong; *readback: NAME=VALUE as read back, or NAME for a command.
+std::string apply_feature(ArvCamera* camera, const std::string& text, std::string* readback) {
+  FeatureSetting f;
+  if (std::string why = parse_feature_setting(text, &f); !why.empty()) return why;
+  const std::string entry = "features entry \"" + text + "\"";
+  ArvGcNode* node = arv_device_get_feature(arv_camera_get_device(camera), f.name.c_str());
+  if (node == nullptr || !ARV_IS_GC_FEATURE_NODE(node))
+    return entry + ": the camera has no feature " + f.name;
+  auto* feature = ARV_GC_FEATURE_NODE(node);
+  GError* error = nullptr;
+  const bool available = arv_gc_feature_node_is_available(feature, &error) != FALSE;
+  if (std::string e = take_error(&error); !e.empty() || !available)
+    return entry + ": " + f.name + " is not available on the camera now" +
+           (e.empty() ? "" : " (" + e + ")");
+  if (ARV_IS_GC_COMMAND(node)) {
+    if (f.value) return entry + ": " + f.name + " is a command; give it without a value";
+    arv_gc_command_execute(ARV_GC_COMMAND(node), &error);
+    if (std::string e = take_error(&error); !e.empty()) return entry + ": refused: " + e;
+    *readback = f.name;
+    return {};
+  }
+  if (!f.value) return entry + ": " + f.name + " is no command; give it a value, NAME=VALUE";
+  // Aravis writes a read-only feature's register unless told to check; a camera would refuse.
+  const ArvGcAccessMode access = arv_gc_feature_node_get_actual_access_mode(feature);
+  if (access == ARV_GC_ACCESS_MODE_RO)
+    return entry + ": refused: " + f.name + " is read-only on the camera";
+  arv_gc_feature_node_set_value_from_string(feature, f.value->c_str(), &error);
+  if (std::string e = take_error(&error); !e.empty()) return entry + ": refused: " + e;
+  const char* got_c = arv_gc_feature_node_get_value_as_string(feature, &error);
+  if (std::string e = take_error(&error); !e.empty() || got_c == nullptr)
+    return entry + ": the camera does not read it back (" + e + ")";
+  const std::string got = got_c;
+  bool same = got == *f.value;
+  if (ARV_IS_GC_INTEGER(node) && !ARV_IS_GC_ENUMERATION(node)) {
+    same =
+        g_ascii_strtoll(got.c_str(), nullptr, 0) == g_ascii_strtoll(f.value->c_str(), nullptr, 0);
+  } else if (ARV_IS_GC_FLOAT(node)) {
+    const double want = g_ascii_strtod(f.value->c_str(), nullptr);
+    same = std::abs(g_ascii_strtod(got.c_str(), nullptr) - want) <=
+           kFeatureFloatTolerance * std::abs(want);
+  } else if (ARV_IS_GC_BOOLEAN(node)) {
+    const auto truth = [](const std::string& v) {
+      return g_ascii_strcasecmp(v.c_str(), "true") == 0 || v == "1";
+    };
+    same = truth(got) == truth(*f.value);
+  }
+  if (!same)
+    return entry + ": " + f.name + " expected " + *f.value +
+           (ARV_IS_GC_FLOAT(node) ? fmt(" (within %g%%)", kFeatureFloatTolerance * 100) : "") +
+           ", the camera reports " + got;
+  *readback = f.name + "=" + got;
+  return {};
+}
+
 }  // namespace
+
+StreamSocketChoice choose_stream_socket(PacketSocket mode, int64_t payload_bytes,
+                                        int64_t socket_buffer_bytes, int64_t rmem_max,
+                                        bool permitted) {
+  const std::string no_cap = "no packet socket without CAP_NET_RAW";
+  if (mode == PacketSocket::kOff) return {false, "UDP sockets (packet_socket false)"};
+  if (mode == PacketSocket::kOn)
+    return permitted ? StreamSocketChoice{true, "a packet socket (packet_socket true)"}
+                     : StreamSocketChoice{false, "UDP sockets: packet_socket true, but " + no_cap};
+  const int64_t asked = socket_buffer_bytes > 0 ? socket_buffer_bytes : payload_bytes;
+  const int64_t buffer = rmem_max >= 0 ? std::min(asked, rmem_max) : asked;
+  const std::string sizes =
+      "a receive buffer of " + std::to_string(buffer) + " bytes (socket_buffer_bytes " +
+      std::to_string(socket_buffer_bytes) + ", net.core.rmem_max " +
+      (rmem_max >= 0 ? std::to_string(rmem_max) : std::string("unknown")) + ")";
+  const std::string frames = "two frames of " + std::to_string(payload_bytes) + " bytes";
+  if (buffer >= 2 * payload_bytes)
+    return {false, "UDP sockets (packet_socket auto): " + sizes + " holds " + frames +
+                       ", and they add none of the packet socket's up to 5 ms of latency"};
+  const std::string raise = "; sysctl net.core.rmem_max=" + std::to_string(2 * payload_bytes) +
+                            " would let UDP sockets take them";
+  if (permitted)
+    return {true, "a packet socket (packet_socket auto): " + sizes + " holds less than " + frames +
+                      raise + ", without the packet socket's up to 5 ms of latency"};
+  return {false, "UDP sockets (packet_socket auto), although " + sizes + " holds less than " +
+                     frames + ": " + no_cap + "; expect lost frames" + raise};
+}
+
+std::string packet_size_problem(int packet_size, int mtu, const std::string& interface_name) {
+  if (packet_size <= mtu) return {};
+  return "packet_size " + std::to_string(packet_size) + " does not fit the MTU " +
+         std::to_string(mtu) + " of " + interface_name +
+         ", the interface that reaches the camera: every stream packet would be lost. Enable "
+         "jumbo frames (ip link set " +
+         interface_name + " mtu " + std::to_string(packet_size) +
+         ", and on every switch between) or set packet_size to at most " + std::to_string(mtu);
+}
 
 const OptionSection<AcquisitionOptions>& acquisition_options_section() {
   using O = AcquisitionOptions;
@@ -536,11 +686,16 @@ const OptionSection<AcquisitionOptions>& acquisition_options_section() {
           option<O>("thread_priority", &O::thread_priority, in_range(0, 99),
                     "SCHED_RR priority of the stream threads (nice -10 where not permitted; 0 "
                     "leaves them alone)"),
-          option<O>("packet_socket", &O::packet_socket, any_value(),
-                    "let Aravis receive through a packet socket where it may (CAP_NET_RAW): no "
-                    "socket buffer to size, less CPU, but Aravis hands the socket's packets over "
-                    "in 2 MiB blocks, a partly filled block after a 5 ms timer, so a frame "
-                    "reaches the pipeline up to 5 ms after its last packet (see below)"),
+          choice_option("packet_socket", &O::packet_socket, kPacketSocketChoices,
+                        "how Aravis receives the streams: `true` through a packet socket where "
+                        "it may (CAP_NET_RAW): no socket buffer to size, less CPU, but Aravis "
+                        "hands the socket's packets over in 2 MiB blocks, a partly filled block "
+                        "after a 5 ms timer, so a frame reaches the pipeline up to 5 ms after "
+                        "its last packet; `false` through plain UDP sockets, which need a "
+                        "receive buffer (`socket_buffer_bytes`, clamped to "
+                        "`net.core.rmem_max`) of two frames per camera; `auto` chooses per "
+                        "camera: UDP sockets where that buffer holds two frames, else the packet "
+                        "socket, and logs which and why"),
           option<O>("center_roi", &O::center_roi, any_value(),
                     "centre the sensor ROI (the configured resolution) on the sensor, else at "
                     "offset 0, 0"),
@@ -843,9 +998,13 @@ void AravisSource::Impl::configure(CameraState& c, ArvCamera* camera) {
     // negotiation would shrink it where test packets are not answered (the fake camera ignores
     // them) rather than say so.
     arv_camera_gv_set_packet_size_adjustment(camera, ARV_GV_PACKET_SIZE_ADJUSTMENT_NEVER);
-    arv_camera_gv_set_stream_options(camera, options.packet_socket
-                                                 ? ARV_GV_STREAM_OPTION_NONE
-                                                 : ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
+    // Jumbo packets on an interface without jumbo frames never arrive: say so now, not as a
+    // camera that streams nothing.
+    std::string interface_name;
+    int mtu = 0;
+    if (interface_towards(a.address, &interface_name, &mtu))
+      if (std::string p = packet_size_problem(cam.packet_size, mtu, interface_name); !p.empty())
+        fail(p);
   }
 
   const char* want_format = pixel_format_name(cam.pixel_format);
@@ -1006,9 +1165,27 @@ void AravisSource::Impl::configure(CameraState& c, ArvCamera* camera) {
   table.push_back(
       {.name = "AcquisitionMode", .want = std::string("Continuous"), .read_back = Readback::kNone});
   for (const Setting& s : table) apply(c, camera, s, &a);
+  // The user's own settings last, in their order (they may depend on one another: a selector,
+  // then the feature it selects).
+  for (const std::string& text : cam.features) {
+    std::string readback;
+    if (std::string why = apply_feature(camera, text, &readback); !why.empty()) fail(why);
+    a.features.push_back(std::move(readback));
+  }
 
   a.payload_bytes = arv_camera_get_payload(camera, &error);
   if (std::string e = take_error(&error); !e.empty()) fail("PayloadSize: " + e);
+  if (gv) {
+    // Host-side, used when the stream is made: it depends on the frame size.
+    const StreamSocketChoice choice =
+        choose_stream_socket(options.packet_socket, a.payload_bytes, options.socket_buffer_bytes,
+                             read_rmem_max(), packet_socket_permitted());
+    arv_camera_gv_set_stream_options(camera, choice.packet_socket
+                                                 ? ARV_GV_STREAM_OPTION_NONE
+                                                 : ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
+    a.packet_socket = choice.packet_socket;
+    a.stream_socket = choice.why;
+  }
   const int64_t image_bytes =
       static_cast<int64_t>(cam.model.width) * cam.model.height * bytes_per_pixel(cam.pixel_format);
   if (a.payload_bytes < image_bytes)
@@ -1865,16 +2042,18 @@ void AravisSource::start(FrameSink* sink) {
                 (a.frame_rate_hz > 0 ? fmt("%g", a.frame_rate_hz) + " Hz, " : std::string()) +
                 "packets " + std::to_string(a.packet_size) + " B, delay " +
                 std::to_string(a.packet_delay_ns) + " ns, " + std::to_string(c.cfg.buffers) +
-                " buffers of " + std::to_string(a.payload_bytes) + " B");
+                " buffers of " + std::to_string(a.payload_bytes) + " B" +
+                (a.features.empty() ? std::string() : "; features " + join(a.features)) +
+                (a.stream_socket.empty() ? std::string() : "; stream through " + a.stream_socket));
       const int64_t want_buffer =
           m.options.socket_buffer_bytes > 0 ? m.options.socket_buffer_bytes : a.payload_bytes;
       if (rmem_max >= 0 && want_buffer > rmem_max && !clamp_logged) {
         clamp_logged = true;
-        m.log(m.options.packet_socket ? kLogNotice : kLogWarning,
+        m.log(a.packet_socket ? kLogNotice : kLogWarning,
               "stream socket buffers of " + std::to_string(want_buffer) +
                   " bytes are clamped to net.core.rmem_max = " + std::to_string(rmem_max) +
                   " (raise it: sysctl net.core.rmem_max=" + std::to_string(want_buffer) + ")" +
-                  (m.options.packet_socket
+                  (a.packet_socket
                        ? "; streams that get a packet socket (CAP_NET_RAW) do not use them"
                        : ""));
       }

@@ -5,7 +5,8 @@
 #include <set>
 
 #include "planepose/calib.hpp"
-#include "planepose/csv.hpp"  // the project's CSV line splitter and number parsers
+#include "planepose/csv.hpp"      // the project's CSV line splitter and number parsers
+#include "planepose/options.hpp"  // join
 
 namespace planepose {
 
@@ -18,12 +19,6 @@ std::string compose(const std::string& source, int line, const std::string& what
   if (!s.empty()) s.append(": ");
   s.append(what);
   if (!fix.empty()) s.append("; ").append(fix);
-  return s;
-}
-
-std::string join(const std::vector<std::string>& v) {
-  std::string s;
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + v[i];
   return s;
 }
 
@@ -67,7 +62,7 @@ std::vector<Row> parse_rows(const std::string& text, const std::string& source,
         throw CalibInputError(source, line,
                               "expected the header " + first +
                                   (z_optional ? ",x_mm,y_mm[,z_mm]" : ",x_mm,y_mm,z_mm") +
-                                  ", found '" + join(cells) + "'",
+                                  ", found '" + join(cells, ",") + "'",
                               layout);
       header = true;
       return;
@@ -121,7 +116,7 @@ std::vector<KnownAttitude> parse_attitudes_csv(const std::string& text, const st
         throw CalibInputError(source, line,
                               "expected the header seq,alpha_deg,beta_deg,gamma_deg[,x_mm,y_mm,"
                               "z_mm], found '" +
-                                  join(cells) + "'",
+                                  join(cells, ",") + "'",
                               "one row per frame seq: the attitude device's angles in degrees");
       has_xyz = cells.size() >= 7 && std::equal(xyz.begin(), xyz.end(), cells.begin() + 4);
       header = true;

@@ -45,12 +45,6 @@ std::string fixed(double v, int decimals) {
   return buf;
 }
 
-std::string join(const std::vector<std::string>& items, const char* sep = ", ") {
-  std::string out;
-  for (size_t i = 0; i < items.size(); ++i) out += (i ? sep : "") + items[i];
-  return out;
-}
-
 // --- names of the enumerations as the config spells them (kept here, not in to_string(), so
 // that the parser and the writer cannot drift apart) ---
 
@@ -550,6 +544,16 @@ Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& w
                            "5 coefficients [k1, k2, p1, p2, k3] (OpenCV order)");
   c.model.distortion = {d[0], d[1], d[2], d[3], d[4]};
   c.model.camera_from_wall = read_transform(r, m.need("camera_from_wall", "a transform"));
+  if (const auto f = m.get("features")) {
+    for (const Item& e : r.list(*f, "a list of \"NAME=VALUE\" strings")) {
+      // A plain `Name=1.5` or `Flag=true` scalar is a string too: keep the text as written.
+      const std::string text = r.string(e);
+      FeatureSetting parsed;
+      if (const std::string why = parse_feature_setting(text, &parsed); !why.empty())
+        r.fail(e, why);
+      c.features.push_back(text);
+    }
+  }
 
   // docs/network.md: a camera whose payload exceeds its link loses frames silently; say so here.
   const double payload = c.payload_mb_per_s();
@@ -886,6 +890,13 @@ std::vector<std::string> transform_yaml(const std::string& key, const Rigid3& t)
   return out;
 }
 
+// `[]`, or the entries as a flow list of quoted strings.
+std::string features_yaml(const std::vector<std::string>& features) {
+  std::vector<std::string> quoted;
+  for (const std::string& f : features) quoted.push_back(quote_string(f));
+  return "[" + join(quoted) + "]";
+}
+
 std::string intrinsics_yaml(const CameraModel& m) {
   return "intrinsics: {fx: " + num(m.intrinsics.fx) + ", fy: " + num(m.intrinsics.fy) +
          ", cx: " + num(m.intrinsics.cx) + ", cy: " + num(m.intrinsics.cy) + "}";
@@ -1185,7 +1196,8 @@ std::string effective_config_yaml(const Config& c) {
          {"resolution: [" + std::to_string(m.width) + ", " + std::to_string(m.height) + "]"}},
         {"intrinsics", {intrinsics_yaml(m)}},
         {"distortion", {distortion_yaml(m)}},
-        {"camera_from_wall", transform_yaml("camera_from_wall", m.camera_from_wall)}};
+        {"camera_from_wall", transform_yaml("camera_from_wall", m.camera_from_wall)},
+        {"features", {"features: " + features_yaml(cam.features)}}};
     w.put(2, "- id: " + quote_string(cam.id));
     for (const OptionField<Camera>& f : camera_options_section().fields) {
       if (f.kind() == OptionKind::kCustom)

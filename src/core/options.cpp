@@ -47,6 +47,12 @@ const char* choice_name(std::span<const OptionChoice> choices, int value) {
   return "?";
 }
 
+std::string join(const std::vector<std::string>& items, const char* sep) {
+  std::string out;
+  for (size_t i = 0; i < items.size(); ++i) out += (i ? sep : "") + items[i];
+  return out;
+}
+
 std::string quote_string(const std::string& s) {
   std::string out = "\"";
   for (const char ch : s) {

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <utility>
 
 namespace planepose {
 
@@ -34,7 +35,84 @@ constexpr OptionChoice kTriggerChoices[] = {{"free-run", static_cast<int>(Trigge
 constexpr OptionChoice kTimeSourceChoices[] = {{"latch", static_cast<int>(TimeSource::kLatch)},
                                                {"host", static_cast<int>(TimeSource::kHost)}};
 
+// The GenICam features that planepose sets, or relies on, from its own keys: a `features` entry
+// naming one is refused, with the key that sets it.
+struct OwnedFeature {
+  const char* feature;
+  const char* key;
+};
+constexpr OwnedFeature kOwnedFeatures[] = {
+    {"PixelFormat", "pixel_format"},
+    {"Width", "resolution"},
+    {"Height", "resolution"},
+    {"OffsetX", "acquisition.center_roi"},
+    {"OffsetY", "acquisition.center_roi"},
+    {"BinningHorizontal", "binning"},
+    {"BinningVertical", "binning"},
+    {"ExposureTime", "exposure_us"},
+    {"ExposureTimeAbs", "exposure_us"},
+    {"ExposureAuto", "exposure_us (planepose turns it off)"},
+    {"ExposureMode", "exposure_us (planepose needs a timed exposure)"},
+    {"Gain", "gain_db"},
+    {"GainRaw", "gain_db"},
+    {"GainAuto", "gain_db (planepose turns it off)"},
+    {"AcquisitionFrameRate", "rate_hz"},
+    {"AcquisitionFrameRateAbs", "rate_hz"},
+    {"AcquisitionFrameRateEnable", "rate_hz"},
+    {"AcquisitionMode", "the daemon (Continuous)"},
+    {"AcquisitionStart", "the daemon"},
+    {"AcquisitionStop", "the daemon"},
+    {"TriggerSelector", "trigger"},
+    {"TriggerMode", "trigger"},
+    {"TriggerSource", "trigger"},
+    {"TriggerActivation", "trigger"},
+    {"TriggerSoftware", "trigger: software (the daemon sends it)"},
+    // They move the exposure away from the trigger instant, which the pose's utime starts from:
+    // planepose has no key for them yet, and would stamp every pose early by the delay.
+    {"TriggerDelay", "no key yet: the pose times would not include the delay"},
+    {"TriggerDelayAbs", "no key yet: the pose times would not include the delay"},
+    {"LineDebouncerTime", "no key yet: the pose times would not include the debounce"},
+    {"LineDebouncerTimeAbs", "no key yet: the pose times would not include the debounce"},
+    {"GevSCPSPacketSize", "packet_size"},
+    {"GevSCPD", "acquisition.packet_delay_ns"},
+    {"GevTimestampControlLatch", "time_source"},
+    {"GevTimestampControlReset", "time_source"},
+    {"GevTimestampValue", "time_source"},
+    {"TimestampLatch", "time_source"},
+    {"TimestampLatchValue", "time_source"},
+    {"TimestampReset", "time_source"},
+};
+
+bool genicam_name(const std::string& s) {
+  const auto alpha = [](char ch) {
+    return (ch >= 'A' && ch <= 'Z') || (ch >= 'a' && ch <= 'z') || ch == '_';
+  };
+  if (s.empty() || !alpha(s[0])) return false;
+  for (const char ch : s)
+    if (!alpha(ch) && !(ch >= '0' && ch <= '9')) return false;
+  return true;
+}
+
 }  // namespace
+
+std::string parse_feature_setting(const std::string& text, FeatureSetting* out) {
+  const size_t eq = text.find('=');
+  FeatureSetting f;
+  f.name = text.substr(0, eq);
+  if (eq != std::string::npos) f.value = text.substr(eq + 1);
+  if (!genicam_name(f.name))
+    return "expected NAME=VALUE or the NAME of a command, NAME a GenICam feature name (a letter "
+           "or '_', then letters, digits and '_'), found '" +
+           text + "'";
+  if (f.value && f.value->empty())
+    return "expected a value after '" + f.name + "=' (NAME alone executes a command)";
+  for (const OwnedFeature& o : kOwnedFeatures)
+    if (f.name == o.feature)
+      return "'" + text + "': planepose sets " + f.name + " itself, from " + o.key +
+             "; set it there";
+  *out = std::move(f);
+  return {};
+}
 
 const OptionSection<Camera>& camera_options_section() {
   using C = Camera;
@@ -86,6 +164,14 @@ const OptionSection<Camera>& camera_options_section() {
                            "OpenCV `[k1, k2, p1, p2, k3]` on normalised coordinates"),
           custom_option<C>("camera_from_wall", "TRANSFORM", nullptr,
                            "wall frame into the camera frame"),
+          custom_option<C>("features", "list of strings", "none",
+                           "further GenICam settings, applied in order after planepose's own, "
+                           "in the syntax of `arv-tool control`: `\"NAME=VALUE\"` (e.g. "
+                           "`\"GevSCBWR=10\"`), or `\"NAME\"` to execute a command; each "
+                           "value is read back and compared, and a feature the camera lacks, "
+                           "refuses or reads back otherwise fails start-up (exit 2) naming "
+                           "camera and feature. The features planepose sets from its own keys "
+                           "are refused, with the key to use"),
       },
       [](const Camera& c) -> OptionError {
         // Frame timestamps are in ns and a GigE Vision camera needs at least tens of us per

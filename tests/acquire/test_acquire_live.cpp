@@ -15,6 +15,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <fstream>
@@ -328,7 +329,9 @@ TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
   to.keep = 6;
   to.keep_after_ns = realtime_ns() + 500'000'000;
   TestSink sink(to);
-  AravisSource source(by_address(config.rig), test_options(), log.fn());
+  AcquisitionOptions options = test_options();
+  options.packet_socket = PacketSocket::kOn;  // the packet-socket path (UDP: below)
+  AravisSource source(by_address(config.rig), options, log.fn());
   const int64_t t_start = realtime_ns();
   source.start(&sink);
   const int64_t t_started = realtime_ns();
@@ -433,7 +436,7 @@ TEST(AcquireLive, BothCamerasStreamCompleteFramesOnOneGridThatEqualTheRender) {
   }
   EXPECT_TRUE(sink.events().empty()) << "camera events during a clean run";
   EXPECT_GT(packet_sockets, packet_sockets_before)
-      << "the default (packet_socket true) did not use a packet socket";
+      << "packet_socket true did not use a packet socket";
   EXPECT_EQ(source.applied(0).opened_by, "address");
   EXPECT_EQ(source.applied(0).width, 1280);
   EXPECT_EQ(source.applied(0).packet_size, 8000);
@@ -466,7 +469,7 @@ TEST(AcquireLive, ASinkThatRefusesEveryFrameCountsQueueDropsWithoutStallOrLeak) 
   // The simulator's own packet socket (it sees the latch commands) is not the stream's.
   const int packet_sockets_before = count_packet_sockets();
   AcquisitionOptions o = test_options();
-  o.packet_socket = false;  // the UDP-socket path (docs/network.md: test both)
+  o.packet_socket = PacketSocket::kOff;  // the UDP-socket path (docs/network.md: test both)
   LogLines log;
   TestSink::Options to;
   to.refuse_all = true;
@@ -590,6 +593,21 @@ TEST(AcquireLive, ASettingTheCameraRefusesFailsStartNamingCameraAndSetting) {
       {"binning beyond the camera's",
        [](Camera& c) { c.binning = 32; },
        {"cam2", "BinningHorizontal 32 refused", "1..16"}},
+      // The `features` list: the first entry is applied, the second fails start-up.
+      {"a feature the camera lacks",
+       [](Camera& c) {
+         c.features = {"TestBoolean=true", "NoSuchFeature=1"};
+       },
+       {"cam2", "features entry \"NoSuchFeature=1\"", "the camera has no feature NoSuchFeature"}},
+      {"a read-only feature",
+       [](Camera& c) { c.features = {"SensorWidth=100"}; },
+       {"cam2", "features entry \"SensorWidth=100\": refused: SensorWidth is read-only"}},
+      {"a value the feature cannot take",
+       [](Camera& c) { c.features = {"TestBoolean=maybe"}; },
+       {"cam2", "features entry \"TestBoolean=maybe\": refused", "boolean"}},
+      {"a feature given as a command",
+       [](Camera& c) { c.features = {"TestBoolean"}; },
+       {"cam2", "TestBoolean is no command"}},
   };
   LogLines log;
   for (const Case& k : cases) {
@@ -613,6 +631,73 @@ TEST(AcquireLive, ASettingTheCameraRefusesFailsStartNamingCameraAndSetting) {
   source.stop();
   sink.finish();
   EXPECT_GT(sink.count(0) + sink.count(1), 10);
+  sim.stop();
+}
+
+TEST(AcquireLive, AFeatureListIsAppliedInOrderAndReadBack) {
+  REQUIRE_NETNS();
+  const Config config = load_config(kConfig);
+  Simulator sim(config.rig, config.simulation.render_options(), SimOptions{});
+  sim.start();
+  Rig rig = by_address(config.rig);
+  // TestBoolean is a view of TestRegister (the simulated camera's GenICam): in this order the
+  // register ends at 0x1234, each readback taken when its entry was applied.
+  rig.cameras[0].features = {"TestBoolean=false", "TestRegister=0x1234"};
+  rig.cameras[1].features = {"TestRegister=0x1234", "TestBoolean=true"};
+  LogLines log;
+  TestSink sink(TestSink::Options{});
+  AravisSource source(rig, test_options(), log.fn());
+  source.start(&sink);
+  const AravisSource::Applied cam1 = source.applied(0), cam2 = source.applied(1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  source.stop();
+  sink.finish();
+  EXPECT_EQ(cam1.features, (std::vector<std::string>{"TestBoolean=false", "TestRegister=4660"}));
+  // packet_socket auto (the default) chose a receive path and says why.
+  EXPECT_THAT(cam1.stream_socket, ::testing::HasSubstr("(packet_socket auto)"));
+  EXPECT_TRUE(log.has("stream through")) << "the start-up line does not say the stream's path";
+  EXPECT_EQ(cam2.features, (std::vector<std::string>{"TestRegister=4660", "TestBoolean=true"}));
+  EXPECT_GT(sink.count(0) + sink.count(1), 0) << "the cameras did not stream with the features";
+  // arv-tool, whose `control` syntax the list takes, reads the same values from the cameras.
+  for (size_t i = 0; i < 2; ++i) {
+    const std::string command =
+        "arv-tool-0.8 -a " + rig.cameras[i].address + " control TestRegister TestBoolean 2>&1";
+    std::string out;
+    if (FILE* p = popen(command.c_str(), "r")) {
+      char buf[256];
+      while (std::fgets(buf, sizeof buf, p) != nullptr) out += buf;
+      EXPECT_EQ(pclose(p), 0) << command << ": " << out;
+    }
+    std::printf("%s:\n%s", command.c_str(), out.c_str());
+    EXPECT_THAT(out, ::testing::HasSubstr(i == 0 ? "TestRegister = 4660" : "TestBoolean = true"))
+        << command;
+  }
+  sim.stop();
+}
+
+TEST(AcquireLive, APacketSizeBeyondTheInterfacesMtuFailsStartWithTheFix) {
+  REQUIRE_NETNS();
+  const Config config = load_config(kConfig);
+  Simulator sim(config.rig, config.simulation.render_options(), SimOptions{});
+  sim.start();
+  // The test's own namespace: its loopback without jumbo frames, as a NIC left at 1500 is.
+  ASSERT_EQ(std::system("ip link set dev lo mtu 1500"), 0);
+  Rig rig = by_address(config.rig);
+  rig.cameras[0].packet_size = 1500;  // fits
+  rig.cameras[1].packet_size = 8000;
+  LogLines log;
+  TestSink sink(TestSink::Options{});
+  AravisSource source(rig, test_options(), log.fn());
+  try {
+    source.start(&sink);
+    ADD_FAILURE() << "start() accepted 8000-byte packets on an interface with MTU 1500";
+  } catch (const std::runtime_error& e) {
+    std::printf("%s\n", e.what());
+    for (const char* s : {"cam2", "packet_size 8000 does not fit the MTU 1500 of lo",
+                          "ip link set lo mtu 8000", "at most 1500"})
+      EXPECT_THAT(e.what(), ::testing::HasSubstr(s));
+  }
+  ASSERT_EQ(std::system("ip link set dev lo mtu 65536"), 0);
   sim.stop();
 }
 

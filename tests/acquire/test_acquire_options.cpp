@@ -19,7 +19,7 @@ TEST(AcquisitionOptions, DefaultsAreValid) {
   EXPECT_EQ(o.packet_delay_ns, 0);
   EXPECT_EQ(o.socket_buffer_bytes, 16 << 20);
   EXPECT_TRUE(o.packet_resend);
-  EXPECT_TRUE(o.packet_socket);
+  EXPECT_EQ(o.packet_socket, PacketSocket::kAuto);
   EXPECT_DOUBLE_EQ(o.reconnect_initial_s, 0.2);
   EXPECT_DOUBLE_EQ(o.reconnect_max_s, 5.0);
   EXPECT_DOUBLE_EQ(o.rediscover_after_s, 5.0);
@@ -76,6 +76,42 @@ TEST(AravisSource, ConstructorRejectsBadOptionsAndCamerasWithoutIdentity) {
   EXPECT_FALSE(h[0].connected);
   s.stop();  // never started: nothing to do
   EXPECT_THROW(s.start(nullptr), std::invalid_argument);
+}
+
+TEST(StreamSocket, AutoTakesUdpSocketsWhereTheBufferHoldsTwoFramesElseThePacketSocket) {
+  constexpr int64_t kFrame = 1'310'720;  // 1280 x 1024 Mono8
+  // rmem_max 4 MiB holds two frames of the 16 MiB asked for: UDP sockets, no 5 ms block timer.
+  StreamSocketChoice c = choose_stream_socket(PacketSocket::kAuto, kFrame, 16 << 20, 4 << 20, true);
+  EXPECT_FALSE(c.packet_socket);
+  EXPECT_THAT(c.why, HasSubstr("UDP sockets (packet_socket auto)"));
+  EXPECT_THAT(c.why, HasSubstr("a receive buffer of 4194304 bytes"));
+  // Linux's default rmem_max (212992) does not: the packet socket, with the sysctl to change it.
+  c = choose_stream_socket(PacketSocket::kAuto, kFrame, 16 << 20, 212'992, true);
+  EXPECT_TRUE(c.packet_socket);
+  EXPECT_THAT(c.why, HasSubstr("holds less than two frames of 1310720 bytes"));
+  EXPECT_THAT(c.why, HasSubstr("sysctl net.core.rmem_max=2621440"));
+  // Exactly two frames is enough; socket_buffer_bytes 0 (Aravis' auto: one frame) never is.
+  EXPECT_FALSE(
+      choose_stream_socket(PacketSocket::kAuto, kFrame, 2 * kFrame, -1, true).packet_socket);
+  EXPECT_TRUE(choose_stream_socket(PacketSocket::kAuto, kFrame, 0, 64 << 20, true).packet_socket);
+  // Without CAP_NET_RAW: UDP sockets, and the warning that frames will be lost.
+  c = choose_stream_socket(PacketSocket::kAuto, kFrame, 16 << 20, 212'992, false);
+  EXPECT_FALSE(c.packet_socket);
+  EXPECT_THAT(c.why, HasSubstr("expect lost frames"));
+  // Explicit choices are kept (a packet socket only where permitted, as Aravis does).
+  EXPECT_TRUE(
+      choose_stream_socket(PacketSocket::kOn, kFrame, 16 << 20, 64 << 20, true).packet_socket);
+  EXPECT_FALSE(choose_stream_socket(PacketSocket::kOn, kFrame, 0, 0, false).packet_socket);
+  EXPECT_FALSE(choose_stream_socket(PacketSocket::kOff, kFrame, 0, 0, true).packet_socket);
+}
+
+TEST(StreamSocket, APacketLargerThanTheMtuIsAProblemWithItsFix) {
+  EXPECT_EQ(packet_size_problem(1500, 1500, "eth1"), "");
+  EXPECT_EQ(packet_size_problem(8000, 9000, "eth1"), "");
+  const std::string p = packet_size_problem(9000, 1500, "eth1");
+  EXPECT_THAT(p, HasSubstr("packet_size 9000 does not fit the MTU 1500 of eth1"));
+  EXPECT_THAT(p, HasSubstr("ip link set eth1 mtu 9000"));
+  EXPECT_THAT(p, HasSubstr("packet_size to at most 1500"));
 }
 
 }  // namespace

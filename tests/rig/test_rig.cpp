@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <string>
+#include <vector>
+
 #include "planepose/rig.hpp"
 #include "support/rigs.hpp"
 
@@ -85,6 +88,47 @@ TEST(Frames, GroundConversionIsEquation34) {
   EXPECT_TRUE(back.translation.isApprox(g.translation, 1e-12));
   EXPECT_TRUE(ground_from_body(rig, rig.world_from_ground).rotation.isIdentity(1e-15));
   EXPECT_EQ(rig.spots_expected(), 16);
+}
+
+TEST(FeatureSetting, ParsesTheSyntaxOfArvToolControl) {
+  FeatureSetting f;
+  ASSERT_EQ(parse_feature_setting("GevSCBWR=10", &f), "");
+  EXPECT_EQ(f.name, "GevSCBWR");
+  ASSERT_TRUE(f.value.has_value());
+  EXPECT_EQ(*f.value, "10");
+  // The value is everything after the first '=', as the camera's feature will read it.
+  ASSERT_EQ(parse_feature_setting("DeviceUserID=left=wall", &f), "");
+  EXPECT_EQ(f.name, "DeviceUserID");
+  EXPECT_EQ(*f.value, "left=wall");
+  ASSERT_EQ(parse_feature_setting("_Vendor2Reset", &f), "");
+  EXPECT_EQ(f.name, "_Vendor2Reset");
+  EXPECT_FALSE(f.value.has_value());  // a command
+}
+
+TEST(FeatureSetting, RefusesBadNamesEmptyValuesAndWhatPlaneposeSetsItself) {
+  struct Case {
+    const char* text;
+    const char* expected;
+  };
+  for (const Case& k : std::vector<Case>{
+           {"", "a GenICam feature name"},
+           {"=5", "a GenICam feature name"},
+           {"2Gain=5", "a GenICam feature name"},
+           {"Gev SCBWR=10", "a GenICam feature name"},
+           {"R[0x100]=5", "a GenICam feature name"},
+           {"GevSCBWR=", "expected a value after 'GevSCBWR='"},
+           {"ExposureTime=3000", "from exposure_us"},
+           {"TriggerSource=Line1", "from trigger"},
+           {"Width=640", "from resolution"},
+           {"GevTimestampControlLatch", "from time_source"},
+           {"TriggerDelay=10", "would not include the delay"},
+       }) {
+    FeatureSetting f;
+    f.name = "unchanged";
+    const std::string why = parse_feature_setting(k.text, &f);
+    EXPECT_NE(why.find(k.expected), std::string::npos) << k.text << ": " << why;
+    EXPECT_EQ(f.name, "unchanged") << k.text;  // *out only on success
+  }
 }
 
 }  // namespace

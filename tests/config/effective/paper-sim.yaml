@@ -45,6 +45,7 @@ cameras:
         - [-1, 0, 0]
         - [0, -1, 0]
         - [0, 0, 1]
+    features: []
   - id: "cam2"
     wall: "wall2"
     address: "127.0.0.2"
@@ -69,6 +70,7 @@ cameras:
         - [1, 0, 0]
         - [0, -1, 0]
         - [0, 0, -1]
+    features: []
 target:
   coplanarity_tolerance_deg: 0.01
   min_disk_angle_deg: 10
@@ -163,7 +165,7 @@ acquisition:
   rediscover_after_s: 5
   lost_after_periods: 3
   thread_priority: 10
-  packet_socket: true
+  packet_socket: auto
   center_roi: true
 lcm:
   url: "udpm://239.255.76.67:7667?ttl=0"
