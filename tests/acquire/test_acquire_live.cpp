@@ -646,14 +646,16 @@ TEST(AcquireLive, AFeatureListIsAppliedInOrderAndReadBack) {
   rig.cameras[1].features = {"TestRegister=0x1234", "TestBoolean=true"};
   LogLines log;
   TestSink sink(TestSink::Options{});
-  AravisSource source(rig, test_options(), log.fn());
+  AcquisitionOptions options = test_options();
+  options.packet_socket = PacketSocket::kAuto;
+  AravisSource source(rig, options, log.fn());
   source.start(&sink);
   const AravisSource::Applied cam1 = source.applied(0), cam2 = source.applied(1);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   source.stop();
   sink.finish();
   EXPECT_EQ(cam1.features, (std::vector<std::string>{"TestBoolean=false", "TestRegister=4660"}));
-  // packet_socket auto (the default) chose a receive path and says why.
+  // packet_socket auto chose a receive path and says why.
   EXPECT_THAT(cam1.stream_socket, ::testing::HasSubstr("(packet_socket auto)"));
   EXPECT_TRUE(log.has("stream through")) << "the start-up line does not say the stream's path";
   EXPECT_EQ(cam2.features, (std::vector<std::string>{"TestRegister=4660", "TestBoolean=true"}));

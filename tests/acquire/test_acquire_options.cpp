@@ -19,7 +19,7 @@ TEST(AcquisitionOptions, DefaultsAreValid) {
   EXPECT_EQ(o.packet_delay_ns, 0);
   EXPECT_EQ(o.socket_buffer_bytes, 16 << 20);
   EXPECT_TRUE(o.packet_resend);
-  EXPECT_EQ(o.packet_socket, PacketSocket::kAuto);
+  EXPECT_EQ(o.packet_socket, PacketSocket::kOn);
   EXPECT_DOUBLE_EQ(o.reconnect_initial_s, 0.2);
   EXPECT_DOUBLE_EQ(o.reconnect_max_s, 5.0);
   EXPECT_DOUBLE_EQ(o.rediscover_after_s, 5.0);

@@ -165,7 +165,7 @@ acquisition:
   rediscover_after_s: 5
   lost_after_periods: 3
   thread_priority: 10
-  packet_socket: auto
+  packet_socket: true
   center_roi: true
 lcm:
   url: "udpm://239.255.76.67:7667?ttl=0"
