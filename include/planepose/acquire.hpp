@@ -93,9 +93,8 @@ struct AcquisitionOptions {
   int thread_priority = 10;
   // How Aravis receives each camera's stream: kOn through a packet socket where it can
   // (CAP_NET_RAW), kOff through plain UDP sockets (ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED),
-  // kAuto as choose_stream_socket() decides per camera. Not kAuto by default yet: with UDP
-  // sockets and a compiler running beside them, the simulated cameras went silent for 100 ms
-  // several times in a run (docs/network.md), a cause not yet found.
+  // kAuto as choose_stream_socket() decides per camera. Not kAuto by default yet: the UDP path
+  // has one full run of the live tests behind it, the packet socket many (docs/network.md).
   PacketSocket packet_socket = PacketSocket::kOn;
   // Sensor ROI = the configured resolution, centred on the sensor (else at offset 0, 0).
   bool center_roi = true;
