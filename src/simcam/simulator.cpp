@@ -50,10 +50,8 @@ constexpr guint16 kGvcpPort = 3956;
 constexpr int64_t kRestartGapNs = 100'000'000;
 constexpr int64_t kRestartRetryNs = 1'000'000'000;
 constexpr int kCameraRtPriority = 20;
-// The wake-up datagrams go out this long after each grid instant, each at most the share of the
-// period beside it (see run_waker); none at mid-period, where the daemon latches the clocks.
-constexpr int64_t kWakeDelaysNs[] = {500'000, 2'500'000, 7'500'000};
-constexpr double kWakePeriodShare[] = {0.1, 0.25, 0.75};
+// The wake-up datagram goes out this long after each grid instant (see run_waker).
+constexpr int64_t kWakeDelayNs = 500'000;
 // A triggered fake camera looks for a pending TriggerSoftware only at whole multiples of its
 // trigger period since the epoch, and its register holds one trigger. At the rig's own period
 // its ticks fall on the instants the host triggers at: a trigger that came just after a tick
@@ -578,18 +576,16 @@ void Simulator::Impl::run_control() {
 }
 
 // Aravis 0.8.26's fake camera thread computes its poll timeout as
-// (guint64 next_timestamp_us - g_get_real_time ()) / 1000. It spins with zero timeouts through the
-// last millisecond before a frame; when the clock passes the frame time between its loop test and
-// that line, the subtraction wraps, the timeout clamps to 100 ms and the camera sends nothing for
-// 100 ms: 10 frames lost, several times a minute on a busy machine. Any datagram on the GVCP socket
-// ends such a poll, so this thread, like a trigger line, sends every camera a GVCP register read
-// (the bootstrap version register: no effect, and no heartbeat refresh) just after each grid
-// instant, and again 2.5 and 7.5 ms later. One wake-up did not always do: a Release run on UDP
-// sockets saw cam1 send nothing for 109 ms (10 frames) with it; the later ones end a faulty poll
-// that began after the first was taken. A camera that is not stuck merely answers. A side effect
+// (guint64 next_timestamp_us - g_get_real_time ()) / 1000. It spins with zero timeouts through
+// the last millisecond before a frame; when the clock passes the frame time between its loop
+// test and that line, the subtraction wraps, the timeout clamps to 100 ms and the camera sends
+// nothing for 100 ms: 10 frames lost, several times a minute on a busy machine. Any datagram on
+// the GVCP socket ends such a poll, so this thread, like a trigger line, sends every camera a
+// GVCP register read (the bootstrap version register: no effect, and no heartbeat refresh)
+// just after each grid instant; a camera that is not stuck merely answers it. A side effect
 // that real cameras share: the fake camera checks its heartbeat timeout on every packet, so a
-// client that vanished without letting go loses control (and its stream) after that timeout instead
-// of being streamed to until some GVCP packet happens to come.
+// client that vanished without letting go loses control (and its stream) after that timeout
+// instead of being streamed to until some GVCP packet happens to come.
 void Simulator::Impl::run_waker() {
   raise_camera_thread();
   const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
@@ -601,27 +597,18 @@ void Simulator::Impl::run_waker() {
   for (const Camera& cam : rig.cameras) targets.push_back(gvcp_address(cam.address));
   // GVCP READREG_CMD (key 0x42, ack wanted, command 0x0080, 4 bytes, request id 1), register 0.
   const uint8_t read_version[12] = {0x42, 0x01, 0x00, 0x80, 0x00, 0x04, 0x00, 0x01, 0, 0, 0, 0};
-  std::vector<int64_t> delays;
-  for (size_t i = 0; i < std::size(kWakeDelaysNs); ++i) {
-    const int64_t d = std::min(
-        kWakeDelaysNs[i], static_cast<int64_t>(static_cast<double>(period) * kWakePeriodShare[i]));
-    if (delays.empty() || d > delays.back()) delays.push_back(d);
-  }
+  const int64_t delay = std::min(kWakeDelayNs, period / 10);
   int64_t k = floor_div(realtime_ns() - origin, period) + 1;
   while (!waker_stop.load()) {
-    for (const int64_t delay : delays) {
-      const int64_t t = origin + k * period + delay;
-      const timespec at{static_cast<time_t>(t / 1'000'000'000),
-                        static_cast<long>(t % 1'000'000'000)};
-      clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &at, nullptr);
-      if (waker_stop.load()) break;
-      for (size_t c = 0; c < targets.size(); ++c)
-        if (!slots[c]->paused.load())
-          sendto(fd, read_version, sizeof read_version, 0,
-                 reinterpret_cast<const sockaddr*>(&targets[c]), sizeof targets[c]);
-      uint8_t ack[64];
-      while (recv(fd, ack, sizeof ack, 0) > 0) {
-      }
+    const int64_t t = origin + k * period + delay;
+    const timespec at{static_cast<time_t>(t / 1'000'000'000), static_cast<long>(t % 1'000'000'000)};
+    clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &at, nullptr);
+    for (size_t c = 0; c < targets.size(); ++c)
+      if (!slots[c]->paused.load())
+        sendto(fd, read_version, sizeof read_version, 0,
+               reinterpret_cast<const sockaddr*>(&targets[c]), sizeof targets[c]);
+    uint8_t ack[64];
+    while (recv(fd, ack, sizeof ack, 0) > 0) {
     }
     // After a late wake, go on from the next instant to come rather than catch up.
     k = std::max(k + 1, floor_div(realtime_ns() - origin, period) + 1);
