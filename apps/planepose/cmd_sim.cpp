@@ -42,6 +42,11 @@ void print_status(double t_s, const std::vector<SimCameraStats>& now,
     if (a.paused) std::fprintf(stderr, " PAUSED");
     if (a.losing) std::fprintf(stderr, " LOSING");
     if (a.frozen > b.frozen) std::fprintf(stderr, " FROZEN");
+    // Frames its thread sent a period or more late (the host stood still; they carry their own
+    // instants all the same), and instants it never sent.
+    if (a.late > b.late)
+      std::fprintf(stderr, " LATE %lld (max %.1f ms)", static_cast<long long>(a.late - b.late),
+                   static_cast<double>(a.late_max_ns) / 1e6);
     if (a.skipped > 0) std::fprintf(stderr, " skipped %lld", static_cast<long long>(a.skipped));
     if (a.bad_geometry > 0)
       std::fprintf(stderr, " wrong-size %lld", static_cast<long long>(a.bad_geometry));
@@ -64,7 +69,8 @@ int cmd_sim(int argc, char** argv) {
       "sim",
       "planepose sim --config FILE [--trajectory NAME|CSV] [--duration S] [--seed S] "
       "[--truth-csv FILE] [--lost-packets PERMIL] [--pause CAMERA:START:LENGTH]... "
-      "[--freeze CAMERA:START:LENGTH]... [--lose CAMERA:START:LENGTH:PERMIL]... "
+      "[--freeze CAMERA:START:LENGTH]... [--hold CAMERA:START:LENGTH]... "
+      "[--lose CAMERA:START:LENGTH:PERMIL]... "
       "[--camera-clock CAMERA:SPEC]...",
       "Serves the rig's cameras as simulated GigE Vision cameras (one Aravis fake camera per\n"
       "camera, on its configured address, with its resolution, pixel format, rate and packet\n"
@@ -79,8 +85,11 @@ int cmd_sim(int argc, char** argv) {
       "(trajectory time 0 = T0; instant k triggers at T0 + k P), then a status line per second\n"
       "on stderr. Runs until --duration or SIGINT/SIGTERM. Faults, in seconds from T0: --pause\n"
       "unplugs a camera (no GVCP/GVSP, sockets closed; it comes back powered up afresh, so a\n"
-      "client reconnects), --freeze repeats one image with fresh timestamps, --lose drops the\n"
-      "camera's packets at PERMIL per thousand instead of the --lost-packets rate.\n"
+      "client reconnects), --freeze repeats one image with fresh timestamps, --hold stops the\n"
+      "camera's thread as a hypervisor stops a vCPU, --lose drops the camera's packets at\n"
+      "PERMIL per thousand instead of the --lost-packets rate. A free-running camera that\n"
+      "fell behind (--hold, or a host that did not run it) sends the frames it owes late, each\n"
+      "for its own instant, and the status line says LATE.\n"
       "Two cameras need two addresses: run inside a private network namespace (docs/network.md).");
   add_config_option(args, Need::kRequired);
   add_trajectory_option(args, "paper-5.2");
@@ -95,6 +104,9 @@ int cmd_sim(int argc, char** argv) {
                   "unplug camera CAMERA (id or index) from START for LENGTH seconds");
   args.repeatable("freeze", "CAMERA:START:LENGTH",
                   "camera CAMERA repeats one image from START for LENGTH seconds");
+  args.repeatable("hold", "CAMERA:START:LENGTH",
+                  "camera CAMERA's thread stands still from START for LENGTH seconds, then "
+                  "sends the frames it owes");
   args.repeatable("lose", "CAMERA:START:LENGTH:PERMIL",
                   "a packet-loss burst: camera CAMERA drops each GVSP packet with probability "
                   "PERMIL/1000 from START for LENGTH seconds");
@@ -123,6 +135,8 @@ int cmd_sim(int argc, char** argv) {
       o.pauses.push_back(parse_fault_window("pause", v, config.rig));
     for (const std::string& v : args.get_all("freeze"))
       o.freezes.push_back(parse_fault_window("freeze", v, config.rig));
+    for (const std::string& v : args.get_all("hold"))
+      o.holds.push_back(parse_fault_window("hold", v, config.rig));
     for (const std::string& v : args.get_all("lose"))
       o.losses.push_back(parse_loss_window(v, config.rig));
     for (const std::string& v : args.get_all("camera-clock"))
@@ -236,9 +250,12 @@ int cmd_sim(int argc, char** argv) {
                stopped_by.c_str(), static_cast<double>(realtime_ns() - origin) / 1e9,
                static_cast<long long>(sim.truth_count()));
   for (const SimCameraStats& s : st)
-    std::fprintf(stderr, " %s %lld frames (%lld frozen, %lld restarts)", s.id.c_str(),
-                 static_cast<long long>(s.frames), static_cast<long long>(s.frozen),
-                 static_cast<long long>(s.restarts));
+    std::fprintf(stderr,
+                 " %s %lld frames (%lld frozen, %lld restarts, %lld late by up to %.1f ms, %lld "
+                 "skipped)",
+                 s.id.c_str(), static_cast<long long>(s.frames), static_cast<long long>(s.frozen),
+                 static_cast<long long>(s.restarts), static_cast<long long>(s.late),
+                 static_cast<double>(s.late_max_ns) / 1e6, static_cast<long long>(s.skipped));
   std::fprintf(stderr, "\n");
   if (csv.is_open()) {
     csv.close();

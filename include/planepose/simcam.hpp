@@ -104,7 +104,10 @@ struct SimOptions {
   double lost_packets_permil = 0.0;
   std::vector<FaultWindow> pauses;   // the camera is unplugged: no GVCP, no GVSP, no sockets
   std::vector<FaultWindow> freezes;  // frames keep coming with fresh timestamps, same image
-  std::vector<LossWindow> losses;    // packet-loss bursts at their own rate
+  // The camera's thread stands still for the window, as a host's vCPU that the hypervisor
+  // stopped: it then sends the frames it owes, late, each for its own instant (SimCameraStats).
+  std::vector<FaultWindow> holds;
+  std::vector<LossWindow> losses;  // packet-loss bursts at their own rate
   // --camera-clock: (camera, clock); the cameras not listed get default_camera_clock().
   std::vector<std::pair<int, CameraClock>> clocks;
 
@@ -134,7 +137,9 @@ struct SimCameraStats {
   std::string id;
   int64_t frames = 0;         // fill-pattern callbacks (frames handed to the GVSP sender)
   int64_t frozen = 0;         // of these, repeated images of a freeze
-  int64_t skipped = 0;        // grid instants passed over between two frames while streaming
+  int64_t skipped = 0;        // grid instants never sent (more than 0.5 s behind while streaming)
+  int64_t late = 0;           // frames sent a period or more after their instant (catching up)
+  int64_t late_max_ns = 0;    // the latest a frame went out after its instant
   int64_t bad_geometry = 0;   // frames a client asked in another size/format/binning: black
   int64_t render_ns = 0;      // total render time
   int64_t render_max_ns = 0;  // slowest render

@@ -211,6 +211,7 @@ std::string SimOptions::check(const Rig& rig) const {
     return "--duration: expected a number of seconds > 0, found " + num(duration_s);
   if (std::string e = check_windows("pause", pauses, rig); !e.empty()) return e;
   if (std::string e = check_windows("freeze", freezes, rig); !e.empty()) return e;
+  if (std::string e = check_windows("hold", holds, rig); !e.empty()) return e;
   std::vector<FaultWindow> loss_windows;
   for (const LossWindow& l : losses) {
     if (!(l.permil >= 0.0 && l.permil <= 1000.0))

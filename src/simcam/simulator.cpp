@@ -45,9 +45,12 @@ constexpr guint32 kRegStreamPacketSize = 0x0d04;
 constexpr int64_t kLatchAnswerMinNs = 200'000;
 constexpr int64_t kLatchAnswerMaxNs = 4'000'000;
 constexpr guint16 kGvcpPort = 3956;
-// A gap between two frames shorter than this is a late frame (instants skipped); a longer one
-// is an acquisition restart (the fake camera's first frame comes ~100 ms after AcquisitionStart).
-constexpr int64_t kRestartGapNs = 100'000'000;
+// A free-running camera that fell behind its grid (its thread did not run: on a virtual machine
+// the hypervisor stops whole vCPUs for 20-100 ms under load) sends the frames it owes, each for
+// its own instant, as a camera whose exposures went on while the host stood still; at most this
+// far back (older instants are counted as skipped), and this many times the rig rate meanwhile.
+constexpr int64_t kMaxCatchUpNs = 500'000'000;
+constexpr int kCatchUpSpeedUp = 5;
 constexpr int64_t kRestartRetryNs = 1'000'000'000;
 constexpr int kCameraRtPriority = 20;
 // The wake-up datagram goes out this long after each grid instant (see run_waker).
@@ -64,6 +67,23 @@ constexpr int kTriggerPollsPerPeriod = 10;
 int64_t floor_div(int64_t a, int64_t b) {
   const int64_t q = a / b;
   return (a % b != 0 && (a < 0) != (b < 0)) ? q - 1 : q;
+}
+
+// Fault windows in ns from the origin, [begin, end), per camera, in start order.
+std::vector<std::vector<std::pair<int64_t, int64_t>>> windows_ns(
+    const std::vector<FaultWindow>& windows, size_t cameras) {
+  std::vector<std::vector<std::pair<int64_t, int64_t>>> out(cameras);
+  for (const FaultWindow& w : windows)
+    out[static_cast<size_t>(w.camera)].push_back(
+        {std::llround(w.start_s * 1e9), std::llround((w.start_s + w.length_s) * 1e9)});
+  for (auto& v : out) std::sort(v.begin(), v.end());
+  return out;
+}
+
+// Marks the fake camera's buffer of the current acquisition (see fill()).
+GQuark stream_quark() {
+  static const GQuark q = g_quark_from_static_string("planepose-sim-stream");
+  return q;
 }
 
 // GVSP block ids of GigE Vision 1.x are 16 bit and 0 is invalid: derive one from the instant,
@@ -174,11 +194,13 @@ struct CameraSlot {
 
   // The camera's Aravis thread only (the fill-pattern callback).
   int64_t last_k = INT64_MIN;
-  int64_t stream_frames = 0;          // frames since this acquisition started
+  guint32 grid_period_us = 0;         // the frame period register while catching up; 0: not
+  size_t holds_done = 0;              // --hold windows this thread has stood still for
   int freeze_window = -1;             // the window whose first image `frozen_image` holds
   std::vector<uint8_t> frozen_image;  // sized at start when the camera has freezes
 
   std::atomic<int64_t> frames{0}, frozen{0}, skipped{0}, bad_geometry{0};
+  std::atomic<int64_t> late{0}, late_max_ns{0};
   std::atomic<int64_t> render_ns{0}, render_max_ns{0}, restarts{0};
   std::atomic<bool> paused{false};
   std::atomic<bool> losing{false};  // in a --lose window (set by the control thread)
@@ -204,7 +226,8 @@ struct Simulator::Impl {
   int64_t origin = 0;
   PoseFunction world_from_body_at;  // absolute ns -> world_from_body, time 0 at the origin
   std::vector<std::unique_ptr<CameraSlot>> slots;
-  // Fault windows in ns from the origin, per camera: [begin, end).
+  // Fault windows in ns from the origin, per camera: [begin, end). `hold_ns` in start order.
+  std::vector<std::vector<std::pair<int64_t, int64_t>>> hold_ns;
   std::vector<std::vector<std::pair<int64_t, int64_t>>> freeze_ns;
 
   TruthSink sink;
@@ -266,40 +289,82 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
     prioritized = true;
     slot.priority.store(static_cast<int>(raise_camera_thread()));
   }
+  // --hold: the thread stands still until the window's end, once per window.
+  const auto& holds = hold_ns[static_cast<size_t>(slot.index)];
+  while (slot.holds_done < holds.size() && realtime_ns() - origin >= holds[slot.holds_done].first) {
+    const int64_t until = origin + holds[slot.holds_done++].second;
+    const timespec ts{static_cast<time_t>(until / 1'000'000'000),
+                      static_cast<long>(until % 1'000'000'000)};
+    while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+  }
   const auto t_begin = std::chrono::steady_clock::now();
   // Free-running, the fake camera wakes at (or just after) a whole multiple of its period since
   // the epoch; triggered, within a tenth of a period after the trigger (kTriggerPollsPerPeriod).
-  // Either way the instant at or before now is the one it fires for. The first free-running
-  // frame after AcquisitionStart wakes off the grid and waits for the next instant (below); a
-  // triggered one is the trigger's.
+  // Either way the instant at or before now is the one it fires for, unless it owes frames (a
+  // free-running camera that fell behind, below). The first free-running frame after
+  // AcquisitionStart wakes off the grid and waits for the next instant; a triggered one is the
+  // trigger's.
   guint32 trigger_mode = 0;
   ArvFakeCamera* const fake = slot.fake.load(std::memory_order_acquire);
   if (fake != nullptr)
     arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, &trigger_mode);
-  int64_t k = floor_div(realtime_ns() - origin, period);
-  if (slot.last_k != INT64_MIN && k <= slot.last_k) k = slot.last_k + 1;  // never stamp twice
-  const int64_t gap = slot.last_k == INT64_MIN ? INT64_MAX / period : k - slot.last_k;
-  if (gap * period >= kRestartGapNs && trigger_mode == 0) {
-    // The first frame of an acquisition: the fake camera fires it at its idle poll, off the
-    // grid, and one late in its period makes the camera skip the next instant. A real camera
-    // exposes its first frame at its next exposure tick (or trigger): so does this one, at the
-    // next instant of the grid, with the next instant after it on time.
-    ++k;
-    const int64_t at = origin + k * period;
+  const int64_t k_now = floor_div(realtime_ns() - origin, period);
+  // The fake camera gives every acquisition (AcquisitionStart, or the camera created afresh
+  // after a pause) a new buffer: one without our mark starts a stream.
+  GObject* const marked = G_OBJECT(buffer);
+  const bool new_stream =
+      g_object_get_qdata(marked, stream_quark()) == nullptr || slot.last_k == INT64_MIN;
+  g_object_set_qdata(marked, stream_quark(), &slot);
+  auto sleep_until_instant = [&](int64_t instant) {
+    const int64_t at = origin + instant * period;
     const timespec ts{static_cast<time_t>(at / 1'000'000'000),
                       static_cast<long>(at % 1'000'000'000)};
     while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     }
+  };
+  int64_t k = k_now;
+  bool behind = false;
+  if (new_stream) {
+    if (trigger_mode == 0) {
+      // The fake camera fires its first frame at its idle poll, off the grid. A real camera
+      // exposes its first frame at its next exposure tick: so does this one, at the next
+      // instant, with the next instant after it on time.
+      k = k_now + 1;
+      sleep_until_instant(k);
+    }
+  } else if (trigger_mode != 0) {
+    // Triggered, a gap is an instant the host did not trigger, which it counts itself.
+    k = std::max(k_now, slot.last_k + 1);  // never stamp twice
+  } else {
+    k = slot.last_k + 1;
+    const int64_t oldest = k_now - kMaxCatchUpNs / period;
+    if (k < oldest) {
+      slot.skipped.fetch_add(oldest - k, std::memory_order_relaxed);
+      k = oldest;
+    }
+    // Caught up early (the faster period below): this instant has not come yet.
+    if (k > k_now) sleep_until_instant(k);
+    behind = k < k_now;
   }
-  if (gap > 1 && gap * period >= kRestartGapNs) {
-    slot.stream_frames = 0;  // a new acquisition
-  } else if (gap > 1 && slot.stream_frames >= 2 && trigger_mode == 0) {
-    // Late: the thread woke more than a period after its instant. (Not after a stream's
-    // first, off-grid frame, whose send may run past the next instant by design. Triggered,
-    // a gap is an instant the host did not trigger, which it counts itself.)
-    slot.skipped.fetch_add(gap - 1, std::memory_order_relaxed);
+  if (fake != nullptr && trigger_mode == 0) {
+    // While it owes frames its period register is cut, so that its thread comes back soon for
+    // the next one; restored once it is on the grid again (or a new stream starts). Its own
+    // thread runs this, as it handles the GVCP that reads and writes the register.
+    if (behind && slot.grid_period_us == 0) {
+      arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
+                                    &slot.grid_period_us);
+      if (slot.grid_period_us > 0)
+        arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
+                                       std::max<guint32>(1, slot.grid_period_us / kCatchUpSpeedUp));
+    } else if (!behind && slot.grid_period_us != 0) {
+      arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
+                                     slot.grid_period_us);
+      slot.grid_period_us = 0;
+    }
   }
-  ++slot.stream_frames;
+  if (behind) slot.late.fetch_add(1, std::memory_order_relaxed);
+  atomic_max(slot.late_max_ns, realtime_ns() - (origin + k * period));
   slot.last_k = k;
   const int64_t trigger = origin + k * period;
 
@@ -752,10 +817,8 @@ Simulator::Simulator(const Rig& rig, const RenderOptions& render, SimOptions opt
   Impl& m = *impl_;
   m.period = sim_period_ns(m.rig);
   m.exposure = std::llround(m.rig.cameras.front().exposure_us * 1e3);
-  m.freeze_ns.resize(m.rig.cameras.size());
-  for (const FaultWindow& w : m.options.freezes)
-    m.freeze_ns[static_cast<size_t>(w.camera)].push_back(
-        {std::llround(w.start_s * 1e9), std::llround((w.start_s + w.length_s) * 1e9)});
+  m.freeze_ns = windows_ns(m.options.freezes, m.rig.cameras.size());
+  m.hold_ns = windows_ns(m.options.holds, m.rig.cameras.size());
   for (size_t c = 0; c < m.rig.cameras.size(); ++c) {
     auto slot = std::make_unique<CameraSlot>();
     slot->sim = impl_.get();
@@ -889,6 +952,8 @@ std::vector<SimCameraStats> Simulator::stats() const {
     st.frames = s->frames.load();
     st.frozen = s->frozen.load();
     st.skipped = s->skipped.load();
+    st.late = s->late.load();
+    st.late_max_ns = s->late_max_ns.load();
     st.bad_geometry = s->bad_geometry.load();
     st.render_ns = s->render_ns.load();
     st.render_max_ns = s->render_max_ns.load();

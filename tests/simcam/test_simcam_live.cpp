@@ -674,6 +674,67 @@ TEST(SimFaults, FreezeRepeatsOneImageAndPauseUnplugsTheCameraForItsWindow) {
   EXPECT_GE(sim.stats()[0].frozen, static_cast<int64_t>(in.size()) - 1);
 }
 
+// A camera's thread that did not run for a while (a hypervisor that stopped its vCPU) sends
+// the frames it owes when it runs again, each stamped and rendered for its own instant: the
+// client sees every instant once, some late, none skipped.
+TEST(SimFaults, AHeldCameraSendsTheFramesItOwesLateEachForItsOwnInstant) {
+  REQUIRE_NETNS();
+  const Config config = load_config(kConfig);
+  Rig rig = testing::first_camera_only(config.rig);
+  SimOptions o;
+  o.seed = 5;
+  o.clocks = host_clocks(rig);
+  constexpr double kHoldStartS = 1.0, kHoldS = 0.25;
+  o.holds.push_back({0, kHoldStartS, kHoldS});
+  Simulator sim(rig, config.simulation.render_options(), o);
+  sim.start();
+  const int64_t origin = sim.origin_ns(), period = sim.period_ns();
+  std::atomic<int64_t> stop_at{origin + 2'000'000'000};
+  GrabOptions g;
+  g.address = rig.cameras[0].address;
+  const GrabResult r = testing::grab(g, nullptr, &stop_at);
+  const SimCameraStats st = sim.stats()[0];
+  EXPECT_TRUE(sim.error().empty()) << sim.error();
+  sim.stop();
+  ASSERT_TRUE(r.error.empty()) << r.error;
+
+  std::set<int64_t> seen;
+  for (const GrabbedFrame& f : r.frames) {
+    ASSERT_EQ((f.timestamp_ns - origin) % period, 0) << "a frame off the grid";
+    EXPECT_TRUE(seen.insert((f.timestamp_ns - origin) / period).second)
+        << "instant " << (f.timestamp_ns - origin) / period << " sent twice";
+  }
+  // Every instant from well after the start to well before the end, the held ones included.
+  const int64_t k0 = 300'000'000 / period, k1 = 1'900'000'000 / period;
+  std::vector<int64_t> missing;
+  for (int64_t k = k0; k < k1; ++k)
+    if (seen.count(k) == 0) missing.push_back(k);
+  const int64_t held = std::llround(kHoldS * 1e9) / period;
+  std::printf("held %.2f s from %.1f s: %zu frames, late %lld (max %.1f ms), skipped %lld\n",
+              kHoldS, kHoldStartS, r.frames.size(), static_cast<long long>(st.late),
+              static_cast<double>(st.late_max_ns) / 1e6, static_cast<long long>(st.skipped));
+  EXPECT_TRUE(missing.empty()) << missing.size() << " instants missing, the first "
+                               << missing.front();
+  EXPECT_GE(st.late, held) << "the held instants' frames were not sent late";
+  EXPECT_GE(st.late_max_ns, std::llround(kHoldS * 1e9) - 2 * period);
+  EXPECT_EQ(st.skipped, 0);
+
+  // The late frames are their own instants' images, byte for byte (digest).
+  Renderer renderer(rig, config.simulation.render_options(), o.seed);
+  const PoseFunction pose = [&](int64_t t) {
+    return world_from_body(rig,
+                           o.trajectory.ground_from_body(static_cast<double>(t - origin) * 1e-9));
+  };
+  GrabResult held_frames;
+  const int64_t h0 = origin + std::llround(kHoldStartS * 1e9);
+  for (const GrabbedFrame& f : r.frames)
+    if (f.timestamp_ns >= h0 - period && f.timestamp_ns < h0 + std::llround(kHoldS * 1e9) + period)
+      held_frames.frames.push_back(f);
+  ASSERT_GE(static_cast<int64_t>(held_frames.frames.size()), held);
+  const RenderCheck check = check_renders(renderer, rig, 0, held_frames, pose);
+  EXPECT_EQ(check.different, 0) << check.first_difference;
+}
+
 TEST(SimFaults, LostPacketsLoseFrames) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);

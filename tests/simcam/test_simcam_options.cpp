@@ -175,6 +175,7 @@ TEST(SimOptionsCheck, AcceptsThePaperRigWithFaults) {
   SimOptions o;
   o.pauses = {{0, 1, 2}, {0, 3, 1}, {1, 0, 1}};
   o.freezes = {{1, 0.5, 4}};
+  o.holds = {{0, 0.5, 0.1}, {0, 2, 0.05}, {1, 0.5, 0.2}};
   o.lost_packets_permil = 0.5;
   o.losses = {{{0, 1, 2}, 20}, {{1, 1, 2}, 5}};  // beside a pause of the same camera: fine
   EXPECT_EQ(o.check(paper_rig()), "");
@@ -190,6 +191,9 @@ TEST(SimOptionsCheck, RejectsOverlappingWindowsOfOneCamera) {
   o.freezes = {{1, 0, 1}, {1, 0.5, 1}};
   EXPECT_THAT(o.check(paper_rig()), StartsWith("--freeze"));
   o.freezes.clear();
+  o.holds = {{0, 1, 0.2}, {0, 1.1, 0.2}};
+  EXPECT_THAT(o.check(paper_rig()), StartsWith("--hold cam1:1.1:0.2: overlaps --hold cam1:1:0.2"));
+  o.holds.clear();
   o.losses = {{{1, 0, 1}, 5}, {{1, 0.5, 1}, 5}};
   EXPECT_THAT(o.check(paper_rig()), StartsWith("--lose cam2:0.5:1: overlaps --lose cam2:0:1"));
   o.losses = {{{1, 0, 1}, 2000}};
