@@ -1149,8 +1149,21 @@ TEST(AcquireLive, LostPacketsAreCountedAndNoIncompleteFrameIsDelivered) {
       EXPECT_GT(h.resend_requests, 0);
     else
       EXPECT_EQ(h.resend_requests, 0);
-    // A camera whose frames fail is not silent: no loss, no reconnect.
-    EXPECT_TRUE(sink.events().empty());
+    // A camera whose frames fail is not silent: no loss, no reconnect. Unless the machine held
+    // the simulated camera's thread itself (a hypervisor that stopped its vCPU) for about the
+    // loss deadline, which the simulator measures: then it was silent, and a loss and its end,
+    // without a reconnect, is the right answer.
+    const int64_t held_ns = sim.stats()[0].late_max_ns;
+    const auto lost_after_ns = std::llround(o.lost_after_periods * static_cast<double>(kPeriodNs));
+    if (held_ns < lost_after_ns - kPeriodNs) {
+      EXPECT_TRUE(sink.events().empty());
+    } else {
+      std::printf("the machine held the simulated camera for %.1f ms (loss deadline %.1f ms)\n",
+                  static_cast<double>(held_ns) / 1e6, static_cast<double>(lost_after_ns) / 1e6);
+      const std::vector<Event> events = sink.events();
+      for (size_t i = 0; i < events.size(); ++i)
+        EXPECT_EQ(events[i].event, i % 2 == 0 ? CameraEvent::kLost : CameraEvent::kReconnected);
+    }
     EXPECT_EQ(h.reconnects, 0);
   }
   sim.stop();

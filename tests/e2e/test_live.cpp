@@ -104,6 +104,27 @@ int64_t sim_origin(const Child& sim, double timeout_s) {
   return -1;
 }
 
+// What sim's closing line says of the frames its cameras sent a period or more after their
+// instant, or never ("cam1 N frames (F frozen, R restarts, L late by up to T ms, S skipped)"):
+// instants at which the machine did not run a simulated camera (a hypervisor that stopped its
+// vCPU), which the daemon may rightly have solved without that camera's frame. Summed over the
+// cameras; -1 when the line is not there.
+int64_t sim_late_or_skipped(const std::string& sim_log) {
+  const size_t line = sim_log.rfind("planepose sim: stopped by");
+  if (line == std::string::npos) return -1;
+  int64_t total = 0;
+  for (size_t at = sim_log.find(" restarts, ", line); at != std::string::npos;
+       at = sim_log.find(" restarts, ", at + 1)) {
+    long long late = 0, skipped = 0;
+    double max_ms = 0.0;
+    if (std::sscanf(sim_log.c_str() + at, " restarts, %lld late by up to %lf ms, %lld skipped",
+                    &late, &max_ms, &skipped) != 3)
+      return -1;
+    total += late + skipped;
+  }
+  return total;
+}
+
 // This test's own subscriber: every pose and health message with its arrival time.
 class Subscriber {
  public:
@@ -194,6 +215,10 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   // The instants of the window the listener saw: what came, and what its seq says is missing.
   const double instants = j.at("poses").get<double>() + j.at("missing").get<double>();
   const double ok = j.at("ok").get<double>();
+  const int64_t held = sim_late_or_skipped(slurp(sim.err));
+  ASSERT_GE(held, 0) << "no closing line from sim:\n" << slurp(sim.err);
+  std::printf("[e2e] simulated cameras' frames sent a period or more late, or never: %lld\n",
+              static_cast<long long>(held));
   const testing::Json& mx = j.at("errors").at("max");
   std::printf(
       "[e2e] %d Hz, 10 s: poses %.0f, OK %.0f (%.2f%% of %.0f instants), degraded %.0f, invalid "
@@ -209,7 +234,12 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
       j.at("truth_matched").get<double>(), j.at("time_error_us").at("p50").get<double>(),
       j.at("time_error_us").at("p99").get<double>(), j.at("time_error_us").at("max").get<double>());
   if (!kSanitized) {
-    EXPECT_GE(ok, 0.995 * instants);
+    // Every instant but 0.5% is OK, apart from those at which the machine held a simulated
+    // camera (a real camera exposes whatever its host does; sim counts its late frames). A
+    // machine that held them this often cannot judge the chain at all.
+    EXPECT_GE(ok, 0.995 * instants - static_cast<double>(held));
+    EXPECT_LE(static_cast<double>(held), 0.02 * instants)
+        << "the machine held the simulated cameras at too many instants to judge the chain";
   }
   // The mapped clocks put each pose at its instant's mid-exposure.
   EXPECT_LE(j.at("time_error_us").at("p99").get<double>(), 100.0);
