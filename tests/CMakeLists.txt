@@ -125,9 +125,12 @@ function(planepose_cli_exit2_cases prefix)
   endforeach()
 endfunction()
 
-# A private network namespace for the tests that run GigE Vision or LCM multicast (docs/network.md).
-add_library(planepose_test_netns STATIC support/netns.cpp)
+# A private network namespace for the tests that run GigE Vision or LCM multicast (docs/network.md),
+# and the watch on the machine's own stalls that those tests take part of their judgement from.
+add_library(planepose_test_netns STATIC support/netns.cpp support/host_stalls.cpp)
 target_include_directories(planepose_test_netns PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+find_package(Threads REQUIRED)
+target_link_libraries(planepose_test_netns PUBLIC Threads::Threads)
 
 add_subdirectory(core)
 add_subdirectory(timebase)

@@ -67,6 +67,9 @@ constexpr int64_t kDiscoveryNs = 1'300'000'000;
 constexpr int kProbeTeardownMs = 100;
 constexpr int kProbeReconnectMs = 100;
 constexpr int64_t kProbeIntervalNs = 20'000'000;  // between two unanswered probes
+// A camera past its loss deadline is looked at again this much later before it counts as lost
+// (run_watchdog).
+constexpr int64_t kSecondLookNs = 2'000'000;
 // A new stream's check for stray packets (open_stream): Aravis' packet socket hands its ring
 // blocks over at least every 5 ms; this long after the stream is made, what it took in before
 // its filter has been counted.
@@ -681,8 +684,9 @@ const OptionSection<AcquisitionOptions>& acquisition_options_section() {
                     "this long is looked for by serial (a ~1 s discovery, repeated at this "
                     "interval) and reopened wherever it answers"),
           option<O>("lost_after_periods", &O::lost_after_periods, at_least(1),
-                    "a camera that sends nothing for this many frame periods is lost: DEGRADED "
-                    "health at once, then reconnected"),
+                    "a camera that sends nothing for this many frame periods, and still nothing "
+                    "at a second look 2 ms later, is lost: DEGRADED health at once, then "
+                    "reconnected"),
           option<O>("thread_priority", &O::thread_priority, in_range(0, 99),
                     "SCHED_RR priority of the stream threads (nice -10 where not permitted; 0 "
                     "leaves them alone)"),
@@ -759,6 +763,7 @@ struct CameraState {
   std::atomic<int64_t> grace_until_mono{0};    // first frame after (re)start
   std::atomic<bool> got_frame{false};          // since the last (re)start
   int64_t watch_underruns = 0;                 // watchdog only
+  int64_t silent_seen_mono = 0;                // watchdog only: first look past the deadline
 
   // Health.
   std::atomic<bool> connected{false};
@@ -1348,6 +1353,7 @@ void AravisSource::Impl::install(CameraState& c, Connection conn) {
   c.last_frame_mono.store(0);
   c.last_activity_mono.store(0);
   c.watch_underruns = 0;
+  c.silent_seen_mono = 0;
   c.stream_run.store(true);
   c.stream_thread = std::thread(&Impl::run_stream, this, &c, conn.stream, conn.ctx, conn.info);
   c.watch_stream.store(conn.stream);
@@ -1599,7 +1605,17 @@ void AravisSource::Impl::run_watchdog() {
         c.last_activity_mono.store(now);
         deadline = std::max(deadline, now + c.lost_after_ns);
       }
-      if (now >= deadline) {
+      // The watchdog may be the first thread a host runs after it stood still (a hypervisor
+      // that stopped the vCPUs; seen here: 33 ms, and the frames of that time came 0 ms after
+      // the loss), ahead of the stream threads that hold what came meanwhile: a camera is lost
+      // only when it is still silent at a second look, kSecondLookNs after the first.
+      if (now < deadline) {
+        c.silent_seen_mono = 0;
+      } else if (c.silent_seen_mono == 0 || now < c.silent_seen_mono + kSecondLookNs) {
+        if (c.silent_seen_mono == 0) c.silent_seen_mono = now;
+        deadline = c.silent_seen_mono + kSecondLookNs;
+      } else {
+        c.silent_seen_mono = 0;
         c.streaming.store(false);
         c.connected.store(false);
         const double silent_ms = static_cast<double>(now - std::max(c.last_frame_mono.load(),

@@ -33,6 +33,7 @@
 #include "planepose/config.hpp"
 #include "planepose/render.hpp"
 #include "planepose/simcam.hpp"
+#include "support/host_stalls.hpp"
 #include "support/live_test.hpp"
 #include "support/rigs.hpp"
 
@@ -865,6 +866,7 @@ void stall_and_continue(TriggerMode trigger) {
   } reap_child{child};
   if (!ready) FAIL() << "the simulator child did not start";
   LogLines log;
+  const testing::HostStallMonitor machine;
   Rig opened = by_address(rig);
   opened.cameras[0].trigger = trigger;
   TestSink sink(TestSink::Options{});
@@ -887,7 +889,24 @@ void stall_and_continue(TriggerMode trigger) {
   waitpid(child, nullptr, 0);
   reap_child.pid = -1;
   print_health(health);
-  const std::vector<Event> events = sink.events();
+  std::vector<Event> events = sink.events();
+  // A stall of the machine itself (a vCPU that the hypervisor held) can silence the simulated
+  // camera for the loss deadline on its own, as no real camera is silenced: each loss and its
+  // end before the SIGSTOP must then come with a measured stall that long, and is set aside.
+  const int64_t lost_after_ns = 3 * kPeriodNs;
+  size_t machine_losses = 0;
+  while (machine_losses + 1 < events.size() && events[machine_losses].t_ns < t_stop) {
+    const int64_t stall = machine.longest_ns(events[machine_losses].t_ns - 2 * lost_after_ns,
+                                             events[machine_losses + 1].t_ns);
+    std::printf("a loss before the SIGSTOP; the longest stall of the machine about then: %.1f ms\n",
+                static_cast<double>(stall) / 1e6);
+    // Not the machine's, or not a loss and its end: the checks below fail.
+    if (stall < lost_after_ns - kPeriodNs || events[machine_losses].event != CameraEvent::kLost ||
+        events[machine_losses + 1].event != CameraEvent::kReconnected)
+      break;
+    machine_losses += 2;
+  }
+  events.erase(events.begin(), events.begin() + static_cast<std::ptrdiff_t>(machine_losses));
   // Lost and found again, once.
   ASSERT_EQ(events.size(), 2u) << "expected one kLost and one kReconnected";
   const Event& lost = events[0];
