@@ -195,6 +195,7 @@ struct CameraSlot {
   // The camera's Aravis thread only (the fill-pattern callback).
   int64_t last_k = INT64_MIN;
   guint32 grid_period_us = 0;         // the frame period register while catching up; 0: not
+  guint32 last_trigger_mode = 0;      // TriggerMode at the previous frame
   size_t holds_done = 0;              // --hold windows this thread has stood still for
   int freeze_window = -1;             // the window whose first image `frozen_image` holds
   std::vector<uint8_t> frozen_image;  // sized at start when the camera has freezes
@@ -311,11 +312,13 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
     arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, &trigger_mode);
   const int64_t k_now = floor_div(realtime_ns() - origin, period);
   // The fake camera gives every acquisition (AcquisitionStart, or the camera created afresh
-  // after a pause) a new buffer: one without our mark starts a stream.
+  // after a pause) a new buffer: one without our mark starts a stream. So does a switch of
+  // TriggerMode: the instants not triggered before it are not owed after it.
   GObject* const marked = G_OBJECT(buffer);
-  const bool new_stream =
-      g_object_get_qdata(marked, stream_quark()) == nullptr || slot.last_k == INT64_MIN;
+  const bool new_stream = g_object_get_qdata(marked, stream_quark()) == nullptr ||
+                          slot.last_k == INT64_MIN || trigger_mode != slot.last_trigger_mode;
   g_object_set_qdata(marked, stream_quark(), &slot);
+  slot.last_trigger_mode = trigger_mode;
   auto sleep_until_instant = [&](int64_t instant) {
     const int64_t at = origin + instant * period;
     const timespec ts{static_cast<time_t>(at / 1'000'000'000),
@@ -332,6 +335,8 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
       // instant, with the next instant after it on time.
       k = k_now + 1;
       sleep_until_instant(k);
+    } else if (slot.last_k != INT64_MIN) {
+      k = std::max(k_now, slot.last_k + 1);  // never stamp twice
     }
   } else if (trigger_mode != 0) {
     // Triggered, a gap is an instant the host did not trigger, which it counts itself.
@@ -347,7 +352,7 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
     if (k > k_now) sleep_until_instant(k);
     behind = k < k_now;
   }
-  if (fake != nullptr && trigger_mode == 0) {
+  if (fake != nullptr) {
     // While it owes frames its period register is cut, so that its thread comes back soon for
     // the next one; restored once it is on the grid again (or a new stream starts). Its own
     // thread runs this, as it handles the GVCP that reads and writes the register.
