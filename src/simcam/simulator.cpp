@@ -80,6 +80,14 @@ std::vector<std::vector<std::pair<int64_t, int64_t>>> windows_ns(
   return out;
 }
 
+// Sleeps until CLOCK_REALTIME reaches `at_ns` (the grid's clock), through signals.
+void sleep_until_realtime(int64_t at_ns) {
+  const timespec ts{static_cast<time_t>(at_ns / 1'000'000'000),
+                    static_cast<long>(at_ns % 1'000'000'000)};
+  while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
 // Marks the fake camera's buffer of the current acquisition (see fill()).
 GQuark stream_quark() {
   static const GQuark q = g_quark_from_static_string("planepose-sim-stream");
@@ -293,11 +301,7 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   // --hold: the thread stands still until the window's end, once per window.
   const auto& holds = hold_ns[static_cast<size_t>(slot.index)];
   while (slot.holds_done < holds.size() && realtime_ns() - origin >= holds[slot.holds_done].first) {
-    const int64_t until = origin + holds[slot.holds_done++].second;
-    const timespec ts{static_cast<time_t>(until / 1'000'000'000),
-                      static_cast<long>(until % 1'000'000'000)};
-    while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
+    sleep_until_realtime(origin + holds[slot.holds_done++].second);
   }
   const auto t_begin = std::chrono::steady_clock::now();
   // Free-running, the fake camera wakes at (or just after) a whole multiple of its period since
@@ -320,11 +324,7 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   g_object_set_qdata(marked, stream_quark(), &slot);
   slot.last_trigger_mode = trigger_mode;
   auto sleep_until_instant = [&](int64_t instant) {
-    const int64_t at = origin + instant * period;
-    const timespec ts{static_cast<time_t>(at / 1'000'000'000),
-                      static_cast<long>(at % 1'000'000'000)};
-    while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
+    sleep_until_realtime(origin + instant * period);
   };
   int64_t k = k_now;
   bool behind = false;
@@ -792,10 +792,7 @@ void Simulator::Impl::answer_latch(CameraSlot& slot, int64_t arrived_ns, std::mt
   }
   const int64_t answer_at = arrived_ns + std::uniform_int_distribution<int64_t>(
                                              kLatchAnswerMinNs, kLatchAnswerMaxNs)(rng);
-  const timespec at{static_cast<time_t>(answer_at / 1'000'000'000),
-                    static_cast<long>(answer_at % 1'000'000'000)};
-  while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &at, nullptr) == EINTR) {
-  }
+  sleep_until_realtime(answer_at);
   std::lock_guard<std::mutex> lock(slot.fake_mu);
   ArvFakeCamera* fake = slot.fake.load(std::memory_order_acquire);
   if (fake == nullptr) return;  // unplugged meanwhile
