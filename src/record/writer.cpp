@@ -311,9 +311,9 @@ struct RecordWriter::Impl {
            (errno == ENOSPC ? " (the disk is full)" : ""));
   }
 
-  // The frame to write next: the oldest head over the cameras; null when that one still waits
-  // for its pairing decision (unless `final`: nothing will decide any more).
-  FrameSlot* next_frame(bool final, Camera** from) {
+  // The frame to write next: the oldest head over the cameras, by camera timestamp (a replay
+  // feeds the frames in file order); null when there is none.
+  FrameSlot* oldest_frame(Camera** from) {
     FrameSlot* best = nullptr;
     for (auto& cam : cams)
       if (FrameSlot* s = cam->ring.front();
@@ -321,8 +321,6 @@ struct RecordWriter::Impl {
         best = s;
         *from = cam.get();
       }
-    if (best && best->decision.load(std::memory_order_acquire) == kPending && !final)
-      return nullptr;
     return best;
   }
 
@@ -354,15 +352,34 @@ struct RecordWriter::Impl {
     for (;;) {
       const bool final = stopping.load(std::memory_order_acquire);
       bool did = false;
-      for (SpscRing<MessageSlot>* ring : {&outputs, &truths})
-        while (MessageSlot* m = ring->front()) {
+      // The events in the order of their timestamps, as LCM's tools (lcm-logplayer) expect of
+      // a log: the oldest of the frame heads and the two message rings' heads first. A frame
+      // still waiting for its pairing decision holds back the messages after it, unless their
+      // ring is half full (a decision long in coming must not cost outputs; they then go first,
+      // out of order). The outputs come after their frames (a pose is timed when the recorder
+      // received it): without this the frames, written as fast as they come, would keep the
+      // outputs waiting behind them, by the whole pipeline's latency on a loaded machine.
+      for (;;) {
+        Camera* cam = nullptr;
+        FrameSlot* f = oldest_frame(&cam);
+        const bool undecided =
+            f != nullptr && !final && f->decision.load(std::memory_order_acquire) == kPending;
+        SpscRing<MessageSlot>* ring = nullptr;
+        MessageSlot* m = nullptr;
+        for (SpscRing<MessageSlot>* r : {&outputs, &truths})
+          if (MessageSlot* h = r->front(); h && (!m || h->utime < m->utime)) {
+            m = h;
+            ring = r;
+          }
+        if (m != nullptr && (f == nullptr || m->utime < f->msg.utime ||
+                             (undecided && ring->size() * 2 >= ring->capacity()))) {
           if (write(m->channel, m->bytes.data(), m->size, m->utime))
             messages.fetch_add(1, std::memory_order_relaxed);
           ring->release();
           did = true;
+          continue;
         }
-      Camera* cam = nullptr;
-      while (FrameSlot* f = next_frame(final, &cam)) {
+        if (f == nullptr || undecided) break;
         const int32_t d = f->decision.load(std::memory_order_acquire);
         f->msg.instant_cameras = d == kPending ? frame_t::UNDECIDED : d;
         const int n = encode_checked(f->msg, &encode_buf);

@@ -44,6 +44,10 @@ constexpr guint32 kRegStreamPacketSize = 0x0d04;
 // A latch is answered (its bit cleared) this long after it reached the camera, at random.
 constexpr int64_t kLatchAnswerMinNs = 200'000;
 constexpr int64_t kLatchAnswerMaxNs = 4'000'000;
+// How long after a latch command arrived its write may still land in the fake camera's register
+// memory (see answer_latch): the client waits at most 50 ms past its acknowledgement.
+constexpr int64_t kLatchWriteWaitNs = 1'000'000'000;
+constexpr int64_t kLatchLookAgainNs = 100'000;
 constexpr guint16 kGvcpPort = 3956;
 // A free-running camera that fell behind its grid (its thread did not run: on a virtual machine
 // the hypervisor stops whole vCPUs for 20-100 ms under load) sends the frames it owes, each for
@@ -279,7 +283,14 @@ struct Simulator::Impl {
   void run_control();
   void run_waker();
   void run_latcher();
-  void answer_latch(CameraSlot& slot, int64_t arrived_ns, std::mt19937_64& rng);
+  // A latch taken, to be answered: its value, and when its bit is cleared.
+  struct PendingLatch {
+    bool active = false;
+    uint64_t ticks = 0;
+    int64_t arrived_ns = 0, answer_at_ns = 0;
+  };
+  // Answers it, or looks again later (false).
+  bool answer_latch(CameraSlot& slot, PendingLatch* p);
   void emit_truth(int64_t k, bool* sink_ok);
 };
 
@@ -742,75 +753,101 @@ void Simulator::Impl::run_latcher() {
     inet_pton(AF_INET, cam.address.c_str(), &a);
     addresses.push_back(a.s_addr);
   }
+  // Each camera answers its own latch on its own time: one waiting for its client's write to
+  // land (see answer_latch) holds up no other camera's.
+  std::vector<PendingLatch> pending(addresses.size());
   std::mt19937_64 rng(options.seed * 977u + 5u);
   uint8_t packet[2048];
   alignas(cmsghdr) char control[256];
   while (!waker_stop.load()) {
+    // Until the next answer is due; at most 100 ms, to look at waker_stop.
+    int64_t wait_ns = 100'000'000;
+    const int64_t now = realtime_ns();
+    for (const PendingLatch& p : pending)
+      if (p.active) wait_ns = std::min(wait_ns, std::max<int64_t>(p.answer_at_ns - now, 0));
+    const timespec timeout{static_cast<time_t>(wait_ns / 1'000'000'000),
+                           static_cast<long>(wait_ns % 1'000'000'000)};
     pollfd pfd{latch_fd, POLLIN, 0};
-    if (poll(&pfd, 1, 100) <= 0) continue;
-    sockaddr_ll from{};
-    iovec iov{packet, sizeof packet};
-    msghdr msg{};
-    msg.msg_name = &from;
-    msg.msg_namelen = sizeof from;
-    msg.msg_iov = &iov;
-    msg.msg_iovlen = 1;
-    msg.msg_control = control;
-    msg.msg_controllen = sizeof control;
-    const ssize_t n = recvmsg(latch_fd, &msg, 0);
-    // On loopback every datagram passes twice, going out and coming in: the one coming in.
-    if (n < 28 || from.sll_pkttype != PACKET_HOST) continue;
-    int64_t arrived = realtime_ns();
-    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c))
-      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
-        timespec ts{};
-        std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
-        arrived = static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+    if (ppoll(&pfd, 1, &timeout, nullptr) > 0) {
+      for (;;) {  // every command that came meanwhile (the socket does not block)
+        sockaddr_ll from{};
+        iovec iov{packet, sizeof packet};
+        msghdr msg{};
+        msg.msg_name = &from;
+        msg.msg_namelen = sizeof from;
+        msg.msg_iov = &iov;
+        msg.msg_iovlen = 1;
+        msg.msg_control = control;
+        msg.msg_controllen = sizeof control;
+        const ssize_t n = recvmsg(latch_fd, &msg, 0);
+        if (n < 0) break;
+        // On loopback every datagram passes twice, going out and coming in: the one coming in.
+        if (n < 28 || from.sll_pkttype != PACKET_HOST) continue;
+        int64_t arrived = realtime_ns();
+        for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c))
+          if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+            timespec ts{};
+            std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+            arrived = static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+          }
+        const size_t ihl = static_cast<size_t>(packet[0] & 0x0f) * 4;
+        uint32_t dst = 0;
+        std::memcpy(&dst, packet + 16, sizeof dst);
+        const uint8_t* gvcp = packet + ihl + 8;
+        const size_t gvcp_len = static_cast<size_t>(n) - std::min(static_cast<size_t>(n), ihl + 8);
+        // WRITEREG_CMD (0x0082): (address, value) pairs after the 8-byte header.
+        if (gvcp_len < 16 || gvcp[0] != 0x42 || gvcp[2] != 0x00 || gvcp[3] != 0x82) continue;
+        bool latch = false;
+        for (size_t at = 8; at + 8 <= gvcp_len; at += 8)
+          latch |= be32(gvcp + at) == gev_timestamp::kControl &&
+                   (be32(gvcp + at + 4) & gev_timestamp::kLatch);
+        if (!latch) continue;
+        for (size_t c = 0; c < addresses.size(); ++c) {
+          if (addresses[c] != dst) continue;
+          // Latched as it arrives (a latch still unanswered is overtaken: its client gave up).
+          PendingLatch& p = pending[c];
+          {
+            std::lock_guard<std::mutex> lock(slots[c]->fake_mu);
+            p.ticks = slots[c]->clock.ticks_at(arrived, slots[c]->clock_start);
+          }
+          p.active = true;
+          p.arrived_ns = arrived;
+          p.answer_at_ns = arrived + std::uniform_int_distribution<int64_t>(kLatchAnswerMinNs,
+                                                                            kLatchAnswerMaxNs)(rng);
+        }
       }
-    const size_t ihl = static_cast<size_t>(packet[0] & 0x0f) * 4;
-    uint32_t dst = 0;
-    std::memcpy(&dst, packet + 16, sizeof dst);
-    const uint8_t* gvcp = packet + ihl + 8;
-    const size_t gvcp_len = static_cast<size_t>(n) - std::min(static_cast<size_t>(n), ihl + 8);
-    // WRITEREG_CMD (0x0082): (address, value) pairs after the 8-byte header.
-    if (gvcp_len < 16 || gvcp[0] != 0x42 || gvcp[2] != 0x00 || gvcp[3] != 0x82) continue;
-    bool latch = false;
-    for (size_t at = 8; at + 8 <= gvcp_len; at += 8)
-      latch |= be32(gvcp + at) == gev_timestamp::kControl &&
-               (be32(gvcp + at + 4) & gev_timestamp::kLatch);
-    if (!latch) continue;
-    for (size_t c = 0; c < addresses.size(); ++c)
-      if (addresses[c] == dst) answer_latch(*slots[c], arrived, rng);
+    }
+    const int64_t t = realtime_ns();
+    for (size_t c = 0; c < pending.size(); ++c)
+      if (pending[c].active && t >= pending[c].answer_at_ns)
+        pending[c].active = !answer_latch(*slots[c], &pending[c]);
   }
 }
 
-void Simulator::Impl::answer_latch(CameraSlot& slot, int64_t arrived_ns, std::mt19937_64& rng) {
-  uint64_t ticks = 0;
-  {
-    std::lock_guard<std::mutex> lock(slot.fake_mu);
-    ticks = slot.clock.ticks_at(arrived_ns, slot.clock_start);
-  }
-  const int64_t answer_at = arrived_ns + std::uniform_int_distribution<int64_t>(
-                                             kLatchAnswerMinNs, kLatchAnswerMaxNs)(rng);
-  sleep_until_realtime(answer_at);
+bool Simulator::Impl::answer_latch(CameraSlot& slot, PendingLatch* p) {
   std::lock_guard<std::mutex> lock(slot.fake_mu);
   ArvFakeCamera* fake = slot.fake.load(std::memory_order_acquire);
-  if (fake == nullptr) return;  // unplugged meanwhile
+  if (fake == nullptr) return true;  // unplugged meanwhile: never answered
   // The camera's own doing, as its firmware's: into its register memory directly (GVCP writes
   // from here would be refused, a client holding the control channel). The value first, then
-  // the latch bit cleared, which is what the client waits for; the client's write of the bit
-  // has landed by now (it arrived before this answer's delay), else wait for it a little.
+  // the latch bit cleared, which is what the client waits for. The client's write of the bit
+  // must have landed first: the fake camera applies GVCP commands in the thread that sends its
+  // frames, between two of them, which on a loaded machine can be long after the command
+  // arrived (a real camera's firmware takes it at once). So it is looked for again 0.1 ms
+  // later, as long as the client could wait (it gives up only some time after the write's
+  // acknowledgement, which goes out once the bit is in).
   guint32 control = 0;
-  for (int i = 0; i < 100; ++i) {
-    arv_fake_camera_read_register(fake, gev_timestamp::kControl, &control);
-    if ((control & gev_timestamp::kLatch) != 0) break;
-    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  arv_fake_camera_read_register(fake, gev_timestamp::kControl, &control);
+  if ((control & gev_timestamp::kLatch) == 0) {
+    p->answer_at_ns = realtime_ns() + kLatchLookAgainNs;
+    return p->answer_at_ns > p->arrived_ns + kLatchWriteWaitNs;  // never landed: given up
   }
   arv_fake_camera_write_register(fake, gev_timestamp::kValueHigh,
-                                 static_cast<guint32>(ticks >> 32));
-  arv_fake_camera_write_register(fake, gev_timestamp::kValueLow, static_cast<guint32>(ticks));
+                                 static_cast<guint32>(p->ticks >> 32));
+  arv_fake_camera_write_register(fake, gev_timestamp::kValueLow, static_cast<guint32>(p->ticks));
   arv_fake_camera_write_register(fake, gev_timestamp::kControl, control & ~gev_timestamp::kLatch);
   slot.latches.fetch_add(1, std::memory_order_relaxed);
+  return true;
 }
 
 Simulator::Simulator(const Rig& rig, const RenderOptions& render, SimOptions options) {

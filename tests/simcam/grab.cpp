@@ -11,12 +11,15 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstring>
 #include <fstream>
 #include <string>
+#include <thread>
 
 #include "planepose/core.hpp"
 #include "planepose/pipeline.hpp"
+#include "planepose/timebase.hpp"
 
 namespace planepose::testing {
 
@@ -83,6 +86,58 @@ Digest digest(const uint8_t* data, size_t size) {
   return {a ^ (b >> 29), b ^ (a >> 31)};
 }
 
+namespace {
+
+// Latches the counter at each of `at_ns` until `stop` (the control channel is the grab's own:
+// Aravis serialises its GVCP transactions across threads).
+void latch_loop(ArvDevice* device, const std::vector<int64_t>& at_ns, const std::atomic<bool>* stop,
+                std::vector<GrabLatch>* out) {
+  GError* error = nullptr;
+  guint32 hz_high = 0, hz_low = 0;
+  arv_device_read_register(device, gev_timestamp::kTickFrequencyHigh, &hz_high, &error);
+  if (error == nullptr)
+    arv_device_read_register(device, gev_timestamp::kTickFrequencyLow, &hz_low, &error);
+  const uint64_t tick_hz = (uint64_t{hz_high} << 32) | hz_low;
+  for (const int64_t at : at_ns) {
+    while (realtime_ns() < at && !stop->load())
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    if (stop->load()) return;
+    GrabLatch l;
+    if (error != nullptr) {
+      l.error = take_error(&error, "tick frequency");
+      out->push_back(l);
+      return;
+    }
+    l.sent_ns = realtime_ns();
+    arv_device_write_register(device, gev_timestamp::kControl, gev_timestamp::kLatch, &error);
+    l.acked_ns = realtime_ns();
+    if (error == nullptr) {
+      for (;;) {
+        guint32 control = 0;
+        arv_device_read_register(device, gev_timestamp::kControl, &control, &error);
+        if (error != nullptr) break;
+        if ((control & gev_timestamp::kLatch) == 0) {
+          l.answered_ns = realtime_ns();
+          break;
+        }
+        if (realtime_ns() - l.acked_ns > 1'000'000'000) break;
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+      }
+    }
+    guint32 high = 0, low = 0;
+    if (error == nullptr && l.answered_ns != 0) {
+      arv_device_read_register(device, gev_timestamp::kValueHigh, &high, &error);
+      if (error == nullptr)
+        arv_device_read_register(device, gev_timestamp::kValueLow, &low, &error);
+      l.camera_ns = camera_ticks_to_ns((uint64_t{high} << 32) | low, tick_hz);
+    }
+    if (error != nullptr) l.error = take_error(&error, "latch");
+    out->push_back(l);
+  }
+}
+
+}  // namespace
+
 GrabResult grab(const GrabOptions& o, std::atomic<bool>* started,
                 const std::atomic<int64_t>* stop_at_ns) {
   // The thread that takes the frames (and digests them) runs as the daemon's stage threads do
@@ -142,6 +197,11 @@ GrabResult grab(const GrabOptions& o, std::atomic<bool>* started,
     r.started_ns = realtime_ns();
     if (started != nullptr) started->store(true);
     r.frames.reserve(1024);
+    std::atomic<bool> latch_stop{false};
+    std::thread latcher;
+    if (!o.latch_at_ns.empty())
+      latcher = std::thread(latch_loop, arv_camera_get_device(camera), std::cref(o.latch_at_ns),
+                            &latch_stop, &r.latches);
     bool counted_sockets = false;
     while (realtime_ns() < stop_at_ns->load()) {
       ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream, 50'000);
@@ -162,6 +222,8 @@ GrabResult grab(const GrabOptions& o, std::atomic<bool>* started,
       }
       arv_stream_push_buffer(stream, buffer);
     }
+    latch_stop.store(true);
+    if (latcher.joinable()) latcher.join();
   } while (false);
 
   if (acquiring) arv_camera_stop_acquisition(camera, nullptr);

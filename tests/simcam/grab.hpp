@@ -32,6 +32,19 @@ struct GrabOptions {
   int buffers = 64;
   int keep = 0;         // full copies of the first `keep` frames
   bool digests = true;  // false: count frames only (the CPU measurement's client)
+  // While grabbing, another thread latches the camera's clock at these CLOCK_REALTIME instants
+  // (as the daemon's time_source latch does; one that comes while the previous latch is still
+  // going on is sent right after it) and records each latch (GrabResult::latches).
+  std::vector<int64_t> latch_at_ns;
+};
+
+// One latch of the camera's timestamp counter: the host time around the write of the latch bit
+// (sent; the write's acknowledgement came back at acked), when the bit was seen cleared (0 when
+// not within 1 s of the acknowledgement) and the latched value in ns of the camera's clock.
+struct GrabLatch {
+  int64_t sent_ns = 0, acked_ns = 0, answered_ns = 0;
+  int64_t camera_ns = 0;
+  std::string error;  // the write or a read failed
 };
 
 struct GrabResult {
@@ -40,6 +53,7 @@ struct GrabResult {
   int64_t started_ns = 0;            // CLOCK_REALTIME after AcquisitionStart
   uint64_t completed = 0, failures = 0, underruns = 0;  // arv_stream_get_statistics
   uint64_t resent = 0, missing_packets = 0;             // arv_gv_stream_get_statistics
+  std::vector<GrabLatch> latches;                       // GrabOptions::latch_at_ns
   // AF_PACKET sockets of this netns while streaming, beyond those open before the grab
   int packet_sockets_seen = -1;
 };

@@ -46,6 +46,7 @@ namespace {
 
 using testing::Digest;
 using testing::GrabbedFrame;
+using testing::GrabLatch;
 using testing::GrabOptions;
 using testing::GrabResult;
 using testing::realtime_ns;
@@ -848,6 +849,67 @@ TEST(SimClock, FramesCarryTheCamerasOwnCounterAtItsRateAndTickFrequency) {
   }
   std::printf("camera clock 500.5 s, +40 ppm, 125 MHz: %d frame intervals on its rate\n", checked);
   EXPECT_EQ(sim.stats()[0].clock.tick_hz, 125'000'000u);
+}
+
+// A latch command that reaches the camera while its thread is busy (here held for 0.2 s, as a
+// loaded host holds it) lands in its registers only when the thread is back: it is answered
+// then, with the counter as it was when the command arrived, as a camera's firmware latches it.
+TEST(SimClock, ALatchThatLandsLateIsAnsweredWithTheCounterAtItsArrival) {
+  REQUIRE_NETNS();
+  const Config config = load_config(kConfig);
+  Rig rig = testing::first_camera_only(config.rig);
+  SimOptions o;
+  o.clocks = host_clocks(rig);
+  constexpr double kHoldStartS = 1.0, kHoldS = 0.2;
+  o.holds.push_back({0, kHoldStartS, kHoldS});
+  Simulator sim(rig, config.simulation.render_options(), o);
+  sim.start();
+  const int64_t origin = sim.origin_ns();
+  const int64_t h0 = origin + std::llround(kHoldStartS * 1e9);
+  const int64_t h1 = h0 + std::llround(kHoldS * 1e9);
+  std::atomic<int64_t> stop_at{origin + 1'800'000'000};
+  GrabOptions g;
+  g.address = rig.cameras[0].address;
+  g.digests = false;
+  // Before the hold, two in it (the second sent once the first is through, after the hold),
+  // and after it.
+  for (int64_t t = origin + 500'000'000; t < origin + 1'700'000'000; t += 50'000'000)
+    g.latch_at_ns.push_back(t);
+  g.latch_at_ns.push_back(h0 + 50'000'000);
+  g.latch_at_ns.push_back(h0 + 100'000'000);
+  std::sort(g.latch_at_ns.begin(), g.latch_at_ns.end());
+  const GrabResult r = testing::grab(g, nullptr, &stop_at);
+  const SimCameraStats st = sim.stats()[0];
+  EXPECT_TRUE(sim.error().empty()) << sim.error();
+  sim.stop();
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  EXPECT_GE(st.late_max_ns, std::llround(kHoldS * 1e9) - 2 * kPeriodNs) << "not held";
+  int held = 0;
+  int64_t longest_ns = 0;
+  for (const GrabLatch& l : r.latches) {
+    ASSERT_TRUE(l.error.empty()) << l.error;
+    EXPECT_NE(l.answered_ns, 0) << "the latch sent " << (l.sent_ns - origin) / 1e6
+                                << " ms after the origin was not answered";
+    if (l.answered_ns == 0) continue;
+    // The counter (the host's clock here) at the command's arrival: between its sending and its
+    // acknowledgement, which came only once the held thread took the command.
+    EXPECT_GE(l.camera_ns, l.sent_ns);
+    EXPECT_LE(l.camera_ns, l.acked_ns);
+    if (l.sent_ns >= h0 && l.sent_ns < h1) {
+      ++held;
+      longest_ns = std::max(longest_ns, l.acked_ns - l.sent_ns);
+    }
+  }
+  std::printf(
+      "%zu latches, %d sent while the camera was held, the longest of those waited "
+      "%.1f ms for its acknowledgement; the simulator answered %lld\n",
+      r.latches.size(), held, static_cast<double>(longest_ns) / 1e6,
+      static_cast<long long>(st.latches));
+  EXPECT_EQ(r.latches.size(), g.latch_at_ns.size());
+  EXPECT_GE(held, 1);
+  EXPECT_GE(longest_ns, h1 - (h0 + 50'000'000) - 2 * kPeriodNs)
+      << "no latch waited for the held camera";
+  EXPECT_EQ(st.latches, static_cast<int64_t>(r.latches.size()));
 }
 
 }  // namespace
