@@ -84,10 +84,13 @@ std::vector<std::vector<std::pair<int64_t, int64_t>>> windows_ns(
   return out;
 }
 
+timespec to_timespec(int64_t ns) {
+  return {static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
+}
+
 // Sleeps until CLOCK_REALTIME reaches `at_ns` (the grid's clock), through signals.
 void sleep_until_realtime(int64_t at_ns) {
-  const timespec ts{static_cast<time_t>(at_ns / 1'000'000'000),
-                    static_cast<long>(at_ns % 1'000'000'000)};
+  const timespec ts = to_timespec(at_ns);
   while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
   }
 }
@@ -742,6 +745,22 @@ uint32_t be32(const uint8_t* p) {
   return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | p[3];
 }
 
+// An IPv4 datagram of the packet socket (n >= 28 bytes) that writes the latch bit of a camera's
+// timestamp control register (GVCP WRITEREG_CMD 0x0082: (address, value) pairs after the 8-byte
+// header); `dst` is the camera's address, network order.
+bool is_latch_command(const uint8_t* packet, size_t n, uint32_t* dst) {
+  const size_t ihl = static_cast<size_t>(packet[0] & 0x0f) * 4;
+  std::memcpy(dst, packet + 16, sizeof *dst);
+  const uint8_t* gvcp = packet + ihl + 8;
+  const size_t gvcp_len = n - std::min(n, ihl + 8);
+  if (gvcp_len < 16 || gvcp[0] != 0x42 || gvcp[2] != 0x00 || gvcp[3] != 0x82) return false;
+  bool latch = false;
+  for (size_t at = 8; at + 8 <= gvcp_len; at += 8)
+    latch |=
+        be32(gvcp + at) == gev_timestamp::kControl && (be32(gvcp + at + 4) & gev_timestamp::kLatch);
+  return latch;
+}
+
 }  // namespace
 
 void Simulator::Impl::run_latcher() {
@@ -765,8 +784,7 @@ void Simulator::Impl::run_latcher() {
     const int64_t now = realtime_ns();
     for (const PendingLatch& p : pending)
       if (p.active) wait_ns = std::min(wait_ns, std::max<int64_t>(p.answer_at_ns - now, 0));
-    const timespec timeout{static_cast<time_t>(wait_ns / 1'000'000'000),
-                           static_cast<long>(wait_ns % 1'000'000'000)};
+    const timespec timeout = to_timespec(wait_ns);
     pollfd pfd{latch_fd, POLLIN, 0};
     if (ppoll(&pfd, 1, &timeout, nullptr) > 0) {
       for (;;) {  // every command that came meanwhile (the socket does not block)
@@ -790,18 +808,8 @@ void Simulator::Impl::run_latcher() {
             std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
             arrived = static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
           }
-        const size_t ihl = static_cast<size_t>(packet[0] & 0x0f) * 4;
         uint32_t dst = 0;
-        std::memcpy(&dst, packet + 16, sizeof dst);
-        const uint8_t* gvcp = packet + ihl + 8;
-        const size_t gvcp_len = static_cast<size_t>(n) - std::min(static_cast<size_t>(n), ihl + 8);
-        // WRITEREG_CMD (0x0082): (address, value) pairs after the 8-byte header.
-        if (gvcp_len < 16 || gvcp[0] != 0x42 || gvcp[2] != 0x00 || gvcp[3] != 0x82) continue;
-        bool latch = false;
-        for (size_t at = 8; at + 8 <= gvcp_len; at += 8)
-          latch |= be32(gvcp + at) == gev_timestamp::kControl &&
-                   (be32(gvcp + at + 4) & gev_timestamp::kLatch);
-        if (!latch) continue;
+        if (!is_latch_command(packet, static_cast<size_t>(n), &dst)) continue;
         for (size_t c = 0; c < addresses.size(); ++c) {
           if (addresses[c] != dst) continue;
           // Latched as it arrives (a latch still unanswered is overtaken: its client gave up).
