@@ -15,6 +15,16 @@ option(PLANEPOSE_BUILD_TESTS "Build the test suite" ON)
 option(PLANEPOSE_FUZZ "Build the libFuzzer targets (fuzz/; needs clang)" OFF)
 
 add_compile_options(-Wall -Wextra)
+# lld where it is installed (scripts/setup installs it): it links the ~60 test binaries, each with
+# the static libraries and, in the sanitizer builds, their line tables, in about half GNU ld's time.
+option(PLANEPOSE_LLD "Link with lld when the compiler can use it" ON)
+if(PLANEPOSE_LLD)
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX -fuse-ld=lld PLANEPOSE_HAVE_LLD)
+  if(PLANEPOSE_HAVE_LLD)
+    add_link_options(-fuse-ld=lld)
+  endif()
+endif()
 if(PLANEPOSE_WERROR)
   add_compile_options(-Werror)
 endif()

@@ -15,7 +15,19 @@ add_executable(planepose
   planepose/cmd_export.cpp
   planepose/cmd_sim.cpp
   planepose/cmd_spots.cpp
-  planepose/daemon.cpp)
+  planepose/daemon.cpp
+  planepose/version.cpp)
+# The version and the commit this binary is built from (planepose --version, the daemon's first
+# log line): version.hpp is written anew at every build, and only when the commit changed is
+# version.cpp recompiled.
+set(_version_h ${CMAKE_CURRENT_BINARY_DIR}/generated/planepose_build_version.h)
+add_custom_target(planepose_build_version
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${_version_h}
+          -DVERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${_version_h}
+  COMMENT "planepose version from git describe")
+add_dependencies(planepose planepose_build_version)
+target_include_directories(planepose PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 # main.cpp dispatches; commands.hpp lists the subcommands.
 find_package(benchmark REQUIRED)
 target_include_directories(planepose PRIVATE planepose)

@@ -1,4 +1,10 @@
 find_package(GTest REQUIRED)
+# The tests' own code at -O1 in the Release build. What they measure runs in the libraries, built
+# at the build's own level; -O3 on the ~60 test files (gtest, Eigen and JSON templates) cost a
+# third of their compile time and nothing the tests check. The sanitizer builds are at -O1 anyway.
+if(CMAKE_BUILD_TYPE STREQUAL "Release")
+  add_compile_options(-O1)
+endif()
 include(GoogleTest)
 
 # planepose_test(NAME SOURCES a.cpp b.cpp DEPS planepose::x ... [LABELS l ...])

@@ -162,6 +162,11 @@ void print_line(FILE* out, double t_s, const ListenInterval& i, const ListenSumm
   if (l.valid) {
     std::fprintf(out, " | #%lld %s", static_cast<long long>(l.seq), lcm_status_name(l.status));
     if (l.status != pose_t::OK) std::fprintf(out, " (%s)", lcm_reason_name(l.reason));
+    if (l.status == pose_t::INVALID) {
+      std::fprintf(out, " no pose\n");  // its pose fields are NaN
+      std::fflush(out);
+      return;
+    }
     std::fprintf(out, " x %.3f y %.3f z %.3f mm  a %.4f b %.4f g %.4f deg%s", l.position_mm[0],
                  l.position_mm[1], l.position_mm[2], l.euler_deg[0], l.euler_deg[1], l.euler_deg[2],
                  l.euler_singular ? " (Euler singular)" : "");

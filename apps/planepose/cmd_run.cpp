@@ -24,6 +24,7 @@
 #include "planepose/lcmio.hpp"
 #include "planepose/pipeline.hpp"
 #include "planepose/record.hpp"
+#include "version.hpp"
 
 namespace planepose::app {
 
@@ -264,6 +265,8 @@ int cmd_run(int argc, char** argv) {
   const sigset_t daemon_signals = block_daemon_signals();
   const std::string config_name = args.has("config") ? args.get("config") : args.get("replay");
 
+  log_line(kNotice, "planepose " + version_text() + ": run " +
+                        (args.has("replay") ? "--replay " + args.get("replay") : "live"));
   log_line(kInfo, "planepose run: configuration " + config_name + " (effective):");
   const std::string effective = effective_config_yaml(config);
   {

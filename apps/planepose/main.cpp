@@ -7,6 +7,7 @@
 #include "cli.hpp"
 #include "commands.hpp"
 #include "planepose/config.hpp"
+#include "version.hpp"
 
 namespace {
 
@@ -50,7 +51,8 @@ void print_help() {
     name.resize(14, ' ');
     std::cout << "  " << name << c.summary << "\n";
   }
-  std::cout << "\nexit codes: 0 success, 2 bad usage or bad config/input, 3 runtime failure\n";
+  std::cout << "\n  --version     this build's version and the commit it was built from\n"
+               "\nexit codes: 0 success, 2 bad usage or bad config/input, 3 runtime failure\n";
 }
 
 }  // namespace
@@ -60,6 +62,10 @@ int main(int argc, char** argv) {
       std::strcmp(argv[1], "help") == 0) {
     print_help();
     return argc < 2 ? planepose::app::kExitUsage : planepose::app::kExitOk;
+  }
+  if (std::strcmp(argv[1], "--version") == 0) {
+    std::cout << "planepose " << planepose::app::version_text() << "\n";
+    return planepose::app::kExitOk;
   }
   for (const Command& c : kCommands) {
     if (std::strcmp(argv[1], c.name) != 0) continue;

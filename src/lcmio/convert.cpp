@@ -112,6 +112,14 @@ Euler write_pose(const Rigid3& g, Msg* out) {
   return e;
 }
 
+void write_no_pose(pose_t* out) {
+  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  std::fill(std::begin(out->position_mm), std::end(out->position_mm), nan);
+  std::fill(std::begin(out->orientation), std::end(out->orientation), nan);
+  std::fill(std::begin(out->euler_deg), std::end(out->euler_deg), nan);
+  out->euler_singular = false;
+}
+
 }  // namespace
 
 truth_t truth_message(int64_t seq, int64_t mid_exposure_ns, const Rigid3& ground_from_body) {
@@ -129,12 +137,21 @@ void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t
   out->status = static_cast<int8_t>(pose.status);
   out->reason = static_cast<int8_t>(pose.reason);
 
-  const Euler e = write_pose(pose.ground_from_body, out);
-  out->euler_singular = e.singular || kPi / 2 - std::abs(e.yaw) <= kEulerSingularTolerance;
+  if (pose.status == PoseStatus::kInvalid) {
+    // No pose: NaN in every pose field, so that a consumer who misses the status gets no number
+    // to use (an identity pose at the origin would read as the vehicle jumping there).
+    write_no_pose(out);
+  } else {
+    const Euler e = write_pose(pose.ground_from_body, out);
+    out->euler_singular = e.singular || kPi / 2 - std::abs(e.yaw) <= kEulerSingularTolerance;
+  }
 
   // Already in pose_t's frame: the pipeline converts ML's world-frame covariance to the ground
   // frame of ground_from_body (covariance_in_ground, solver.hpp), rotation rad then mm.
-  for (int i = 0; i < 36; ++i) out->covariance[i] = pose.covariance[static_cast<size_t>(i)];
+  // None for an INVALID pose: zeros, as for every pose without one (docs/lcm.md).
+  for (int i = 0; i < 36; ++i)
+    out->covariance[i] =
+        pose.status == PoseStatus::kInvalid ? 0.0 : pose.covariance[static_cast<size_t>(i)];
   out->rms_px = pose.rms_px;
   out->spots_used = saturate<int16_t>(pose.spots_used);
   out->spots_expected =

@@ -7,6 +7,11 @@ foreach(cmd run montecarlo spots)
   planepose_cli_test(app_help_${cmd} MATCH "--config FILE" COMMAND ${PP} ${cmd} --help)
 endforeach()
 
+# The version and the commit it was built from (cmake/version.cmake).
+planepose_cli_test(app_version
+  STDOUT_MATCH "^planepose [0-9]+\\.[0-9]+\\.[0-9]+ \\(commit [0-9A-Za-z._-]+\\)\n$"
+  COMMAND ${PP} --version)
+
 # Exit code 2 (not 1, not a crash) for bad usage and bad config, with the message.
 planepose_cli_test(app_no_command EXIT 2 MATCH "usage: planepose" COMMAND ${PP})
 planepose_cli_test(app_unknown_command EXIT 2 MATCH "frobnicate" COMMAND ${PP} frobnicate)

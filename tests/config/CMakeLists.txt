@@ -2,8 +2,14 @@ planepose_test(test_config SOURCES test_config.cpp DEPS planepose::config)
 
 # Mutated configuration files: every mutation is either loaded (and round-trips through the
 # effective config) or refused with the file, line and key it broke; samples go through the CLI.
-planepose_test(test_config_mutation SOURCES test_config_mutation.cpp DEPS planepose::config yaml-cpp)
-add_dependencies(test_config_mutation planepose)
+# In the Release and ASan+UBSan builds only: loading a file is single-threaded (yaml-cpp and the
+# loader), so ThreadSanitizer has nothing to watch in it, and its 6,000 loads took ~3 minutes of
+# the TSan build's test time.
+if(NOT PLANEPOSE_SANITIZE STREQUAL "thread")
+  planepose_test(test_config_mutation SOURCES test_config_mutation.cpp
+                 DEPS planepose::config yaml-cpp)
+  add_dependencies(test_config_mutation planepose)
+endif()
 
 # The daemon's systemd unit keeps its hardening: systemd-analyze's exposure rating of
 # config/planepose.service (offline, from the file) at most 2.0 on its 0-10 scale (docs/security.md;

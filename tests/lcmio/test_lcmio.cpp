@@ -146,6 +146,43 @@ TEST(PoseToLcm, StatusReasonAndSolverCodes) {
   EXPECT_EQ(m.spots_expected, 16);
 }
 
+// An INVALID pose has no pose: NaN in position, quaternion and Euler angles (not the identity
+// pose its PoseOutput holds), no covariance; the rest of the message as for any pose. A
+// DEGRADED pose keeps its estimate.
+TEST(PoseToLcm, AnInvalidPoseCarriesNanNotAnIdentityPose) {
+  const Rig rig = testing::make_rig();
+  for (const PoseReason reason :
+       {PoseReason::kNotVerified, PoseReason::kCameraMissing, PoseReason::kTooFewSpots}) {
+    PoseOutput p = make_pose(7, 7, kT0);
+    p.status = PoseStatus::kInvalid;
+    p.reason = reason;
+    p.ground_from_body = Rigid3();  // what the pipeline leaves in an INVALID pose
+    p.covariance.fill(1.0);         // whatever was there: not published
+    const pose_t m = roundtrip([&] {
+      pose_t out{};
+      to_lcm(p, rig, kT0 + 5'000'000, &out);
+      return out;
+    }());
+    EXPECT_EQ(m.status, pose_t::INVALID);
+    EXPECT_EQ(m.reason, static_cast<int8_t>(reason));
+    for (double v : m.position_mm) EXPECT_TRUE(std::isnan(v));
+    for (double v : m.orientation) EXPECT_TRUE(std::isnan(v));
+    for (double v : m.euler_deg) EXPECT_TRUE(std::isnan(v));
+    EXPECT_FALSE(m.euler_singular);
+    for (double v : m.covariance) EXPECT_EQ(v, 0.0);
+    EXPECT_EQ(m.seq, 7);
+    EXPECT_EQ(m.latency_us, 5000);
+  }
+  PoseOutput d = make_pose(8, 8, kT0);
+  d.status = PoseStatus::kDegraded;
+  d.reason = PoseReason::kSingleCenter;
+  pose_t m{};
+  to_lcm(d, rig, kT0, &m);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(m.position_mm[i], d.ground_from_body.translation[i]);
+  EXPECT_NEAR(Quat(m.orientation[0], m.orientation[1], m.orientation[2], m.orientation[3]).norm(),
+              1.0, 1e-15);
+}
+
 TEST(PoseToLcm, EulerSingularAtNinetyDegreesYaw) {
   const Rig rig = testing::make_rig();
   PoseOutput p = make_pose(1, 1, kT0);
