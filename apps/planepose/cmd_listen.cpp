@@ -70,6 +70,8 @@ void print_json(const ListenSummary& s, bool truth, const std::string& channel, 
   o["truths"] = s.truths;
   o["error_samples"] = s.errors.samples;
   o["decode_errors"] = s.decode_errors;
+  o["sources"] = s.sources;
+  o["other_source_messages"] = s.other_source_messages;
   o["channel"] = channel;
   o["duration_s"] = duration_s;
   std::fputs((json_text(o) + "\n").c_str(), stdout);
@@ -181,6 +183,10 @@ void print_error_row(const char* name, const ErrorVector& e) {
   std::printf("\n");
 }
 
+std::string quoted(const std::string& id) {
+  return "'" + id + "'";
+}
+
 void print_summary(const ListenSummary& s, bool truth, const std::string& channel,
                    double duration_s) {
   std::printf("listen: %lld poses on %s in %.1f s: %lld OK, %lld DEGRADED, %lld INVALID\n",
@@ -202,6 +208,19 @@ void print_summary(const ListenSummary& s, bool truth, const std::string& channe
   if (s.decode_errors > 0)
     std::printf("  %lld messages did not decode as their channel's type\n",
                 static_cast<long long>(s.decode_errors));
+  // Several daemons on one channel: their seqs interleave, and every figure above mixes them.
+  if (s.sources.size() + static_cast<size_t>(s.sources_beyond) > 1 || s.other_source_messages > 0) {
+    std::string names;
+    for (const std::string& id : s.sources) names += (names.empty() ? "" : ", ") + quoted(id);
+    if (s.sources_beyond > 0) names += " and " + std::to_string(s.sources_beyond) + " more";
+    std::printf("  sources heard: %s", names.c_str());
+    if (s.other_source_messages > 0)
+      std::printf("; %lld messages of other sources left out (--source)",
+                  static_cast<long long>(s.other_source_messages));
+    else
+      std::printf(" (mixed above: --source ID takes one)");
+    std::printf("\n");
+  }
   if (!truth) return;
   std::printf(
       "  truth: %lld truths, %lld poses matched by nearest utime (%lld without a truth), %lld "
@@ -229,7 +248,7 @@ int cmd_listen(int argc, char** argv) {
   ArgParser args(
       "listen",
       "planepose listen [--config FILE] [--channel C] [--truth] [--duration S] [--json] "
-      "[--quiet] [--poses-csv FILE] [--truth-csv FILE]",
+      "[--quiet] [--source ID] [--poses-csv FILE] [--truth-csv FILE]",
       "Subscribes to the pose channel over LCM and prints, once a second, the rate, the poses\n"
       "OK / DEGRADED / INVALID, the gaps (a seq jump, or a utime step above 1.5 median\n"
       "periods), the latency from mid-exposure to publication (p50, p99) and the last pose\n"
@@ -241,13 +260,17 @@ int cmd_listen(int argc, char** argv) {
       "--duration or SIGINT/SIGTERM. The LCM URL and channels come from --config's lcm\n"
       "section, else the defaults (udpm://239.255.76.67:7667?ttl=0, PLANEPOSE_*).\n"
       "--poses-csv and --truth-csv write what arrives as the pose CSV and truth.csv that\n"
-      "`planepose report` reads (--truth-csv implies --truth).");
+      "`planepose report` reads (--truth-csv implies --truth). Where several daemons share the\n"
+      "network, --source ID takes only the poses and health of the one whose lcm.source_id is\n"
+      "ID; the summary names every source heard.");
   add_config_option(args, Need::kOptional);  // its lcm section
   args.option("channel", "C", "pose channel (default: lcm.pose_channel, PLANEPOSE_POSE)");
   args.flag("truth", "pair the poses with the truth channel's truth_t and report the errors");
   args.option("duration", "S", "seconds to listen (default: until SIGINT/SIGTERM)");
   args.flag("json", "print one JSON object on stdout at the end");
   args.flag("quiet", "no per-second lines");
+  args.option("source", "ID",
+              "only the poses and health of this source_id (lcm.source_id; \"\" for none)");
   args.option("poses-csv", "FILE", "write every pose received to FILE (pose CSV, docs/formats.md)");
   args.option("truth-csv", "FILE", "write every truth received to FILE (truth.csv format)");
   if (!args.parse(argc, argv, 1)) return kExitOk;
@@ -281,7 +304,12 @@ int cmd_listen(int argc, char** argv) {
   CsvTap csv;
   if (args.has("poses-csv")) csv.open_poses(args.get("poses-csv"));
   if (args.has("truth-csv")) csv.open_truth(args.get("truth-csv"));
-  PoseListener listener(lcm, channel, truth);
+  ListenOptions listen_options;
+  if (args.has("source")) {
+    listen_options.by_source = true;
+    listen_options.source = args.get("source");
+  }
+  PoseListener listener(lcm, channel, truth, listen_options);
   listener.set_tap(&csv);
   listener.start();
   std::fprintf(stderr, "planepose listen: %s on %s%s%s\n", channel.c_str(), lcm.url.c_str(),

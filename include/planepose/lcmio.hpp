@@ -28,6 +28,10 @@ struct LcmOptions {
   std::string spots_channel = "PLANEPOSE_SPOTS";
   std::string health_channel = "PLANEPOSE_HEALTH";
   std::string truth_channel = "PLANEPOSE_TRUTH";
+  // Names this daemon in its pose_t and health_t, so that several (several vehicles) can share
+  // a network and its channels; "" when there is one. At most kLcmMaxSourceIdLength of
+  // A-Z a-z 0-9 . _ -.
+  std::string source_id;
   std::string check() const;
 };
 
@@ -39,12 +43,13 @@ const OptionSection<LcmOptions>& lcm_options_section();
 // Longest strings the messages carry (lcm_types/*.lcm): ids and stage names, health message.
 constexpr size_t kLcmMaxIdLength = 64;
 constexpr size_t kLcmMaxMessageLength = 1024;
+constexpr size_t kLcmMaxSourceIdLength = 32;
 
 // The pose as pose_t: utime = t_ns / 1000 (mid-exposure), Euler angles in degrees by the
 // convention of docs/frames.md (euler_from_rotation), euler_singular when |beta| is within
 // kEulerSingularTolerance rad of 90 deg, latency_us = published_utime - utime. spots_expected
 // falls back to the rig's count when the pose has none. The reason code is PoseReason's value
-// (pose_t.lcm has the same constants).
+// (pose_t.lcm has the same constants). source_id is left as it is (the publisher sets it once).
 void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t* out);
 
 // One camera's spots of the instant (seq, mid-exposure t_ns) as spots_t: at most
@@ -56,7 +61,7 @@ void to_lcm(const CameraSpots& spots, int64_t seq, int64_t t_ns, const std::stri
 
 // The health snapshot as health_t: at most MAX_CAMERAS cameras and MAX_STAGES stages, strings
 // cut to their limits at a UTF-8 character boundary; the recording state from
-// HealthSnapshot::recording (its failure is in state and message).
+// HealthSnapshot::recording (its failure is in state and message). source_id is left as it is.
 void to_lcm(const HealthSnapshot& health, health_t* out);
 
 // The inverse, as far as a subscriber needs it: seq, t_ns (utime * 1000), status, reason,
@@ -142,6 +147,10 @@ struct ListenOptions {
   // the mapping's error (time_error_us).
   int64_t truth_tolerance_us = 2'000;
   bool pair_truth = true;  // pair poses with truths (PoseListener: when it subscribes to truth)
+  // Only the poses and health of this source_id count (several daemons on one network); the
+  // others are counted as other_source_messages. All of them when by_source is false.
+  bool by_source = false;
+  std::string source;
 };
 
 // The last pose seen, for the per-second line.
@@ -174,6 +183,13 @@ struct ListenSummary {
   int8_t health_state = -1;   // of the last health_t; -1 before the first
   std::string health_message;
   LastPose last;
+  // The source_ids of the poses and health heard, in the order first heard (at most
+  // kMaxSources; more count in sources_beyond), and the messages of sources left out
+  // (ListenOptions::by_source).
+  static constexpr size_t kMaxSources = 16;
+  std::vector<std::string> sources;
+  int64_t sources_beyond = 0;
+  int64_t other_source_messages = 0;
 };
 
 // What changed since the previous take_interval() (the per-second line).
@@ -191,6 +207,10 @@ class ListenStats {
   void add_truth(const truth_t& msg);
   void add_health(const health_t& msg);
   void add_decode_error();
+  // Whether a message of this source_id counts (ListenOptions::by_source).
+  bool takes(const std::string& source_id) const {
+    return !options_.by_source || source_id == options_.source;
+  }
   ListenSummary summary() const;
   ListenInterval take_interval();
 
@@ -206,6 +226,8 @@ class ListenStats {
                     int64_t* time_error_us);
   void expire(int64_t now_utime);
   double median_period_us() const;
+  // Notes the source; false when its messages do not count (counted as other_source_messages).
+  bool heard_from(const std::string& source_id);
 
   ListenOptions options_;
   ListenSummary s_;

@@ -62,6 +62,10 @@ const OptionSection<LcmOptions>& lcm_options_section() {
           option<O>("truth_channel", &O::truth_channel, any_value(),
                     "the ground truth (`truth_t`, from `sim` or a replayed recording)",
                     "channel name"),
+          option<O>("source_id", &O::source_id, any_value(),
+                    "names this daemon in every `pose_t` and `health_t` (`source_id`), so that "
+                    "several daemons (vehicles) can share one network; empty when there is one",
+                    "up to 32 of A-Z a-z 0-9 . _ -"),
       },
       [](const O& o) -> OptionError {
         // LCM URLs are provider://network?options (udpm://, file://, memq://).
@@ -73,6 +77,12 @@ const OptionSection<LcmOptions>& lcm_options_section() {
             {"spots_channel", &o.spots_channel},
             {"health_channel", &o.health_channel},
             {"truth_channel", &o.truth_channel}};
+        if (o.source_id.size() > kLcmMaxSourceIdLength ||
+            o.source_id.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz"
+                                          "0123456789._-") != std::string::npos)
+          return {"source_id", "expected up to " + std::to_string(kLcmMaxSourceIdLength) +
+                                   " of A-Z a-z 0-9 . _ - (or nothing), found '" + o.source_id +
+                                   "'"};
         for (size_t i = 0; i < 4; ++i) {
           const std::string& c = *channels[i].second;
           if (!is_channel_name(c))

@@ -126,7 +126,20 @@ double ListenStats::median_period_us() const {
   return static_cast<double>(*mid);
 }
 
+bool ListenStats::heard_from(const std::string& source_id) {
+  if (std::find(s_.sources.begin(), s_.sources.end(), source_id) == s_.sources.end()) {
+    if (s_.sources.size() < ListenSummary::kMaxSources)
+      s_.sources.push_back(source_id);
+    else
+      ++s_.sources_beyond;
+  }
+  if (takes(source_id)) return true;
+  ++s_.other_source_messages;
+  return false;
+}
+
 void ListenStats::add_pose(const pose_t& m) {
+  if (!heard_from(m.source_id)) return;
   ++s_.poses;
   ++interval_.poses;
   switch (m.status) {
@@ -260,6 +273,7 @@ void ListenStats::expire(int64_t now_utime) {
 }
 
 void ListenStats::add_health(const health_t& m) {
+  if (!heard_from(m.source_id)) return;
   ++s_.health_messages;
   s_.health_state = m.state;
   s_.health_message = m.message;
@@ -344,7 +358,8 @@ struct PoseListener::Impl {
     }
     (self->stats.*Add)(*msg);
     if (self->tap == nullptr) return;
-    if constexpr (std::is_same_v<Msg, pose_t>) self->tap->on_pose(*msg);
+    if constexpr (std::is_same_v<Msg, pose_t>)
+      if (self->stats.takes(msg->source_id)) self->tap->on_pose(*msg);
     if constexpr (std::is_same_v<Msg, truth_t>) self->tap->on_truth(*msg);
   }
 

@@ -91,6 +91,9 @@ LcmPublisher::LcmPublisher(const LcmOptions& options, const Rig& rig)
   m.rig = rig;
   m.lcm = lcmio_detail::create_lcm(options.url, "LCM publisher");
   m.ensure_slots(rig.cameras.size());
+  // Set once: to_lcm leaves source_id as it is.
+  m.pose_msg.source_id = options.source_id;
+  m.health_msg.source_id = options.source_id;
 
   // Every buffer and string at its final size now, so that no pose and no snapshot allocates.
   reserve_for(m.pose_msg, &m.pose_buf);

@@ -437,6 +437,9 @@ RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options,
   m.yaml = config_yaml;
   m.source_text = config_source;
   m.log = log ? std::move(log) : [](int, const std::string&) {};
+  // Set once: to_lcm leaves source_id as it is.
+  m.pose_msg.source_id = lcm.source_id;
+  m.health_msg.source_id = lcm.source_id;
   m.channels[Impl::kPose] = lcm.pose_channel;
   m.channels[Impl::kSpots] = lcm.spots_channel;
   m.channels[Impl::kHealth] = lcm.health_channel;
@@ -469,6 +472,7 @@ RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options,
     m.cams.push_back(std::move(cam));
   }
   pose_t pose_longest{};
+  pose_longest.source_id.assign(kLcmMaxSourceIdLength, 'x');
   spots_t spots_longest{};
   spots_longest.camera_id.assign(kLcmMaxIdLength, 'x');
   health_t health_longest{};
@@ -477,6 +481,7 @@ RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options,
   for (int i = 0; i < health_t::MAX_STAGES; ++i)
     health_longest.stage_name[i].assign(kLcmMaxIdLength, 'x');
   health_longest.message.assign(kLcmMaxMessageLength, 'x');
+  health_longest.source_id.assign(kLcmMaxSourceIdLength, 'x');
   const size_t longest =
       static_cast<size_t>(std::max({pose_longest.getEncodedSize(), spots_longest.getEncodedSize(),
                                     health_longest.getEncodedSize(), truth_t{}.getEncodedSize()}));

@@ -96,6 +96,7 @@ solver:
   center: paper
 lcm:
   pose_channel: MY_POSE
+  source_id: VEHICLE-7
 )";
 
 std::string edited(const std::string& from, const std::string& to) {
@@ -137,6 +138,7 @@ TEST(Config, BaseIsValid) {
   EXPECT_EQ(c.solver.center, CenterMethod::kPaper);
   EXPECT_EQ(c.lcm.pose_channel, "MY_POSE");
   EXPECT_EQ(c.lcm.spots_channel, "PLANEPOSE_SPOTS");
+  EXPECT_EQ(c.lcm.source_id, "VEHICLE-7");
 }
 
 TEST(Config, EulerMatchesTheDesignConvention) {
@@ -592,6 +594,10 @@ const BadCase kBadCases[] = {
      "[6000, 6000]", "min < max"},
     {"lower_case_channel", "pose_channel: MY_POSE", "pose_channel: my_pose", "lcm.pose_channel",
      "pose_channel", "upper-case channel name"},
+    {"source_id_with_a_space", "source_id: VEHICLE-7", "source_id: my car", "lcm.source_id",
+     "source_id: my car", "expected up to 32 of A-Z a-z 0-9 . _ -"},
+    {"source_id_too_long", "source_id: VEHICLE-7", "source_id: vvvvvvvvvvvvvvvvvvvvvvvvvvvvvvvvv",
+     "lcm.source_id", "source_id:", "expected up to 32 of"},
     {"bad_center_enum", "center: paper", "center: mean", "solver.center", "center: mean",
      "expected one of paper, least-squares"},
     {"solver_check", "center: paper", "center: paper\n  min_spots_per_disk: 2",

@@ -309,6 +309,60 @@ TEST(LcmLive, ListenerOnAnotherChannelIgnoresThePoseChannel) {
   EXPECT_EQ(other.summary().truth_matched, 0);
 }
 
+// Two daemons (two vehicles) on the same group and channels, apart by lcm.source_id: every pose
+// and health carries its publisher's id; a listener by source takes one vehicle's messages and
+// counts the other's; one without names both sources.
+TEST(LcmLive, TwoSourcesOnOneChannelStayApartBySourceId) {
+  REQUIRE_NETNS();
+  const Rig rig = testing::make_rig();
+  LcmOptions a;
+  a.source_id = "VEHICLE-A";
+  LcmOptions b = a;
+  b.source_id = "vehicle_b.2";
+  ASSERT_EQ(a.check(), "");
+  ASSERT_EQ(b.check(), "");
+  ChannelRecorder recorder(a.url, "PLANEPOSE_(POSE|HEALTH)");
+  ListenOptions only_b;
+  only_b.by_source = true;
+  only_b.source = b.source_id;
+  PoseListener listen_b(a, "", false, only_b);
+  listen_b.start();
+  PoseListener listen_all(a, "", false);
+  listen_all.start();
+  LcmPublisher pub_a(a, rig);
+  LcmPublisher pub_b(b, rig);
+  RunPlan plan;
+  plan.instants = 51;  // health at instants 0 and 50
+  plan.lost_count = 0;
+  plan.truth = false;
+  publish_run(plan, &pub_a, nullptr, "");
+  plan.instants = 20;  // health at instant 0
+  publish_run(plan, &pub_b, nullptr, "");
+  ASSERT_TRUE(wait_for([&] { return listen_all.summary().poses == 71; }, 5.0));
+  ASSERT_TRUE(wait_for([&] { return recorder.count(a.pose_channel) == 71; }, 5.0));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+
+  const ListenSummary sb = listen_b.summary();
+  EXPECT_EQ(sb.poses, 20);
+  EXPECT_EQ(sb.health_messages, 1);
+  EXPECT_EQ(sb.other_source_messages, 51 + 2);
+  EXPECT_EQ(sb.gaps, 0) << "the other vehicle's seqs are not this one's gaps";
+  EXPECT_EQ(sb.sources, (std::vector<std::string>{"VEHICLE-A", "vehicle_b.2"}));
+  const ListenSummary all = listen_all.summary();
+  EXPECT_EQ(all.poses, 71);
+  EXPECT_EQ(all.health_messages, 3);
+  EXPECT_EQ(all.other_source_messages, 0);
+  EXPECT_EQ(all.sources, (std::vector<std::string>{"VEHICLE-A", "vehicle_b.2"}));
+
+  std::map<std::string, int> poses_by_source, health_by_source;
+  for (const auto& m : recorder.messages(a.pose_channel))
+    ++poses_by_source[decode<pose_t>(m).source_id];
+  for (const auto& m : recorder.messages(a.health_channel))
+    ++health_by_source[decode<health_t>(m).source_id];
+  EXPECT_EQ(poses_by_source, (std::map<std::string, int>{{"VEHICLE-A", 51}, {"vehicle_b.2", 20}}));
+  EXPECT_EQ(health_by_source, (std::map<std::string, int>{{"VEHICLE-A", 2}, {"vehicle_b.2", 1}}));
+}
+
 TEST(LcmLive, ThrowsNamingTheUrlForAnUnknownProvider) {
   const Rig rig = testing::make_rig();
   LcmOptions lcm;

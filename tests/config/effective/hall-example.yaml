@@ -173,6 +173,7 @@ lcm:
   spots_channel: "PLANEPOSE_SPOTS"
   health_channel: "PLANEPOSE_HEALTH"
   truth_channel: "PLANEPOSE_TRUTH"
+  source_id: ""
 record:
   max_bytes: 0
   min_free_bytes: 1073741824
