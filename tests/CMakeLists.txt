@@ -82,16 +82,16 @@ function(planepose_cli_test name)
   endif()
 endfunction()
 
-# planepose_live_test(NAME SOURCES a.cpp DEPS ... [TIMEOUT S] [LABEL l] [PARALLEL]
-#                     [DEFINITIONS D=V ...])
+# planepose_live_test(NAME SOURCES a.cpp DEPS ... [TIMEOUT S] [LABEL l] [DEFINITIONS D=V ...])
 # A test program with its own main(): it enters a private network namespace (docs/network.md)
 # while still single-threaded, so each test process (one per test) gets its own loopback with
 # 127.0.0.1 and 127.0.0.2; a test that cannot create the namespace is reported as skipped, with
-# the reason. RUN_SERIAL unless PARALLEL: the simulated rig, the daemon and their clients take
-# most of the 2-core machine, and beside other tests the completeness figures (99% of the
-# instants) would measure the machine. LABEL defaults to live; TIMEOUT to 120 s.
+# the reason. RUN_SERIAL: the simulated rig, the daemon and their clients take most of the 2-core
+# machine, and beside other tests the completeness figures (99% of the instants) would measure
+# the machine; other tests' SCHED_RR threads (a realtime pipeline) can also keep a listener off
+# the CPU until its socket buffer overflows. LABEL defaults to live; TIMEOUT to 120 s.
 function(planepose_live_test name)
-  cmake_parse_arguments(ARG "PARALLEL" "TIMEOUT;LABEL" "SOURCES;DEPS;DEFINITIONS" ${ARGN})
+  cmake_parse_arguments(ARG "" "TIMEOUT;LABEL" "SOURCES;DEPS;DEFINITIONS" ${ARGN})
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 120)
   endif()
@@ -106,12 +106,8 @@ function(planepose_live_test name)
                                              PLANEPOSE_BINARY="$<TARGET_FILE:planepose>"
                                              ${ARG_DEFINITIONS})
   add_dependencies(${name} planepose)
-  set(serial TRUE)
-  if(ARG_PARALLEL)
-    set(serial FALSE)
-  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL ${serial}
+                       PROPERTIES TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL TRUE
                                   SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" LABELS ${ARG_LABEL})
 endfunction()
 

@@ -6,14 +6,18 @@ target_include_directories(test_lcmio PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 # Their own main(): each test process enters a private network namespace (loopback with a
 # multicast route) while still single-threaded, so LCM's udpm multicast stays on the machine and
 # the test processes cannot hear each other; a test that cannot create the namespace is
-# reported as skipped, with the reason. No RUN_SERIAL: nothing they assert depends on the load
-# (rates and errors come from the messages' utimes; latency has a lower bound only).
+# reported as skipped, with the reason. RUN_SERIAL, as every live test: what they assert does not
+# depend on the load (rates and errors come from the messages' utimes; latency has a lower bound
+# only), but every message must arrive, and a listener kept off the CPU loses datagrams once its
+# socket buffer is full. Beside them in a CI run, TSan's app_bench_json ran its pipeline stages
+# at SCHED_RR (as the daemon does, with live cameras) on both cores, and the listener of
+# PublisherToListenerWithTruth lost 10 of 200 poses and 8 of 205 truths.
 find_program(PLANEPOSE_LCM_LOGGER lcm-logger DOC "lcm-logger from liblcm-bin")
 if(NOT PLANEPOSE_LCM_LOGGER)
   set(PLANEPOSE_LCM_LOGGER "")
 endif()
 planepose_live_test(test_lcmio_live SOURCES test_lcmio_live.cpp
-                    DEPS planepose::lcmio planepose::report PARALLEL LABEL live_threaded
+                    DEPS planepose::lcmio planepose::report LABEL live_threaded
                     DEFINITIONS LCM_LOGGER="${PLANEPOSE_LCM_LOGGER}")
 
 # Replaces the global allocation functions to count them.
