@@ -24,10 +24,12 @@ planepose_library(associate SOURCES associate/assignment.cpp associate/associato
 # The live pipeline: its stages (stages.hpp), their wiring, threads and SPSC rings (pipeline.cpp)
 # and the pairing policy (pairer.cpp, pure); the only library with threads besides the simulated
 # cameras and the acquisition.
+# Angular and linear rates from the poses (issue 17): a pure filter the output stage runs.
+planepose_library(rates SOURCES rates/rates.cpp DEPS planepose::core)
 find_package(Threads REQUIRED)
 planepose_library(pipeline SOURCES pipeline/pipeline.cpp pipeline/pairer.cpp
                   pipeline/detect_stage.cpp pipeline/solve_stage.cpp pipeline/output_stage.cpp
-                  DEPS planepose::associate Threads::Threads)
+                  DEPS planepose::associate planepose::rates Threads::Threads)
 planepose_library(trajectory SOURCES trajectory/trajectory.cpp DEPS planepose::core)
 planepose_library(study SOURCES study/montecarlo.cpp study/error_stats.cpp study/sweep.cpp
                   DEPS planepose::solver planepose::trajectory)

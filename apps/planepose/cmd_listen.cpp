@@ -40,6 +40,24 @@ bool plain_channel_name(const std::string& c) {
   return true;
 }
 
+// The rates' errors (RateErrors): per axis, and the NEES of each (null without a covariance).
+Json json_rate_errors(const RateErrors& r) {
+  Json o;
+  o["samples"] = r.samples;
+  const auto axes = [](const std::array<double, 3>& a) {
+    Json j = Json::array();
+    for (double v : a) j.push_back(v);
+    return j;
+  };
+  o["angular_rms_deg_s"] = axes(r.angular_rms_deg_s);
+  o["angular_bias_deg_s"] = axes(r.angular_mean_deg_s);
+  o["angular_nees"] = r.angular_nees_samples > 0 ? Json(r.angular_nees) : Json();
+  o["linear_rms_mm_s"] = axes(r.linear_rms_mm_s);
+  o["linear_bias_mm_s"] = axes(r.linear_mean_mm_s);
+  o["linear_nees"] = r.linear_nees_samples > 0 ? Json(r.linear_nees) : Json();
+  return o;
+}
+
 // The keys of docs/cli.md first, in its order, then the extras (missing poses by seq, truths
 // received, poses compared, decode errors, channel, duration).
 void print_json(const ListenSummary& s, bool truth, const std::string& channel, double duration_s) {
@@ -55,6 +73,7 @@ void print_json(const ListenSummary& s, bool truth, const std::string& channel, 
   o["latency_ms"]["max"] = s.poses > 0 ? s.latency_max_ms : NAN;
   // errors: null where nothing was compared (no --truth, or no OK pose met its truth).
   o["errors"] = truth && s.errors.samples > 0 ? json_error_stats(s.errors) : Json();
+  o["rates"] = truth && s.rate_errors.samples > 0 ? json_rate_errors(s.rate_errors) : Json();
   o["truth_matched"] = s.truth_matched;
   // |pose utime - truth utime| of the matched pairs: null without --truth or a match.
   if (truth && s.truth_matched > 0) {
@@ -236,6 +255,19 @@ void print_summary(const ListenSummary& s, bool truth, const std::string& channe
   print_error_row("std", s.errors.std);
   print_error_row("RMSE", s.errors.rms);
   print_error_row("max", s.errors.max);
+  const RateErrors& r = s.rate_errors;
+  if (r.samples == 0) return;
+  std::printf(
+      "  rates (estimate - truth), %lld poses:\n"
+      "    angular (body x y z): RMS %.4f %.4f %.4f deg/s, mean %+.4f %+.4f %+.4f deg/s, NEES "
+      "%.2f (3 when honest)\n"
+      "    linear (ground x y z): RMS %.3f %.3f %.3f mm/s, mean %+.3f %+.3f %+.3f mm/s, NEES "
+      "%.2f\n",
+      static_cast<long long>(r.samples), r.angular_rms_deg_s[0], r.angular_rms_deg_s[1],
+      r.angular_rms_deg_s[2], r.angular_mean_deg_s[0], r.angular_mean_deg_s[1],
+      r.angular_mean_deg_s[2], r.angular_nees, r.linear_rms_mm_s[0], r.linear_rms_mm_s[1],
+      r.linear_rms_mm_s[2], r.linear_mean_mm_s[0], r.linear_mean_mm_s[1], r.linear_mean_mm_s[2],
+      r.linear_nees);
 }
 
 }  // namespace

@@ -168,7 +168,9 @@ int cmd_sim(int argc, char** argv) {
   const std::string channel = config.lcm.truth_channel;
   std::atomic<int64_t> publish_failures{0};  // counted by the control thread
   auto sink = [&](const TruthSample& s) {
-    const planepose::truth_t m = truth_message(s.seq, s.mid_exposure_ns, s.ground_from_body);
+    const planepose::truth_t m =
+        truth_message(s.seq, s.mid_exposure_ns, s.ground_from_body,
+                      s.rates.angular_velocity_in_body, s.rates.velocity_in_ground);
     if (lcm.publish(channel, &m) != 0) publish_failures.fetch_add(1);
     if (csv.is_open()) {
       char line[512];

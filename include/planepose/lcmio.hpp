@@ -72,7 +72,8 @@ void from_lcm(const pose_t& msg, PoseOutput* out);
 Rigid3 ground_from_body(const truth_t& msg);
 // The truth message of frame instant `seq` at mid-exposure (what `planepose sim` publishes):
 // position, orientation and Euler angles as pose_t carries them.
-truth_t truth_message(int64_t seq, int64_t mid_exposure_ns, const Rigid3& ground_from_body);
+truth_t truth_message(int64_t seq, int64_t mid_exposure_ns, const Rigid3& ground_from_body,
+                      const Vec3& angular_velocity_in_body, const Vec3& velocity_in_ground);
 
 // Names of the codes as the listener prints them ("OK", "TOO_FEW_SPOTS", "PM"; "?" unknown).
 const char* lcm_status_name(int8_t status);
@@ -162,6 +163,18 @@ struct LastPose {
   bool euler_singular = false;
 };
 
+// Rates estimated minus true (pose_t against truth_t) over the matched OK poses that carry
+// rates: per body axis for the angular velocity, per ground axis for the linear one, and the
+// mean NEES of each against the pose's rates_covariance blocks (3 when the covariance is honest;
+// over the poses with a positive-definite block).
+struct RateErrors {
+  int64_t samples = 0;
+  std::array<double, 3> angular_rms_deg_s{}, angular_mean_deg_s{};
+  std::array<double, 3> linear_rms_mm_s{}, linear_mean_mm_s{};
+  double angular_nees = 0, linear_nees = 0;
+  int64_t angular_nees_samples = 0, linear_nees_samples = 0;
+};
+
 struct ListenSummary {
   int64_t poses = 0, ok = 0, degraded = 0, invalid = 0;  // invalid includes unknown codes
   double rate_hz = 0.0;  // (poses - 1) over the utime span of the poses
@@ -178,6 +191,7 @@ struct ListenSummary {
   // went out before the listener subscribed, so they cannot be matched.
   int64_t poses_before_truth = 0;
   ErrorStats errors;  // over the matched OK poses; samples = their number
+  RateErrors rate_errors;
   int64_t health_messages = 0;
   int64_t decode_errors = 0;  // messages on our channels that are not of the channel's type
   int8_t health_state = -1;   // of the last health_t; -1 before the first
@@ -218,8 +232,18 @@ class ListenStats {
   struct Sample {  // what the pairing keeps of a pose or a truth
     int8_t status = pose_t::INVALID;
     std::array<double, 3> position_mm{}, euler_deg{};
+    bool has_rates = false;
+    std::array<double, 3> angular_velocity{}, velocity_mm_s{};
+    std::array<double, 36> rates_covariance{};  // a pose's
+  };
+  struct RateSums {
+    int64_t n = 0;
+    std::array<double, 3> w_sum{}, w_sq{}, v_sum{}, v_sq{};
+    double w_nees = 0, v_nees = 0;
+    int64_t w_nees_n = 0, v_nees_n = 0;
   };
   void match(const Sample& pose, const Sample& truth, int64_t time_error_us);
+  void add_rate_error(const Sample& pose, const Sample& truth);
   // The partner in `pending` nearest to `utime` within truth_tolerance_us, taken out of it
   // (false: none).
   bool take_nearest(std::map<int64_t, Sample>* pending, int64_t utime, Sample* out,
@@ -234,6 +258,7 @@ class ListenStats {
   LatencyHistogram latency_;
   LatencyHistogram time_error_;
   ErrorAccumulator errors_;
+  RateSums rate_sums_;
   // Median of the recent utime steps: a small ring of the last positive steps.
   std::array<int64_t, 63> steps_{};
   size_t n_steps_ = 0, next_step_ = 0;

@@ -15,6 +15,7 @@
 #include "planepose/associate.hpp"
 #include "planepose/core.hpp"
 #include "planepose/image.hpp"
+#include "planepose/rates.hpp"
 #include "planepose/rig.hpp"
 #include "planepose/ring.hpp"
 #include "planepose/solver.hpp"
@@ -216,6 +217,7 @@ struct PoseOutput {
   int64_t host_received_ns = 0;      // the last frame of the instant complete on the host
   int64_t solved_ns = 0;             // CLOCK_REALTIME when the pose was ready for the sinks
   std::vector<CameraSpots> cameras;  // per camera of the rig
+  RateEstimate rates;                // the output stage's rates (invalid for an INVALID pose)
 };
 
 // kStarting: a live start, until every camera has sent a frame (no pose is published before).
@@ -272,6 +274,7 @@ struct PipelineOptions {
   // Where SCHED_RR is not permitted, nice -10, else as they are. 0 leaves them alone. A replay
   // never raises them: it would hold the cores for as long as it runs.
   int thread_priority = 5;
+  RateOptions rates;  // the output stage's rate filter (config section `rates`)
   std::string check() const;
 };
 

@@ -122,6 +122,7 @@ struct TruthSample {
   int64_t trigger_ns = 0;       // origin + k * period: the timestamp of the instant's frames
   int64_t mid_exposure_ns = 0;  // trigger + exposure / 2, the instant the pose refers to
   Rigid3 ground_from_body;      // at mid-exposure
+  BodyRates rates;              // at mid-exposure
 };
 
 // Called from the control thread once per instant, in order, as soon as the instant has

@@ -17,8 +17,6 @@
 namespace planepose {
 
 using Mat2 = Eigen::Matrix2d;
-using Vec6 = Eigen::Matrix<double, 6, 1>;
-using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Mat26 = Eigen::Matrix<double, 2, 6>;
 
 enum class SolverMethod { kPm, kMl };

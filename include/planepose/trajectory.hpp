@@ -27,6 +27,13 @@ class TrajectoryError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The motion's rates at an instant: the body's angular velocity in the body frame (rad/s) and
+// its origin's velocity in the ground frame (mm/s), as pose_t carries them.
+struct BodyRates {
+  Vec3 angular_velocity_in_body = Vec3::Zero();
+  Vec3 velocity_in_ground = Vec3::Zero();
+};
+
 class Trajectory {
  public:
   explicit Trajectory(TrajectoryKind kind = TrajectoryKind::kPaper51) : kind_(kind) {}
@@ -41,6 +48,7 @@ class Trajectory {
   // Pose at t seconds from the start. Tables interpolate (linear position, slerp attitude) and
   // hold their first and last rows outside their span.
   Rigid3 ground_from_body(double t_s) const;
+  BodyRates rates(double t_s) const;
   // Span of a table in seconds; 0 for the named, unbounded motions.
   double duration_s() const;
 

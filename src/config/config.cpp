@@ -283,6 +283,8 @@ constexpr StructureKey kStructureKeys[] = {
     {"top-level", "association", "map", "all defaults", "beam association and tracking options"},
     {"top-level", "pairing", "map", "all defaults", "frame pairing options"},
     {"top-level", "pipeline", "map", "all defaults", "the live pipeline's threads and rings"},
+    {"top-level", "rates", "map", "all defaults",
+     "the angular and linear rates of every pose (docs/rates.md)"},
     {"top-level", "acquisition", "map", "all defaults",
      "GigE Vision stream settings of every camera"},
     {"top-level", "lcm", "map", "all defaults", "LCM URL and channel names"},
@@ -1144,6 +1146,8 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
                cfg.pipeline);
   read_pipeline(r, Map(r, section(top, "pipeline"), pipeline_options_section().keys()), cfg,
                 cfg.pipeline);
+  read_options(r, Map(r, section(top, "rates"), rate_options_section().keys()),
+               rate_options_section(), cfg.pipeline.rates);
   read_options(r, Map(r, section(top, "acquisition"), acquisition_options_section().keys()),
                acquisition_options_section(), cfg.acquisition);
   read_options(r, Map(r, section(top, "lcm"), lcm_options_section().keys()), lcm_options_section(),
@@ -1223,6 +1227,7 @@ std::string effective_config_yaml(const Config& c) {
 
   w.section("pairing", pairing_options_section(), c.pipeline);
   w.section("pipeline", pipeline_options_section(), c.pipeline);
+  w.section("rates", rate_options_section(), c.pipeline.rates);
   w.section("acquisition", acquisition_options_section(), c.acquisition);
   w.section("lcm", lcm_options_section(), c.lcm);
   w.section("record", record_options_section(), c.record);
@@ -1255,6 +1260,7 @@ std::vector<std::pair<std::string, std::string>> config_key_tables() {
           {"association", options_table(association_options_section())},
           {"pairing", options_table(pairing_options_section())},
           {"pipeline", options_table(pipeline_options_section())},
+          {"rates", options_table(rate_options_section())},
           {"acquisition", options_table(acquisition_options_section())},
           {"lcm", options_table(lcm_options_section())},
           {"record", options_table(record_options_section())},

@@ -130,14 +130,30 @@ void write_no_pose(pose_t* out) {
   out->euler_singular = false;
 }
 
+// The rates as pose_t carries them: NaN and a zero covariance when there are none.
+void write_rates(const RateEstimate& r, pose_t* out) {
+  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int i = 0; i < 3; ++i) {
+    out->angular_velocity[i] = r.valid ? r.angular_velocity_in_body[i] : nan;
+    out->velocity_mm_s[i] = r.valid ? r.velocity_in_ground[i] : nan;
+  }
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) out->rates_covariance[6 * i + j] = r.valid ? r.covariance(i, j) : 0;
+}
+
 }  // namespace
 
-truth_t truth_message(int64_t seq, int64_t mid_exposure_ns, const Rigid3& ground_from_body) {
+truth_t truth_message(int64_t seq, int64_t mid_exposure_ns, const Rigid3& ground_from_body,
+                      const Vec3& angular_velocity_in_body, const Vec3& velocity_in_ground) {
   truth_t m{};
   m.utime = ns_to_us(mid_exposure_ns);
   m.seq = seq;
   m.timestamp_ns = mid_exposure_ns;
   write_pose(ground_from_body, &m);
+  for (int i = 0; i < 3; ++i) {
+    m.angular_velocity[i] = angular_velocity_in_body[i];
+    m.velocity_mm_s[i] = velocity_in_ground[i];
+  }
   return m;
 }
 
@@ -162,6 +178,7 @@ void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t
   for (int i = 0; i < 36; ++i)
     out->covariance[i] =
         pose.status == PoseStatus::kInvalid ? 0.0 : pose.covariance[static_cast<size_t>(i)];
+  write_rates(pose.status == PoseStatus::kInvalid ? RateEstimate{} : pose.rates, out);
   out->rms_px = pose.rms_px;
   out->spots_used = saturate<int16_t>(pose.spots_used);
   out->spots_expected =
@@ -293,6 +310,17 @@ void from_lcm(const pose_t& m, PoseOutput* out) {
   out->reason = static_cast<PoseReason>(m.reason);
   out->ground_from_body = rigid_from(m.position_mm, m.orientation);
   for (int i = 0; i < 36; ++i) out->covariance[static_cast<size_t>(i)] = m.covariance[i];
+  RateEstimate& r = out->rates;
+  r = {};
+  r.valid = std::isfinite(m.angular_velocity[0]);
+  if (r.valid) {
+    for (int i = 0; i < 3; ++i) {
+      r.angular_velocity_in_body[i] = m.angular_velocity[i];
+      r.velocity_in_ground[i] = m.velocity_mm_s[i];
+    }
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j) r.covariance(i, j) = m.rates_covariance[6 * i + j];
+  }
   out->rms_px = m.rms_px;
   out->spots_used = m.spots_used;
   out->spots_expected = m.spots_expected;

@@ -208,6 +208,11 @@ void ListenStats::add_pose(const pose_t& m) {
     p.status = m.status;
     p.position_mm = l.position_mm;
     p.euler_deg = l.euler_deg;
+    p.has_rates = std::isfinite(m.angular_velocity[0]);
+    p.angular_velocity = arr3(m.angular_velocity);
+    p.velocity_mm_s = arr3(m.velocity_mm_s);
+    std::copy(std::begin(m.rates_covariance), std::end(m.rates_covariance),
+              p.rates_covariance.begin());
     Sample t;
     int64_t dt = 0;
     if (take_nearest(&pending_truths_, m.utime, &t, &dt))
@@ -231,6 +236,9 @@ void ListenStats::add_truth(const truth_t& m) {
   Sample t;
   t.position_mm = arr3(m.position_mm);
   t.euler_deg = arr3(m.euler_deg);
+  t.has_rates = std::isfinite(m.angular_velocity[0]);
+  t.angular_velocity = arr3(m.angular_velocity);
+  t.velocity_mm_s = arr3(m.velocity_mm_s);
   Sample p;
   int64_t dt = 0;
   if (take_nearest(&pending_poses_, m.utime, &p, &dt))
@@ -258,8 +266,36 @@ bool ListenStats::take_nearest(std::map<int64_t, Sample>* pending, int64_t utime
 void ListenStats::match(const Sample& pose, const Sample& truth, int64_t time_error_us) {
   ++s_.truth_matched;
   time_error_.add(std::llabs(time_error_us));
-  if (pose.status == pose_t::OK)
-    errors_.add(error_of(pose.euler_deg, pose.position_mm, truth.euler_deg, truth.position_mm));
+  if (pose.status != pose_t::OK) return;
+  errors_.add(error_of(pose.euler_deg, pose.position_mm, truth.euler_deg, truth.position_mm));
+  if (pose.has_rates && truth.has_rates) add_rate_error(pose, truth);
+}
+
+void ListenStats::add_rate_error(const Sample& pose, const Sample& truth) {
+  RateSums& r = rate_sums_;
+  ++r.n;
+  Vec3 ew, ev;
+  for (size_t i = 0; i < 3; ++i) {
+    ew[static_cast<int>(i)] = pose.angular_velocity[i] - truth.angular_velocity[i];
+    ev[static_cast<int>(i)] = pose.velocity_mm_s[i] - truth.velocity_mm_s[i];
+    r.w_sum[i] += ew[static_cast<int>(i)];
+    r.w_sq[i] += ew[static_cast<int>(i)] * ew[static_cast<int>(i)];
+    r.v_sum[i] += ev[static_cast<int>(i)];
+    r.v_sq[i] += ev[static_cast<int>(i)] * ev[static_cast<int>(i)];
+  }
+  // The NEES of each block, where the block is a covariance (positive definite).
+  const auto nees = [&](int first, const Vec3& e, double* sum, int64_t* n) {
+    Mat3 c;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        c(i, j) = pose.rates_covariance[static_cast<size_t>(6 * (first + i) + first + j)];
+    const Eigen::LLT<Mat3> llt(c);
+    if (llt.info() != Eigen::Success) return;
+    *sum += e.dot(llt.solve(e));
+    ++*n;
+  };
+  nees(0, ew, &r.w_nees, &r.w_nees_n);
+  nees(3, ev, &r.v_nees, &r.v_nees_n);
 }
 
 void ListenStats::expire(int64_t now_utime) {
@@ -297,6 +333,22 @@ ListenSummary ListenStats::summary() const {
   s.latency_p99_ms = latency_.percentile_us(0.99) / 1e3;
   s.latency_max_ms = static_cast<double>(latency_.max_us()) / 1e3;
   s.errors = errors_.stats();
+  const RateSums& r = rate_sums_;
+  RateErrors& re = s.rate_errors;
+  re.samples = r.n;
+  if (r.n > 0) {
+    const double n = static_cast<double>(r.n);
+    for (size_t i = 0; i < 3; ++i) {
+      re.angular_rms_deg_s[i] = rad_to_deg(std::sqrt(r.w_sq[i] / n));
+      re.angular_mean_deg_s[i] = rad_to_deg(r.w_sum[i] / n);
+      re.linear_rms_mm_s[i] = std::sqrt(r.v_sq[i] / n);
+      re.linear_mean_mm_s[i] = r.v_sum[i] / n;
+    }
+  }
+  re.angular_nees_samples = r.w_nees_n;
+  re.linear_nees_samples = r.v_nees_n;
+  re.angular_nees = r.w_nees_n > 0 ? r.w_nees / static_cast<double>(r.w_nees_n) : 0.0;
+  re.linear_nees = r.v_nees_n > 0 ? r.v_nees / static_cast<double>(r.v_nees_n) : 0.0;
   return s;
 }
 

@@ -15,6 +15,18 @@ double percentile(std::vector<float>& v, double q) {
   return v[k];
 }
 
+// What a pose gives the rate filter: an INVALID one nothing, one with a covariance a
+// measurement, an OK one without (PM solver) a measurement of the configured sigmas, a DEGRADED
+// one without (its spots failed ML's test) no more than a prediction.
+using RowMajorMat6 = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>;
+
+RateInput rate_input(const PoseOutput& p) {
+  if (p.status == PoseStatus::kInvalid) return RateInput::kNone;
+  for (int i = 0; i < 6; ++i)
+    if (p.covariance[static_cast<size_t>(7 * i)] > 0.0) return RateInput::kMeasurement;
+  return p.status == PoseStatus::kOk ? RateInput::kUncovaried : RateInput::kPredictOnly;
+}
+
 double process_cpu_s() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
@@ -25,12 +37,13 @@ double process_cpu_s() {
 
 OutputStage::OutputStage(const PipelineOptions& options, PoseSink* sink,
                          SpscRing<PoseOutput>& poses)
-    : opt_(options), sink_(sink), poses_(poses) {
+    : opt_(options), sink_(sink), poses_(poses), rates_(options.rates) {
   latencies_.reserve(65536);
   scratch_.reserve(65536);
 }
 
 void OutputStage::reset() {
+  rates_.reset();
   last_cpu_ = process_cpu_s();
   last_wall_ = realtime_ns() * 1e-9;
 }
@@ -42,6 +55,8 @@ void OutputStage::run(RunState& run, HealthParts& parts) {
     const uint32_t ticket = run.output_waker.ticket();
     bool did = false;
     while (PoseOutput* p = poses_.front()) {
+      p->rates = rates_.update(p->t_ns, rate_input(*p), p->ground_from_body,
+                               Mat6(RowMajorMat6(p->covariance.data())));
       sink_->on_pose(*p);
       const int64_t now = realtime_ns();
       if (latencies_.size() < latencies_.capacity())

@@ -110,6 +110,7 @@ const OptionSection<PipelineOptions>& pipeline_options_section() {
 std::string PipelineOptions::check() const {
   if (std::string e = check_options(pairing_options_section(), *this); !e.empty()) return e;
   if (std::string e = check_options(pipeline_options_section(), *this); !e.empty()) return e;
+  if (std::string e = rates.check(); !e.empty()) return e;
   std::ostringstream e;
   if (frame_period_ns <= 0)
     e << "cameras[].rate_hz: expected a frame period > 0, found " << frame_period_ns << " ns";

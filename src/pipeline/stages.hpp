@@ -210,6 +210,7 @@ class OutputStage {
   const PipelineOptions& opt_;
   PoseSink* sink_;
   SpscRing<PoseOutput>& poses_;
+  RateFilter rates_;
   std::vector<float> latencies_, scratch_;
   HealthSnapshot health_out_;
   double last_cpu_ = 0, last_wall_ = 0;

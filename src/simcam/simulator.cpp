@@ -535,8 +535,9 @@ void Simulator::Impl::emit_truth(int64_t k, bool* sink_ok) {
   s.seq = k;
   s.trigger_ns = origin + k * period;
   s.mid_exposure_ns = s.trigger_ns + exposure / 2;
-  s.ground_from_body =
-      options.trajectory.ground_from_body(static_cast<double>(s.mid_exposure_ns - origin) * 1e-9);
+  const double t_s = static_cast<double>(s.mid_exposure_ns - origin) * 1e-9;
+  s.ground_from_body = options.trajectory.ground_from_body(t_s);
+  s.rates = options.trajectory.rates(t_s);
   if (sink && *sink_ok) {
     try {
       sink(s);

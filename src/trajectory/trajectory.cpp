@@ -1,5 +1,6 @@
 #include "planepose/trajectory.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -134,8 +135,11 @@ Rigid3 Trajectory::ground_from_body(double t) const {
       break;
     case TrajectoryKind::kTable: {
       const double t_ns = static_cast<double>(samples_.front().t_ns) + t * 1e9;
-      size_t i = 0;
-      while (i + 1 < samples_.size() && static_cast<double>(samples_[i + 1].t_ns) <= t_ns) ++i;
+      // The last sample at or before t (the first when t precedes them all).
+      const auto after = std::upper_bound(
+          samples_.begin() + 1, samples_.end(), t_ns,
+          [](double t, const Sample& x) { return t < static_cast<double>(x.t_ns); });
+      const size_t i = static_cast<size_t>(after - samples_.begin()) - 1;
       const Sample& a = samples_[i];
       if (i + 1 >= samples_.size() || t_ns <= static_cast<double>(a.t_ns))
         return {a.attitude.toRotationMatrix(), a.position};
@@ -146,6 +150,15 @@ Rigid3 Trajectory::ground_from_body(double t) const {
     }
   }
   return {rotation_from_euler(e), Vec3::Zero()};
+}
+
+BodyRates Trajectory::rates(double t_s) const {
+  // Central differences of the pose over +-h: exact to O(h²) for the smooth named motions
+  // (1e-10 relative at h = 10 us), the mean over the step for a table's piecewise motion.
+  constexpr double h = 1e-5;
+  const Rigid3 a = ground_from_body(t_s - h), b = ground_from_body(t_s + h);
+  return {log_so3(a.rotation.transpose() * b.rotation) / (2 * h),
+          (b.translation - a.translation) / (2 * h)};
 }
 
 }  // namespace planepose

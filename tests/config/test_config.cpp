@@ -94,6 +94,8 @@ frames:
     euler_deg: [0, 0, 0]
 solver:
   center: paper
+rates:
+  adapt_gain: 0.05
 lcm:
   pose_channel: MY_POSE
   source_id: VEHICLE-7
@@ -139,6 +141,8 @@ TEST(Config, BaseIsValid) {
   EXPECT_EQ(c.lcm.pose_channel, "MY_POSE");
   EXPECT_EQ(c.lcm.spots_channel, "PLANEPOSE_SPOTS");
   EXPECT_EQ(c.lcm.source_id, "VEHICLE-7");
+  EXPECT_EQ(c.pipeline.rates.adapt_gain, 0.05);
+  EXPECT_EQ(c.pipeline.rates.max_gap_ms, 50.0);  // default
 }
 
 TEST(Config, EulerMatchesTheDesignConvention) {
@@ -416,6 +420,7 @@ void expect_same_config(const Config& a, const Config& b) {
   expect_same_options(association_options_section(), a.association, b.association);
   expect_same_options(pairing_options_section(), a.pipeline, b.pipeline);
   expect_same_options(pipeline_options_section(), a.pipeline, b.pipeline);
+  expect_same_options(rate_options_section(), a.pipeline.rates, b.pipeline.rates);
   expect_same_options(acquisition_options_section(), a.acquisition, b.acquisition);
   expect_same_options(lcm_options_section(), a.lcm, b.lcm);
   expect_same_options(record_options_section(), a.record, b.record);
@@ -594,6 +599,10 @@ const BadCase kBadCases[] = {
      "[6000, 6000]", "min < max"},
     {"lower_case_channel", "pose_channel: MY_POSE", "pose_channel: my_pose", "lcm.pose_channel",
      "pose_channel", "upper-case channel name"},
+    {"rates_gain_zero", "adapt_gain: 0.05", "adapt_gain: 0", "rates.adapt_gain", "adapt_gain: 0",
+     "expected a number in (0, 1], found 0"},
+    {"rates_unknown_key", "adapt_gain: 0.05", "adapt_gian: 0.05", "rates.adapt_gian", "adapt_gian",
+     "unknown key"},
     {"source_id_with_a_space", "source_id: VEHICLE-7", "source_id: my car", "lcm.source_id",
      "source_id: my car", "expected up to 32 of A-Z a-z 0-9 . _ -"},
     {"source_id_too_long", "source_id: VEHICLE-7", "source_id: vvvvvvvvvvvvvvvvvvvvvvvvvvvvvvvvv",

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "planepose/lcmio.hpp"
+#include "planepose/trajectory.hpp"
 #include "support/rigs.hpp"
 
 namespace planepose::testing {
@@ -74,6 +75,23 @@ inline Spot make_spot(double u, double v) {
   return s;
 }
 
+// The rates of instant k's truth, and the error and covariance the poses' rates carry.
+inline BodyRates truth_rates(int64_t k) {
+  return {Vec3(0.1, -0.2, 0.01 * static_cast<double>(k % 7)),
+          Vec3(3.0, 0.5 * static_cast<double>(k % 5), -1.0)};
+}
+inline Vec6 injected_rate_error(int64_t k) {
+  Vec6 e;
+  e << 1e-3 * static_cast<double>(k % 3 - 1), 2e-3, 0.0, 0.1, -0.2 * static_cast<double>(k % 2),
+      0.05;
+  return e;
+}
+inline Mat6 rates_covariance() {
+  Vec6 d;
+  d << 4e-6, 4e-6, 1e-6, 0.01, 0.04, 0.0025;
+  return d.asDiagonal();
+}
+
 // A pose of instant k at mid-exposure t_ns, with n spots on camera 0 (labelled) and camera 1
 // absent on odd instants.
 inline PoseOutput make_pose(int64_t seq, int64_t k, int64_t t_ns, int spots_per_camera = 16) {
@@ -92,6 +110,11 @@ inline PoseOutput make_pose(int64_t seq, int64_t k, int64_t t_ns, int spots_per_
   p.solver = SolverMethod::kPm;
   p.association = AssociationStatus::kTracked;
   p.host_received_ns = t_ns + 7'000'000;
+  p.rates.valid = true;
+  p.rates.angular_velocity_in_body =
+      truth_rates(k).angular_velocity_in_body + injected_rate_error(k).head<3>();
+  p.rates.velocity_in_ground = truth_rates(k).velocity_in_ground + injected_rate_error(k).tail<3>();
+  p.rates.covariance = rates_covariance();
   p.cameras.resize(2);
   for (int c = 0; c < 2; ++c) {
     CameraSpots& cs = p.cameras[static_cast<size_t>(c)];
@@ -112,7 +135,9 @@ inline PoseOutput make_pose(int64_t seq, int64_t k, int64_t t_ns, int spots_per_
 
 inline truth_t make_truth(int64_t k, int64_t mid_exposure_ns) {
   // As `planepose sim` fills it (apps/planepose/cmd_sim.cpp).
-  return truth_message(k, mid_exposure_ns, truth_pose(k));
+  const BodyRates r = truth_rates(k);
+  return truth_message(k, mid_exposure_ns, truth_pose(k), r.angular_velocity_in_body,
+                       r.velocity_in_ground);
 }
 
 inline HealthSnapshot make_health(int cameras, int stages, int64_t t_ns) {

@@ -71,6 +71,11 @@ TEST(PoseToLcm, FieldsOfAKnownPose) {
   EXPECT_FALSE(m.euler_singular);
 
   for (int i = 0; i < 36; ++i) EXPECT_EQ(m.covariance[i], p.covariance[static_cast<size_t>(i)]);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(m.angular_velocity[i], p.rates.angular_velocity_in_body[i]);
+    EXPECT_EQ(m.velocity_mm_s[i], p.rates.velocity_in_ground[i]);
+  }
+  for (int i = 0; i < 36; ++i) EXPECT_EQ(m.rates_covariance[i], p.rates.covariance(i / 6, i % 6));
   EXPECT_EQ(m.rms_px, 0.12);
   EXPECT_EQ(m.spots_used, 32);
   EXPECT_EQ(m.spots_expected, 16);
@@ -91,6 +96,10 @@ TEST(PoseToLcm, FieldsOfAKnownPose) {
   EXPECT_LT((back.ground_from_body.rotation - g.rotation).cwiseAbs().maxCoeff(), 1e-14);
   EXPECT_EQ(back.ground_from_body.translation, g.translation);
   EXPECT_EQ(back.covariance, p.covariance);
+  EXPECT_TRUE(back.rates.valid);
+  EXPECT_EQ(back.rates.angular_velocity_in_body, p.rates.angular_velocity_in_body);
+  EXPECT_EQ(back.rates.velocity_in_ground, p.rates.velocity_in_ground);
+  EXPECT_EQ(back.rates.covariance, p.rates.covariance);
   EXPECT_EQ(back.spots_used, 32);
   EXPECT_EQ(back.host_received_ns, (t_ns + 7'000'000) / 1000 * 1000);
   EXPECT_EQ(back.solved_ns, published_ns / 1000 * 1000);
@@ -170,6 +179,13 @@ TEST(PoseToLcm, AnInvalidPoseCarriesNanNotAnIdentityPose) {
     for (double v : m.euler_deg) EXPECT_TRUE(std::isnan(v));
     EXPECT_FALSE(m.euler_singular);
     for (double v : m.covariance) EXPECT_EQ(v, 0.0);
+    // No rates either, whatever the filter had (it gives none for an INVALID pose).
+    for (double v : m.angular_velocity) EXPECT_TRUE(std::isnan(v));
+    for (double v : m.velocity_mm_s) EXPECT_TRUE(std::isnan(v));
+    for (double v : m.rates_covariance) EXPECT_EQ(v, 0.0);
+    PoseOutput back;
+    from_lcm(m, &back);
+    EXPECT_FALSE(back.rates.valid);
     EXPECT_EQ(m.seq, 7);
     EXPECT_EQ(m.latency_us, 5000);
   }
@@ -523,6 +539,47 @@ TEST(ListenStats, TruthPairingGivesTheInjectedErrors) {
   // The injected errors' own figures, computed by hand for one key: x_mm = 0.1 (k % 11 - 5).
   EXPECT_NEAR(s.errors.max[kXmm], 0.5, 1e-10);
   EXPECT_NEAR(s.errors.max[kGammaDeg], 0.01, 1e-10);
+}
+
+// The rates' errors of the matched OK poses against the truth's rates: per axis RMS and mean, and
+// the NEES against the poses' rates_covariance blocks, by hand from the injected errors.
+TEST(ListenStats, TruthPairingGivesTheRatesErrors) {
+  const Rig rig = testing::make_rig();
+  ListenStats st;
+  Vec6 sum = Vec6::Zero(), sq = Vec6::Zero();
+  double w_nees = 0, v_nees = 0;
+  int n = 0;
+  const Vec6 var = testing::rates_covariance().diagonal();
+  for (int64_t k = 0; k < 200; ++k) {
+    const int64_t t_ns = kT0 + k * 10'000'000;
+    PoseOutput p = make_pose(k, k, t_ns);
+    if (k % 10 == 3) p.rates = {};  // no rates (a filter restart): not compared
+    pose_t m{};
+    to_lcm(p, rig, t_ns + 3'000'000, &m);
+    st.add_pose(m);
+    st.add_truth(make_truth(k, t_ns));
+    if (p.status != PoseStatus::kOk || !p.rates.valid) continue;
+    const Vec6 e = testing::injected_rate_error(k);
+    sum += e;
+    sq += e.cwiseProduct(e);
+    w_nees += (e.head<3>().cwiseProduct(e.head<3>()).cwiseQuotient(var.head<3>())).sum();
+    v_nees += (e.tail<3>().cwiseProduct(e.tail<3>()).cwiseQuotient(var.tail<3>())).sum();
+    ++n;
+  }
+  const RateErrors r = st.summary().rate_errors;
+  ASSERT_EQ(r.samples, n);
+  EXPECT_EQ(r.angular_nees_samples, n);
+  for (int i = 0; i < 3; ++i) {
+    const auto k = static_cast<size_t>(i);
+    EXPECT_NEAR(r.angular_rms_deg_s[k], rad_to_deg(std::sqrt(sq[i] / n)), 1e-9) << i;
+    EXPECT_NEAR(r.angular_mean_deg_s[k], rad_to_deg(sum[i] / n), 1e-9) << i;
+    EXPECT_NEAR(r.linear_rms_mm_s[k], std::sqrt(sq[3 + i] / n), 1e-9) << i;
+    EXPECT_NEAR(r.linear_mean_mm_s[k], sum[3 + i] / n, 1e-9) << i;
+  }
+  EXPECT_NEAR(r.angular_nees, w_nees / n, 1e-9);
+  EXPECT_NEAR(r.linear_nees, v_nees / n, 1e-9);
+  // y is 2e-3 rad/s off at every pose: its RMS and mean are that, in deg/s.
+  EXPECT_NEAR(r.angular_rms_deg_s[1], rad_to_deg(2e-3), 1e-12);
 }
 
 // The poses' times are the cameras' clocks mapped to the host's, the truths' the simulator's:

@@ -26,6 +26,7 @@ struct MlRecord {
   SolverMethod solver = SolverMethod::kPm;
   Rigid3 ground_from_body;
   Mat6 covariance = Mat6::Zero();
+  RateEstimate rates;
   std::vector<Observation> observations;  // the labelled spots, with their covariances
 };
 
@@ -38,6 +39,7 @@ class MlSink final : public PoseSink {
     r.reason = p.reason;
     r.solver = p.solver;
     r.ground_from_body = p.ground_from_body;
+    r.rates = p.rates;
     for (int i = 0; i < 6; ++i)
       for (int j = 0; j < 6; ++j) r.covariance(i, j) = p.covariance[static_cast<size_t>(6 * i + j)];
     for (size_t c = 0; c < p.cameras.size(); ++c)
@@ -102,13 +104,31 @@ TEST(PipelineMl, SpotsThatFailTheChiSquareTestDegradeThePose) {
   EXPECT_GE(inconsistent, 99);
 }
 
-TEST(PipelineMl, PaperMotionReachesTheBound) {
-  const Config cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
+// One run of the paper motion for the suite's tests (ctest runs PipelineMlPaper in one
+// process): 1000 instants of config/paper-rig.yaml with its ML solver.
+struct PaperRun {
+  Config cfg;
+  std::unique_ptr<RenderSource> source;
+  std::vector<MlRecord> poses;
+};
+
+const PaperRun& paper_run() {
+  static const PaperRun* run = [] {
+    auto* r = new PaperRun;
+    r->cfg = load_config(PLANEPOSE_SOURCE_DIR "/config/paper-rig.yaml");
+    r->poses = run_rendered(r->cfg, r->cfg.solver, 1000, &r->source);
+    return r;
+  }();
+  return *run;
+}
+
+TEST(PipelineMlPaper, PosesReachTheBound) {
+  const PaperRun& run = paper_run();
+  const Config& cfg = run.cfg;
   ASSERT_EQ(cfg.solver.method, SolverMethod::kMl);
   const int frames = 1000;
-  std::unique_ptr<RenderSource> source_ptr;
-  std::vector<MlRecord> poses = run_rendered(cfg, cfg.solver, frames, &source_ptr);
-  const RenderSource& source = *source_ptr;
+  std::vector<MlRecord> poses = run.poses;
+  const RenderSource& source = *run.source;
   ASSERT_EQ(static_cast<int>(poses.size()), frames);
 
   ErrorVector sumsq{}, maxabs{}, bound_var{};
@@ -146,6 +166,52 @@ TEST(PipelineMl, PaperMotionReachesTheBound) {
   EXPECT_LE(maxabs[kXmm], 1.0);
   EXPECT_LE(maxabs[kYmm], 1.0);
   EXPECT_LE(maxabs[kZmm], 2.5);
+}
+
+// Issue 17's rates on the paper-5.2 motion, whose rates are known analytically: the output
+// stage's filter over the ML poses, against Trajectory::rates at each instant. Angular-rate RMS
+// <= 0.1 deg/s and |mean| <= 0.02 deg/s per body axis, the angular rates' covariance honest
+// (mean NEES within 20 % of 3), from the first pose with rates on (the filter's start and its
+// adaptation from the default densities are part of what is judged).
+TEST(PipelineMlPaper, RatesAreAccurateAndHonest) {
+  const PaperRun& run = paper_run();
+  const std::vector<MlRecord>& poses = run.poses;
+  const RenderSource* source = run.source.get();
+  ASSERT_EQ(poses.size(), 1000u);
+  Vec3 sum = Vec3::Zero(), sumsq = Vec3::Zero(), vsumsq = Vec3::Zero();
+  double nees = 0.0, vnees = 0.0;
+  int n = 0;
+  for (const MlRecord& r : poses) {
+    ASSERT_EQ(r.status, PoseStatus::kOk);
+    // Rates from the third pose on (three fix a constant acceleration).
+    ASSERT_EQ(r.rates.valid, &r - poses.data() >= 2);
+    if (!r.rates.valid) continue;
+    const BodyRates truth = source->trajectory().rates((r.t_ns - source->origin_ns()) * 1e-9);
+    const Vec3 e = r.rates.angular_velocity_in_body - truth.angular_velocity_in_body;
+    const Vec3 ev = r.rates.velocity_in_ground - truth.velocity_in_ground;
+    sum += e;
+    sumsq += e.cwiseProduct(e);
+    vsumsq += ev.cwiseProduct(ev);
+    nees += e.dot(r.rates.covariance.topLeftCorner<3, 3>().ldlt().solve(e));
+    vnees += ev.dot(r.rates.covariance.bottomRightCorner<3, 3>().ldlt().solve(ev));
+    ++n;
+  }
+  const Vec3 rms = (sumsq / n).cwiseSqrt() * (180.0 / kPi), mean = sum / n * (180.0 / kPi);
+  const Vec3 vrms = (vsumsq / n).cwiseSqrt();
+  std::printf(
+      "[rates] %d poses: angular RMS %.4f %.4f %.4f deg/s, mean %+.4f %+.4f %+.4f deg/s, "
+      "NEES %.3f; linear RMS %.3f %.3f %.3f mm/s, NEES %.3f\n",
+      n, rms[0], rms[1], rms[2], mean[0], mean[1], mean[2], nees / n, vrms[0], vrms[1], vrms[2],
+      vnees / n);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_LE(rms[k], 0.1) << "axis " << k;
+    EXPECT_LE(std::abs(mean[k]), 0.02) << "axis " << k;
+  }
+  EXPECT_NEAR(nees / n, 3.0, 0.6);
+  // paper-5.2 does not translate: the linear rates' covariance keeps the white-jerk model's
+  // allowance for a motion that never comes, so it can only be pessimistic here (its honesty on
+  // a translating motion: tests/rates/test_rates.cpp). Never optimistic.
+  EXPECT_LE(vnees / n, 3.6);
 }
 
 }  // namespace

@@ -152,6 +152,16 @@ pipeline:
   tracking: true
   health_period_s: 1
   thread_priority: 5
+rates:
+  enabled: true
+  angular_jerk_psd: 0.001
+  linear_jerk_psd: 1000
+  adapt: true
+  adapt_gain: 0.1
+  adapt_range: 10000
+  max_gap_ms: 50
+  sigma_without_covariance_deg: 0.01
+  sigma_without_covariance_mm: 0.5
 acquisition:
   packet_delay_ns: 0
   socket_buffer_bytes: 16777216
