@@ -74,6 +74,21 @@ void print_json(const ListenSummary& s, bool truth, const std::string& channel, 
   // errors: null where nothing was compared (no --truth, or no OK pose met its truth).
   o["errors"] = truth && s.errors.samples > 0 ? json_error_stats(s.errors) : Json();
   o["rates"] = truth && s.rate_errors.samples > 0 ? json_rate_errors(s.rate_errors) : Json();
+  // The published covariance's honesty: null without --truth or a pose with one.
+  o["pose_nees"] = truth && s.pose_nees_samples > 0 ? Json(s.pose_nees) : Json();
+  // What a consumer's client::PoseBuffer makes of the stream 10 ms past each OK pose.
+  if (truth && s.extrapolation.samples > 0) {
+    const ExtrapolationErrors& x = s.extrapolation;
+    Json& e = o["extrapolation"];
+    e["horizon_ms"] = x.horizon_ms;
+    e["samples"] = x.samples;
+    e["ok_answers"] = x.ok_answers;
+    e["attitude_error_p99_deg"]["poses"] = x.pose_p99_deg;
+    e["attitude_error_p99_deg"]["extrapolated"] = x.extrapolated_p99_deg;
+    e["attitude_error_p99_deg"]["held"] = x.held_p99_deg;
+  } else {
+    o["extrapolation"] = Json();
+  }
   o["truth_matched"] = s.truth_matched;
   // |pose utime - truth utime| of the matched pairs: null without --truth or a match.
   if (truth && s.truth_matched > 0) {
@@ -255,6 +270,17 @@ void print_summary(const ListenSummary& s, bool truth, const std::string& channe
   print_error_row("std", s.errors.std);
   print_error_row("RMSE", s.errors.rms);
   print_error_row("max", s.errors.max);
+  if (s.pose_nees_samples > 0)
+    std::printf("  pose covariance: NEES %.2f over %lld poses (6 when honest)\n", s.pose_nees,
+                static_cast<long long>(s.pose_nees_samples));
+  const ExtrapolationErrors& x = s.extrapolation;
+  if (x.samples > 0)
+    std::printf(
+        "  %.0f ms past each OK pose (client::PoseBuffer), attitude error p99: extrapolated "
+        "%.5f deg, the pose held %.5f deg, the poses themselves %.5f deg (%lld of %lld answers "
+        "OK)\n",
+        x.horizon_ms, x.extrapolated_p99_deg, x.held_p99_deg, x.pose_p99_deg,
+        static_cast<long long>(x.ok_answers), static_cast<long long>(x.samples));
   const RateErrors& r = s.rate_errors;
   if (r.samples == 0) return;
   std::printf(

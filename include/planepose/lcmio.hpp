@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "planepose/client.hpp"
 #include "planepose/health_t.hpp"
 #include "planepose/pipeline.hpp"
 #include "planepose/pose_t.hpp"
@@ -152,6 +153,8 @@ struct ListenOptions {
   // others are counted as other_source_messages. All of them when by_source is false.
   bool by_source = false;
   std::string source;
+  // The horizon of ExtrapolationErrors (with truth pairing), microseconds past each OK pose.
+  int64_t extrapolation_horizon_us = 10'000;
 };
 
 // The last pose seen, for the per-second line.
@@ -175,6 +178,18 @@ struct RateErrors {
   int64_t angular_nees_samples = 0, linear_nees_samples = 0;
 };
 
+// What a consumer's client::PoseBuffer (client.hpp) makes of the stream: after each OK pose,
+// the attitude `horizon_ms` past it (extrapolated with the pose's rates), against the truth at
+// that instant; beside it the error of holding the pose instead, and the poses' own error.
+// Errors are rotation angles; p99s are the lower edges of their bins: 1e-6 deg below 0.01 deg,
+// 1e-5 below 0.1, 1e-4 below 1, 1e-3 below 10 (LatencyHistogram's, in 1e-6 deg).
+struct ExtrapolationErrors {
+  double horizon_ms = 0;
+  int64_t samples = 0;     // extrapolations that met their truth
+  int64_t ok_answers = 0;  // of them, answers with status OK
+  double pose_p99_deg = 0, extrapolated_p99_deg = 0, held_p99_deg = 0;
+};
+
 struct ListenSummary {
   int64_t poses = 0, ok = 0, degraded = 0, invalid = 0;  // invalid includes unknown codes
   double rate_hz = 0.0;  // (poses - 1) over the utime span of the poses
@@ -192,6 +207,12 @@ struct ListenSummary {
   int64_t poses_before_truth = 0;
   ErrorStats errors;  // over the matched OK poses; samples = their number
   RateErrors rate_errors;
+  // The mean NEES of the matched OK poses' errors (rotation as a ground-frame small angle, then
+  // position) against their covariance (6 when it is honest), over those with a
+  // positive-definite one; 0 when none.
+  double pose_nees = 0;
+  int64_t pose_nees_samples = 0;
+  ExtrapolationErrors extrapolation;
   int64_t health_messages = 0;
   int64_t decode_errors = 0;  // messages on our channels that are not of the channel's type
   int8_t health_state = -1;   // of the last health_t; -1 before the first
@@ -232,6 +253,8 @@ class ListenStats {
   struct Sample {  // what the pairing keeps of a pose or a truth
     int8_t status = pose_t::INVALID;
     std::array<double, 3> position_mm{}, euler_deg{};
+    std::array<double, 4> orientation{};  // w, x, y, z
+    std::array<double, 36> covariance{};  // a pose's
     bool has_rates = false;
     std::array<double, 3> angular_velocity{}, velocity_mm_s{};
     std::array<double, 36> rates_covariance{};  // a pose's
@@ -241,9 +264,18 @@ class ListenStats {
     std::array<double, 3> w_sum{}, w_sq{}, v_sum{}, v_sq{};
     double w_nees = 0, v_nees = 0;
     int64_t w_nees_n = 0, v_nees_n = 0;
+    double pose_nees = 0;
+    int64_t pose_nees_n = 0;
   };
   void match(const Sample& pose, const Sample& truth, int64_t time_error_us);
   void add_rate_error(const Sample& pose, const Sample& truth);
+  void add_pose_nees(const Sample& pose, const Sample& truth);
+  struct Prediction {  // an extrapolation waiting for the truth of its instant
+    std::array<double, 4> extrapolated{}, held{};
+    bool ok = false;
+  };
+  void predict(const pose_t& m);
+  void judge(const Prediction& p, const std::array<double, 4>& truth);
   // The partner in `pending` nearest to `utime` within truth_tolerance_us, taken out of it
   // (false: none).
   bool take_nearest(std::map<int64_t, Sample>* pending, int64_t utime, Sample* out,
@@ -266,6 +298,13 @@ class ListenStats {
   int64_t last_seq_ = 0, last_utime_ = 0;
   // Partners waiting for each other, by utime.
   std::map<int64_t, Sample> pending_poses_, pending_truths_;
+  // The extrapolation: the consumer's buffer, the predictions waiting for their truth (by the
+  // utime they are for) and the recent truths' attitudes for predictions that come after them.
+  client::PoseBuffer buffer_;
+  std::map<int64_t, Prediction> pending_predictions_;
+  std::map<int64_t, std::array<double, 4>> recent_truths_;
+  LatencyHistogram pose_angle_, extrapolated_angle_, held_angle_;  // in 1e-6 deg
+  int64_t extrapolation_ok_ = 0;
   // poses_before_truth: the utime of the first truth (INT64_MAX: none yet), and the utimes of
   // the poses that came before it (up to a bound; beyond it they are counted as before it).
   int64_t first_truth_utime_ = INT64_MAX;

@@ -113,6 +113,18 @@ ErrorVector pose_error(const pose_t& pose, const truth_t& truth) {
 
 // --- ListenStats ---
 
+namespace {
+
+// Angle between two attitudes (w, x, y, z), in 1e-6 deg (the histograms' unit).
+int64_t angle_udeg(const std::array<double, 4>& a, const std::array<double, 4>& b) {
+  // The angle of a* b by atan2: acos of the dot product loses its precision near zero.
+  const Quat q = Quat(a[0], a[1], a[2], a[3]).normalized().conjugate() *
+                 Quat(b[0], b[1], b[2], b[3]).normalized();
+  return std::llround(rad_to_deg(2 * std::atan2(q.vec().norm(), std::abs(q.w()))) * 1e6);
+}
+
+}  // namespace
+
 ListenStats::ListenStats(const ListenOptions& options) : options_(options) {
   interval_latency_.reserve(1024);
 }
@@ -208,6 +220,8 @@ void ListenStats::add_pose(const pose_t& m) {
     p.status = m.status;
     p.position_mm = l.position_mm;
     p.euler_deg = l.euler_deg;
+    std::copy(std::begin(m.orientation), std::end(m.orientation), p.orientation.begin());
+    std::copy(std::begin(m.covariance), std::end(m.covariance), p.covariance.begin());
     p.has_rates = std::isfinite(m.angular_velocity[0]);
     p.angular_velocity = arr3(m.angular_velocity);
     p.velocity_mm_s = arr3(m.velocity_mm_s);
@@ -219,6 +233,7 @@ void ListenStats::add_pose(const pose_t& m) {
       match(p, t, dt);
     else
       pending_poses_[m.utime] = p;
+    predict(m);
     expire(m.utime);
   }
 }
@@ -236,6 +251,7 @@ void ListenStats::add_truth(const truth_t& m) {
   Sample t;
   t.position_mm = arr3(m.position_mm);
   t.euler_deg = arr3(m.euler_deg);
+  std::copy(std::begin(m.orientation), std::end(m.orientation), t.orientation.begin());
   t.has_rates = std::isfinite(m.angular_velocity[0]);
   t.angular_velocity = arr3(m.angular_velocity);
   t.velocity_mm_s = arr3(m.velocity_mm_s);
@@ -245,6 +261,14 @@ void ListenStats::add_truth(const truth_t& m) {
     match(p, t, -dt);
   else
     pending_truths_[m.utime] = t;
+  // The extrapolations made for this instant, and this attitude for those still to come.
+  const int64_t tol = options_.truth_tolerance_us;
+  auto it = pending_predictions_.lower_bound(m.utime - tol);
+  while (it != pending_predictions_.end() && it->first <= m.utime + tol) {
+    judge(it->second, t.orientation);
+    it = pending_predictions_.erase(it);
+  }
+  recent_truths_[m.utime] = t.orientation;
   expire(m.utime);
 }
 
@@ -268,7 +292,50 @@ void ListenStats::match(const Sample& pose, const Sample& truth, int64_t time_er
   time_error_.add(std::llabs(time_error_us));
   if (pose.status != pose_t::OK) return;
   errors_.add(error_of(pose.euler_deg, pose.position_mm, truth.euler_deg, truth.position_mm));
+  add_pose_nees(pose, truth);
+  pose_angle_.add(angle_udeg(pose.orientation, truth.orientation));
   if (pose.has_rates && truth.has_rates) add_rate_error(pose, truth);
+}
+
+void ListenStats::predict(const pose_t& m) {
+  buffer_.add(m);
+  if (m.status != pose_t::OK) return;
+  const int64_t at = m.utime + options_.extrapolation_horizon_us;
+  const client::Answer a = buffer_.at(at);
+  Prediction p;
+  std::copy(std::begin(a.orientation), std::end(a.orientation), p.extrapolated.begin());
+  std::copy(std::begin(m.orientation), std::end(m.orientation), p.held.begin());
+  p.ok = a.status == client::Answer::OK;
+  // The truth of that instant may have come already (a daemon slower than a frame period).
+  const int64_t tol = options_.truth_tolerance_us;
+  for (auto it = recent_truths_.lower_bound(at - tol);
+       it != recent_truths_.end() && it->first <= at + tol; ++it) {
+    judge(p, it->second);
+    return;
+  }
+  pending_predictions_[at] = p;
+}
+
+void ListenStats::judge(const Prediction& p, const std::array<double, 4>& truth) {
+  extrapolated_angle_.add(angle_udeg(p.extrapolated, truth));
+  held_angle_.add(angle_udeg(p.held, truth));
+  extrapolation_ok_ += p.ok;
+}
+
+void ListenStats::add_pose_nees(const Sample& pose, const Sample& truth) {
+  const auto rotation = [](const std::array<double, 4>& q) {
+    return Quat(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+  };
+  Vec6 e;
+  e.head<3>() = log_so3(rotation(pose.orientation) * rotation(truth.orientation).transpose());
+  for (int i = 0; i < 3; ++i)
+    e[3 + i] = pose.position_mm[static_cast<size_t>(i)] - truth.position_mm[static_cast<size_t>(i)];
+  const Mat6 c =
+      Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(pose.covariance.data());
+  const Eigen::LLT<Mat6> llt(c);
+  if (!e.allFinite() || llt.info() != Eigen::Success) return;  // no covariance (PM)
+  rate_sums_.pose_nees += e.dot(llt.solve(e));
+  ++rate_sums_.pose_nees_n;
 }
 
 void ListenStats::add_rate_error(const Sample& pose, const Sample& truth) {
@@ -306,6 +373,10 @@ void ListenStats::expire(int64_t now_utime) {
   }
   while (!pending_truths_.empty() && pending_truths_.begin()->first < oldest)
     pending_truths_.erase(pending_truths_.begin());
+  while (!pending_predictions_.empty() && pending_predictions_.begin()->first < oldest)
+    pending_predictions_.erase(pending_predictions_.begin());
+  while (!recent_truths_.empty() && recent_truths_.begin()->first < oldest)
+    recent_truths_.erase(recent_truths_.begin());
 }
 
 void ListenStats::add_health(const health_t& m) {
@@ -349,6 +420,15 @@ ListenSummary ListenStats::summary() const {
   re.linear_nees_samples = r.v_nees_n;
   re.angular_nees = r.w_nees_n > 0 ? r.w_nees / static_cast<double>(r.w_nees_n) : 0.0;
   re.linear_nees = r.v_nees_n > 0 ? r.v_nees / static_cast<double>(r.v_nees_n) : 0.0;
+  ExtrapolationErrors& x = s.extrapolation;
+  x.horizon_ms = static_cast<double>(options_.extrapolation_horizon_us) / 1e3;
+  x.samples = extrapolated_angle_.count();
+  x.ok_answers = extrapolation_ok_;
+  x.pose_p99_deg = pose_angle_.percentile_us(0.99) * 1e-6;
+  x.extrapolated_p99_deg = extrapolated_angle_.percentile_us(0.99) * 1e-6;
+  x.held_p99_deg = held_angle_.percentile_us(0.99) * 1e-6;
+  s.pose_nees_samples = r.pose_nees_n;
+  s.pose_nees = r.pose_nees_n > 0 ? r.pose_nees / static_cast<double>(r.pose_nees_n) : 0.0;
   return s;
 }
 

@@ -262,6 +262,49 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   EXPECT_LE(mx.at("y_mm").get<double>(), 1.5);
   EXPECT_LE(mx.at("z_mm").get<double>(), 4.0);
   EXPECT_GE(j.at("health_messages").get<double>(), 9);
+  // The rates (issue 17) against the simulator's analytic ones, over the same OK poses: every
+  // OK pose carries them (the filter started before the listener did), within the RMS and bias
+  // bounds of the pipeline test (tests/pipeline/test_pipeline_ml.cpp). That test judges the
+  // covariance's honesty (NEES within 20 % of 3); one live 10-s window of an adapting filter
+  // scatters more (3.0 to 4.0 in six runs here), so this one only guards against a covariance
+  // that is far off either way.
+  const testing::Json& rates = j.at("rates");
+  ASSERT_TRUE(rates.is_object()) << slurp(listen.out);
+  std::printf(
+      "[e2e] rates of %.0f poses: angular RMS %.4f %.4f %.4f deg/s, mean %+.4f %+.4f %+.4f "
+      "deg/s, NEES %.2f; linear RMS %.3f %.3f %.3f mm/s, NEES %.2f; pose NEES %.2f\n",
+      rates.at("samples").get<double>(), rates.at("angular_rms_deg_s")[0].get<double>(),
+      rates.at("angular_rms_deg_s")[1].get<double>(),
+      rates.at("angular_rms_deg_s")[2].get<double>(),
+      rates.at("angular_bias_deg_s")[0].get<double>(),
+      rates.at("angular_bias_deg_s")[1].get<double>(),
+      rates.at("angular_bias_deg_s")[2].get<double>(), rates.at("angular_nees").get<double>(),
+      rates.at("linear_rms_mm_s")[0].get<double>(), rates.at("linear_rms_mm_s")[1].get<double>(),
+      rates.at("linear_rms_mm_s")[2].get<double>(), rates.at("linear_nees").get<double>(),
+      j.at("pose_nees").get<double>());
+  EXPECT_GE(rates.at("samples").get<double>(), 0.95 * j.at("error_samples").get<double>());
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_LE(rates.at("angular_rms_deg_s")[static_cast<size_t>(k)].get<double>(), 0.1) << k;
+    EXPECT_LE(std::abs(rates.at("angular_bias_deg_s")[static_cast<size_t>(k)].get<double>()), 0.02)
+        << k;
+  }
+  EXPECT_GE(rates.at("angular_nees").get<double>(), 1.5);
+  EXPECT_LE(rates.at("angular_nees").get<double>(), 4.5);
+  EXPECT_NEAR(j.at("pose_nees").get<double>(), 6.0, 1.2);  // the poses' own covariance
+  // A consumer's client::PoseBuffer 10 ms past each OK pose: as accurate as the poses (p99
+  // within twice theirs), where holding the pose is not.
+  const testing::Json& x = j.at("extrapolation");
+  ASSERT_TRUE(x.is_object()) << slurp(listen.out);
+  const testing::Json& p99 = x.at("attitude_error_p99_deg");
+  std::printf(
+      "[e2e] 10 ms past each OK pose, attitude error p99: extrapolated %.5f deg, held %.5f deg, "
+      "poses %.5f deg; %.0f of %.0f answers OK\n",
+      p99.at("extrapolated").get<double>(), p99.at("held").get<double>(),
+      p99.at("poses").get<double>(), x.at("ok_answers").get<double>(),
+      x.at("samples").get<double>());
+  EXPECT_LE(p99.at("extrapolated").get<double>(), 2.0 * p99.at("poses").get<double>());
+  EXPECT_GT(p99.at("held").get<double>(), 2.0 * p99.at("poses").get<double>());
+  EXPECT_GE(x.at("ok_answers").get<double>(), 0.95 * x.at("samples").get<double>());
   // The daemon's own live latency (frame complete -> published), from its health log.
   const std::string log = slurp(run.err);
   EXPECT_NE(log.find("health OK"), std::string::npos) << log.substr(0, 2000);

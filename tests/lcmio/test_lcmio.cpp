@@ -500,6 +500,7 @@ TEST(ListenStats, TruthPairingGivesTheInjectedErrors) {
   ListenStats st;
   ErrorAccumulator expected;
   int64_t ok = 0;
+  double nees = 0;
   for (int64_t k = 0; k < 300; ++k) {
     const int64_t t_ns = kT0 + k * 10'000'000 + 2'500'123;  // not on a microsecond
     const PoseOutput p = make_pose(k, k, t_ns);
@@ -519,6 +520,11 @@ TEST(ListenStats, TruthPairingGivesTheInjectedErrors) {
     if (p.status != PoseStatus::kOk || (k >= 200 && k < 210)) continue;
     ++ok;
     expected.add(testing::injected_error(k));
+    // The pose NEES against make_pose's diagonal covariance, from the poses themselves.
+    const Rigid3 est = p.ground_from_body, tru = testing::truth_pose(k);
+    Vec6 d;
+    d << log_so3(est.rotation * tru.rotation.transpose()), est.translation - tru.translation;
+    for (int i = 0; i < 6; ++i) nees += d[i] * d[i] / p.covariance[static_cast<size_t>(7 * i)];
     // The message errors are montecarlo's pose_error of the same poses.
     const ErrorVector e = pose_error(m, t);
     const ErrorVector e_study = pose_error(p.ground_from_body, testing::truth_pose(k));
@@ -536,6 +542,8 @@ TEST(ListenStats, TruthPairingGivesTheInjectedErrors) {
   EXPECT_EQ(s.truth_unmatched, 10);
   EXPECT_EQ(s.errors.samples, ok);
   testing::expect_error_stats_near(s.errors, expected.stats(), 1e-10);
+  EXPECT_EQ(s.pose_nees_samples, ok);
+  EXPECT_NEAR(s.pose_nees, nees / static_cast<double>(ok), 1e-9 * s.pose_nees);
   // The injected errors' own figures, computed by hand for one key: x_mm = 0.1 (k % 11 - 5).
   EXPECT_NEAR(s.errors.max[kXmm], 0.5, 1e-10);
   EXPECT_NEAR(s.errors.max[kGammaDeg], 0.01, 1e-10);
@@ -580,6 +588,49 @@ TEST(ListenStats, TruthPairingGivesTheRatesErrors) {
   EXPECT_NEAR(r.linear_nees, v_nees / n, 1e-9);
   // y is 2e-3 rad/s off at every pose: its RMS and mean are that, in deg/s.
   EXPECT_NEAR(r.angular_rms_deg_s[1], rad_to_deg(2e-3), 1e-12);
+}
+
+// The extrapolation figures: exact poses of a constant-rate rotation with their rates, so that
+// the PoseBuffer's attitude 10 ms past each pose is exact and holding the pose is off by the
+// rotation over 10 ms. Truths arrive both before and after the poses they judge.
+TEST(ListenStats, ExtrapolationTenMillisecondsPastEachPose) {
+  ListenStats st;
+  const Vec3 w(0.05, -0.1, 0.2);  // rad/s, body
+  const Mat3 r0 = exp_so3(Vec3(0.2, -0.1, 0.3));
+  const auto attitude = [&](int64_t k) { return r0 * exp_so3(w * (0.01 * k)); };
+  const auto quat = [](const Mat3& r, double* out) {
+    const Quat q(r);
+    out[0] = q.w(), out[1] = q.x(), out[2] = q.y(), out[3] = q.z();
+  };
+  for (int64_t k = 0; k < 100; ++k) {
+    pose_t m{};
+    m.utime = kT0 / 1000 + k * 10'000;
+    m.seq = k;
+    m.status = pose_t::OK;
+    quat(attitude(k), m.orientation);
+    for (int i = 0; i < 3; ++i) {
+      m.angular_velocity[i] = w[i];
+      m.velocity_mm_s[i] = 0.0;
+    }
+    const truth_t t =
+        truth_message(k, m.utime * 1000, Rigid3{attitude(k), Vec3::Zero()}, w, Vec3::Zero());
+    if (k % 2 == 0) {
+      st.add_pose(m);
+      st.add_truth(t);
+    } else {
+      st.add_truth(t);
+      st.add_pose(m);
+    }
+  }
+  const ExtrapolationErrors x = st.summary().extrapolation;
+  EXPECT_EQ(x.horizon_ms, 10.0);
+  EXPECT_EQ(x.samples, 99);  // the last pose's instant has no truth
+  EXPECT_EQ(x.ok_answers, 99);
+  EXPECT_LE(x.extrapolated_p99_deg, 2e-6);
+  EXPECT_LE(x.pose_p99_deg, 2e-6);
+  // 0.13 deg lies in the histogram's 1e-4 deg bins: the p99 is its bin's lower edge.
+  EXPECT_LE(x.held_p99_deg, rad_to_deg(w.norm() * 0.01));
+  EXPECT_GT(x.held_p99_deg, rad_to_deg(w.norm() * 0.01) - 1e-4);
 }
 
 // The poses' times are the cameras' clocks mapped to the host's, the truths' the simulator's:

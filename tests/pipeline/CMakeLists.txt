@@ -6,6 +6,7 @@ planepose_test(test_pipeline SOURCES test_pipeline.cpp
 # PipelineMlPaper's tests share one rendered run (one process).
 planepose_test(test_pipeline_ml SOURCES test_pipeline_ml.cpp
                DEPS planepose::pipeline planepose::simcam planepose::config planepose::study
+                    planepose_lcmtypes
                ONE_PROCESS_SUITES PipelineMlPaper)
 # The pairing policy (pairer.hpp) without threads: every branch of the solve stage's decisions.
 planepose_test(test_pairer SOURCES test_pairer.cpp DEPS planepose::pipeline)

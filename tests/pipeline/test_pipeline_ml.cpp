@@ -5,12 +5,17 @@
 // and <= 2.5 mm (z), and the published covariance honest (NEES).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <memory>
+#include <limits>
 #include <mutex>
 #include <thread>
+#include <vector>
 
+#include "planepose/client.hpp"
 #include "planepose/config.hpp"
 #include "planepose/pipeline.hpp"
 #include "planepose/simcam.hpp"
@@ -212,6 +217,70 @@ TEST(PipelineMlPaper, RatesAreAccurateAndHonest) {
   // allowance for a motion that never comes, so it can only be pessimistic here (its honesty on
   // a translating motion: tests/rates/test_rates.cpp). Never optimistic.
   EXPECT_LE(vnees / n, 3.6);
+}
+
+// A pose of the run as pose_t carries it (what a consumer's PoseBuffer gets).
+pose_t message_of(const MlRecord& r, int64_t seq) {
+  pose_t m{};
+  m.utime = r.t_ns / 1000;
+  m.seq = seq;
+  m.status = static_cast<int8_t>(r.status);
+  const Quat q = r.ground_from_body.quaternion();
+  m.orientation[0] = q.w(), m.orientation[1] = q.x(), m.orientation[2] = q.y(),
+  m.orientation[3] = q.z();
+  for (int i = 0; i < 3; ++i) m.position_mm[i] = r.ground_from_body.translation[i];
+  for (int i = 0; i < 36; ++i) m.covariance[i] = r.covariance(i / 6, i % 6);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int i = 0; i < 3; ++i) {
+    m.angular_velocity[i] = r.rates.valid ? r.rates.angular_velocity_in_body[i] : nan;
+    m.velocity_mm_s[i] = r.rates.valid ? r.rates.velocity_in_ground[i] : nan;
+  }
+  for (int i = 0; i < 36; ++i) m.rates_covariance[i] = r.rates.covariance(i / 6, i % 6);
+  return m;
+}
+
+double p99(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(std::ceil(0.99 * static_cast<double>(v.size()))) - 1];
+}
+
+// Issue 17's client number: the attitude 10 ms past the newest pose, as a consumer's PoseBuffer
+// extrapolates it with the pose's rates, against the truth at that instant. Its error's p99 is
+// at most twice the poses' own; holding the newest pose instead (the baseline) is far worse.
+// Errors are rotation angles (deg), over the poses with rates.
+TEST(PipelineMlPaper, TenMillisecondsPastTheNewestPoseTheAttitudeHoldsItsAccuracy) {
+  const PaperRun& run = paper_run();
+  const RenderSource& source = *run.source;
+  client::PoseBuffer buffer;
+  std::vector<double> pose_err, extrapolated_err, held_err;
+  int ok = 0;
+  const auto truth_at = [&](int64_t utime) {
+    return source.trajectory().ground_from_body((utime * 1000 - source.origin_ns()) * 1e-9);
+  };
+  const auto angle_deg = [](const Mat3& a, const Mat3& b) {
+    return rad_to_deg(log_so3(a * b.transpose()).norm());
+  };
+  for (size_t k = 0; k < run.poses.size(); ++k) {
+    const MlRecord& r = run.poses[k];
+    const pose_t m = message_of(r, static_cast<int64_t>(k));
+    ASSERT_TRUE(buffer.add(m));
+    if (!r.rates.valid) continue;
+    const int64_t t = m.utime + 10'000;
+    const client::Answer a = buffer.at(t);
+    ok += a.status == client::Answer::OK;
+    const Quat q(a.orientation[0], a.orientation[1], a.orientation[2], a.orientation[3]);
+    pose_err.push_back(angle_deg(r.ground_from_body.rotation, truth_at(m.utime).rotation));
+    extrapolated_err.push_back(angle_deg(q.toRotationMatrix(), truth_at(t).rotation));
+    held_err.push_back(angle_deg(r.ground_from_body.rotation, truth_at(t).rotation));
+  }
+  const double pose = p99(pose_err), extrapolated = p99(extrapolated_err), held = p99(held_err);
+  std::printf(
+      "[client] %zu poses, attitude error p99: poses %.5f deg, 10 ms extrapolated %.5f "
+      "deg (%.2f x), the newest pose held %.5f deg (%.1f x)\n",
+      pose_err.size(), pose, extrapolated, extrapolated / pose, held, held / pose);
+  EXPECT_EQ(ok, static_cast<int>(pose_err.size()));  // every answer OK (all poses are)
+  EXPECT_LE(extrapolated, 2.0 * pose);
+  EXPECT_GT(held, 2.0 * pose);  // what the rates buy
 }
 
 }  // namespace
