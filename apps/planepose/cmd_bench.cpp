@@ -26,6 +26,7 @@
 #include "planepose/config.hpp"
 #include "planepose/image.hpp"
 #include "planepose/imageio.hpp"
+#include "planepose/rates.hpp"
 #include "planepose/render.hpp"
 #include "planepose/report.hpp"
 #include "planepose/solver.hpp"
@@ -264,6 +265,31 @@ class Workloads {
         i = (i + 1) % ml_inputs_.size();
       };
     }
+    if (bench == "rate_filter") {
+      // The output stage's rate filter over 1000 ML-like poses of the paper motion (the default
+      // rig's pose noise), restarted where the poses wrap around.
+      auto poses = std::make_shared<std::vector<Rigid3>>();
+      const Trajectory traj(TrajectoryKind::kPaper52);
+      std::mt19937_64 rng(1);
+      std::normal_distribution<double> n01;
+      Vec6 sigma;
+      sigma << deg_to_rad(0.0007), deg_to_rad(0.0003), deg_to_rad(0.0027), 0.05, 0.02, 0.18;
+      const Mat6 cov = sigma.cwiseProduct(sigma).asDiagonal();
+      for (int k = 0; k < 1000; ++k) {
+        Rigid3 g = traj.ground_from_body(k * 0.01);
+        Vec3 e(n01(rng), n01(rng), n01(rng));
+        g.rotation = exp_so3(sigma.head<3>().cwiseProduct(e)) * g.rotation;
+        poses->push_back(g);
+      }
+      auto filter = std::make_shared<RateFilter>(config_.pipeline.rates);
+      return [poses, filter, cov, k = int64_t{0}]() mutable {
+        const size_t i = static_cast<size_t>(k % 1000);
+        if (i == 0) filter->reset();
+        benchmark::DoNotOptimize(
+            filter->update(k * 10'000'000, RateInput::kMeasurement, (*poses)[i], cov));
+        ++k;
+      };
+    }
     if (bench == "render_frame" || bench == "render_frame_naive") {
       const RenderOptions render_options = config_.simulation.render_options();
       const Camera& cam = rig_.cameras[0];
@@ -414,6 +440,7 @@ int cmd_bench(int argc, char** argv) {
       {"solve_ml_us", "us", "solve_ml", "pm_on_the_same_spots", "solve_pm", false, 1e-3},
       {"render_frames_per_s", "frames/s", "render_frame", "fresh_noise_point_sampled",
        "render_frame_naive", true, 1e9},
+      {"rate_filter_us", "us", "rate_filter", "ml_solve_it_follows", "solve_ml", false, 1e-3},
   };
   std::vector<Figure> figures;
   std::vector<std::string> live_names, replay_names;

@@ -3,7 +3,7 @@
 // (planepose/pose_t.hpp): a consumer copies nothing else. Single-threaded: feed it the poses
 // and ask it from one thread, or guard it with your own lock.
 //
-//   planepose::client::PoseBuffer buffer;              // defaults: docs/client.md
+//   planepose::client::PoseBuffer buffer;              // Options: docs/client.md
 //   buffer.add(pose);                                  // every pose_t, in arrival order
 //   planepose::client::Answer a = buffer.at(utime);    // any instant, microseconds (Unix)
 //   if (a.status == planepose::client::Answer::OK) use(a.orientation, a.position_mm);
@@ -30,9 +30,10 @@ namespace client {
 struct Options {
   // How far past the newest pose an answer may be extrapolated and still be OK, ms.
   double max_extrapolation_ms = 20.0;
-  // Two poses further apart than this (or with seq not consecutive) have a gap between them:
-  // an answer between them is DEGRADED.
-  double max_step_ms = 15.0;
+  // Poses whose seq are not consecutive (seq counts frame periods), or with an INVALID pose
+  // between them, have a gap between them: an answer between them is DEGRADED. So do poses
+  // further apart than max_step_ms, when it is above 0 (0: seq alone decides).
+  double max_step_ms = 0.0;
   // Poses kept; older ones are forgotten (an instant before the oldest is INVALID).
   size_t capacity = 256;
 };
@@ -162,9 +163,9 @@ class PoseBuffer {
       s.cov[i] = m.covariance[i];
       s.rates_cov[i] = s.rates ? m.rates_covariance[i] : 0.0;
     }
-    const bool gap =
-        n_ > 0 && (gap_after_newest_ || s.seq != newest().seq + 1 ||
-                   static_cast<double>(s.utime - newest().utime) > 1e3 * opt_.max_step_ms);
+    const bool too_far = opt_.max_step_ms > 0 &&
+                         static_cast<double>(s.utime - newest().utime) > 1e3 * opt_.max_step_ms;
+    const bool gap = n_ > 0 && (gap_after_newest_ || s.seq != newest().seq + 1 || too_far);
     head_ = (head_ + 1) % ring_.size();
     ring_[head_] = s;
     gap_before_[head_] = gap;

@@ -26,8 +26,9 @@ struct RateOptions {
   bool adapt = true;
   double adapt_gain = 0.1;
   double adapt_range = 1e4;
-  // A step between poses longer than this (or backwards in time) restarts the filter.
-  double max_gap_ms = 50.0;
+  // A step between poses longer than this many frame periods (or backwards in time) restarts
+  // the filter.
+  double max_gap_periods = 5.0;
   // Measurement sigmas for an OK pose without covariance (solver.method pm), per axis.
   double sigma_without_covariance_deg = 0.01;
   double sigma_without_covariance_mm = 0.5;
@@ -62,7 +63,8 @@ class RateFilter {
   using StateMat = Eigen::Matrix<double, kStates, kStates>;
   using StateVec = Eigen::Matrix<double, kStates, 1>;
 
-  explicit RateFilter(const RateOptions& options = {});
+  // frame_period_ns: the poses' nominal spacing (max_gap_periods is in its units).
+  explicit RateFilter(const RateOptions& options = {}, int64_t frame_period_ns = 10'000'000);
 
   // The next pose in time order (t_ns: its mid-exposure instant). `covariance` is read for
   // kMeasurement only. Never allocates.
@@ -82,6 +84,7 @@ class RateFilter {
   RateEstimate estimate() const;
 
   RateOptions opt_;
+  double max_gap_s_;
   bool started_ = false;
   int64_t t_ns_ = 0;
   Mat3 attitude_ = Mat3::Identity();  // the filter's ground_from_body rotation

@@ -37,7 +37,7 @@ double process_cpu_s() {
 
 OutputStage::OutputStage(const PipelineOptions& options, PoseSink* sink,
                          SpscRing<PoseOutput>& poses)
-    : opt_(options), sink_(sink), poses_(poses), rates_(options.rates) {
+    : opt_(options), sink_(sink), poses_(poses), rates_(options.rates, options.frame_period_ns) {
   latencies_.reserve(65536);
   scratch_.reserve(65536);
 }

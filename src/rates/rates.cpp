@@ -47,9 +47,9 @@ const OptionSection<RateOptions>& rate_options_section() {
                     "of the pose's prediction from five poses back - 1)"),
           option<O>("adapt_range", &O::adapt_range, at_least(1.0),
                     "the densities stay within this factor of their start, either way"),
-          option<O>("max_gap_ms", &O::max_gap_ms, positive(),
-                    "a longer step between poses, in ms (or one back in time), restarts the "
-                    "filter"),
+          option<O>("max_gap_periods", &O::max_gap_periods, positive(),
+                    "a step between poses longer than this many frame periods (or one back in "
+                    "time) restarts the filter"),
           option<O>("sigma_without_covariance_deg", &O::sigma_without_covariance_deg, positive(),
                     "the attitude sigma per axis, in degrees, of an OK pose without covariance (PM "
                     "solver)"),
@@ -64,7 +64,9 @@ std::string RateOptions::check() const {
   return check_options(rate_options_section(), *this);
 }
 
-RateFilter::RateFilter(const RateOptions& options) : opt_(options) {
+RateFilter::RateFilter(const RateOptions& options, int64_t frame_period_ns)
+    : opt_(options),
+      max_gap_s_(options.max_gap_periods * static_cast<double>(frame_period_ns) * 1e-9) {
   for (int i = 0; i < 6; ++i) {
     const double q0 = i < 3 ? opt_.angular_jerk_psd : opt_.linear_jerk_psd;
     log_q_[static_cast<size_t>(i)] = std::log(q0);
@@ -208,7 +210,7 @@ RateEstimate RateFilter::update(int64_t t_ns, RateInput input, const Rigid3& g,
   }
   const bool measures = input != RateInput::kPredictOnly;
   const double dt = static_cast<double>(t_ns - t_ns_) * 1e-9;
-  if (started_ && (dt <= 0.0 || dt * 1e3 > opt_.max_gap_ms)) {
+  if (started_ && (dt <= 0.0 || dt > max_gap_s_)) {
     started_ = false;
     ++restarts_;
   }

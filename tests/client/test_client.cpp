@@ -142,6 +142,27 @@ TEST(PoseBuffer, NeverOkFromADegradedPoseAGapOrBeyondTheLimit) {
   }
 }
 
+// seq decides what a gap is, whatever the rate: 20 Hz poses, 50 ms apart, are none.
+TEST(PoseBuffer, ConsecutivePosesOfASlowStreamHaveNoGap) {
+  PoseBuffer b;
+  for (int64_t k = 0; k < 5; ++k) {
+    pose_t m = pose_at(5 * k);
+    m.seq = k;
+    b.add(m);
+  }
+  EXPECT_EQ(+b.at(kT0 + 125'000).status, Answer::OK);
+  EXPECT_LT(angle_to(b.at(kT0 + 125'000), attitude(0.125)), 1e-12);
+  client::Options o;
+  o.max_step_ms = 20;  // a limit the consumer sets: 50 ms steps are then gaps
+  PoseBuffer strict(o);
+  for (int64_t k = 0; k < 5; ++k) {
+    pose_t m = pose_at(5 * k);
+    m.seq = k;
+    strict.add(m);
+  }
+  EXPECT_EQ(+strict.at(kT0 + 125'000).status, Answer::DEGRADED);
+}
+
 TEST(PoseBuffer, WithoutRatesTheNewestPoseIsHeld) {
   PoseBuffer b;
   b.add(pose_at(0, pose_t::OK, false));

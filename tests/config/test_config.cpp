@@ -142,7 +142,7 @@ TEST(Config, BaseIsValid) {
   EXPECT_EQ(c.lcm.spots_channel, "PLANEPOSE_SPOTS");
   EXPECT_EQ(c.lcm.source_id, "VEHICLE-7");
   EXPECT_EQ(c.pipeline.rates.adapt_gain, 0.05);
-  EXPECT_EQ(c.pipeline.rates.max_gap_ms, 50.0);  // default
+  EXPECT_EQ(c.pipeline.rates.max_gap_periods, 5.0);  // default
 }
 
 TEST(Config, EulerMatchesTheDesignConvention) {

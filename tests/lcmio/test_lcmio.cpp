@@ -597,7 +597,7 @@ TEST(ListenStats, ExtrapolationTenMillisecondsPastEachPose) {
   ListenStats st;
   const Vec3 w(0.05, -0.1, 0.2);  // rad/s, body
   const Mat3 r0 = exp_so3(Vec3(0.2, -0.1, 0.3));
-  const auto attitude = [&](int64_t k) { return r0 * exp_so3(w * (0.01 * k)); };
+  const auto attitude = [&](int64_t k) -> Mat3 { return r0 * exp_so3(w * (0.01 * k)); };
   const auto quat = [](const Mat3& r, double* out) {
     const Quat q(r);
     out[0] = q.w(), out[1] = q.x(), out[2] = q.y(), out[3] = q.z();

@@ -180,7 +180,7 @@ TEST(RateFilter, GapsRestartAndPosesWithoutAPoseHaveNoRates) {
   ASSERT_TRUE(p.valid);
   EXPECT_GT(p.covariance(2, 2), var);
   EXPECT_EQ(filter.restarts(), 0);
-  // Within max_gap_ms (50 ms) of the last step: no restart.
+  // Within max_gap_periods (5, 50 ms at the default 10 ms) of the last step: no restart.
   EXPECT_TRUE(filter.update(105 * kPeriodNs, RateInput::kMeasurement, pose_at(105), c).valid);
   EXPECT_EQ(filter.restarts(), 0);
   // 60 ms: a restart, and rates again from the third pose.
@@ -191,6 +191,12 @@ TEST(RateFilter, GapsRestartAndPosesWithoutAPoseHaveNoRates) {
   // Back in time: a restart.
   EXPECT_FALSE(filter.update(50 * kPeriodNs, RateInput::kMeasurement, pose_at(50), c).valid);
   EXPECT_EQ(filter.restarts(), 2);
+  // The limit is in frame periods: at 20 Hz, 50-ms steps are no gap.
+  RateFilter slow(RateOptions{}, 50'000'000);
+  for (int64_t k = 0; k < 10; ++k)
+    EXPECT_EQ(slow.update(k * 50'000'000, RateInput::kMeasurement, pose_at(5 * k), c).valid,
+              k >= 2);
+  EXPECT_EQ(slow.restarts(), 0);
   // A restart cannot start from a prediction.
   filter.reset();
   EXPECT_FALSE(filter.update(200 * kPeriodNs, RateInput::kPredictOnly, pose_at(200), c).valid);

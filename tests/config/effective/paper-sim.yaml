@@ -159,7 +159,7 @@ rates:
   adapt: true
   adapt_gain: 0.1
   adapt_range: 10000
-  max_gap_ms: 50
+  max_gap_periods: 5
   sigma_without_covariance_deg: 0.01
   sigma_without_covariance_mm: 0.5
 acquisition:
