@@ -292,19 +292,25 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   EXPECT_LE(rates.at("angular_nees").get<double>(), 4.5);
   EXPECT_NEAR(j.at("pose_nees").get<double>(), 6.0, 1.2);  // the poses' own covariance
   // A consumer's client::PoseBuffer 10 ms past each OK pose: as accurate as the poses (p99
-  // within twice theirs), where holding the pose is not.
+  // within twice theirs), where holding the pose is not. The truth exists only at the
+  // instants: at the sanitized builds' 20 Hz no instant lies 10 ms past a pose, and listen says
+  // so with null rather than a number.
   const testing::Json& x = j.at("extrapolation");
-  ASSERT_TRUE(x.is_object()) << slurp(listen.out);
-  const testing::Json& p99 = x.at("attitude_error_p99_deg");
-  std::printf(
-      "[e2e] 10 ms past each OK pose, attitude error p99: extrapolated %.5f deg, held %.5f deg, "
-      "poses %.5f deg; %.0f of %.0f answers OK\n",
-      p99.at("extrapolated").get<double>(), p99.at("held").get<double>(),
-      p99.at("poses").get<double>(), x.at("ok_answers").get<double>(),
-      x.at("samples").get<double>());
-  EXPECT_LE(p99.at("extrapolated").get<double>(), 2.0 * p99.at("poses").get<double>());
-  EXPECT_GT(p99.at("held").get<double>(), 2.0 * p99.at("poses").get<double>());
-  EXPECT_GE(x.at("ok_answers").get<double>(), 0.95 * x.at("samples").get<double>());
+  if (1000 % kRateHz != 0 || 10 % (1000 / kRateHz) != 0) {
+    EXPECT_TRUE(x.is_null()) << slurp(listen.out);
+  } else {
+    ASSERT_TRUE(x.is_object()) << slurp(listen.out);
+    const testing::Json& p99 = x.at("attitude_error_p99_deg");
+    std::printf(
+        "[e2e] 10 ms past each OK pose, attitude error p99: extrapolated %.5f deg, held %.5f "
+        "deg, poses %.5f deg; %.0f of %.0f answers OK\n",
+        p99.at("extrapolated").get<double>(), p99.at("held").get<double>(),
+        p99.at("poses").get<double>(), x.at("ok_answers").get<double>(),
+        x.at("samples").get<double>());
+    EXPECT_LE(p99.at("extrapolated").get<double>(), 2.0 * p99.at("poses").get<double>());
+    EXPECT_GT(p99.at("held").get<double>(), 2.0 * p99.at("poses").get<double>());
+    EXPECT_GE(x.at("ok_answers").get<double>(), 0.95 * x.at("samples").get<double>());
+  }
   // The daemon's own live latency (frame complete -> published), from its health log.
   const std::string log = slurp(run.err);
   EXPECT_NE(log.find("health OK"), std::string::npos) << log.substr(0, 2000);
