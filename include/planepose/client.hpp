@@ -204,17 +204,10 @@ class PoseBuffer {
         a.velocity_mm_s[i] = (1 - f) * s.v[i] + f * b.v[i];
       }
     a.kind = Answer::INTERPOLATED;
-    if (gap_before_[index_of_age(k)]) {
-      a.status = Answer::DEGRADED;
-      a.why = "a gap between the poses around the instant";
-    } else if (s.status != pose_t::OK || b.status != pose_t::OK) {
-      a.status = Answer::DEGRADED;
-      a.why = "from a DEGRADED pose";
-    } else {
-      a.status = Answer::OK;
-      a.why = "";
-    }
-    return a;
+    if (gap_before_[index_of_age(k)])
+      return finish(a, "a gap between the poses around the instant");
+    if (s.status != pose_t::OK || b.status != pose_t::OK) return finish(a, "from a DEGRADED pose");
+    return finish(a, nullptr);
   }
 
  private:
@@ -261,22 +254,18 @@ class PoseBuffer {
         a.velocity_mm_s[i] = s.v[i];
       }
     a.kind = s.rates ? Answer::EXTRAPOLATED : Answer::HELD;
-    if (!s.rates) {
-      a.status = Answer::DEGRADED;
-      a.why = "the newest pose has no rates: held";
-    } else if (a.horizon_ms > opt_.max_extrapolation_ms) {
-      a.status = Answer::DEGRADED;
-      a.why = "beyond max_extrapolation_ms past the newest pose";
-    } else if (gap_after_newest_) {
-      a.status = Answer::DEGRADED;
-      a.why = "an INVALID pose came after the newest pose";
-    } else if (s.status != pose_t::OK) {
-      a.status = Answer::DEGRADED;
-      a.why = "from a DEGRADED pose";
-    } else {
-      a.status = Answer::OK;
-      a.why = "";
-    }
+    if (!s.rates) return finish(a, "the newest pose has no rates: held");
+    if (a.horizon_ms > opt_.max_extrapolation_ms)
+      return finish(a, "beyond max_extrapolation_ms past the newest pose");
+    if (gap_after_newest_) return finish(a, "an INVALID pose came after the newest pose");
+    if (s.status != pose_t::OK) return finish(a, "from a DEGRADED pose");
+    return finish(a, nullptr);
+  }
+
+  // An answer with an estimate: OK when nothing is wrong (why null), else DEGRADED for why.
+  static Answer finish(Answer a, const char* why) {
+    a.status = why ? Answer::DEGRADED : Answer::OK;
+    a.why = why ? why : "";
     return a;
   }
 
