@@ -98,6 +98,7 @@ class RateFilter {
   static constexpr size_t kAdaptLag = 5;
   struct Snapshot {
     int64_t t_ns = 0;
+    int updates = 0;  // the poses the state rested on
     Mat3 attitude = Mat3::Identity();
     StateVec x = StateVec::Zero();
     StateMat p = StateMat::Zero();

@@ -22,6 +22,8 @@ constexpr double kPriorLinearAcceleration = 1e4;  // mm/s²
 // are published and the densities adapt. Before, a rate would be a guess (the first pose's is
 // the prior's zero) that only its covariance would flag.
 constexpr int kMinUpdates = 3;
+// The poses a state must rest on before its predictions take part in the adaptation.
+constexpr int kAdaptFromUpdates = 20;
 
 }  // namespace
 
@@ -101,8 +103,7 @@ void RateFilter::start(int64_t t_ns, const Rigid3& g, const Mat6& r) {
     p_(15 + i, 15 + i) = kPriorLinearAcceleration * kPriorLinearAcceleration;
   }
   updates_ = 1;
-  past_count_ = 0;
-  past_[0] = {t_ns, attitude_, x_, p_};
+  past_[0] = {t_ns, updates_, attitude_, x_, p_};
   past_next_ = 1;
   past_count_ = 1;
 }
@@ -151,7 +152,7 @@ bool RateFilter::correct(int64_t t_ns, const Rigid3& measured, const Mat6& r) {
   x_.head<3>().setZero();
   ++updates_;
   Snapshot& snap = past_[past_next_];
-  snap = {t_ns, attitude_, x_, p_};
+  snap = {t_ns, updates_, attitude_, x_, p_};
   past_next_ = (past_next_ + 1) % past_.size();
   past_count_ = std::min(past_count_ + 1, past_.size());
   return true;
@@ -164,6 +165,10 @@ void RateFilter::adapt(int64_t t_ns, const Rigid3& measured, const Mat6& r) {
   // noise and hardly tells them apart).
   if (past_count_ < past_.size()) return;
   const Snapshot& old = past_[past_next_];  // the oldest
+  // A state that rests on few poses still carries the start's diffuse prior and its
+  // covariance the start's transient, which the residuals do not follow: they would push the
+  // densities down at each restart. Only states past the transient take part.
+  if (old.updates < kAdaptFromUpdates) return;
   const double tau = static_cast<double>(t_ns - old.t_ns) * 1e-9;
   const Vec3 turn = old.x.segment<3>(6) * tau + old.x.segment<3>(12) * (0.5 * tau * tau);
   Vec6 nu;

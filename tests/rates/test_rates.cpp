@@ -141,6 +141,33 @@ TEST(RateFilter, WithoutAdaptationTheDensityDecidesTheHonesty) {
   EXPECT_GT(run(Motion{}, 10.0, paper_pose_covariance(), o, 5).angular_nees, 6.0);
 }
 
+// Restarts do not bias the densities: only states past the start's transient take part in the
+// adaptation. A stream with a 60-ms gap every 30 poses (about 200 restarts in a minute) keeps an
+// honest covariance, as the stream without gaps does.
+TEST(RateFilter, FrequentRestartsKeepTheCovarianceHonest) {
+  const Motion motion;
+  const Mat6 c = paper_pose_covariance();
+  RateFilter gappy;
+  std::mt19937_64 rng(17);
+  int64_t t_ns = 0;
+  double nees = 0;
+  int n = 0;
+  for (int64_t k = 0; k < 6000; ++k) {
+    const double t = k * 0.01;
+    t_ns += k % 30 == 0 && k > 0 ? 6 * kPeriodNs : kPeriodNs;
+    const RateEstimate e =
+        gappy.update(t_ns, RateInput::kMeasurement, noisy(motion.pose(t), c, &rng), c);
+    if (!e.valid) continue;
+    const Vec3 ew = e.angular_velocity_in_body - motion.rates(t).angular_velocity_in_body;
+    nees += ew.dot(e.covariance.topLeftCorner<3, 3>().ldlt().solve(ew));
+    ++n;
+  }
+  std::printf("[rates] %d restarts, %d poses with rates: angular NEES %.3f\n",
+              static_cast<int>(gappy.restarts()), n, nees / n);
+  EXPECT_GE(gappy.restarts(), 190);
+  EXPECT_NEAR(nees / n, 3.0, 0.6);
+}
+
 // A rotation at a constant rate about a tilted axis and a constant velocity, measured without
 // noise: the filter's rates are the motion's, to the prior's leftover.
 TEST(RateFilter, ConstantRatesAreRecovered) {
