@@ -15,11 +15,12 @@ double percentile(std::vector<float>& v, double q) {
   return v[k];
 }
 
+// PoseOutput::covariance as a matrix (row-major, as pose_t carries it).
+using RowMajorMat6 = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>;
+
 // What a pose gives the rate filter: an INVALID one nothing, one with a covariance a
 // measurement, an OK one without (PM solver) a measurement of the configured sigmas, a DEGRADED
 // one without (its spots failed ML's test) no more than a prediction.
-using RowMajorMat6 = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>;
-
 RateInput rate_input(const PoseOutput& p) {
   if (p.status == PoseStatus::kInvalid) return RateInput::kNone;
   for (int i = 0; i < 6; ++i)
