@@ -308,12 +308,11 @@ void ListenStats::predict(const pose_t& m) {
   p.ok = a.status == client::Answer::OK;
   // The truth of that instant may have come already (a daemon slower than a frame period).
   const int64_t tol = options_.truth_tolerance_us;
-  for (auto it = recent_truths_.lower_bound(at - tol);
-       it != recent_truths_.end() && it->first <= at + tol; ++it) {
+  const auto it = recent_truths_.lower_bound(at - tol);
+  if (it != recent_truths_.end() && it->first <= at + tol)
     judge(p, it->second);
-    return;
-  }
-  pending_predictions_[at] = p;
+  else
+    pending_predictions_[at] = p;
 }
 
 void ListenStats::judge(const Prediction& p, const std::array<double, 4>& truth) {
@@ -323,13 +322,12 @@ void ListenStats::judge(const Prediction& p, const std::array<double, 4>& truth)
 }
 
 void ListenStats::add_pose_nees(const Sample& pose, const Sample& truth) {
-  const auto rotation = [](const std::array<double, 4>& q) {
-    return Quat(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+  const auto rigid = [](const Sample& x) {
+    const auto& q = x.orientation;
+    return Rigid3{Quat(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix(),
+                  Vec3(x.position_mm[0], x.position_mm[1], x.position_mm[2])};
   };
-  Vec6 e;
-  e.head<3>() = log_so3(rotation(pose.orientation) * rotation(truth.orientation).transpose());
-  for (int i = 0; i < 3; ++i)
-    e[3 + i] = pose.position_mm[static_cast<size_t>(i)] - truth.position_mm[static_cast<size_t>(i)];
+  const Vec6 e = pose_error_vector(rigid(pose), rigid(truth));  // study.hpp's error vector
   const Mat6 c =
       Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(pose.covariance.data());
   const Eigen::LLT<Mat6> llt(c);
