@@ -41,4 +41,3 @@ target_link_libraries(planepose PRIVATE planepose::config planepose::study plane
                                         planepose_lcmtypes benchmark::benchmark opencv_imgproc
                                         planepose::calib
                                         planepose::report nlohmann_json::nlohmann_json)
-install(TARGETS planepose RUNTIME DESTINATION bin)

@@ -82,7 +82,8 @@ function(planepose_cli_test name)
   endif()
 endfunction()
 
-# planepose_live_test(NAME SOURCES a.cpp DEPS ... [TIMEOUT S] [LABEL l] [DEFINITIONS D=V ...])
+# planepose_live_test(NAME SOURCES a.cpp DEPS ... [TIMEOUT S] [LABEL l] [DEFINITIONS D=V ...]
+#                     [FIXTURES_REQUIRED F])
 # A test program with its own main(): it enters a private network namespace (docs/network.md)
 # while still single-threaded, so each test process (one per test) gets its own loopback with
 # 127.0.0.1 and 127.0.0.2; a test that cannot create the namespace is reported as skipped, with
@@ -91,7 +92,8 @@ endfunction()
 # the machine; other tests' SCHED_RR threads (a realtime pipeline) can also keep a listener off
 # the CPU until its socket buffer overflows. LABEL defaults to live; TIMEOUT to 120 s.
 function(planepose_live_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT;LABEL" "SOURCES;DEPS;DEFINITIONS" ${ARGN})
+  cmake_parse_arguments(ARG "" "TIMEOUT;LABEL;FIXTURES_REQUIRED" "SOURCES;DEPS;DEFINITIONS"
+                        ${ARGN})
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 120)
   endif()
@@ -106,9 +108,14 @@ function(planepose_live_test name)
                                              PLANEPOSE_BINARY="$<TARGET_FILE:planepose>"
                                              ${ARG_DEFINITIONS})
   add_dependencies(${name} planepose)
+  set(fixtures "")
+  if(ARG_FIXTURES_REQUIRED)
+    set(fixtures FIXTURES_REQUIRED ${ARG_FIXTURES_REQUIRED})
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL TRUE
-                                  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" LABELS ${ARG_LABEL})
+                                  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" LABELS ${ARG_LABEL}
+                                  ${fixtures})
 endfunction()
 
 # planepose_cli_exit2_cases(PREFIX COMMAND ... CASES "name|args|expected" ...)
@@ -159,3 +166,4 @@ add_subdirectory(lcm)
 add_subdirectory(lcmio)
 add_subdirectory(e2e)
 add_subdirectory(record)
+add_subdirectory(examples)

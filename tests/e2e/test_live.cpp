@@ -25,6 +25,7 @@
 
 #include "planepose/health_t.hpp"
 #include "planepose/pose_t.hpp"
+#include "support/child_process.hpp"
 #include "support/json.hpp"
 #include "support/live_test.hpp"
 #include "support/scratch.hpp"
@@ -32,97 +33,18 @@
 namespace planepose {
 namespace {
 
+using testing::Child;
 using testing::kSanitized;
+using testing::sim_late_or_skipped;
+using testing::sim_origin;
+using testing::slurp;
+using testing::spawn;
 constexpr int kRateHz = testing::kLiveRateHz;
-const std::string kBinary = PLANEPOSE_BINARY;
 
 int64_t realtime_ns() {
   timespec ts;
   clock_gettime(CLOCK_REALTIME, &ts);
   return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-// A child process of the planepose binary, stdout and stderr to files.
-struct Child {
-  pid_t pid = -1;
-  std::string out, err;
-  int status = -1;
-  bool exited() {
-    if (status >= 0) return true;
-    int st = 0;
-    if (waitpid(pid, &st, WNOHANG) == pid) status = st;
-    return status >= 0;
-  }
-  int wait_exit(double timeout_s) {
-    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    while (!exited() && std::chrono::steady_clock::now() < until)
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    if (!exited()) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-      return -1;
-    }
-    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  }
-};
-
-Child spawn(const std::string& tag, const std::vector<std::string>& args) {
-  Child c;
-  const std::string test = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-  const std::string base = testing::scratch_path(test + "-" + tag);
-  c.out = base + ".out";
-  c.err = base + ".err";
-  c.pid = fork();
-  if (c.pid == 0) {
-    if (!freopen(c.out.c_str(), "w", stdout) || !freopen(c.err.c_str(), "w", stderr)) _exit(127);
-    std::vector<char*> argv;
-    argv.push_back(const_cast<char*>(kBinary.c_str()));
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(kBinary.c_str(), argv.data());
-    _exit(127);
-  }
-  return c;
-}
-
-// The simulator's time origin T0 from its first output line ("sim origin_ns=...").
-int64_t sim_origin(const Child& sim, double timeout_s) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < until) {
-    const std::string e = slurp(sim.out) + slurp(sim.err);
-    if (const size_t at = e.find("origin_ns="); at != std::string::npos)
-      return std::atoll(e.c_str() + at + 10);
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return -1;
-}
-
-// What sim's closing line says of the frames its cameras sent a period or more after their
-// instant, or never ("cam1 N frames (F frozen, R restarts, L late by up to T ms, S skipped)"):
-// instants at which the machine did not run a simulated camera (a hypervisor that stopped its
-// vCPU), which the daemon may rightly have solved without that camera's frame. Summed over the
-// cameras; -1 when the line is not there.
-int64_t sim_late_or_skipped(const std::string& sim_log) {
-  const size_t line = sim_log.rfind("planepose sim: stopped by");
-  if (line == std::string::npos) return -1;
-  int64_t total = 0;
-  for (size_t at = sim_log.find(" restarts, ", line); at != std::string::npos;
-       at = sim_log.find(" restarts, ", at + 1)) {
-    long long late = 0, skipped = 0;
-    double max_ms = 0.0;
-    if (std::sscanf(sim_log.c_str() + at, " restarts, %lld late by up to %lf ms, %lld skipped",
-                    &late, &max_ms, &skipped) != 3)
-      return -1;
-    total += late + skipped;
-  }
-  return total;
 }
 
 // This test's own subscriber: every pose and health message with its arrival time.

@@ -23,9 +23,12 @@ inline constexpr std::size_t kMaxMessageChars = 1024;
 // Recognisable utime shared by all samples (2021-01-01T00:00:00Z plus a fraction).
 inline constexpr int64_t kUtime = 1609459200123456;
 
+// n printable ASCII characters from `first` on, wrapping within '!'..'~': LCM strings are UTF-8,
+// and a decoder (Python's) may replace bytes that are not.
 inline std::string filled(char first, std::size_t n) {
   std::string s(n, ' ');
-  for (std::size_t i = 0; i < n; ++i) s[i] = static_cast<char>(first + static_cast<char>(i % 26));
+  for (std::size_t i = 0; i < n; ++i)
+    s[i] = static_cast<char>('!' + (static_cast<std::size_t>(first - '!') + i % 26) % 94);
   return s;
 }
 
