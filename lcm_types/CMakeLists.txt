@@ -16,7 +16,7 @@ if(NOT TARGET PkgConfig::LCM)
   pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
 endif()
 
-set(PLANEPOSE_LCM_TYPES pose_t spots_t health_t truth_t frame_t record_config_t record_gap_t
+set(PLANEPOSE_LCM_TYPES pose_t spots_t health_t truth_t frame_t record_config_t record_gap_t rig_t
                         record_format_t)
 set(PLANEPOSE_LCM_PACKAGE planepose)
 

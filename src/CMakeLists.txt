@@ -58,7 +58,7 @@ planepose_library(simcam SOURCES simcam/options.cpp simcam/simulator.cpp simcam/
 # The LCM edge (docs/architecture.md): message conversions, the pose publisher, the listener.
 planepose_library(lcmio SOURCES lcmio/convert.cpp lcmio/publisher.cpp lcmio/listener.cpp
                   DEPS planepose::core planepose::rig planepose::study planepose_lcmtypes PkgConfig::LCM
-                       Threads::Threads)
+                       PkgConfig::XXHASH Threads::Threads)
 # Live acquisition from GigE Vision cameras (issue 5): AravisSource, a FrameSource over Aravis
 # with its own stream threads, a silence watchdog and reconnects (pipeline.hpp's interfaces).
 planepose_library(acquire SOURCES acquire/aravis_source.cpp

@@ -89,7 +89,7 @@ ReplayFigures replay_once(const Config& config, const std::string& dir, bool tra
 
 // Reading alone: every event of the recording decoded and checked, one thread.
 double read_pairs_per_s(const std::string& dir, int64_t* frames) {
-  RecordingReader reader(dir, {"PLANEPOSE_POSE", "PLANEPOSE_SPOTS", "PLANEPOSE_HEALTH"});
+  RecordingReader reader(dir, recorded_channels(LcmOptions{}));
   const auto t0 = std::chrono::steady_clock::now();
   *frames = 0;
   for (RecordingReader::Item item; (item = reader.next()) != RecordingReader::Item::kEnd;)

@@ -48,9 +48,7 @@ int cmd_export(int argc, char** argv) {
 
   std::unique_ptr<RecordingReader> reader;
   try {
-    reader = std::make_unique<RecordingReader>(
-        path, std::vector<std::string>{config.lcm.pose_channel, config.lcm.spots_channel,
-                                       config.lcm.health_channel, config.lcm.truth_channel});
+    reader = std::make_unique<RecordingReader>(path, recorded_channels(config.lcm));
   } catch (const RecordError& e) {
     throw UsageError(std::string("export: --replay: ") + e.what());
   }

@@ -40,6 +40,54 @@ bool plain_channel_name(const std::string& c) {
   return true;
 }
 
+// A transform of rig_t as JSON: quaternion w, x, y, z and translation, mm.
+Json transform_json(const double rotation[4], const double translation_mm[3]) {
+  Json t;
+  t["rotation_wxyz"] = std::vector<double>(rotation, rotation + 4);
+  t["translation_mm"] = std::vector<double>(translation_mm, translation_mm + 3);
+  return t;
+}
+
+// The last rig_t heard (null when none came): the daemon, its frames, walls, cameras, targets.
+Json rig_json(const ListenSummary& s) {
+  if (s.rig_messages == 0) return Json();
+  const rig_t& r = s.rig;
+  Json o;
+  o["messages"] = s.rig_messages;
+  o["source_id"] = r.source_id;
+  o["version"] = r.version;
+  o["config_hash"] = r.config_hash;
+  o["rate_hz"] = r.rate_hz;
+  o["world_from_ground"] =
+      transform_json(r.world_from_ground_rotation, r.world_from_ground_translation_mm);
+  if (r.has_site) {
+    o["site_from_world"] =
+        transform_json(r.site_from_world_rotation, r.site_from_world_translation_mm);
+    o["site_from_world"]["north_azimuth_deg"] =
+        std::isfinite(r.north_azimuth_deg) ? Json(r.north_azimuth_deg) : Json();
+  } else {
+    o["site_from_world"] = Json();
+  }
+  o["walls"] = Json::array();
+  for (int w = 0; w < r.num_walls; ++w) {
+    Json wall = transform_json(r.world_from_wall_rotation[w], r.world_from_wall_translation_mm[w]);
+    wall["id"] = r.wall_id[w];
+    o["walls"].push_back(wall);
+  }
+  o["cameras"] = Json::array();
+  for (int c = 0; c < r.num_cameras; ++c) {
+    Json cam;
+    cam["id"] = r.camera_id[c];
+    cam["wall"] = r.camera_wall[c] >= 0 && r.camera_wall[c] < r.num_walls
+                      ? Json(r.wall_id[r.camera_wall[c]])
+                      : Json();
+    cam["time_source"] = r.camera_time_source[c];
+    o["cameras"].push_back(cam);
+  }
+  o["targets"] = std::vector<std::string>(r.target_id, r.target_id + r.num_targets);
+  return o;
+}
+
 // The rates' errors (RateErrors): per axis, and the NEES of each (null without a covariance).
 Json json_rate_errors(const RateErrors& r) {
   Json o;
@@ -100,6 +148,7 @@ void print_json(const ListenSummary& s, bool truth, const std::string& channel, 
   }
   o["poses_before_truth"] = truth ? s.poses_before_truth : 0;
   o["health_messages"] = s.health_messages;
+  o["rig"] = rig_json(s);
   o["missing"] = s.missing;
   o["truths"] = s.truths;
   o["error_samples"] = s.errors.samples;
@@ -221,6 +270,40 @@ std::string quoted(const std::string& id) {
   return "'" + id + "'";
 }
 
+void print_rig(const ListenSummary& s) {
+  if (s.rig_messages == 0) {
+    std::printf("  rig: no rig_t heard\n");
+    return;
+  }
+  const rig_t& r = s.rig;
+  std::printf("  rig: %lld messages, last from %s: %s, config %s, %.6g Hz\n",
+              static_cast<long long>(s.rig_messages),
+              r.source_id.empty() ? "the daemon" : quoted(r.source_id).c_str(), r.version.c_str(),
+              r.config_hash.c_str(), r.rate_hz);
+  std::string cams;
+  for (int c = 0; c < r.num_cameras; ++c) {
+    const bool wall_ok = r.camera_wall[c] >= 0 && r.camera_wall[c] < r.num_walls;
+    cams += (c ? ", " : "") + r.camera_id[c] + " (" +
+            (wall_ok ? r.wall_id[r.camera_wall[c]] : std::string("?")) + ", " +
+            r.camera_time_source[c] + ")";
+  }
+  std::string targets;
+  for (int t = 0; t < r.num_targets; ++t) targets += (t ? ", " : "") + r.target_id[t];
+  std::printf("    cameras %s; targets %s\n", cams.c_str(), targets.c_str());
+  const double* g = r.world_from_ground_translation_mm;
+  std::printf("    world_from_ground: translation [%.3f, %.3f, %.3f] mm; site frame: ", g[0], g[1],
+              g[2]);
+  if (!r.has_site) {
+    std::printf("not surveyed (frames.site_from_world)\n");
+    return;
+  }
+  const double* t = r.site_from_world_translation_mm;
+  std::printf("site_from_world translation [%.3f, %.3f, %.3f] mm", t[0], t[1], t[2]);
+  if (std::isfinite(r.north_azimuth_deg))
+    std::printf(", north at %.4f deg from site +x towards +y", r.north_azimuth_deg);
+  std::printf("\n");
+}
+
 void print_summary(const ListenSummary& s, bool truth, const std::string& channel,
                    double duration_s) {
   std::printf("listen: %lld poses on %s in %.1f s: %lld OK, %lld DEGRADED, %lld INVALID\n",
@@ -239,6 +322,7 @@ void print_summary(const ListenSummary& s, bool truth, const std::string& channe
     std::printf(", last %s%s%s", lcm_health_state_name(s.health_state),
                 s.health_message.empty() ? "" : ": ", s.health_message.c_str());
   std::printf("\n");
+  print_rig(s);
   if (s.decode_errors > 0)
     std::printf("  %lld messages did not decode as their channel's type\n",
                 static_cast<long long>(s.decode_errors));
@@ -344,9 +428,12 @@ int cmd_listen(int argc, char** argv) {
           "'");
   }
   const bool truth = args.has("truth") || args.has("truth-csv");
-  if (channel == lcm.health_channel || (truth && channel == lcm.truth_channel))
+  if (channel == lcm.health_channel || channel == lcm.rig_channel ||
+      (truth && channel == lcm.truth_channel))
     throw UsageError("listen: --channel " + channel + " is the " +
-                     (channel == lcm.health_channel ? "health" : "truth") +
+                     (channel == lcm.health_channel ? "health"
+                      : channel == lcm.rig_channel  ? "rig"
+                                                    : "truth") +
                      " channel, not a pose channel");
   double duration_s = 0.0;
   if (args.has("duration")) {

@@ -274,10 +274,15 @@ int cmd_run(int argc, char** argv) {
     for (std::string line; std::getline(yaml, line);) log_line(kInfo, "  " + line);
   }
 
+  // The rig and this daemon, for consumers (PLANEPOSE_RIG) and the recording.
+  const rig_t rig_description =
+      rig_message(config.rig, config.lcm, "planepose " + version_text(), effective);
+  log_line(kInfo, "run: config hash " + rig_description.config_hash + " (rig_t on " +
+                      config.lcm.rig_channel + ")");
   std::unique_ptr<LcmPublisher> lcm;
   if (!args.has("no-publish")) {
     try {
-      lcm = std::make_unique<LcmPublisher>(config.lcm, config.rig);
+      lcm = std::make_unique<LcmPublisher>(config.lcm, config.rig, &rig_description);
     } catch (const std::exception& e) {
       log_line(kError, std::string("run: LCM: ") + e.what());
       return kExitRuntime;
@@ -292,7 +297,8 @@ int cmd_run(int argc, char** argv) {
     try {
       recorder =
           std::make_unique<RecordWriter>(args.get("record"), config.record, config.rig, config.lcm,
-                                         effective, log_fn, read_file(args.get("config")));
+                                         effective, log_fn, read_file(args.get("config")),
+                                         &rig_description);
     } catch (const RecordError& e) {
       throw UsageError(std::string("run: --record: ") + e.what());
     }

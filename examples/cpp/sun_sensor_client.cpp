@@ -1,25 +1,32 @@
 // sun_sensor_client: the smallest useful optical stimulator client of planepose.
 //
-// It subscribes to the pose and health channels, and at its own 50 Hz clock asks the client
-// helper (planepose/client.hpp) for the body attitude at that instant: interpolated between
-// poses, or extrapolated past the newest one with its rates. It turns a fixed sun direction,
-// given in the ground frame (the frame of the poses), into the body frame, where a sun sensor
-// would see it, and prints one line per tick:
+// It subscribes to the pose, health and rig channels, and at its own 50 Hz clock asks the
+// client helper (planepose/client.hpp) for the body attitude at that instant: interpolated
+// between poses, or extrapolated past the newest one with its rates. It turns a fixed sun
+// direction into the body frame, where a sun sensor would see it, and prints one line per tick:
 //
 //   utime_us status kind horizon_ms sun_x sun_y sun_z sigma_deg why
+//
+// The sun is fixed in the hall's surveyed frame (site: z up): `--sun X,Y,Z` there, or
+// `--sun-azimuth-deg A --sun-elevation-deg E` (azimuth clockwise from true north, seen from
+// above). The daemon's rig message (PLANEPOSE_RIG) gives site_from_world, world_from_ground and
+// north; until it has come, or when the rig has no survey, the answers are INVALID.
+// `--frame ground` takes `--sun` in the ground frame (the poses' own) instead, and needs no rig.
 //
 // status is OK, DEGRADED or INVALID (a stimulator must not render a non-OK answer as if it
 // were one); kind and horizon_ms say how the answer was made (INTERPOLATED between two poses,
 // EXTRAPOLATED or HELD past the newest pose by horizon_ms); sigma_deg is the attitude's
-// standard uncertainty (square root of the rotation covariance's trace). Health state changes go
-// to stderr.
+// standard uncertainty (square root of the rotation covariance's trace). The rig and health
+// state changes go to stderr.
 //
-//   sun_sensor_client [--url URL] [--source-id ID] [--sun X,Y,Z] [--rate-hz 50]
+//   sun_sensor_client [--url URL] [--source-id ID] [--frame site|ground] [--sun X,Y,Z]
+//                     [--sun-azimuth-deg A --sun-elevation-deg E] [--rate-hz 50]
 //                     [--duration S] [--lead-ms MS] [--max-extrapolation-ms 20]
 #include <lcm/lcm-cpp.hpp>
 #include <planepose/client.hpp>
 #include <planepose/health_t.hpp>
 #include <planepose/pose_t.hpp>
+#include <planepose/rig_t.hpp>
 
 #include <atomic>
 #include <chrono>
@@ -42,7 +49,9 @@ void on_signal(int) {
 struct Args {
   std::string url;  // empty: LCM's default (LCM_DEFAULT_URL or its multicast group)
   std::string source_id;
-  double sun[3] = {0.0, 0.5, -1.0};  // ground frame; normalised below
+  bool site = true;                               // --frame site (default) or ground
+  double sun[3] = {0.0, 0.5, -1.0};               // in that frame; normalised below
+  double azimuth_deg = NAN, elevation_deg = NAN;  // instead of sun, in the site frame
   double rate_hz = 50.0;
   double duration_s = 0.0;  // 0: until SIGINT/SIGTERM
   double lead_ms = 0.0;     // ask for the attitude this far ahead of the tick (display latency)
@@ -52,8 +61,9 @@ struct Args {
 [[noreturn]] void usage(const char* why) {
   std::fprintf(stderr,
                "sun_sensor_client: %s\n"
-               "usage: sun_sensor_client [--url URL] [--source-id ID] [--sun X,Y,Z] "
-               "[--rate-hz HZ] [--duration S] [--lead-ms MS] [--max-extrapolation-ms MS]\n",
+               "usage: sun_sensor_client [--url URL] [--source-id ID] [--frame site|ground] "
+               "[--sun X,Y,Z] [--sun-azimuth-deg A --sun-elevation-deg E] [--rate-hz HZ] "
+               "[--duration S] [--lead-ms MS] [--max-extrapolation-ms MS]\n",
                why);
   std::exit(2);
 }
@@ -76,6 +86,15 @@ Args parse(int argc, char** argv) {
       a.url = v;
     } else if (k == "--source-id") {
       a.source_id = v;
+    } else if (k == "--frame") {
+      if (std::strcmp(v, "site") != 0 && std::strcmp(v, "ground") != 0)
+        usage("--frame: expected site or ground");
+      a.site = std::strcmp(v, "site") == 0;
+    } else if (k == "--sun-azimuth-deg") {
+      a.azimuth_deg = number("--sun-azimuth-deg", v);
+    } else if (k == "--sun-elevation-deg") {
+      a.elevation_deg = number("--sun-elevation-deg", v);
+      if (std::abs(a.elevation_deg) > 90) usage("--sun-elevation-deg: expected -90..90");
     } else if (k == "--sun") {
       if (std::sscanf(v, "%lf,%lf,%lf", &a.sun[0], &a.sun[1], &a.sun[2]) != 3)
         usage("--sun: expected X,Y,Z");
@@ -92,19 +111,26 @@ Args parse(int argc, char** argv) {
       usage(("unknown option " + k).c_str());
     }
   }
+  if (std::isnan(a.azimuth_deg) != std::isnan(a.elevation_deg))
+    usage("--sun-azimuth-deg and --sun-elevation-deg go together");
+  if (!std::isnan(a.azimuth_deg) && !a.site)
+    usage("--sun-azimuth-deg: an azimuth is from north, in the site frame (not --frame ground)");
   const double n = std::sqrt(a.sun[0] * a.sun[0] + a.sun[1] * a.sun[1] + a.sun[2] * a.sun[2]);
   if (!(n > 0)) usage("--sun: the direction must not be zero");
   for (double& c : a.sun) c /= n;
   return a;
 }
 
-// v_body = R_ground_from_body^T v_ground, R from the unit quaternion w, x, y, z.
-void ground_to_body(const double q[4], const double v[3], double out[3]) {
+// v_source = R^T v_target for the rotation R = target_from_source, given as the unit
+// quaternion w, x, y, z (pose_t and rig_t carry rotations so).
+void rotate_back(const double q[4], const double v[3], double out[3]) {
   const double w = q[0], x = q[1], y = q[2], z = q[3];
   const double r[3][3] = {{1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)},
                           {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
                           {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)}};
-  for (int j = 0; j < 3; ++j) out[j] = r[0][j] * v[0] + r[1][j] * v[1] + r[2][j] * v[2];
+  double t[3];
+  for (int j = 0; j < 3; ++j) t[j] = r[0][j] * v[0] + r[1][j] * v[1] + r[2][j] * v[2];
+  for (int j = 0; j < 3; ++j) out[j] = t[j];
 }
 
 const char* status_name(int s) {
@@ -151,10 +177,23 @@ class Client {
   Client(const Args& args, lcm::LCM& lcm) : args_(args), buffer_(options(args)) {
     lcm.subscribe("PLANEPOSE_POSE", &Client::on_pose, this);
     lcm.subscribe("PLANEPOSE_HEALTH", &Client::on_health, this);
+    lcm.subscribe("PLANEPOSE_RIG", &Client::on_rig, this);
+    if (!args.site)
+      for (int i = 0; i < 3; ++i) sun_in_ground_[i] = args.sun[i];
   }
-  planepose::client::Answer at(int64_t utime) {
+  // The answer at `utime`, and the sun in the body frame (NaN when there is no answer, or no
+  // rig to put the site's sun into the ground frame: then *why says so).
+  planepose::client::Answer at(int64_t utime, double sun_in_body[3]) {
     std::lock_guard<std::mutex> lock(mu_);
-    return buffer_.at(utime);
+    planepose::client::Answer a = buffer_.at(utime);
+    for (int i = 0; i < 3; ++i) sun_in_body[i] = NAN;
+    if (std::isnan(sun_in_ground_[0])) {
+      a.status = planepose::client::Answer::INVALID;
+      a.why = "no rig_t with a surveyed site frame (and north, for an azimuth) yet";
+    } else if (a.status != planepose::client::Answer::INVALID) {
+      rotate_back(a.orientation, sun_in_ground_, sun_in_body);
+    }
+    return a;
   }
 
  private:
@@ -168,6 +207,32 @@ class Client {
     std::lock_guard<std::mutex> lock(mu_);
     buffer_.add(*m);
   }
+  // The site's sun in the ground frame: R_world_from_ground^T R_site_from_world^T sun_in_site.
+  void on_rig(const lcm::ReceiveBuffer*, const std::string&, const planepose::rig_t* m) {
+    if (m->source_id != args_.source_id || !args_.site) return;
+    std::lock_guard<std::mutex> lock(mu_);
+    if (m->config_hash != rig_hash_)
+      std::fprintf(stderr, "sun_sensor_client: rig from %s, config %s, site frame %s\n",
+                   m->version.c_str(), m->config_hash.c_str(),
+                   m->has_site ? "surveyed" : "not surveyed (frames.site_from_world)");
+    rig_hash_ = m->config_hash;
+    if (!m->has_site) return;
+    double sun_in_site[3] = {args_.sun[0], args_.sun[1], args_.sun[2]};
+    if (!std::isnan(args_.azimuth_deg)) {
+      if (!std::isfinite(m->north_azimuth_deg)) return;  // no north: no azimuth
+      // North is north_azimuth_deg from site +x towards +y (z up); an azimuth turns clockwise
+      // from north seen from above, that is towards -y of north's direction.
+      const double d2r = M_PI / 180.0;
+      const double heading = (m->north_azimuth_deg - args_.azimuth_deg) * d2r;
+      const double el = args_.elevation_deg * d2r;
+      sun_in_site[0] = std::cos(el) * std::cos(heading);
+      sun_in_site[1] = std::cos(el) * std::sin(heading);
+      sun_in_site[2] = std::sin(el);
+    }
+    double sun_in_world[3];
+    rotate_back(m->site_from_world_rotation, sun_in_site, sun_in_world);
+    rotate_back(m->world_from_ground_rotation, sun_in_world, sun_in_ground_);
+  }
   void on_health(const lcm::ReceiveBuffer*, const std::string&, const planepose::health_t* m) {
     if (m->source_id != args_.source_id) return;
     if (m->state != last_health_) {
@@ -179,6 +244,8 @@ class Client {
   const Args& args_;
   std::mutex mu_;  // the helper is single-threaded: LCM's thread adds, the clock asks
   planepose::client::PoseBuffer buffer_;
+  double sun_in_ground_[3] = {NAN, NAN, NAN};
+  std::string rig_hash_;
   int last_health_ = -1;
 };
 
@@ -216,10 +283,8 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_until(wake);
     // The instant this tick renders: now, plus the display's latency.
     const int64_t t = now_us() + static_cast<int64_t>(std::llround(args.lead_ms * 1000.0));
-    const planepose::client::Answer a = client.at(t);
-    double sun_in_body[3] = {NAN, NAN, NAN};
-    if (a.status != planepose::client::Answer::INVALID)
-      ground_to_body(a.orientation, args.sun, sun_in_body);
+    double sun_in_body[3];
+    const planepose::client::Answer a = client.at(t, sun_in_body);
     const double sigma_deg =
         std::sqrt(a.covariance[0] + a.covariance[7] + a.covariance[14]) * 180.0 / M_PI;
     std::printf("%lld %s %s %.3f %.9f %.9f %.9f %.6f %s\n", static_cast<long long>(t),

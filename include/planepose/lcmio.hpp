@@ -16,6 +16,7 @@
 #include "planepose/pipeline.hpp"
 #include "planepose/pose_t.hpp"
 #include "planepose/rig.hpp"
+#include "planepose/rig_t.hpp"
 #include "planepose/spots_t.hpp"
 #include "planepose/study.hpp"
 #include "planepose/truth_t.hpp"
@@ -29,6 +30,7 @@ struct LcmOptions {
   std::string spots_channel = "PLANEPOSE_SPOTS";
   std::string health_channel = "PLANEPOSE_HEALTH";
   std::string truth_channel = "PLANEPOSE_TRUTH";
+  std::string rig_channel = "PLANEPOSE_RIG";
   // Names this daemon in its pose_t and health_t, so that several (several vehicles) can share
   // a network and its channels; "" when there is one. At most kLcmMaxSourceIdLength of
   // A-Z a-z 0-9 . _ -.
@@ -76,6 +78,14 @@ Rigid3 ground_from_body(const truth_t& msg);
 truth_t truth_message(int64_t seq, int64_t mid_exposure_ns, const Rigid3& ground_from_body,
                       const Vec3& angular_velocity_in_body, const Vec3& velocity_in_ground);
 
+// The rig message (rig_t) of a daemon that measures with `rig`: its walls, cameras, targets and
+// frames, lcm.source_id, the software `version` and the XXH3-64 of `effective_config` (16 hex
+// digits). utime is left 0 (the publisher sets it at each publication). Ids are cut to
+// kLcmMaxIdLength bytes; at most rig_t::MAX_WALLS walls, MAX_CAMERAS cameras and MAX_TARGETS
+// disks (the config allows no more cameras than health_t carries).
+rig_t rig_message(const Rig& rig, const LcmOptions& lcm, const std::string& version,
+                  const std::string& effective_config);
+
 // Names of the codes as the listener prints them ("OK", "TOO_FEW_SPOTS", "PM"; "?" unknown).
 const char* lcm_status_name(int8_t status);
 const char* lcm_reason_name(int8_t reason);
@@ -85,7 +95,8 @@ const char* lcm_health_state_name(int8_t state);
 // --- publisher ---
 
 // The daemon's LCM sink: one pose_t per pose on lcm.pose_channel, one spots_t per present
-// camera of the pose on lcm.spots_channel, one health_t per snapshot on lcm.health_channel.
+// camera of the pose on lcm.spots_channel, one health_t per snapshot on lcm.health_channel, and
+// (given a rig description) the rig_t on lcm.rig_channel at start-up and with every health_t.
 // Messages are encoded into buffers kept between calls and sent as raw bytes: after the first
 // poses (warm-up) on_pose allocates nothing. A failed publish is counted, never thrown.
 class LcmPublisher : public PoseSink {
@@ -94,13 +105,16 @@ class LcmPublisher : public PoseSink {
     int64_t poses = 0;     // pose_t sent
     int64_t spots = 0;     // spots_t sent
     int64_t health = 0;    // health_t sent
+    int64_t rigs = 0;      // rig_t sent
     int64_t failures = 0;  // lcm_publish or encode failures, all channels
   };
 
   // Throws std::runtime_error when LCM cannot be created for options.url (the message names the
   // URL and how to give udpm its multicast route). The options are taken as checked
   // (load_config does).
-  LcmPublisher(const LcmOptions& options, const Rig& rig);
+  // rig_description (rig_message), when given, goes out on lcm.rig_channel now and before every
+  // health message, and its version into every health_t.
+  LcmPublisher(const LcmOptions& options, const Rig& rig, const rig_t* rig_description = nullptr);
   ~LcmPublisher() override;
   LcmPublisher(const LcmPublisher&) = delete;
   LcmPublisher& operator=(const LcmPublisher&) = delete;
@@ -217,6 +231,8 @@ struct ListenSummary {
   int64_t decode_errors = 0;  // messages on our channels that are not of the channel's type
   int8_t health_state = -1;   // of the last health_t; -1 before the first
   std::string health_message;
+  int64_t rig_messages = 0;  // rig_t received (of the sources taken)
+  rig_t rig{};               // the last of them (num_cameras etc. 0 before the first)
   LastPose last;
   // The source_ids of the poses and health heard, in the order first heard (at most
   // kMaxSources; more count in sources_beyond), and the messages of sources left out
@@ -241,6 +257,7 @@ class ListenStats {
   void add_pose(const pose_t& msg);
   void add_truth(const truth_t& msg);
   void add_health(const health_t& msg);
+  void add_rig(const rig_t& msg);
   void add_decode_error();
   // Whether a message of this source_id counts (ListenOptions::by_source).
   bool takes(const std::string& source_id) const {

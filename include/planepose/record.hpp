@@ -187,6 +187,9 @@ class RecordingReader {
 
 // The files of a recording folder in order (rec-000000.lcmlog, ...); PATH itself when a file.
 std::vector<std::string> recording_files(const std::string& path);
+// The channels of a recording's message events under `lcm`: the poses, spots, health, truth and
+// the rig (the known_channels a RecordingReader of a daemon's recording takes).
+std::vector<std::string> recorded_channels(const LcmOptions& lcm);
 
 // --- recording ---
 
@@ -216,10 +219,12 @@ class RecordWriter final : public FrameRecorder, public PoseSink {
 
   // Throws RecordError at start-up when DIR cannot be created, already holds a recording, or
   // its first file cannot be written. Starts the writer thread. config_yaml: the effective
-  // configuration; config_source: the file it was loaded from, as text (may be empty).
+  // configuration; config_source: the file it was loaded from, as text (may be empty);
+  // rig_description (rig_message), when given, is recorded at the start and before every
+  // health event, and its version goes into every health_t.
   RecordWriter(const std::string& dir, const RecordOptions& options, const Rig& rig,
                const LcmOptions& lcm, const std::string& config_yaml, Log log,
-               const std::string& config_source = "");
+               const std::string& config_source = "", const rig_t* rig_description = nullptr);
   ~RecordWriter() override;  // stop()
   RecordWriter(const RecordWriter&) = delete;
   RecordWriter& operator=(const RecordWriter&) = delete;

@@ -8,6 +8,7 @@
 #include "planepose/image.hpp"
 #include "planepose/options.hpp"
 
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -33,6 +34,7 @@ const char* to_string(TriggerMode t);
 // own clock by latching its counter (timebase.hpp); `host` takes the frame's arrival on the host
 // minus its exposure, a last resort that is off by the readout and transfer.
 enum class TimeSource { kLatch, kHost };
+const char* to_string(TimeSource t);  // "latch", "host": the config's names
 
 struct Camera {
   std::string id;
@@ -107,7 +109,12 @@ struct Rig {
   std::vector<Wall> walls;
   std::vector<Camera> cameras;
   Target target;
-  Rigid3 world_from_ground;    // the body frame at the zero instant (paper section 3.1)
+  Rigid3 world_from_ground;  // the body frame at the zero instant (paper section 3.1)
+  // The hall's levelled survey frame (z up, against gravity) where a survey gives it
+  // (frames.site_from_world), and true north in it: the angle from site +x towards site +y,
+  // degrees (NaN when not surveyed). Only consumers use them (rig_t); the solution does not.
+  std::optional<Rigid3> site_from_world;
+  double site_north_azimuth_deg = std::numeric_limits<double>::quiet_NaN();
   int spots_expected() const;  // beams x 2 ends, for every disk
 };
 

@@ -340,6 +340,13 @@ constexpr StructureKey kStructureKeys[] = {
     {"frames", "world_from_ground", "TRANSFORM", nullptr,
      "the vehicle's zero pose: the body frame at the zero instant, in world "
      "(paper section 3.1)"},
+    {"frames", "site_from_world", "TRANSFORM", "not set",
+     "the world frame in the hall's levelled survey frame (`site`: z up, against gravity), "
+     "from the hall's survey; published for consumers in `rig_t` (the solution does not use "
+     "it)"},
+    {"frames", "site_north_azimuth_deg", "number in [-360, 360]", "not set",
+     "true north in the site frame: the angle from site +x towards site +y, degrees; only "
+     "with `site_from_world`"},
 };
 
 // The keys of one section of the structure, as a schema of kCustom keys: the key list the
@@ -1136,6 +1143,16 @@ Config parse_config(const std::string& yaml_text, const std::string& name) {
                    structure("frames").keys());
   rig.world_from_ground =
       read_transform(r, frames.need("world_from_ground", "the vehicle's zero pose in world"));
+  if (const auto site = frames.get("site_from_world"))
+    rig.site_from_world = read_transform(r, *site);
+  if (const auto north = frames.get("site_north_azimuth_deg")) {
+    if (!rig.site_from_world)
+      r.fail(*north, "is the azimuth of north in the site frame: it needs frames.site_from_world");
+    const double a = r.number(*north);
+    if (!(a >= -360.0 && a <= 360.0))
+      r.fail(*north, "expected an angle in degrees within [-360, 360], found " + num(a));
+    rig.site_north_azimuth_deg = a;
+  }
 
   read_solver(r, Map(r, section(top, "solver"), solver_options_section().keys()), cfg);
   read_options(r, Map(r, section(top, "detector"), detector_options_section().keys()),
@@ -1220,6 +1237,11 @@ std::string effective_config_yaml(const Config& c) {
 
   w.put(0, "frames:");
   w.lines(2, transform_yaml("world_from_ground", rig.world_from_ground));
+  if (rig.site_from_world) {
+    w.lines(2, transform_yaml("site_from_world", *rig.site_from_world));
+    if (std::isfinite(rig.site_north_azimuth_deg))
+      w.put(2, "site_north_azimuth_deg: " + num(rig.site_north_azimuth_deg));
+  }
 
   w.section("solver", solver_options_section(), c.solver);
   w.section("detector", detector_options_section(), c.detector);

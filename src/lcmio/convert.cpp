@@ -1,8 +1,11 @@
 // Pipeline outputs <-> planepose LCM types (pure).
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
+
+#include <xxhash.h>
 
 #include "lcmio_internal.hpp"
 #include "planepose/lcmio.hpp"
@@ -62,6 +65,9 @@ const OptionSection<LcmOptions>& lcm_options_section() {
           option<O>("truth_channel", &O::truth_channel, any_value(),
                     "the ground truth (`truth_t`, from `sim` or a replayed recording)",
                     "channel name"),
+          option<O>("rig_channel", &O::rig_channel, any_value(),
+                    "the rig and the daemon (`rig_t`): at start-up and with every health message",
+                    "channel name"),
           option<O>("source_id", &O::source_id, any_value(),
                     "names this daemon in every `pose_t` and `health_t` (`source_id`), so that "
                     "several daemons (vehicles) can share one network; empty when there is one",
@@ -76,14 +82,15 @@ const OptionSection<LcmOptions>& lcm_options_section() {
             {"pose_channel", &o.pose_channel},
             {"spots_channel", &o.spots_channel},
             {"health_channel", &o.health_channel},
-            {"truth_channel", &o.truth_channel}};
+            {"truth_channel", &o.truth_channel},
+            {"rig_channel", &o.rig_channel}};
         if (o.source_id.size() > kLcmMaxSourceIdLength ||
             o.source_id.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz"
                                           "0123456789._-") != std::string::npos)
           return {"source_id", "expected up to " + std::to_string(kLcmMaxSourceIdLength) +
                                    " of A-Z a-z 0-9 . _ - (or nothing), found '" + o.source_id +
                                    "'"};
-        for (size_t i = 0; i < 4; ++i) {
+        for (size_t i = 0; i < std::size(channels); ++i) {
           const std::string& c = *channels[i].second;
           if (!is_channel_name(c))
             return {channels[i].first,
@@ -400,6 +407,55 @@ const char* lcm_health_state_name(int8_t s) {
     default:
       return "?";
   }
+}
+
+namespace {
+
+void put_transform(const Rigid3& t, double rotation[4], double translation_mm[3]) {
+  const Quat q = Rigid3{t.rotation, Vec3::Zero()}.quaternion();
+  rotation[0] = q.w(), rotation[1] = q.x(), rotation[2] = q.y(), rotation[3] = q.z();
+  for (int i = 0; i < 3; ++i) translation_mm[i] = t.translation[i];
+}
+
+}  // namespace
+
+rig_t rig_message(const Rig& rig, const LcmOptions& lcm, const std::string& version,
+                  const std::string& effective_config) {
+  rig_t m{};
+  m.utime = 0;
+  m.source_id = lcm.source_id;
+  lcmio_detail::assign_truncated(&m.version, version, kLcmMaxIdLength);
+  char hash[17];
+  std::snprintf(hash, sizeof hash, "%016llx",
+                static_cast<unsigned long long>(
+                    XXH3_64bits(effective_config.data(), effective_config.size())));
+  m.config_hash = hash;
+  m.rate_hz = rig.cameras.empty() ? 0.0 : rig.cameras.front().rate_hz;
+  m.has_site = rig.site_from_world.has_value();
+  put_transform(rig.site_from_world.value_or(Rigid3::identity()), m.site_from_world_rotation,
+                m.site_from_world_translation_mm);
+  m.north_azimuth_deg =
+      m.has_site ? rig.site_north_azimuth_deg : std::numeric_limits<double>::quiet_NaN();
+  put_transform(rig.world_from_ground, m.world_from_ground_rotation,
+                m.world_from_ground_translation_mm);
+  m.num_walls = static_cast<int8_t>(std::min<size_t>(rig.walls.size(), rig_t::MAX_WALLS));
+  for (int w = 0; w < m.num_walls; ++w) {
+    lcmio_detail::assign_truncated(&m.wall_id[w], rig.walls[w].id, kLcmMaxIdLength);
+    put_transform(rig.walls[w].world_from_wall, m.world_from_wall_rotation[w],
+                  m.world_from_wall_translation_mm[w]);
+  }
+  m.num_cameras = static_cast<int8_t>(std::min<size_t>(rig.cameras.size(), rig_t::MAX_CAMERAS));
+  for (int c = 0; c < m.num_cameras; ++c) {
+    const Camera& cam = rig.cameras[c];
+    lcmio_detail::assign_truncated(&m.camera_id[c], cam.id, kLcmMaxIdLength);
+    m.camera_wall[c] = static_cast<int8_t>(cam.wall);
+    m.camera_time_source[c] = to_string(cam.time_source);
+  }
+  m.num_targets =
+      static_cast<int8_t>(std::min<size_t>(rig.target.disks.size(), rig_t::MAX_TARGETS));
+  for (int d = 0; d < m.num_targets; ++d)
+    lcmio_detail::assign_truncated(&m.target_id[d], rig.target.disks[d].id, kLcmMaxIdLength);
+  return m;
 }
 
 }  // namespace planepose

@@ -384,6 +384,12 @@ void ListenStats::add_health(const health_t& m) {
   s_.health_message = m.message;
 }
 
+void ListenStats::add_rig(const rig_t& m) {
+  if (!heard_from(m.source_id)) return;
+  ++s_.rig_messages;
+  s_.rig = m;
+}
+
 void ListenStats::add_decode_error() {
   ++s_.decode_errors;
 }
@@ -453,7 +459,7 @@ ListenInterval ListenStats::take_interval() {
 
 struct PoseListener::Impl {
   lcm_t* lcm = nullptr;
-  std::string pose_channel, truth_channel, health_channel;
+  std::string pose_channel, truth_channel, health_channel, rig_channel;
   bool truth = false;
   std::vector<lcm_subscription_t*> subscriptions;
   mutable std::mutex mu;
@@ -462,6 +468,7 @@ struct PoseListener::Impl {
   pose_t pose_msg{};
   truth_t truth_msg{};
   health_t health_msg{};
+  rig_t rig_msg{};
   ListenTap* tap = nullptr;
   std::atomic<bool> running{false};
   std::thread thread;
@@ -480,6 +487,7 @@ struct PoseListener::Impl {
     if constexpr (std::is_same_v<Msg, pose_t>) msg = &self->pose_msg;
     if constexpr (std::is_same_v<Msg, truth_t>) msg = &self->truth_msg;
     if constexpr (std::is_same_v<Msg, health_t>) msg = &self->health_msg;
+    if constexpr (std::is_same_v<Msg, rig_t>) msg = &self->rig_msg;
     const int n = msg->decode(rbuf->data, 0, static_cast<int>(rbuf->data_size));
     std::lock_guard<std::mutex> lock(self->mu);
     if (n < 0) {
@@ -512,11 +520,13 @@ PoseListener::PoseListener(const LcmOptions& lcm, const std::string& pose_channe
   m.pose_channel = pose_channel.empty() ? lcm.pose_channel : pose_channel;
   m.truth_channel = lcm.truth_channel;
   m.health_channel = lcm.health_channel;
+  m.rig_channel = lcm.rig_channel;
   m.truth = truth;
   m.lcm = lcmio_detail::create_lcm(lcm.url, "LCM listener");
   m.subscribe<pose_t, &ListenStats::add_pose>(m.pose_channel);
   if (truth) m.subscribe<truth_t, &ListenStats::add_truth>(m.truth_channel);
   m.subscribe<health_t, &ListenStats::add_health>(m.health_channel);
+  m.subscribe<rig_t, &ListenStats::add_rig>(m.rig_channel);
 }
 
 PoseListener::~PoseListener() {

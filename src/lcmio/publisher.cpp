@@ -49,8 +49,17 @@ struct LcmPublisher::Impl {
   std::vector<spots_t> spots_msgs;  // one per camera, camera_id set once
   std::vector<std::string> camera_ids;
   health_t health_msg{};
-  std::vector<uint8_t> pose_buf, spots_buf, health_buf;
-  std::atomic<int64_t> poses{0}, spots{0}, health{0}, failures{0};
+  bool has_rig = false;
+  rig_t rig_msg{};
+  std::vector<uint8_t> pose_buf, spots_buf, health_buf, rig_buf;
+  std::atomic<int64_t> poses{0}, spots{0}, health{0}, rigs{0}, failures{0};
+
+  void publish_rig(int64_t t_ns) {
+    if (!has_rig) return;
+    rig_msg.utime = t_ns / 1000;
+    if (publish(options.rig_channel, rig_msg, &rig_buf))
+      rigs.fetch_add(1, std::memory_order_relaxed);
+  }
 
   ~Impl() {
     if (lcm != nullptr) lcm_destroy(lcm);
@@ -84,7 +93,7 @@ struct LcmPublisher::Impl {
   }
 };
 
-LcmPublisher::LcmPublisher(const LcmOptions& options, const Rig& rig)
+LcmPublisher::LcmPublisher(const LcmOptions& options, const Rig& rig, const rig_t* rig_description)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.options = options;
@@ -111,7 +120,17 @@ LcmPublisher::LcmPublisher(const LcmOptions& options, const Rig& rig)
   for (int i = 0; i < health_t::MAX_STAGES; ++i)
     longest_health.stage_name[i].assign(kLcmMaxIdLength, 'x');
   longest_health.message.assign(kLcmMaxMessageLength, 'x');
+  longest_health.source_id.assign(kLcmMaxSourceIdLength, 'x');
+  longest_health.version.assign(kLcmMaxIdLength, 'x');
   reserve_for(longest_health, &m.health_buf);
+  if (rig_description) {
+    m.has_rig = true;
+    m.rig_msg = *rig_description;
+    m.rig_msg.source_id = options.source_id;
+    m.health_msg.version = rig_description->version;
+    reserve_for(m.rig_msg, &m.rig_buf);
+    m.publish_rig(realtime_ns());  // at start-up: before the first pose
+  }
 }
 
 LcmPublisher::~LcmPublisher() = default;
@@ -134,6 +153,8 @@ void LcmPublisher::on_pose(const PoseOutput& pose) {
 
 void LcmPublisher::on_health(const HealthSnapshot& health) {
   Impl& m = *impl_;
+  // The rig first: a consumer that starts listening has it by the health that follows.
+  m.publish_rig(health.t_ns);
   to_lcm(health, &m.health_msg);
   if (m.publish(m.options.health_channel, m.health_msg, &m.health_buf))
     m.health.fetch_add(1, std::memory_order_relaxed);
@@ -144,6 +165,7 @@ LcmPublisher::Counters LcmPublisher::counters() const {
   c.poses = impl_->poses.load(std::memory_order_relaxed);
   c.spots = impl_->spots.load(std::memory_order_relaxed);
   c.health = impl_->health.load(std::memory_order_relaxed);
+  c.rigs = impl_->rigs.load(std::memory_order_relaxed);
   c.failures = impl_->failures.load(std::memory_order_relaxed);
   return c;
 }

@@ -249,6 +249,11 @@ void EventLogReader::reject_last() {
 
 // --- RecordingReader ---
 
+std::vector<std::string> recorded_channels(const LcmOptions& lcm) {
+  return {lcm.pose_channel, lcm.spots_channel, lcm.health_channel, lcm.truth_channel,
+          lcm.rig_channel};
+}
+
 std::vector<std::string> recording_files(const std::string& path) {
   namespace fs = std::filesystem;
   std::error_code ec;

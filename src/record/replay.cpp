@@ -159,8 +159,7 @@ struct ReplaySource::Impl {
   // --- a recording ---
 
   void run_recording() {
-    RecordingReader reader(
-        path, {lcm.pose_channel, lcm.spots_channel, lcm.health_channel, lcm.truth_channel});
+    RecordingReader reader(path, recorded_channels(lcm));
     size_t reported = 0;
     auto take_problems = [&] {
       for (; reported < reader.problems().size(); ++reported) problem(reader.problems()[reported]);
@@ -323,8 +322,7 @@ struct ReplaySource::Impl {
   // --- a spots-only log: the detections of each instant (spots_t share its seq) ---
 
   void run_spots() {
-    RecordingReader reader(
-        path, {lcm.pose_channel, lcm.spots_channel, lcm.health_channel, lcm.truth_channel});
+    RecordingReader reader(path, recorded_channels(lcm));
     size_t reported = 0;
     struct Pending {
       FrameInfo info;

@@ -129,7 +129,7 @@ PoseRecord pose_record(const PoseOutput& pose) {
 }
 
 struct RecordWriter::Impl {
-  enum Channel { kPose, kSpots, kHealth, kTruth, kFrame, kConfig, kGap, kFormat, kChannels };
+  enum Channel { kPose, kSpots, kHealth, kTruth, kFrame, kConfig, kGap, kFormat, kRig, kChannels };
 
   std::string dir;
   RecordOptions opt;
@@ -156,6 +156,8 @@ struct RecordWriter::Impl {
   pose_t pose_msg{};
   spots_t spots_msg{};
   health_t health_msg{};
+  bool has_rig = false;
+  rig_t rig_msg{};
 
   // Writer thread state.
   std::thread thread;
@@ -429,7 +431,7 @@ struct RecordWriter::Impl {
 
 RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options, const Rig& rig,
                            const LcmOptions& lcm, const std::string& config_yaml, Log log,
-                           const std::string& config_source)
+                           const std::string& config_source, const rig_t* rig_description)
     : impl_(std::make_unique<Impl>(checked(options))) {
   Impl& m = *impl_;
   m.dir = dir;
@@ -448,6 +450,13 @@ RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options,
   m.channels[Impl::kConfig] = kRecordConfigChannel;
   m.channels[Impl::kGap] = kRecordGapChannel;
   m.channels[Impl::kFormat] = kRecordFormatChannel;
+  m.channels[Impl::kRig] = lcm.rig_channel;
+  if (rig_description) {
+    m.has_rig = true;
+    m.rig_msg = *rig_description;
+    m.rig_msg.source_id = lcm.source_id;
+    m.health_msg.version = rig_description->version;
+  }
 
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -482,9 +491,11 @@ RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options,
     health_longest.stage_name[i].assign(kLcmMaxIdLength, 'x');
   health_longest.message.assign(kLcmMaxMessageLength, 'x');
   health_longest.source_id.assign(kLcmMaxSourceIdLength, 'x');
+  health_longest.version.assign(kLcmMaxIdLength, 'x');
   const size_t longest =
       static_cast<size_t>(std::max({pose_longest.getEncodedSize(), spots_longest.getEncodedSize(),
-                                    health_longest.getEncodedSize(), truth_t{}.getEncodedSize()}));
+                                    health_longest.getEncodedSize(), truth_t{}.getEncodedSize(),
+                                    m.has_rig ? m.rig_msg.getEncodedSize() : 0}));
   for (SpscRing<MessageSlot>* ring : {&m.outputs, &m.truths})
     for (size_t i = 0; i < ring->capacity(); ++i) ring->at(i)->bytes.resize(longest);
   m.spots_msg.camera_id.reserve(kLcmMaxIdLength);
@@ -503,6 +514,11 @@ RecordWriter::RecordWriter(const std::string& dir, const RecordOptions& options,
       why = m.failure;
     }
     throw RecordError(dir + ": cannot record: " + why);
+  }
+  // The rig at the start (this thread is the outputs' only producer until the pipeline starts).
+  if (m.has_rig) {
+    m.rig_msg.utime = realtime_ns() / 1000;
+    m.queue_output(m.outputs, Impl::kRig, m.rig_msg, m.rig_msg.utime);
   }
   m.thread = std::thread([&m] { m.run(); });
 }
@@ -601,6 +617,10 @@ void RecordWriter::on_pose(const PoseOutput& pose) {
 void RecordWriter::on_health(const HealthSnapshot& health) {
   Impl& m = *impl_;
   if (!m.active.load(std::memory_order_acquire)) return;
+  if (m.has_rig) {
+    m.rig_msg.utime = health.t_ns / 1000;
+    m.queue_output(m.outputs, Impl::kRig, m.rig_msg, m.rig_msg.utime);
+  }
   to_lcm(health, &m.health_msg);
   m.queue_output(m.outputs, Impl::kHealth, m.health_msg, health.t_ns / 1000);
 }

@@ -13,6 +13,16 @@ Plane Wall::plane_in_world() const {
   return p;
 }
 
+const char* to_string(TimeSource t) {
+  switch (t) {
+    case TimeSource::kLatch:
+      return "latch";
+    case TimeSource::kHost:
+      return "host";
+  }
+  return "?";
+}
+
 const char* to_string(TriggerMode t) {
   switch (t) {
     case TriggerMode::kFreeRun:

@@ -208,6 +208,36 @@ TEST(Config, AwkwardValuesRoundTrip) {
   EXPECT_EQ(b.simulation.duration_s, 1e22);
 }
 
+// The hall survey: optional, kept through the effective configuration, and absent by default.
+TEST(Config, SiteFrameIsOptionalAndRoundTrips) {
+  const Config none = parse_config(edited("frames:\n", "frames:\n"), "base.yaml");
+  EXPECT_FALSE(none.rig.site_from_world.has_value());
+  EXPECT_TRUE(std::isnan(none.rig.site_north_azimuth_deg));
+  const std::string survey =
+      "frames:\n  site_from_world:\n    translation_mm: [-1000, 250, 30]\n"
+      "    euler_deg: [30, 0, 90]\n  site_north_azimuth_deg: -12.5\n";
+  const Config a = parse_config(edited("frames:\n", survey), "survey.yaml");
+  ASSERT_TRUE(a.rig.site_from_world.has_value());
+  EXPECT_TRUE(a.rig.site_from_world->rotation.isApprox(
+      rotation_from_euler({deg_to_rad(30.0), 0.0, deg_to_rad(90.0)}), 1e-15));
+  EXPECT_EQ(a.rig.site_from_world->translation, Vec3(-1000, 250, 30));
+  EXPECT_EQ(a.rig.site_north_azimuth_deg, -12.5);
+  const Config b = parse_config(effective_config_yaml(a), "effective.yaml");
+  ASSERT_TRUE(b.rig.site_from_world.has_value());
+  EXPECT_TRUE(b.rig.site_from_world->rotation.isApprox(a.rig.site_from_world->rotation, 1e-15));
+  EXPECT_EQ(b.rig.site_from_world->translation, a.rig.site_from_world->translation);
+  EXPECT_EQ(b.rig.site_north_azimuth_deg, -12.5);
+  // A survey without north stays without it.
+  const Config c =
+      parse_config(edited("frames:\n",
+                          "frames:\n  site_from_world:\n    translation_mm: [0, 0, 0]\n"
+                          "    euler_deg: [0, 0, 90]\n"),
+                   "survey-without-north.yaml");
+  EXPECT_TRUE(c.rig.site_from_world.has_value());
+  EXPECT_TRUE(
+      std::isnan(parse_config(effective_config_yaml(c), "e.yaml").rig.site_north_azimuth_deg));
+}
+
 TEST(Config, DetectorAndAssociationKeysReachTheOptions) {
   const Config defaults = parse_config(kBase, "base.yaml");
   EXPECT_EQ(defaults.detector.window_radius_px, 0);  // 0 = ceil(4 sigma)
@@ -599,6 +629,15 @@ const BadCase kBadCases[] = {
      "[6000, 6000]", "min < max"},
     {"lower_case_channel", "pose_channel: MY_POSE", "pose_channel: my_pose", "lcm.pose_channel",
      "pose_channel", "upper-case channel name"},
+    {"north_without_site", "frames:\n", "frames:\n  site_north_azimuth_deg: 10\n",
+     "frames.site_north_azimuth_deg", "site_north_azimuth_deg", "needs frames.site_from_world"},
+    {"north_out_of_range", "frames:\n",
+     "frames:\n  site_from_world:\n    translation_mm: [0, 0, 0]\n    euler_deg: [0, 0, 90]\n"
+     "  site_north_azimuth_deg: 400\n",
+     "frames.site_north_azimuth_deg", "site_north_azimuth_deg", "within [-360, 360], found 400"},
+    {"site_without_rotation", "frames:\n",
+     "frames:\n  site_from_world:\n    translation_mm: [0, 0, 0]\n", "frames.site_from_world",
+     "site_from_world", "needs a rotation"},
     {"rates_gain_zero", "adapt_gain: 0.05", "adapt_gain: 0", "rates.adapt_gain", "adapt_gain: 0",
      "expected a number in (0, 1], found 0"},
     {"rates_unknown_key", "adapt_gain: 0.05", "adapt_gian: 0.05", "rates.adapt_gian", "adapt_gian",

@@ -43,5 +43,6 @@ set(_defs PLANEPOSE_EXAMPLES_BUILD="${_out}/examples" PLANEPOSE_PACKAGE_ROOT="${
 if(TARGET planepose_lcmtypes_java)
   list(APPEND _defs PLANEPOSE_JAVA="${PLANEPOSE_JAVA}" PLANEPOSE_LCM_JAR="${PLANEPOSE_LCM_JAR}")
 endif()
-planepose_live_test(test_examples_live SOURCES test_examples_live.cpp DEPS planepose::trajectory
+planepose_live_test(test_examples_live SOURCES test_examples_live.cpp
+                    DEPS planepose::trajectory planepose::config
                     DEFINITIONS ${_defs} FIXTURES_REQUIRED examples_built)

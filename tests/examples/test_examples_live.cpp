@@ -14,11 +14,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "planepose/config.hpp"
 #include "planepose/core.hpp"
 #include "planepose/trajectory.hpp"
 #include "support/child_process.hpp"
@@ -118,9 +120,28 @@ void expect_poses_follow(const std::string& who, const std::string& out, size_t 
   EXPECT_LE(worst, 0.05) << who;
 }
 
+// The default rig with a hall survey: the site frame (z up) turned from world (y up) and about
+// its vertical, north 20 deg from site +x.
+std::string surveyed_rig_config() {
+  std::string text = slurp(testing::live_rig_config("examples"));
+  const std::string frames = "\nframes:\n";
+  const size_t at = text.find(frames);
+  EXPECT_NE(at, std::string::npos);
+  text.insert(at + frames.size(),
+              "  site_from_world:\n"
+              "    translation_mm: [-1000, 250, 30]\n"
+              "    euler_deg: [30, 0, 90]\n"
+              "  site_north_azimuth_deg: 20\n");
+  const std::string path = testing::scratch_path("examples-surveyed-rig.yaml");
+  std::ofstream(path) << text;
+  return path;
+}
+
 TEST(Examples, ClientsBuiltAgainstThePackageFollowTheSimulatedRig) {
   REQUIRE_NETNS();
-  const std::string cfg = testing::live_rig_config("examples");
+  const std::string cfg = surveyed_rig_config();
+  const Rig rig = load_config(cfg).rig;
+  ASSERT_TRUE(rig.site_from_world.has_value());
   const Trajectory motion = *Trajectory::named("paper-5.2");
   Child sim =
       spawn("sim", {"sim", "--config", cfg, "--trajectory", "paper-5.2", "--duration", "120"});
@@ -133,9 +154,16 @@ TEST(Examples, ClientsBuiltAgainstThePackageFollowTheSimulatedRig) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_NE(slurp(run.err).find("run: measuring"), std::string::npos) << slurp(run.err);
 
-  const Vec3 sun_in_ground = Vec3(0.3, 0.8, -0.5).normalized();
-  Child sun = spawn_program(kExamples + "/cpp/sun_sensor_client", "sun",
-                            {"--duration", "8", "--sun", "0.3,0.8,-0.5"});
+  // The sun at azimuth 135 deg (south-east), 35 deg above the horizon: in the site frame, turned
+  // from north (20 deg from site +x towards +y) clockwise seen from above, that is about -z.
+  const double azimuth = deg_to_rad(135.0), elevation = deg_to_rad(35.0);
+  const Vec3 sun_in_site =
+      rot_z(deg_to_rad(rig.site_north_azimuth_deg) - azimuth) * rot_y(-elevation) * Vec3::UnitX();
+  const Vec3 sun_in_ground = rig.world_from_ground.rotation.transpose() *
+                             rig.site_from_world->rotation.transpose() * sun_in_site;
+  Child sun =
+      spawn_program(kExamples + "/cpp/sun_sensor_client", "sun",
+                    {"--duration", "8", "--sun-azimuth-deg", "135", "--sun-elevation-deg", "35"});
   // The C library is in the unpacked root, not on the loader's path.
   Child c = spawn_program(kExamples + "/c/pose_printer", "c", {"--count", "300"},
                           {"LD_LIBRARY_PATH=" + kRoot + "/usr/lib"});
@@ -157,12 +185,17 @@ TEST(Examples, ClientsBuiltAgainstThePackageFollowTheSimulatedRig) {
   const int64_t held = testing::sim_late_or_skipped(slurp(sim.err));
   ASSERT_GE(held, 0) << "no closing line from sim:\n" << slurp(sim.err);
 
+  // It took the site frame from the daemon's rig message.
+  EXPECT_NE(slurp(sun.err).find("site frame surveyed"), std::string::npos) << slurp(sun.err);
   // The sun-sensor client: its OK answers against the truth at the same instants.
   const std::vector<SunLine> ticks = parse_sun(slurp(sun.out));
   std::vector<double> errors_deg, horizons_ms;
   int ok = 0, extrapolated = 0;
-  for (const SunLine& s : ticks) {
+  size_t first_ok = ticks.size();
+  for (size_t i = 0; i < ticks.size(); ++i) {
+    const SunLine& s = ticks[i];
     if (s.status != "OK") continue;
+    first_ok = std::min(first_ok, i);
     ++ok;
     ASSERT_TRUE(std::isfinite(s.sun.x()) && std::isfinite(s.sigma_deg)) << "an OK answer of NaN";
     if (s.kind == "EXTRAPOLATED") ++extrapolated, horizons_ms.push_back(s.horizon_ms);
@@ -174,13 +207,17 @@ TEST(Examples, ClientsBuiltAgainstThePackageFollowTheSimulatedRig) {
   const double p99 = quantile(errors_deg, 0.99);
   const double worst = quantile(errors_deg, 1.0);
   std::printf(
-      "[examples] sun_sensor_client: %zu ticks, OK %d (extrapolated %d, horizon p50 %.2f p99 "
-      "%.2f ms); sun direction error p50 %.5f p99 %.5f max %.5f deg\n",
-      ticks.size(), ok, extrapolated, quantile(horizons_ms, 0.5), quantile(horizons_ms, 0.99),
-      quantile(errors_deg, 0.5), p99, worst);
-  // 8 s at 50 Hz; the daemon measures all along, so all but the start-up's answers are OK.
+      "[examples] sun_sensor_client: %zu ticks, the first OK at tick %zu, OK %d (extrapolated "
+      "%d, horizon p50 %.2f p99 %.2f ms); sun direction error p50 %.5f p99 %.5f max %.5f deg\n",
+      ticks.size(), first_ok, ok, extrapolated, quantile(horizons_ms, 0.5),
+      quantile(horizons_ms, 0.99), quantile(errors_deg, 0.5), p99, worst);
+  // 8 s at 50 Hz. The first answers wait for the rig message (published with each health, 1 Hz)
+  // and the rates' first poses; from the first OK one on, the daemon measures all along, so all
+  // are OK but those next to instants at which the machine held a camera (two ticks each).
   EXPECT_GE(ticks.size(), 380u);
-  EXPECT_GE(ok, 0.9 * static_cast<double>(ticks.size()) - static_cast<double>(held));
+  EXPECT_LE(first_ok, 75u);  // 1.5 s
+  const double after_first = static_cast<double>(ticks.size() - std::min(first_ok, ticks.size()));
+  EXPECT_GE(ok, 0.99 * after_first - 2.0 * static_cast<double>(held));
   // Within the poses' own error (the whole chain's: every angle within 0.05 deg, tests/e2e).
   EXPECT_LE(p99, 0.02);
   EXPECT_LE(worst, 0.05);

@@ -11,6 +11,7 @@
 #include "planepose/record_config_t.hpp"
 #include "planepose/record_format_t.hpp"
 #include "planepose/record_gap_t.hpp"
+#include "planepose/rig_t.hpp"
 #include "planepose/spots_t.hpp"
 #include "planepose/truth_t.hpp"
 
@@ -110,6 +111,43 @@ inline health_t make_health() {
   m.recording_dropped_frames = 3;
   m.state = health_t::DEGRADED;
   m.message = filled('m', kMaxMessageChars);
+  m.source_id = filled('s', 32);
+  m.version = filled('v', kMaxIdChars);
+  return m;
+}
+
+inline rig_t make_rig() {
+  rig_t m{};
+  m.utime = kUtime;
+  m.source_id = filled('s', 32);
+  m.version = filled('v', kMaxIdChars);
+  m.config_hash = "0123456789abcdef";
+  m.rate_hz = 100.0;
+  m.has_site = 1;
+  for (int i = 0; i < 4; ++i) {
+    m.site_from_world_rotation[i] = 0.5 * (i % 2 ? -1 : 1);
+    m.world_from_ground_rotation[i] = i == 0 ? 1.0 : 0.0;
+  }
+  for (int i = 0; i < 3; ++i) {
+    m.site_from_world_translation_mm[i] = -1000.5 + 10.0 * i;
+    m.world_from_ground_translation_mm[i] = 3000.0 - 500.0 * i;
+  }
+  m.north_azimuth_deg = 20.125;
+  m.num_walls = rig_t::MAX_WALLS;
+  for (int w = 0; w < rig_t::MAX_WALLS; ++w) {
+    m.wall_id[w] = filled(static_cast<char>('a' + w), kMaxIdChars);
+    for (int i = 0; i < 4; ++i) m.world_from_wall_rotation[w][i] = i == w % 4 ? 1.0 : 0.0;
+    for (int i = 0; i < 3; ++i) m.world_from_wall_translation_mm[w][i] = 100.0 * w + i;
+  }
+  m.num_cameras = rig_t::MAX_CAMERAS;
+  for (int c = 0; c < rig_t::MAX_CAMERAS; ++c) {
+    m.camera_id[c] = filled(static_cast<char>('A' + c), kMaxIdChars);
+    m.camera_wall[c] = static_cast<int8_t>(c % rig_t::MAX_WALLS);
+    m.camera_time_source[c] = c % 2 ? "host" : "latch";
+  }
+  m.num_targets = rig_t::MAX_TARGETS;
+  for (int t = 0; t < rig_t::MAX_TARGETS; ++t)
+    m.target_id[t] = filled(static_cast<char>('0' + t), kMaxIdChars);
   return m;
 }
 

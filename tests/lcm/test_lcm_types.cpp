@@ -74,6 +74,9 @@ TEST(LcmTypes, HealthRoundTrip) {
 TEST(LcmTypes, TruthRoundTrip) {
   check_round_trip(samples::make_truth());
 }
+TEST(LcmTypes, RigRoundTrip) {
+  check_round_trip(samples::make_rig());
+}
 
 TEST(LcmTypes, DefaultMessagesRoundTrip) {
   check_round_trip(pp::pose_t{});
@@ -94,6 +97,9 @@ TEST(LcmTypes, FullMessagesFitOneDatagram) {
   const int spots = samples::make_spots().getEncodedSize();
   const int health = samples::make_health().getEncodedSize();
   const int truth = samples::make_truth().getEncodedSize();
+  const int rig = samples::make_rig().getEncodedSize();
+  RecordProperty("rig_t_bytes", rig);
+  EXPECT_LT(rig, kDatagramLimit);
   RecordProperty("pose_t_bytes", pose);
   RecordProperty("spots_t_bytes", spots);
   RecordProperty("health_t_bytes", health);
@@ -150,11 +156,13 @@ TEST(LcmTypes, HealthConstants) {
 
 TEST(LcmTypes, DistinctFingerprintsAndNames) {
   const int64_t hashes[] = {pp::pose_t::getHash(), pp::spots_t::getHash(), pp::health_t::getHash(),
-                            pp::truth_t::getHash()};
-  for (std::size_t i = 0; i < 4; ++i) {
+                            pp::truth_t::getHash(), pp::rig_t::getHash()};
+  for (std::size_t i = 0; i < std::size(hashes); ++i) {
     EXPECT_NE(hashes[i], 0);
-    for (std::size_t j = i + 1; j < 4; ++j) EXPECT_NE(hashes[i], hashes[j]) << i << " vs " << j;
+    for (std::size_t j = i + 1; j < std::size(hashes); ++j)
+      EXPECT_NE(hashes[i], hashes[j]) << i << " vs " << j;
   }
+  EXPECT_STREQ(pp::rig_t::getTypeName(), "rig_t");
   EXPECT_STREQ(pp::pose_t::getTypeName(), "pose_t");
   EXPECT_STREQ(pp::spots_t::getTypeName(), "spots_t");
   EXPECT_STREQ(pp::health_t::getTypeName(), "health_t");

@@ -47,6 +47,7 @@ int main(int argc, char** argv) {
   const bool ok = write(dir, s::make_pose()) && write(dir, s::make_spots()) &&
                   write(dir, s::make_health()) && write(dir, s::make_truth()) &&
                   write(dir, s::make_frame()) && write(dir, s::make_record_config()) &&
-                  write(dir, s::make_record_gap()) && write(dir, s::make_record_format());
+                  write(dir, s::make_record_gap()) && write(dir, s::make_record_format()) &&
+                  write(dir, s::make_rig());
   return ok ? 0 : 3;
 }

@@ -309,6 +309,64 @@ TEST(LcmLive, ListenerOnAnotherChannelIgnoresThePoseChannel) {
   EXPECT_EQ(other.summary().truth_matched, 0);
 }
 
+// The rig message: out at the publisher's start, then before every health message, with the
+// rig's walls, cameras, disks and frames, the daemon's version and its config's hash; and the
+// version in every health_t. The listener keeps the last one.
+TEST(LcmLive, RigMessageAtStartAndWithEveryHealth) {
+  REQUIRE_NETNS();
+  Rig rig = testing::make_rig();
+  rig.site_from_world = Rigid3{rot_x(deg_to_rad(90.0)), Vec3(-1000, 250, 30)};
+  rig.site_north_azimuth_deg = 20.0;
+  LcmOptions lcm;
+  lcm.source_id = "VEHICLE-R";
+  PoseListener listener(lcm, "", false);
+  listener.start();
+  const rig_t description = rig_message(rig, lcm, "planepose 9.8.7 (commit test)", "a: 1\n");
+  LcmPublisher pub(lcm, rig, &description);
+  ASSERT_TRUE(wait_for([&] { return listener.summary().rig_messages == 1; }, 5.0));
+  for (int i = 0; i < 2; ++i) pub.on_health(testing::make_health(2, 3, testing::now_realtime_ns()));
+  ASSERT_TRUE(wait_for([&] { return listener.summary().health_messages == 2; }, 5.0));
+  const ListenSummary s = listener.summary();
+  EXPECT_EQ(s.rig_messages, 3);
+  EXPECT_EQ(pub.counters().rigs, 3);
+  const rig_t& r = s.rig;
+  EXPECT_EQ(r.source_id, "VEHICLE-R");
+  EXPECT_EQ(r.version, "planepose 9.8.7 (commit test)");
+  EXPECT_EQ(r.config_hash, description.config_hash);
+  EXPECT_EQ(r.config_hash.size(), 16u);
+  EXPECT_NE(r.config_hash, rig_message(rig, lcm, "v", "a: 2\n").config_hash);
+  EXPECT_GT(r.utime, 0);
+  ASSERT_EQ(r.num_walls, static_cast<int8_t>(rig.walls.size()));
+  for (int w = 0; w < r.num_walls; ++w) {
+    EXPECT_EQ(r.wall_id[w], rig.walls[w].id);
+    const Quat q(r.world_from_wall_rotation[w][0], r.world_from_wall_rotation[w][1],
+                 r.world_from_wall_rotation[w][2], r.world_from_wall_rotation[w][3]);
+    EXPECT_TRUE(q.toRotationMatrix().isApprox(rig.walls[w].world_from_wall.rotation, 1e-12));
+    for (int i = 0; i < 3; ++i)
+      EXPECT_EQ(r.world_from_wall_translation_mm[w][i],
+                rig.walls[w].world_from_wall.translation[i]);
+  }
+  ASSERT_EQ(r.num_cameras, static_cast<int8_t>(rig.cameras.size()));
+  for (int c = 0; c < r.num_cameras; ++c) {
+    EXPECT_EQ(r.camera_id[c], rig.cameras[c].id);
+    EXPECT_EQ(r.camera_wall[c], rig.cameras[c].wall);
+    EXPECT_EQ(r.camera_time_source[c], "latch");
+  }
+  ASSERT_EQ(r.num_targets, static_cast<int8_t>(rig.target.disks.size()));
+  for (int d = 0; d < r.num_targets; ++d) EXPECT_EQ(r.target_id[d], rig.target.disks[d].id);
+  EXPECT_TRUE(r.has_site);
+  const Quat site(r.site_from_world_rotation[0], r.site_from_world_rotation[1],
+                  r.site_from_world_rotation[2], r.site_from_world_rotation[3]);
+  EXPECT_TRUE(site.toRotationMatrix().isApprox(rig.site_from_world->rotation, 1e-12));
+  EXPECT_EQ(r.site_from_world_translation_mm[1], 250.0);
+  EXPECT_EQ(r.north_azimuth_deg, 20.0);
+  // Without a survey: identity, no north.
+  const rig_t plain = rig_message(testing::make_rig(), lcm, "v", "");
+  EXPECT_FALSE(plain.has_site);
+  EXPECT_EQ(plain.site_from_world_rotation[0], 1.0);
+  EXPECT_TRUE(std::isnan(plain.north_azimuth_deg));
+}
+
 // Two daemons (two vehicles) on the same group and channels, apart by lcm.source_id: every pose
 // and health carries its publisher's id; a listener by source takes one vehicle's messages and
 // counts the other's; one without names both sources.

@@ -164,11 +164,15 @@ struct LiveRun {
     source.prerender();
     RowSink rows_sink;
     std::mutex log_mutex;
-    RecordWriter writer(dir, cfg.record, cfg.rig, cfg.lcm, effective_config_yaml(cfg),
-                        [&](int, const std::string& line) {
-                          std::lock_guard<std::mutex> lock(log_mutex);
-                          log += line + "\n";
-                        });
+    const rig_t description =
+        rig_message(cfg.rig, cfg.lcm, "planepose test", effective_config_yaml(cfg));
+    RecordWriter writer(
+        dir, cfg.record, cfg.rig, cfg.lcm, effective_config_yaml(cfg),
+        [&](int, const std::string& line) {
+          std::lock_guard<std::mutex> lock(log_mutex);
+          log += line + "\n";
+        },
+        "", &description);
     TeeSink tee(&rows_sink, &writer);
     Pipeline pipeline(cfg.rig, cfg.detector, cfg.solver, cfg.association, cfg.pipeline, &tee);
     pipeline.set_recorder(&writer);
@@ -228,8 +232,7 @@ struct ReadResult {
 // The first `size` bytes of a recording in memory (read in place: no copy of ~160 MB per cut).
 ReadResult read_frames(const uint8_t* bytes, size_t size, const LcmOptions& lcm) {
   ReadResult out;
-  RecordingReader r(bytes, size, "rec.lcmlog",
-                    {lcm.pose_channel, lcm.spots_channel, lcm.health_channel, lcm.truth_channel});
+  RecordingReader r(bytes, size, "rec.lcmlog", recorded_channels(lcm));
   for (RecordingReader::Item item; (item = r.next()) != RecordingReader::Item::kEnd;)
     if (item == RecordingReader::Item::kFrame)
       out.frames.push_back({r.frame().camera, r.frame().timestamp_ns});
@@ -269,9 +272,19 @@ TEST(RecordedRun, TheLiveRunIsRecordedCompletely) {
   ASSERT_GE(ev.size(), 2u);
   EXPECT_EQ(ev[0].channel, kRecordFormatChannel);
   EXPECT_EQ(ev[1].channel, kRecordConfigChannel);
-  int64_t poses = 0;
-  for (const Event& e : ev) poses += e.channel == run.cfg.lcm.pose_channel;
+  int64_t poses = 0, health = 0, rigs = 0;
+  for (const Event& e : ev) {
+    poses += e.channel == run.cfg.lcm.pose_channel;
+    health += e.channel == run.cfg.lcm.health_channel;
+    rigs += e.channel == run.cfg.lcm.rig_channel;
+  }
   EXPECT_EQ(poses, static_cast<int64_t>(run.rows.size()));
+  // The rig at the start (before any output), then before every health event.
+  EXPECT_EQ(rigs, health + 1);
+  for (const Event& e : ev) {
+    if (e.channel == run.cfg.lcm.pose_channel) ADD_FAILURE() << "a pose before the first rig";
+    if (e.channel == run.cfg.lcm.rig_channel) break;
+  }
   const auto pairing = recorded_pairing(run.bytes);
   int64_t recorded = 0;
   std::set<int64_t> paired;  // instants (trigger) with a paired frame
@@ -610,8 +623,7 @@ TEST(RecordedRun, UnknownChecksumKindIsNamedWithFileAndOffset) {
         return true;
       });
   const std::string file = recording_files(dir).at(0);
-  RecordingReader r(file, {run.cfg.lcm.pose_channel, run.cfg.lcm.spots_channel,
-                           run.cfg.lcm.health_channel, run.cfg.lcm.truth_channel});
+  RecordingReader r(file, recorded_channels(run.cfg.lcm));
   int items = 0;
   while (r.next() != RecordingReader::Item::kEnd) ++items;
   EXPECT_EQ(items, 0);

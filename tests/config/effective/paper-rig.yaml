@@ -183,6 +183,7 @@ lcm:
   spots_channel: "PLANEPOSE_SPOTS"
   health_channel: "PLANEPOSE_HEALTH"
   truth_channel: "PLANEPOSE_TRUTH"
+  rig_channel: "PLANEPOSE_RIG"
   source_id: ""
 record:
   max_bytes: 0
