@@ -25,7 +25,16 @@ if(TARGET planepose_lcmtypes_java)
     DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/DecodeCheck.java ${_jar} planepose_lcmtypes_java
     COMMENT "javac: DecodeCheck (lcm-spy stand-in)"
     VERBATIM)
-  add_custom_target(lcm_types_decode_check ALL DEPENDS ${_check_dir}/DecodeCheck.class)
+  add_custom_command(
+    OUTPUT ${_check_dir}/SpyCheck.class
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${_check_dir}
+    COMMAND ${PLANEPOSE_JAVAC} -nowarn -encoding UTF-8 -cp ${PLANEPOSE_LCM_JAR}:${_jar}
+            -d ${_check_dir} ${CMAKE_CURRENT_SOURCE_DIR}/SpyCheck.java
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/SpyCheck.java ${_jar} planepose_lcmtypes_java
+    COMMENT "javac: SpyCheck (lcm-spy's window, asked what it decoded)"
+    VERBATIM)
+  add_custom_target(lcm_types_decode_check ALL DEPENDS ${_check_dir}/DecodeCheck.class
+                                                       ${_check_dir}/SpyCheck.class)
 
   # The class path of the lcm-spy command in README.md (jchart2d only where installed).
   set(_spy_cp ${PLANEPOSE_LCM_JAR})

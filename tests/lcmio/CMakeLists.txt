@@ -36,6 +36,7 @@ planepose_cli_exit2_cases(app_listen_exit2 COMMAND ${_listen} listen CASES
     "channel_regex|--channel PLANEPOSE_.*|--channel expects a channel name"
     "channel_health|--channel PLANEPOSE_HEALTH|is the health channel"
     "channel_truth|--truth --channel PLANEPOSE_TRUTH|is the truth channel"
+    "channel_rig|--channel PLANEPOSE_RIG|is the rig channel"
     "unknown_option|--rate 5|unknown option --rate"
     "positional|PLANEPOSE_POSE|unexpected argument"
     "missing_config|--config /nonexistent/rig.yaml|/nonexistent/rig.yaml")
@@ -59,4 +60,27 @@ if(TARGET planepose_lcmtypes_java AND TARGET lcm_types_decode_check)
   set_tests_properties(lcmio_samples_encode PROPERTIES FIXTURES_SETUP lcmio_samples)
   set_tests_properties(lcmio_java_decodes_publisher_bytes PROPERTIES
                        FIXTURES_REQUIRED lcmio_samples TIMEOUT 120)
+
+  # lcm-spy's window under Xvfb (test_lcm_spy_live.cpp). The Release build only: what it checks
+  # is Java's (lcm-spy, our jar) and the bytes the publisher sends, which the sanitized builds'
+  # publisher tests cover; two JVMs beside a sanitized publisher would only take CI time.
+  if(NOT PLANEPOSE_SANITIZE)
+    find_program(PLANEPOSE_XVFB Xvfb DOC "Xvfb (Debian package xvfb), the display of lcm-spy's test")
+    if(NOT PLANEPOSE_XVFB)
+      set(PLANEPOSE_XVFB "")
+    endif()
+    set(_spy_cp ${PLANEPOSE_LCM_JAR})
+    if(PLANEPOSE_JCHART2D_JAR)
+      string(APPEND _spy_cp ":${PLANEPOSE_JCHART2D_JAR}")
+    endif()
+    string(APPEND _spy_cp ":${_jar}:${PROJECT_BINARY_DIR}/tests/lcm/decode_check")
+    planepose_live_test(test_lcm_spy_live SOURCES test_lcm_spy_live.cpp
+                        DEPS planepose::lcmio TIMEOUT 180
+                        DEFINITIONS PLANEPOSE_XVFB="${PLANEPOSE_XVFB}"
+                                    PLANEPOSE_JAVA="${PLANEPOSE_JAVA}"
+                                    PLANEPOSE_SPY_CLASSPATH="${_spy_cp}"
+                                    PLANEPOSE_BUILD_DIR="${PROJECT_BINARY_DIR}")
+    target_include_directories(test_lcm_spy_live PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+    add_dependencies(test_lcm_spy_live lcm_types_decode_check)
+  endif()
 endif()
