@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -234,10 +235,11 @@ struct ListenSummary {
   int64_t rig_messages = 0;  // rig_t received (of the sources taken)
   rig_t rig{};               // the last of them (num_cameras etc. 0 before the first)
   LastPose last;
-  // The source_ids of the poses and health heard, in the order first heard (at most
-  // kMaxSources; more count in sources_beyond), and the messages of sources left out
-  // (ListenOptions::by_source).
+  // The source_ids of the poses, health and rig messages heard, in the order first heard (at
+  // most kMaxSources; the number of further distinct ones in sources_beyond, counted up to
+  // kMaxSourcesCounted), and the messages of sources left out (ListenOptions::by_source).
   static constexpr size_t kMaxSources = 16;
+  static constexpr size_t kMaxSourcesCounted = 4096;
   std::vector<std::string> sources;
   int64_t sources_beyond = 0;
   int64_t other_source_messages = 0;
@@ -311,6 +313,7 @@ class ListenStats {
   // Median of the recent utime steps: a small ring of the last positive steps.
   std::array<int64_t, 63> steps_{};
   size_t n_steps_ = 0, next_step_ = 0;
+  std::set<std::string> beyond_;  // the sources past ListenSummary::kMaxSources
   bool have_last_ = false;
   int64_t last_seq_ = 0, last_utime_ = 0;
   // Partners waiting for each other, by utime.

@@ -140,10 +140,12 @@ double ListenStats::median_period_us() const {
 
 bool ListenStats::heard_from(const std::string& source_id) {
   if (std::find(s_.sources.begin(), s_.sources.end(), source_id) == s_.sources.end()) {
-    if (s_.sources.size() < ListenSummary::kMaxSources)
+    if (s_.sources.size() < ListenSummary::kMaxSources) {
       s_.sources.push_back(source_id);
-    else
-      ++s_.sources_beyond;
+    } else if (beyond_.size() < ListenSummary::kMaxSourcesCounted) {
+      beyond_.insert(source_id);
+      s_.sources_beyond = static_cast<int64_t>(beyond_.size());
+    }
   }
   if (takes(source_id)) return true;
   ++s_.other_source_messages;

@@ -707,5 +707,22 @@ TEST(ListenStats, HealthMessages) {
   EXPECT_EQ(s.health_message, "cam2: 3 frames late");
 }
 
+// Sources past the first kMaxSources are counted once each, however many messages they send.
+TEST(ListenStats, SourcesBeyondTheListAreCountedOnceEach) {
+  ListenStats st;
+  health_t m{};
+  to_lcm(make_health(2, 1, kT0), &m);
+  const size_t n = ListenSummary::kMaxSources + 4;
+  for (int round = 0; round < 3; ++round)
+    for (size_t i = 0; i < n; ++i) {
+      m.source_id = "VEHICLE-" + std::to_string(i);
+      st.add_health(m);
+    }
+  const ListenSummary s = st.summary();
+  EXPECT_EQ(s.sources.size(), ListenSummary::kMaxSources);
+  EXPECT_EQ(s.sources_beyond, 4);
+  EXPECT_EQ(s.health_messages, static_cast<int64_t>(3 * n));
+}
+
 }  // namespace
 }  // namespace planepose
