@@ -47,8 +47,15 @@ planepose_test(test_spots_cli SOURCES test_spots_cli.cpp DEPS planepose::imageio
 add_dependencies(test_spots_cli planepose)
 
 # bench: the JSON of docs/cli.md with a baseline beside every figure (values are not asserted).
+# Under TSan the replay figure is left out: it renders, records and replays 200 instants twice
+# (54 s under TSan on 2 cores, 5 s in Release), and its threads are the replay's,
+# which tests/record runs under TSan. Every other figure, the live pipeline's included, is there.
+set(_bench_filter "")
+if(PLANEPOSE_SANITIZE STREQUAL "thread")
+  set(_bench_filter --filter "^(detect|solve|render|rate|live|record)")
+endif()
 planepose_cli_test(app_bench_json
-  COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --json --min-time 0.01 --live-seconds 1 --replay-runs 1
+  COMMAND ${PP} bench --config ${SRC}/config/paper-rig.yaml --json --min-time 0.01 --live-seconds 1 --replay-runs 1 ${_bench_filter}
   STDOUT_MATCH "^\\{\"results\":\\[\\{\"name\":\"detect_full_frame_ms\",\"value\":[0-9.e+-]+,\"unit\":\"ms\",\"baseline\":\"opencv_threshold_ccl_moments\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"detect_tracking_ms\",\"value\":[0-9.e+-]+,\"unit\":\"ms\",\"baseline\":\"full_frame_detect\",[^}]*\\},\\{\"name\":\"solve_pm_us\",\"value\":[0-9.e+-]+,\"unit\":\"us\",\"baseline\":\"[a-z_]+\",\"baseline_value\":[0-9.e+-]+,\"ratio\":[0-9.e+-]+\\},\\{\"name\":\"solve_ml_us\",\"value\":[0-9.e+-]+,\"unit\":\"us\",\"baseline\":\"pm_on_the_same_spots\",[^}]*\\},\\{\"name\":\"render_frames_per_s\".*\\]\\}\n$")
 # --filter picks figures (each with its baseline); --run runs one benchmark untimed (callgrind).
 planepose_cli_test(app_bench_filter

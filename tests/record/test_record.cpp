@@ -373,8 +373,20 @@ TEST(RecordedRun, TruncationAtManyOffsetsKeepsEveryWholeFrame) {
 
 // Bit flips, one at a time, half in frame events and half in their headers: each loses only the
 // frame it hits, named by its offset; the frames read are the recorded ones.
-void expect_bit_flips_lose_only_their_event(const std::vector<uint8_t>& bytes,
+void expect_bit_flips_lose_only_their_event(const std::vector<uint8_t>& recording,
                                             const LcmOptions& lcm, uint64_t seed) {
+  // The recording up to the end of its 16th frame event (configuration, outputs and frames
+  // alike): each flip reads it all again, and what a flip may cost does not depend on how many
+  // events come after it.
+  const std::vector<Event> all = events_of(recording);
+  size_t cut = recording.size(), seen = 0;
+  for (const Event& e : all)
+    if (e.channel == kFrameChannel && ++seen == 16) {
+      cut = static_cast<size_t>(e.end);
+      break;
+    }
+  const std::vector<uint8_t> bytes(recording.begin(),
+                                   recording.begin() + static_cast<std::ptrdiff_t>(cut));
   const std::vector<Event> ev = events_of(bytes);
   size_t frames = 0;
   for (const Event& e : ev) frames += e.channel == kFrameChannel;
