@@ -17,22 +17,19 @@ if(TARGET planepose_lcmtypes_java)
   target_link_libraries(lcm_types_write_samples PRIVATE planepose_lcmtypes)
 
   set(_check_dir ${CMAKE_CURRENT_BINARY_DIR}/decode_check)
-  add_custom_command(
-    OUTPUT ${_check_dir}/DecodeCheck.class
-    COMMAND ${CMAKE_COMMAND} -E make_directory ${_check_dir}
-    COMMAND ${PLANEPOSE_JAVAC} -nowarn -encoding UTF-8 -cp ${PLANEPOSE_LCM_JAR}:${_jar}
-            -d ${_check_dir} ${CMAKE_CURRENT_SOURCE_DIR}/DecodeCheck.java
-    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/DecodeCheck.java ${_jar} planepose_lcmtypes_java
-    COMMENT "javac: DecodeCheck (lcm-spy stand-in)"
-    VERBATIM)
-  add_custom_command(
-    OUTPUT ${_check_dir}/SpyCheck.class
-    COMMAND ${CMAKE_COMMAND} -E make_directory ${_check_dir}
-    COMMAND ${PLANEPOSE_JAVAC} -nowarn -encoding UTF-8 -cp ${PLANEPOSE_LCM_JAR}:${_jar}
-            -d ${_check_dir} ${CMAKE_CURRENT_SOURCE_DIR}/SpyCheck.java
-    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/SpyCheck.java ${_jar} planepose_lcmtypes_java
-    COMMENT "javac: SpyCheck (lcm-spy's window, asked what it decoded)"
-    VERBATIM)
+  # javac of one test class into _check_dir, against LCM's jar and ours.
+  function(planepose_test_java_class name what)
+    add_custom_command(
+      OUTPUT ${_check_dir}/${name}.class
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${_check_dir}
+      COMMAND ${PLANEPOSE_JAVAC} -nowarn -encoding UTF-8 -cp ${PLANEPOSE_LCM_JAR}:${_jar}
+              -d ${_check_dir} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.java
+      DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}.java ${_jar} planepose_lcmtypes_java
+      COMMENT "javac: ${name} (${what})"
+      VERBATIM)
+  endfunction()
+  planepose_test_java_class(DecodeCheck "lcm-spy stand-in")
+  planepose_test_java_class(SpyCheck "lcm-spy's window, asked what it decoded")
   add_custom_target(lcm_types_decode_check ALL DEPENDS ${_check_dir}/DecodeCheck.class
                                                        ${_check_dir}/SpyCheck.class)
 
@@ -42,6 +39,8 @@ if(TARGET planepose_lcmtypes_java)
     string(APPEND _spy_cp ":${PLANEPOSE_JCHART2D_JAR}")
   endif()
   string(APPEND _spy_cp ":${_jar}:${_check_dir}")
+  # Also for lcm-spy's own test (tests/lcmio/test_lcm_spy_live.cpp).
+  set(PLANEPOSE_TEST_SPY_CLASSPATH ${_spy_cp} PARENT_SCOPE)
 
   set(_samples ${CMAKE_CURRENT_BINARY_DIR}/samples)
   add_test(NAME lcm_types_samples_encode COMMAND lcm_types_write_samples ${_samples})

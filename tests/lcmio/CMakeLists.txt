@@ -69,16 +69,11 @@ if(TARGET planepose_lcmtypes_java AND TARGET lcm_types_decode_check)
     if(NOT PLANEPOSE_XVFB)
       set(PLANEPOSE_XVFB "")
     endif()
-    set(_spy_cp ${PLANEPOSE_LCM_JAR})
-    if(PLANEPOSE_JCHART2D_JAR)
-      string(APPEND _spy_cp ":${PLANEPOSE_JCHART2D_JAR}")
-    endif()
-    string(APPEND _spy_cp ":${_jar}:${PROJECT_BINARY_DIR}/tests/lcm/decode_check")
     planepose_live_test(test_lcm_spy_live SOURCES test_lcm_spy_live.cpp
                         DEPS planepose::lcmio TIMEOUT 180
                         DEFINITIONS PLANEPOSE_XVFB="${PLANEPOSE_XVFB}"
                                     PLANEPOSE_JAVA="${PLANEPOSE_JAVA}"
-                                    PLANEPOSE_SPY_CLASSPATH="${_spy_cp}"
+                                    PLANEPOSE_SPY_CLASSPATH="${PLANEPOSE_TEST_SPY_CLASSPATH}"
                                     PLANEPOSE_BUILD_DIR="${PROJECT_BINARY_DIR}")
     target_include_directories(test_lcm_spy_live PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
     add_dependencies(test_lcm_spy_live lcm_types_decode_check)
