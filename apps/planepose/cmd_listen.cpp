@@ -403,8 +403,8 @@ int cmd_listen(int argc, char** argv) {
       "section, else the defaults (udpm://239.255.76.67:7667?ttl=0, PLANEPOSE_*).\n"
       "--poses-csv and --truth-csv write what arrives as the pose CSV and truth.csv that\n"
       "`planepose report` reads (--truth-csv implies --truth). Where several daemons share the\n"
-      "network, --source ID takes only the poses and health of the one whose lcm.source_id is\n"
-      "ID; the summary names every source heard.");
+      "network, --source ID takes only the poses, health and rig messages of the one whose\n"
+      "lcm.source_id is ID; the summary names every source heard.");
   add_config_option(args, Need::kOptional);  // its lcm section
   args.option("channel", "C", "pose channel (default: lcm.pose_channel, PLANEPOSE_POSE)");
   args.flag("truth", "pair the poses with the truth channel's truth_t and report the errors");

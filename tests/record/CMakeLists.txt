@@ -6,7 +6,8 @@ planepose_test(test_record SOURCES test_record.cpp
                ONE_PROCESS_SUITES RecordedRun)
 
 # Live tests (the name starts with Live).
-planepose_live_test(test_record_live SOURCES test_record_live.cpp DEPS planepose::imageio
+planepose_live_test(test_record_live SOURCES test_record_live.cpp
+                    DEPS planepose::imageio planepose::record
                     TIMEOUT 180)
 
 # Bad input through the binary: exit 2 with the file named.

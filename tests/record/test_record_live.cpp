@@ -13,6 +13,7 @@
 #include <string>
 
 #include "planepose/imageio.hpp"
+#include "planepose/record.hpp"
 #include "support/json.hpp"
 #include "support/live_test.hpp"
 #include "support/scratch.hpp"
@@ -61,6 +62,19 @@ const std::string& live_recording() {
   return dir;
 }
 
+// Frames the live run's recorder left out (its queue full: the writer held off the CPU or the
+// disk), from the recording's own gap events (cumulative per camera: the last one counts).
+int64_t frames_left_out(const std::string& recording) {
+  RecordingReader reader(recording, {});
+  int64_t total = 0;
+  for (RecordingReader::Item item; (item = reader.next()) != RecordingReader::Item::kEnd;) {
+    if (item != RecordingReader::Item::kGap) continue;
+    total = 0;
+    for (const int64_t d : reader.gap().dropped) total += d;
+  }
+  return total;
+}
+
 TEST(LiveRecord, ReplayOfALiveRecordingGivesTheLivePosesExactly) {
   REQUIRE_NETNS();
   const std::string w = live_recording();
@@ -68,16 +82,29 @@ TEST(LiveRecord, ReplayOfALiveRecordingGivesTheLivePosesExactly) {
   const std::vector<PoseRecord> poses = parse_pose_csv(live, "live.csv");
   ASSERT_GE(poses.size(), testing::kSanitized ? 20u : 150u) << slurp(w + "/run.err");
   const std::string cfg = testing::live_rig_config("record");
+  // The replay is exact for a whole recording. One with frames left out says so, and from there
+  // on decides by itself (docs/formats.md): then that warning is what is checked.
+  const int64_t left_out = frames_left_out(w + "/rec");
+  std::printf("[record] the recorder left out %lld frames of the live run\n",
+              static_cast<long long>(left_out));
   for (const char* tag : {"1", "2"}) {
     const std::string out = w + "/replay" + tag + ".csv";
+    const std::string err = w + "/replay" + tag + ".err";
     ASSERT_EQ(sh(kBinary + " run --config " + cfg + " --replay " + w + "/rec --no-publish " +
-                 "--poses-csv " + out + " 2>" + w + "/replay" + tag + ".err"),
+                 "--poses-csv " + out + " 2>" + err),
               0)
-        << slurp(w + "/replay" + tag + ".err");
+        << slurp(err);
+    if (left_out > 0) {
+      EXPECT_NE(slurp(err).find("frames were left out of it during the live run"),
+                std::string::npos)
+          << slurp(err);
+      continue;
+    }
     const std::string replayed = slurp(out);
     EXPECT_EQ(replayed.size(), live.size());
     EXPECT_TRUE(replayed == live) << "replay " << tag << " differs from the live poses";
   }
+  if (left_out > 0) return;
   // Without --config: the recording's own configuration.
   ASSERT_EQ(sh(kBinary + " run --replay " + w + "/rec --no-publish --poses-csv " + w +
                "/replay3.csv 2>" + w + "/replay3.err"),
@@ -123,16 +150,22 @@ TEST(LiveRecord, ExportWritesAnImageFolderThatReplays) {
   // DEGRADED at best), at least one for any other.
   size_t ok = 0;
   for (const PoseRecord& p : live) ok += p.status == PoseStatus::kOk;
-  std::printf("[record] export: %zu frames for %zu live poses (%zu OK)\n", folder.frames.size(),
-              live_poses, ok);
-  EXPECT_GE(folder.frames.size(), 2 * ok + (live_poses - ok));
+  const int64_t left_out = frames_left_out(w + "/rec");
+  std::printf(
+      "[record] export: %zu frames for %zu live poses (%zu OK); the recorder left out %lld\n",
+      folder.frames.size(), live_poses, ok, static_cast<long long>(left_out));
+  // Each of those frames was exported or counted as left out by the recorder.
+  EXPECT_GE(folder.frames.size() + static_cast<size_t>(left_out), 2 * ok + (live_poses - ok));
   EXPECT_FALSE(folder.truth.empty());  // the simulator's truth, recorded beside the frames
   const std::string cfg = testing::live_rig_config("record");
   ASSERT_EQ(sh(kBinary + " run --config " + cfg + " --replay " + w + "/exported --no-publish " +
                "--poses-csv " + w + "/folder.csv 2>" + w + "/folder.err"),
             0)
       << slurp(w + "/folder.err");
-  EXPECT_EQ(parse_pose_csv(slurp(w + "/folder.csv"), "folder.csv").size(), live_poses);
+  // A pose per live instant, where the recording is whole.
+  if (left_out == 0) {
+    EXPECT_EQ(parse_pose_csv(slurp(w + "/folder.csv"), "folder.csv").size(), live_poses);
+  }
 }
 
 }  // namespace
