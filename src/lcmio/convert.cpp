@@ -412,7 +412,7 @@ const char* lcm_health_state_name(int8_t s) {
 namespace {
 
 void put_transform(const Rigid3& t, double rotation[4], double translation_mm[3]) {
-  const Quat q = Rigid3{t.rotation, Vec3::Zero()}.quaternion();
+  const Quat q = t.quaternion();
   rotation[0] = q.w(), rotation[1] = q.x(), rotation[2] = q.y(), rotation[3] = q.z();
   for (int i = 0; i < 3; ++i) translation_mm[i] = t.translation[i];
 }
