@@ -8,6 +8,7 @@
 #include "planepose/image.hpp"
 #include "planepose/options.hpp"
 
+#include <cstdint>
 #include <limits>
 #include <optional>
 #include <string>
@@ -59,11 +60,21 @@ struct Camera {
   // Further GenICam settings, applied in order after planepose's own, each in the syntax of
   // `arv-tool control` (parse_feature_setting); kept as written, for the effective config.
   std::vector<std::string> features;
-  // Payload rate the acquisition needs, in MB/s (1e6 bytes per second).
-  double payload_mb_per_s() const {
-    return static_cast<double>(model.width) * model.height * bytes_per_pixel(pixel_format) *
-           rate_hz / 1e6;
+  // Bytes of one frame's image.
+  int64_t frame_bytes() const {
+    return static_cast<int64_t>(model.width) * model.height * bytes_per_pixel(pixel_format);
   }
+  // Payload rate the acquisition needs, in MB/s (1e6 bytes per second).
+  double payload_mb_per_s() const { return static_cast<double>(frame_bytes()) * rate_hz / 1e6; }
+  // Payload rate its link carries, in MB/s: the link's bit rate less GVSP/UDP/IP/Ethernet
+  // headers and inter-frame gaps (kLinkPayloadShare); 1 GbE carries about 115 MB/s of pixels.
+  double link_payload_mb_per_s() const { return link_speed_mbps / 8.0 * kLinkPayloadShare; }
+  // Time one frame takes on the wire at that rate, in ns: the last packet reaches the host no
+  // earlier than this after the exposure ends.
+  int64_t frame_wire_ns() const {
+    return static_cast<int64_t>(static_cast<double>(frame_bytes()) * 1e3 / link_payload_mb_per_s());
+  }
+  static constexpr double kLinkPayloadShare = 0.92;
 };
 
 // One entry of a camera's `features` list, as `arv-tool control` takes it: NAME=VALUE sets the

@@ -498,10 +498,6 @@ void read_options(const Reader& r, const Map& m, const OptionSection<T>& section
   }
 }
 
-// Share of a GigE link's bit rate left for image payload after GVSP/UDP/IP/Ethernet headers
-// and inter-frame gaps: 1 GbE carries about 115 MB/s of pixels.
-constexpr double kLinkPayloadShare = 0.92;
-
 Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& walls,
                    const std::vector<Camera>& others) {
   const OptionSection<Camera>& section = camera_options_section();
@@ -566,7 +562,7 @@ Camera read_camera(const Reader& r, const Item& item, const std::vector<Wall>& w
 
   // docs/network.md: a camera whose payload exceeds its link loses frames silently; say so here.
   const double payload = c.payload_mb_per_s();
-  const double capacity = c.link_speed_mbps / 8.0 * kLinkPayloadShare;
+  const double capacity = c.link_payload_mb_per_s();
   if (payload > capacity)
     r.fail(item, "payload " + fixed(payload, 1) + " MB/s (" + std::to_string(c.model.width) +
                      " x " + std::to_string(c.model.height) + " " + to_string(c.pixel_format) +

@@ -52,6 +52,7 @@ struct RenderSource::Impl {
   int frames;
   int64_t period_ns;
   int64_t exposure_ns;
+  int64_t wire_ns = 0;  // the slowest camera's frame on its link
   int buffers;
   bool realtime = false;
   bool prerendered = false;
@@ -78,6 +79,7 @@ struct RenderSource::Impl {
         disconnected(new std::atomic<bool>[r.cameras.size()]()) {
     if (frames < 0 || period_ns <= 0 || buffers < 1)
       throw std::invalid_argument("RenderSource: frames >= 0, period_ns > 0 and buffers >= 1");
+    for (const Camera& cam : rig.cameras) wire_ns = std::max(wire_ns, cam.frame_wire_ns());
     for (size_t c = 0; c < rig.cameras.size(); ++c) {
       auto pool = std::make_unique<Pool>();
       for (int b = 0; b < buffers; ++b) {
@@ -134,7 +136,9 @@ struct RenderSource::Impl {
     const int n = static_cast<int>(rig.cameras.size());
     for (int k = 0; k < frames && !stop.load(); ++k) {
       const int64_t trigger = origin + static_cast<int64_t>(k) * period_ns;
-      if (realtime) sleep_until(trigger + exposure_ns, stop);
+      // A camera's frame is complete on the host once its exposure has ended and its last
+      // packet has crossed the link.
+      if (realtime) sleep_until(trigger + exposure_ns + wire_ns, stop);
       for (int c = 0; c < n && !stop.load(); ++c) {
         if (skipped.count({c, k})) continue;
         Pool& pool = *pools[static_cast<size_t>(c)];

@@ -463,6 +463,12 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   slot.render_ns.fetch_add(ns, std::memory_order_relaxed);
   atomic_max(slot.render_max_ns, ns);
   slot.frames.fetch_add(1, std::memory_order_relaxed);
+  // A real camera reads its sensor out only once the exposure has ended: its leader packet
+  // leaves then, not before. The fake camera sends as soon as this returns, so it returns no
+  // earlier (a frame rendered faster would reach the host before its own mid-exposure, the
+  // instant its pose refers to). The data then follows at loopback speed (docs/rig.md).
+  const int64_t exposed_us = exposure_us != 0 ? exposure_us : std::llround(cam.exposure_us);
+  sleep_until_realtime(trigger + exposed_us * 1000);
 }
 
 ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
