@@ -50,7 +50,8 @@ class DaemonSink final : public PoseSink {
       << " ms, cpu " << h.cpu_percent << "%";
     for (const CameraHealth& c : h.cameras)
       s << "; " << c.id << (c.connected ? "" : " LOST") << " frames " << c.frames << " drops "
-        << c.drops() << " reconnects " << c.reconnects;
+        << c.drops() << " reconnects " << c.reconnects
+        << (c.missed_triggers > 0 ? " missed-triggers " + std::to_string(c.missed_triggers) : "");
     for (const StageHealth& st : h.stages)
       if (st.drops > 0) s << "; stage " << st.name << " dropped " << st.drops;
     if (h.instants_without_frames > 0)
@@ -295,10 +296,9 @@ int cmd_run(int argc, char** argv) {
   std::unique_ptr<RecordWriter> recorder;
   if (args.has("record")) {
     try {
-      recorder =
-          std::make_unique<RecordWriter>(args.get("record"), config.record, config.rig, config.lcm,
-                                         effective, log_fn, read_file(args.get("config")),
-                                         &rig_description);
+      recorder = std::make_unique<RecordWriter>(args.get("record"), config.record, config.rig,
+                                                config.lcm, effective, log_fn,
+                                                read_file(args.get("config")), &rig_description);
     } catch (const RecordError& e) {
       throw UsageError(std::string("run: --record: ") + e.what());
     }

@@ -48,6 +48,15 @@ void print_status(double t_s, const std::vector<SimCameraStats>& now,
       std::fprintf(stderr, " LATE %lld (max %.1f ms)", static_cast<long long>(a.late - b.late),
                    static_cast<double>(a.late_max_ns) / 1e6);
     if (a.skipped > 0) std::fprintf(stderr, " skipped %lld", static_cast<long long>(a.skipped));
+    if (a.pulses_dropped > b.pulses_dropped)
+      std::fprintf(stderr, " pulses-dropped %lld",
+                   static_cast<long long>(a.pulses_dropped - b.pulses_dropped));
+    if (a.pulses_overrun > b.pulses_overrun)
+      std::fprintf(stderr, " PULSES-OVERRUN %lld",
+                   static_cast<long long>(a.pulses_overrun - b.pulses_overrun));
+    if (a.software_ignored > b.software_ignored)
+      std::fprintf(stderr, " TriggerSoftware-ignored %lld",
+                   static_cast<long long>(a.software_ignored - b.software_ignored));
     if (a.bad_geometry > 0)
       std::fprintf(stderr, " wrong-size %lld", static_cast<long long>(a.bad_geometry));
     std::fprintf(stderr, " |");
@@ -71,7 +80,8 @@ int cmd_sim(int argc, char** argv) {
       "[--truth-csv FILE] [--lost-packets PERMIL] [--pause CAMERA:START:LENGTH]... "
       "[--freeze CAMERA:START:LENGTH]... [--hold CAMERA:START:LENGTH]... "
       "[--lose CAMERA:START:LENGTH:PERMIL]... "
-      "[--camera-clock CAMERA:SPEC]...",
+      "[--camera-clock CAMERA:SPEC]... [--trigger-jitter-us US] [--trigger-drift-ppm P] "
+      "[--drop-trigger CAMERA:PERMIL]...",
       "Serves the rig's cameras as simulated GigE Vision cameras (one Aravis fake camera per\n"
       "camera, on its configured address, with its resolution, pixel format, rate and packet\n"
       "size) whose frames are rendered for the vehicle moving along the trajectory. The cameras\n"
@@ -90,6 +100,11 @@ int cmd_sim(int argc, char** argv) {
       "PERMIL per thousand instead of the --lost-packets rate. A free-running camera that\n"
       "fell behind (--hold, or a host that did not run it) sends the frames it owes late, each\n"
       "for its own instant, and the status line says LATE.\n"
+      "A rig whose cameras are on trigger lines (trigger: line0..line3) is wired to a pulse\n"
+      "generator that fires them at rate_hz on its own clock (--trigger-drift-ppm, default\n"
+      "1-10 ppm from --seed; --trigger-jitter-us); each camera exposes on the pulses of its\n"
+      "line while set to it, and the truth follows the pulses. --drop-trigger keeps PERMIL per\n"
+      "thousand of the pulses from one camera, as a loose connector does.\n"
       "Two cameras need two addresses: run inside a private network namespace (docs/network.md).");
   add_config_option(args, Need::kRequired);
   add_trajectory_option(args, "paper-5.2");
@@ -114,6 +129,13 @@ int cmd_sim(int argc, char** argv) {
                   "camera CAMERA's clock: `host` (host time in ns, as Aravis' fake camera), or "
                   "offset_s=S,drift_ppm=P,tick_hz=F,jitter_ns=J (any of them; the others 0 s, "
                   "0 ppm, 1 GHz, 0 ns)");
+  args.option("trigger-jitter-us", "US",
+              "1-sigma jitter of each trigger pulse, us (rigs on trigger lines)");
+  args.option("trigger-drift-ppm", "P",
+              "the pulse generator's clock error against the host's, ppm (default 1-10 ppm "
+              "either way, from --seed)");
+  args.repeatable("drop-trigger", "CAMERA:PERMIL",
+                  "camera CAMERA misses PERMIL per thousand of the trigger pulses");
   if (!args.parse(argc, argv, 1)) return kExitOk;
   const Config config = load_config(args.get("config"));
 
@@ -141,8 +163,17 @@ int cmd_sim(int argc, char** argv) {
       o.losses.push_back(parse_loss_window(v, config.rig));
     for (const std::string& v : args.get_all("camera-clock"))
       o.clocks.push_back(parse_camera_clock(v, config.rig));
+    for (const std::string& v : args.get_all("drop-trigger"))
+      o.drop_triggers.push_back(parse_drop_trigger(v, config.rig));
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("sim: ") + e.what());
+  }
+  if (args.has("trigger-jitter-us") || args.has("trigger-drift-ppm")) {
+    TriggerPulses p;
+    p.drift_ppm = args.has("trigger-drift-ppm") ? args.get_double("trigger-drift-ppm")
+                                                : default_trigger_drift_ppm(o.seed);
+    if (args.has("trigger-jitter-us")) p.jitter_us = args.get_double("trigger-jitter-us");
+    o.trigger = p;
   }
   if (const std::string e = o.check(config.rig); !e.empty())
     throw UsageError("sim: " + args.get("config") + ": " + e);
@@ -208,6 +239,19 @@ int cmd_sim(int argc, char** argv) {
                    static_cast<unsigned long long>(st.clock.tick_hz), st.clock.jitter_ns);
   }
 
+  if (const TriggerPulses* p = sim.trigger_pulses())
+    std::fprintf(stderr,
+                 "planepose sim: trigger generator: %.9g Hz on its own clock (%+.2f ppm), jitter "
+                 "%.3g us; cameras on lines:%s\n",
+                 config.rig.cameras.front().rate_hz, p->drift_ppm, p->jitter_us,
+                 [&] {
+                   std::string s;
+                   for (const Camera& c : config.rig.cameras)
+                     s += " " + c.id + " " + to_string(c.trigger);
+                   return s;
+                 }()
+                     .c_str());
+
   std::vector<SimCameraStats> last = sim.stats();
   int64_t last_truth = 0;
   int64_t last_status = origin;
@@ -254,10 +298,11 @@ int cmd_sim(int argc, char** argv) {
   for (const SimCameraStats& s : st)
     std::fprintf(stderr,
                  " %s %lld frames (%lld frozen, %lld restarts, %lld late by up to %.1f ms, %lld "
-                 "skipped)",
+                 "skipped, %lld pulses, %lld pulses dropped)",
                  s.id.c_str(), static_cast<long long>(s.frames), static_cast<long long>(s.frozen),
                  static_cast<long long>(s.restarts), static_cast<long long>(s.late),
-                 static_cast<double>(s.late_max_ns) / 1e6, static_cast<long long>(s.skipped));
+                 static_cast<double>(s.late_max_ns) / 1e6, static_cast<long long>(s.skipped),
+                 static_cast<long long>(s.pulses), static_cast<long long>(s.pulses_dropped));
   std::fprintf(stderr, "\n");
   if (csv.is_open()) {
     csv.close();

@@ -21,7 +21,7 @@
 //
 //   sun_sensor_client [--url URL] [--source-id ID] [--frame site|ground] [--sun X,Y,Z]
 //                     [--sun-azimuth-deg A --sun-elevation-deg E] [--rate-hz 50]
-//                     [--duration S] [--lead-ms MS] [--max-extrapolation-ms 20]
+//                     [--duration S] [--lead-ms MS] [--max-extrapolation-ms 30]
 #include <lcm/lcm-cpp.hpp>
 #include <planepose/client.hpp>
 #include <planepose/health_t.hpp>
@@ -55,7 +55,7 @@ struct Args {
   double rate_hz = 50.0;
   double duration_s = 0.0;  // 0: until SIGINT/SIGTERM
   double lead_ms = 0.0;     // ask for the attitude this far ahead of the tick (display latency)
-  double max_extrapolation_ms = 20.0;
+  double max_extrapolation_ms = 30.0;
 };
 
 [[noreturn]] void usage(const char* why) {

@@ -58,6 +58,15 @@ StreamSocketChoice choose_stream_socket(PacketSocket mode, int64_t payload_bytes
 // problem and its fix.
 std::string packet_size_problem(int packet_size, int mtu, const std::string& interface_name);
 
+// Trigger pulses a camera on a trigger line missed between two frames it delivered: the pulses
+// the frames' times span (dt_ns / period_ns, rounded) less the frames its counter says it
+// exposed (frame ids: 16-bit GVSP block ids 1..65535 that wrap past 0; an id above 65535 is a
+// 64-bit extended one, which does not wrap). A frame exposed and lost on the way advances the
+// counter and is no missed pulse (the stream counts it); a pulse that never reached the camera
+// advances nothing. 0 for spans the counter cannot tell apart (more than 30000 periods, or
+// times that go backwards).
+int64_t pulses_missed(int64_t dt_ns, int64_t period_ns, uint64_t previous_id, uint64_t id);
+
 // Acquisition settings that Camera (rig.hpp) does not carry; the same for every camera.
 struct AcquisitionOptions {
   int64_t packet_delay_ns = 0;  // GevSCPD, inter-packet delay; 0 leaves none

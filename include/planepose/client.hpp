@@ -28,8 +28,11 @@ namespace planepose {
 namespace client {
 
 struct Options {
-  // How far past the newest pose an answer may be extrapolated and still be OK, ms.
-  double max_extrapolation_ms = 20.0;
+  // How far past the newest pose an answer may be extrapolated and still be OK, ms. A consumer
+  // that asks for "now" is past the newest pose by its latency (mid-exposure to arrival:
+  // exposure / 2, the frame's transfer and the processing, 5-15 ms on the simulated rig) plus up
+  // to a frame period until the next one: 30 ms covers both at 100 Hz with room for a late one.
+  double max_extrapolation_ms = 30.0;
   // Poses whose seq are not consecutive (seq counts frame periods), or with an INVALID pose
   // between them, have a gap between them: an answer between them is DEGRADED. So do poses
   // further apart than max_step_ms, when it is above 0 (0: seq alone decides).

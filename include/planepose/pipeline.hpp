@@ -86,13 +86,15 @@ class FrameHandle {
 struct CameraHealth {
   std::string id;
   bool connected = false;
-  int64_t frames = 0;           // complete frames delivered
-  int64_t incomplete = 0;       // buffers with missing packets (ARV_BUFFER_STATUS_MISSING_PACKETS)
-  int64_t timeouts = 0;         // ARV_BUFFER_STATUS_TIMEOUT
-  int64_t other_failures = 0;   // every other non-SUCCESS status
-  int64_t underruns = 0;        // no free buffer when a frame arrived
-  int64_t queue_drops = 0;      // complete frames the pipeline could not take (it fell behind)
-  int64_t missed_triggers = 0;  // software-trigger instants not triggered (a frame never taken)
+  int64_t frames = 0;          // complete frames delivered
+  int64_t incomplete = 0;      // buffers with missing packets (ARV_BUFFER_STATUS_MISSING_PACKETS)
+  int64_t timeouts = 0;        // ARV_BUFFER_STATUS_TIMEOUT
+  int64_t other_failures = 0;  // every other non-SUCCESS status
+  int64_t underruns = 0;       // no free buffer when a frame arrived
+  int64_t queue_drops = 0;     // complete frames the pipeline could not take (it fell behind)
+  // Instants the camera never exposed: software-trigger instants not triggered, or pulses of
+  // its trigger line it missed (a gap in time without one in its frame counter).
+  int64_t missed_triggers = 0;
   int64_t missing_packets = 0;  // stream statistics
   int64_t resend_requests = 0;
   int32_t reconnects = 0;

@@ -28,8 +28,10 @@ struct Wall {
   Plane plane_in_world() const;
 };
 
-enum class TriggerMode { kFreeRun, kLine0, kSoftware };
+enum class TriggerMode { kFreeRun, kLine0, kLine1, kLine2, kLine3, kSoftware };
 const char* to_string(TriggerMode t);
+// The input line a hardware-triggered camera exposes on (0..3), or -1 (free-run, software).
+int trigger_line(TriggerMode t);
 
 // How a camera's frame timestamps become host time (CLOCK_REALTIME): `latch` maps the camera's
 // own clock by latching its counter (timebase.hpp); `host` takes the frame's arrival on the host

@@ -17,7 +17,9 @@
 // frame at its next tick), rendered for that trigger instant and stamped with it, so the frames
 // of all cameras for one instant carry the same timestamp. Trajectory time 0 is the origin, the
 // first grid instant at or after start(); instant k triggers at origin + k * period, and its
-// frames carry GVSP frame id k % 65535 + 1.
+// frames carry GVSP frame id k % 65535 + 1. A rig on trigger lines (TriggerPulses below) is
+// fired by the simulator's pulse generator instead: instant k is pulse k, on the generator's
+// own clock, and a camera's frame id counts the frames it exposed.
 //
 // The camera's own registers: Width, Height, PixelFormat, the frame period (AcquisitionFrameRate)
 // and ExposureTime start from the config and the GVSP packet size from its packet_size. A client
@@ -29,6 +31,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -94,6 +97,42 @@ std::pair<int, CameraClock> parse_camera_clock(const std::string& value, const R
 // 20-50 ppm either way, from `seed`, at 1 GHz.
 CameraClock default_camera_clock(uint64_t seed, int index);
 
+// The simulated trigger generator. A rig whose cameras are set to a trigger line
+// (`trigger: line0`..`line3`) is wired to one pulse generator that fires every camera at once
+// at rate_hz, on the generator's own clock: pulse k fires at
+//   origin + k * period * (1 + drift_ppm * 1e-6) + jitter_k,
+// jitter_k a normal draw of 1-sigma jitter_us keyed by (seed, k) (cut at 4 sigma). Each camera
+// is wired to the line its config names and exposes only on pulses of that line while its
+// TriggerMode is On and its TriggerSource is that line; a dropped pulse (--drop-trigger) never
+// reaches that camera, as through a loose connector, and its frame counter does not advance.
+struct TriggerPulses {
+  double drift_ppm = 0.0;
+  double jitter_us = 0.0;
+  // The instant pulse k fires, host CLOCK_REALTIME ns.
+  int64_t at(int64_t origin_ns, int64_t period_ns, int64_t k, uint64_t seed) const;
+};
+
+// The generator's default clock error, from `seed`: 1-10 ppm fast or slow.
+double default_trigger_drift_ppm(uint64_t seed);
+
+// Whether pulse k is dropped for `camera` at `permil` per thousand (keyed by seed, camera, k).
+bool trigger_dropped(uint64_t seed, int camera, int64_t k, double permil);
+
+// Parses CAMERA:PERMIL (--drop-trigger), CAMERA an id or 0-based index, PERMIL in [0, 1000].
+// Throws std::invalid_argument whose message starts with "--drop-trigger VALUE:".
+std::pair<int, double> parse_drop_trigger(const std::string& value, const Rig& rig);
+
+// The GenICam description the simulated cameras serve: Aravis' fake camera's own, with what a
+// real camera has and it lacks: TriggerSource Line0..Line3 and Software in a register of the
+// simulator's (kSimTriggerSourceRegister, indexed by TriggerSelector as the fake camera's
+// trigger registers are) and TriggerSoftware on a register of the simulator's, so that a
+// software trigger fires only a camera whose source is Software (the simulator passes it on).
+// Throws std::runtime_error when `stock` lacks a node it rewrites (another Aravis version).
+std::string sim_genicam_xml(const std::string& stock);
+constexpr uint32_t kSimTriggerSourceRegister = 0x4000;    // + 0x20 per TriggerSelector entry
+constexpr uint32_t kSimTriggerSoftwareRegister = 0x4040;  // TriggerSoftware writes 1 here
+constexpr uint32_t kSimTriggerSourceSoftware = 4;         // its value for Software; LineN is N
+
 struct SimOptions {
   Trajectory trajectory{TrajectoryKind::kPaper52};
   uint64_t seed = 1;
@@ -110,6 +149,10 @@ struct SimOptions {
   std::vector<LossWindow> losses;  // packet-loss bursts at their own rate
   // --camera-clock: (camera, clock); the cameras not listed get default_camera_clock().
   std::vector<std::pair<int, CameraClock>> clocks;
+  // The trigger generator of a rig on trigger lines (--trigger-jitter-us, --trigger-drift-ppm;
+  // none given: default_trigger_drift_ppm(seed), no jitter).
+  std::optional<TriggerPulses> trigger;
+  std::vector<std::pair<int, double>> drop_triggers;  // --drop-trigger: (camera, permil)
 
   // Empty when fine, else what is wrong, naming the option as the command line spells it
   // ("--pause cam1:...: ..."). Also checks what the fake camera can serve of the rig.
@@ -118,8 +161,9 @@ struct SimOptions {
 
 // The truth of one frame instant.
 struct TruthSample {
-  int64_t seq = 0;              // instant index k since the origin
-  int64_t trigger_ns = 0;       // origin + k * period: the timestamp of the instant's frames
+  int64_t seq = 0;  // instant index k since the origin
+  // origin + k * period, or pulse k's instant on a trigger line: the instant's exposure start.
+  int64_t trigger_ns = 0;
   int64_t mid_exposure_ns = 0;  // trigger + exposure / 2, the instant the pose refers to
   Rigid3 ground_from_body;      // at mid-exposure
   BodyRates rates;              // at mid-exposure
@@ -150,6 +194,12 @@ struct SimCameraStats {
   int64_t restarts = 0;      // times it came back after a pause
   int priority = -1;         // ThreadPriority its thread got; -1 before its first frame
   int64_t latches = 0;       // latches of its counter answered
+  int64_t pulses = 0;        // trigger pulses that reached it while set to its line and acquiring
+  int64_t pulses_dropped = 0;  // pulses --drop-trigger kept from it
+  // Pulses it never exposed because its thread was more than 8 pulses behind (a host that did
+  // not run it): none on a machine that keeps up.
+  int64_t pulses_overrun = 0;
+  int64_t software_ignored = 0;  // TriggerSoftware commands while its source was not Software
   CameraClock clock;
 };
 
@@ -184,7 +234,9 @@ class Simulator {
   // True once the truth of every instant of a bounded run has been handed out.
   bool finished() const;
   int64_t truth_count() const;  // instants handed to the sink so far
-  std::string error() const;    // first failure of the sink or of a camera restart; empty if none
+  // The pulse generator of a rig on trigger lines; null when its cameras are on none.
+  const TriggerPulses* trigger_pulses() const;
+  std::string error() const;  // first failure of the sink or of a camera restart; empty if none
 
   std::vector<SimCameraStats> stats() const;
   const Renderer& renderer() const;

@@ -640,6 +640,21 @@ StreamSocketChoice choose_stream_socket(PacketSocket mode, int64_t payload_bytes
                      frames + ": " + no_cap + "; expect lost frames" + raise};
 }
 
+int64_t pulses_missed(int64_t dt_ns, int64_t period_ns, uint64_t previous_id, uint64_t id) {
+  constexpr int64_t kMaxSpan = 30000;  // periods: below the 16-bit counter's 65535
+  if (period_ns <= 0 || dt_ns <= 0 || dt_ns / period_ns > kMaxSpan) return 0;
+  const int64_t pulses = (dt_ns + period_ns / 2) / period_ns;
+  int64_t exposed = 0;
+  if (previous_id > 65535 || id > 65535) {
+    if (id <= previous_id) return 0;
+    exposed = static_cast<int64_t>(std::min<uint64_t>(id - previous_id, kMaxSpan + 1));
+  } else {
+    // 1..65535, 0 skipped: one step past 65535 is 1.
+    exposed = (static_cast<int64_t>(id) - static_cast<int64_t>(previous_id) + 65535) % 65535;
+  }
+  return std::max<int64_t>(0, pulses - exposed);
+}
+
 std::string packet_size_problem(int packet_size, int mtu, const std::string& interface_name) {
   if (packet_size <= mtu) return {};
   return "packet_size " + std::to_string(packet_size) + " does not fit the MTU " +
@@ -1115,7 +1130,8 @@ void AravisSource::Impl::configure(CameraState& c, ArvCamera* camera) {
     std::vector<const char*> needs = {"TriggerMode"};
     if (software) needs.push_back("TriggerSoftware");
     table.push_back({.name = "TriggerSource",
-                     .want = std::string(software ? "Software" : "Line0"),
+                     .want = software ? std::string("Software")
+                                      : "Line" + std::to_string(trigger_line(cam.trigger)),
                      .via = Via::kTrigger,
                      .needs = needs});
     table.push_back({.name = "TriggerMode",
@@ -1500,6 +1516,10 @@ void AravisSource::Impl::run_stream(CameraState* cp, ArvStream* stream, StreamCo
   const size_t image_bytes =
       static_cast<size_t>(c.width) * static_cast<size_t>(c.height) * static_cast<size_t>(bpp);
   int64_t since_stats = 0;
+  // On a trigger line: the previous frame of this stream, for the pulses missed between.
+  const bool on_line = trigger_line(c.cfg.trigger) >= 0;
+  int64_t previous_ns = INT64_MIN;
+  uint64_t previous_id = 0;
   while (c.stream_run.load(std::memory_order_relaxed)) {
     ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream, kPopTimeoutUs);
     if (buffer != nullptr) {
@@ -1534,6 +1554,16 @@ void AravisSource::Impl::run_stream(CameraState* cp, ArvStream* stream, StreamCo
             c.unsynced_frames.fetch_add(1, std::memory_order_relaxed);
             arv_stream_push_buffer(stream, buffer);
             continue;
+          }
+          if (on_line) {
+            // A pulse that never reached the camera (a loose connector) leaves a gap in time
+            // but none in its frame counter: counted as a missed trigger.
+            if (previous_ns != INT64_MIN)
+              if (const int64_t missed = pulses_missed(fi.timestamp_ns - previous_ns, c.period_ns,
+                                                       previous_id, fi.frame_id))
+                c.missed_triggers.fetch_add(missed, std::memory_order_relaxed);
+            previous_ns = fi.timestamp_ns;
+            previous_id = fi.frame_id;
           }
           const ImageView view{static_cast<uint8_t*>(const_cast<void*>(data)), c.width, c.height,
                                static_cast<std::ptrdiff_t>(c.width) * bpp, c.format};
@@ -1622,13 +1652,16 @@ void AravisSource::Impl::run_watchdog() {
                                                                     c.last_activity_mono.load())) /
                                  1e6;
         emit(c.index, CameraEvent::kLost);
-        log(kLogWarning, c.label + ": lost (" +
-                             (c.got_frame.load() ? "no frame for " + fmt("%.1f", silent_ms) + " ms"
-                                                 : std::string("no frame since acquisition start") +
-                                                       (c.cfg.trigger == TriggerMode::kLine0
-                                                            ? "; is the Line0 trigger running?"
-                                                            : "")) +
-                             ")");
+        log(kLogWarning,
+            c.label + ": lost (" +
+                (c.got_frame.load()
+                     ? "no frame for " + fmt("%.1f", silent_ms) + " ms"
+                     : std::string("no frame since acquisition start") +
+                           (trigger_line(c.cfg.trigger) >= 0
+                                ? "; is the Line" + std::to_string(trigger_line(c.cfg.trigger)) +
+                                      " trigger running?"
+                                : std::string())) +
+                ")");
         {
           std::lock_guard<std::mutex> kl(c.keeper_mu);
           c.lost_pending = true;

@@ -252,12 +252,14 @@ void to_lcm(const HealthSnapshot& h, health_t* out) {
       out->missing_packets[i] = c.missing_packets;
       out->resend_requests[i] = c.resend_requests;
       out->underruns[i] = c.underruns;
+      out->missed_triggers[i] = c.missed_triggers;
       out->reconnects[i] = c.reconnects;
       out->connected[i] = c.connected;
     } else {
       out->camera_id[i].clear();
       out->frames[i] = out->drops[i] = out->incomplete[i] = out->timeout[i] = 0;
       out->missing_packets[i] = out->resend_requests[i] = out->underruns[i] = 0;
+      out->missed_triggers[i] = 0;
       out->reconnects[i] = 0;
       out->connected[i] = false;
     }

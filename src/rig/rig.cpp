@@ -29,10 +29,33 @@ const char* to_string(TriggerMode t) {
       return "free-run";
     case TriggerMode::kLine0:
       return "line0";
+    case TriggerMode::kLine1:
+      return "line1";
+    case TriggerMode::kLine2:
+      return "line2";
+    case TriggerMode::kLine3:
+      return "line3";
     case TriggerMode::kSoftware:
       return "software";
   }
   return "?";
+}
+
+int trigger_line(TriggerMode t) {
+  switch (t) {
+    case TriggerMode::kLine0:
+      return 0;
+    case TriggerMode::kLine1:
+      return 1;
+    case TriggerMode::kLine2:
+      return 2;
+    case TriggerMode::kLine3:
+      return 3;
+    case TriggerMode::kFreeRun:
+    case TriggerMode::kSoftware:
+      break;
+  }
+  return -1;
 }
 
 namespace {
@@ -41,6 +64,9 @@ constexpr OptionChoice kPixelFormatChoices[] = {{"Mono8", static_cast<int>(Pixel
                                                 {"Mono16", static_cast<int>(PixelFormat::kMono16)}};
 constexpr OptionChoice kTriggerChoices[] = {{"free-run", static_cast<int>(TriggerMode::kFreeRun)},
                                             {"line0", static_cast<int>(TriggerMode::kLine0)},
+                                            {"line1", static_cast<int>(TriggerMode::kLine1)},
+                                            {"line2", static_cast<int>(TriggerMode::kLine2)},
+                                            {"line3", static_cast<int>(TriggerMode::kLine3)},
                                             {"software", static_cast<int>(TriggerMode::kSoftware)}};
 constexpr OptionChoice kTimeSourceChoices[] = {{"latch", static_cast<int>(TimeSource::kLatch)},
                                                {"host", static_cast<int>(TimeSource::kHost)}};
@@ -148,8 +174,10 @@ const OptionSection<Camera>& camera_options_section() {
           option<C>("gain_db", &C::gain_db, at_least(0), "analogue gain"),
           required(choice_option(
               "trigger", &C::trigger, kTriggerChoices,
-              "`free-run` for the simulated cameras (they share a time grid), `line0` for a "
-              "hardware-triggered rig; `software`: the daemon sends TriggerSoftware on the epoch "
+              "`free-run`: the camera exposes on its own clock (the simulated cameras share a "
+              "time grid); `line0`..`line3`: on each pulse of that input line (TriggerSource "
+              "LineN; a hardware-triggered rig, `sim` drives the lines with its pulse "
+              "generator); `software`: the daemon sends TriggerSoftware on the epoch "
               "grid of `rate_hz`, one thread per camera, and an instant it cannot trigger within "
               "half a period (the previous command still unanswered) is skipped and counted in "
               "the camera's drops")),

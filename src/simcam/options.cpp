@@ -220,7 +220,148 @@ std::string SimOptions::check(const Rig& rig) const {
     loss_windows.push_back(l.window);
   }
   if (std::string e = check_windows("lose", loss_windows, rig); !e.empty()) return e;
+  // One pulse generator drives the rig's trigger lines, and the truth follows its pulses: a
+  // camera of the same rig on another clock (free-run, software) would never pair with them.
+  int lined = 0;
+  for (const Camera& c : rig.cameras) lined += trigger_line(c.trigger) >= 0 ? 1 : 0;
+  if (lined != 0 && lined != static_cast<int>(rig.cameras.size()))
+    for (const Camera& c : rig.cameras)
+      if (trigger_line(c.trigger) < 0)
+        return "camera " + c.id + ": trigger " + to_string(c.trigger) +
+               ", while others of the rig are on trigger lines; the simulated rig's cameras are "
+               "all on trigger lines (one pulse generator fires them) or none";
+  const int64_t period = sim_period_ns(rig);
+  if (trigger) {
+    if (lined == 0)
+      return "--trigger-jitter-us/--trigger-drift-ppm: no camera of the rig is on a trigger line "
+             "(trigger: line0..line3), so there is no pulse generator to set";
+    if (!(trigger->jitter_us >= 0.0) || trigger->jitter_us * 1e3 * 4.0 > period / 4.0)
+      return "--trigger-jitter-us: expected a number >= 0 of at most a sixteenth of the frame "
+             "period (" +
+             num(static_cast<double>(period) / 16e3) + " us; pulses stay in order), found " +
+             num(trigger->jitter_us);
+    if (!(std::abs(trigger->drift_ppm) <= 1000.0))
+      return "--trigger-drift-ppm: expected a number in [-1000, 1000], found " +
+             num(trigger->drift_ppm);
+  }
+  for (const auto& [camera, permil] : drop_triggers) {
+    if (camera < 0 || camera >= static_cast<int>(rig.cameras.size()))
+      return "--drop-trigger: no camera with index " + std::to_string(camera) +
+             " (cameras: " + camera_list(rig) + ")";
+    const Camera& c = rig.cameras[static_cast<size_t>(camera)];
+    if (trigger_line(c.trigger) < 0)
+      return "--drop-trigger " + c.id + ":" + num(permil) + ": camera " + c.id + " has trigger " +
+             to_string(c.trigger) +
+             "; only a camera on a trigger line (line0..line3) misses pulses";
+    if (!(permil >= 0.0 && permil <= 1000.0))
+      return "--drop-trigger " + c.id + ":" + num(permil) +
+             ": PERMIL must be a number in [0, 1000]";
+  }
   return {};
+}
+
+int64_t TriggerPulses::at(int64_t origin_ns, int64_t period_ns, int64_t k, uint64_t seed) const {
+  const int64_t nominal = k * period_ns;
+  int64_t t = origin_ns + nominal + std::llround(static_cast<double>(nominal) * drift_ppm * 1e-6);
+  if (jitter_us > 0.0) {
+    // Keyed by the pulse, so that the truth and the generator agree on it without talking.
+    std::mt19937_64 rng(seed * 6364136223846793005u +
+                        static_cast<uint64_t>(k) * 1442695040888963407u + 29u);
+    const double z = std::clamp(std::normal_distribution<double>(0.0, 1.0)(rng), -4.0, 4.0);
+    t += std::llround(z * jitter_us * 1e3);
+  }
+  return t;
+}
+
+double default_trigger_drift_ppm(uint64_t seed) {
+  std::mt19937_64 rng(seed * 2862933555777941757u + 3037000493u);
+  const double ppm = std::uniform_real_distribution<double>(1.0, 10.0)(rng);
+  return (rng() & 1u) != 0 ? ppm : -ppm;
+}
+
+bool trigger_dropped(uint64_t seed, int camera, int64_t k, double permil) {
+  if (!(permil > 0.0)) return false;
+  std::mt19937_64 rng(seed * 1181783497276652981u +
+                      static_cast<uint64_t>(camera) * 7046029254386353131u +
+                      static_cast<uint64_t>(k) * 2654435761u + 101u);
+  return std::uniform_real_distribution<double>(0.0, 1000.0)(rng) < permil;
+}
+
+std::pair<int, double> parse_drop_trigger(const std::string& value, const Rig& rig) {
+  const std::string head = "--drop-trigger " + value + ": ";
+  const size_t colon = value.rfind(':');
+  if (colon == std::string::npos)
+    throw std::invalid_argument(head +
+                                "expected CAMERA:PERMIL (a camera id or 0-based index, then the "
+                                "pulses it misses per thousand)");
+  const int camera = camera_named(rig, value.substr(0, colon), head);
+  double permil = 0.0;
+  const std::string rate = value.substr(colon + 1);
+  if (!parse_number(rate, &permil) || permil < 0.0 || permil > 1000.0)
+    throw std::invalid_argument(head +
+                                "PERMIL must be pulses missed per thousand, a number in "
+                                "[0, 1000] (fractions allowed), got '" +
+                                rate + "'");
+  return {camera, permil};
+}
+
+namespace {
+
+// `text` with the one element that starts at `open` (up to and including `close` after it)
+// replaced by `with`; throws naming the element when there is not exactly one.
+std::string replace_element(const std::string& text, const std::string& open,
+                            const std::string& close, const std::string& with) {
+  const size_t a = text.find(open);
+  if (a == std::string::npos || text.find(open, a + 1) != std::string::npos)
+    throw std::runtime_error(
+        "the fake camera's GenICam description has no single '" + open +
+        "' (another Aravis version than 0.8.26?); the simulated cameras cannot serve theirs");
+  const size_t b = text.find(close, a);
+  if (b == std::string::npos)
+    throw std::runtime_error("the fake camera's GenICam description: '" + open + "' never ends");
+  return text.substr(0, a) + with + text.substr(b + close.size());
+}
+
+std::string hex(uint32_t v) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "0x%x", v);
+  return buf;
+}
+
+}  // namespace
+
+std::string sim_genicam_xml(const std::string& stock) {
+  std::string entries;
+  for (int line = 0; line < 4; ++line)
+    entries += "\t\t<EnumEntry Name=\"Line" + std::to_string(line) +
+               "\" NameSpace=\"Standard\">\n\t\t\t<Value>" + std::to_string(line) +
+               "</Value>\n\t\t</EnumEntry>\n";
+  entries += "\t\t<EnumEntry Name=\"Software\" NameSpace=\"Standard\">\n\t\t\t<Value>" +
+             std::to_string(kSimTriggerSourceSoftware) + "</Value>\n\t\t</EnumEntry>\n";
+  std::string xml = replace_element(
+      stock, "<Enumeration Name=\"TriggerSource\"", "</Enumeration>",
+      "<Enumeration Name=\"TriggerSource\" NameSpace=\"Standard\">\n"
+      "\t\t<DisplayName>Trigger source</DisplayName>\n" +
+          entries +
+          "\t\t<pValue>PlaneposeTriggerSourceRegister</pValue>\n"
+          "\t</Enumeration>\n\n"
+          "\t<IntReg Name=\"PlaneposeTriggerSourceRegister\" NameSpace=\"Custom\">\n"
+          "\t\t<Address>" +
+          hex(kSimTriggerSourceRegister) +
+          "</Address>\n"
+          "\t\t<pIndex Offset=\"0x20\">TriggerSelectorInteger</pIndex>\n"
+          "\t\t<Length>4</Length>\n\t\t<AccessMode>RW</AccessMode>\n\t\t<pPort>Device</pPort>\n"
+          "\t\t<Sign>Unsigned</Sign>\n\t\t<Endianess>BigEndian</Endianess>\n"
+          "\t</IntReg>");
+  xml = replace_element(xml, "<IntReg Name=\"TriggerSoftwareCommandRegister\"", "</IntReg>",
+                        "<IntReg Name=\"TriggerSoftwareCommandRegister\" NameSpace=\"Custom\">\n"
+                        "\t\t<Address>" +
+                            hex(kSimTriggerSoftwareRegister) +
+                            "</Address>\n"
+                            "\t\t<Length>4</Length>\n\t\t<AccessMode>WO</AccessMode>\n"
+                            "\t\t<pPort>Device</pPort>\n\t\t<Sign>Unsigned</Sign>\n"
+                            "\t\t<Endianess>BigEndian</Endianess>\n\t</IntReg>");
+  return xml;
 }
 
 }  // namespace planepose

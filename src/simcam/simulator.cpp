@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -22,6 +23,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <mutex>
 #include <random>
@@ -200,6 +202,43 @@ std::string write_registers_over_gvcp(const std::string& address,
 
 }  // namespace
 
+// The cameras' GenICam description (sim_genicam_xml), in a folder of its own under $TMPDIR:
+// the fake camera reads it from a file, at every creation (a pause's camera too).
+static void write_genicam_xml(std::string* dir, std::string* path) {
+  ArvFakeCamera* stock = arv_fake_camera_new("planepose");
+  size_t size = 0;
+  const char* text = arv_fake_camera_get_genicam_xml(stock, &size);
+  const std::string xml =
+      text == nullptr ? std::string() : sim_genicam_xml(std::string(text, size));
+  g_object_unref(stock);
+  if (xml.empty())
+    throw std::runtime_error("the fake camera has no GenICam description to start from");
+  const char* tmp = std::getenv("TMPDIR");
+  std::string templ =
+      std::string(tmp != nullptr && *tmp != '\0' ? tmp : "/tmp") + "/planepose-sim-XXXXXX";
+  if (mkdtemp(templ.data()) == nullptr)
+    throw std::runtime_error("cannot create a folder for the cameras' GenICam description in " +
+                             templ.substr(0, templ.rfind('/')) + ": " + std::strerror(errno));
+  *dir = templ;
+  *path = templ + "/planepose-sim-camera.xml";
+  std::FILE* f = std::fopen(path->c_str(), "wb");
+  const bool ok = f != nullptr && std::fwrite(xml.data(), 1, xml.size(), f) == xml.size();
+  if (f != nullptr && std::fclose(f) != 0) f = nullptr;
+  if (!ok || f == nullptr) {
+    const std::string why = std::strerror(errno);
+    std::remove(path->c_str());
+    rmdir(dir->c_str());
+    throw std::runtime_error("cannot write " + *path + ": " + why);
+  }
+}
+
+static void remove_genicam_xml(std::string* dir, std::string* path) {
+  if (!path->empty()) std::remove(path->c_str());
+  if (!dir->empty()) rmdir(dir->c_str());
+  dir->clear();
+  path->clear();
+}
+
 struct CameraSlot {
   Simulator::Impl* sim = nullptr;
   int index = 0;
@@ -230,7 +269,17 @@ struct CameraSlot {
   int64_t clock_start = 0;
   std::mt19937_64 stamp_noise{1};   // the camera's Aravis thread only (clock.jitter_ns)
   std::atomic<int64_t> latches{0};  // latches answered (the latch thread)
-  std::mutex fake_mu;               // the latch thread's use of `fake` against its destruction
+  // The trigger line: the pulses that reached the camera and it has not exposed yet, oldest
+  // first (the waker thread, as pulse generator, adds; the camera's thread takes one per frame).
+  // A real camera exposes on each pulse as it comes; the fake camera's one thread may still be
+  // sending the previous frame on a loaded host, so a pulse waits here rather than being lost.
+  static constexpr int kPulseQueue = 8;
+  std::mutex pulse_mu;
+  std::array<int64_t, kPulseQueue> pulse_queue{};
+  int pulse_head = 0, pulse_count = 0;  // pulse_mu
+  std::atomic<int64_t> pulses{0}, pulses_dropped{0}, software_ignored{0}, pulses_overrun{0};
+  int64_t line_frames = 0;  // frames exposed on its line (its Aravis thread): the frame counter
+  std::mutex fake_mu;       // the latch thread's use of `fake` against its destruction
 };
 
 struct Simulator::Impl {
@@ -240,6 +289,11 @@ struct Simulator::Impl {
   int64_t period = 0;
   int64_t exposure = 0;
   int64_t origin = 0;
+  // The pulse generator of a rig on trigger lines (all cameras on lines, or none).
+  bool on_lines = false;
+  TriggerPulses pulses;
+  std::vector<double> drop_permil;  // per camera
+  std::string xml_dir, xml_path;    // the GenICam description the cameras serve (start..stop)
   PoseFunction world_from_body_at;  // absolute ns -> world_from_body, time 0 at the origin
   std::vector<std::unique_ptr<CameraSlot>> slots;
   // Fault windows in ns from the origin, per camera: [begin, end). `hold_ns` in start order.
@@ -295,6 +349,16 @@ struct Simulator::Impl {
   // Answers it, or looks again later (false).
   bool answer_latch(CameraSlot& slot, PendingLatch* p);
   void emit_truth(int64_t k, bool* sink_ok);
+  // Instant k's exposure start: its pulse on a rig on trigger lines, else its grid instant.
+  int64_t trigger_of(int64_t k) const {
+    return on_lines ? pulses.at(origin, period, k, options.seed) : origin + k * period;
+  }
+  // On the latch thread: a client's TriggerSoftware reached camera c; passed on to the fake
+  // camera's own trigger register only while its TriggerSource is Software, as a real camera
+  // ignores a software trigger when set to a line.
+  void software_trigger(size_t c);
+  // On the waker thread: pulse k on every camera's line.
+  void fire_pulse(int64_t k);
 };
 
 void Simulator::Impl::fill_pattern(ArvBuffer* buffer, void* data, guint32 exposure_us,
@@ -328,6 +392,11 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   ArvFakeCamera* const fake = slot.fake.load(std::memory_order_acquire);
   if (fake != nullptr)
     arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, &trigger_mode);
+  // TriggerSource (FrameStart's, the simulator's register): LineN, or Software.
+  guint32 source = kSimTriggerSourceSoftware;
+  if (fake != nullptr && trigger_mode != 0)
+    arv_fake_camera_read_register(fake, kSimTriggerSourceRegister, &source);
+  const bool on_line = trigger_mode != 0 && source < kSimTriggerSourceSoftware;
   const int64_t k_now = floor_div(realtime_ns() - origin, period);
   // The fake camera gives every acquisition (AcquisitionStart, or the camera created afresh
   // after a pause) a new buffer: one without our mark starts a stream. So does a switch of
@@ -342,7 +411,31 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   };
   int64_t k = k_now;
   bool behind = false;
-  if (new_stream) {
+  if (on_line) {
+    // Fired by a pulse of its line (fire_pulse): the oldest it has not exposed. More waiting
+    // (it was late): fire again at once, as the free-running camera catches up.
+    bool more = false;
+    {
+      std::lock_guard<std::mutex> lock(slot.pulse_mu);
+      if (new_stream && slot.pulse_count > 1) {
+        // The fake camera starts streaming up to 100 ms after AcquisitionStart (its idle poll);
+        // a real camera exposes from the first pulse on time. The pulses of that wait are not
+        // sent as a late burst: the stream starts with the latest, as the free-running camera
+        // starts at the next instant.
+        slot.pulse_head = (slot.pulse_head + slot.pulse_count - 1) % CameraSlot::kPulseQueue;
+        slot.pulse_count = 1;
+      }
+      if (slot.pulse_count > 0) {
+        k = slot.pulse_queue[static_cast<size_t>(slot.pulse_head)];
+        slot.pulse_head = (slot.pulse_head + 1) % CameraSlot::kPulseQueue;
+        more = --slot.pulse_count > 0;
+      } else {
+        k = std::max(k_now, slot.last_k + 1);  // a software trigger as it switched to the line
+      }
+    }
+    if (more && fake != nullptr)
+      arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOFTWARE, 1);
+  } else if (new_stream) {
     if (trigger_mode == 0) {
       // The fake camera fires its first frame at its idle poll, off the grid. A real camera
       // exposes its first frame at its next exposure tick: so does this one, at the next
@@ -383,9 +476,9 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
     }
   }
   if (behind) slot.late.fetch_add(1, std::memory_order_relaxed);
-  atomic_max(slot.late_max_ns, realtime_ns() - (origin + k * period));
+  const int64_t trigger = on_line ? trigger_of(k) : origin + k * period;
+  atomic_max(slot.late_max_ns, realtime_ns() - trigger);
   slot.last_k = k;
-  const int64_t trigger = origin + k * period;
 
   const Camera& cam = rig.cameras[static_cast<size_t>(slot.index)];
   const int width = arv_buffer_get_image_width(buffer);
@@ -455,7 +548,9 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
     stamp_at +=
         std::llround(std::normal_distribution<double>(0.0, slot.clock.jitter_ns)(slot.stamp_noise));
   arv_buffer_set_timestamp(buffer, slot.clock.ticks_at(stamp_at, slot.clock_start));
-  arv_buffer_set_frame_id(buffer, frame_id_of(k));
+  // On a line the counter counts the frames exposed: a pulse that never reached the camera
+  // leaves no gap in it (elsewhere the instant, which a real camera's counter is not).
+  arv_buffer_set_frame_id(buffer, frame_id_of(on_line ? slot.line_frames++ : k));
 
   const int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                          std::chrono::steady_clock::now() - t_begin)
@@ -478,9 +573,10 @@ ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
   const std::string serial = cam.serial.empty() ? cam.id : cam.serial;
   // g_object_new rather than arv_gv_fake_camera_new_full(): the lost-packet ratio is a
   // construct property, so it is in place before the camera's thread starts reading it.
-  auto* gv = ARV_GV_FAKE_CAMERA(g_object_new(
-      ARV_TYPE_GV_FAKE_CAMERA, "interface-name", cam.address.c_str(), "serial-number",
-      serial.c_str(), "gvsp-lost-ratio", options.lost_packets_permil / 1000.0, nullptr));
+  auto* gv = ARV_GV_FAKE_CAMERA(
+      g_object_new(ARV_TYPE_GV_FAKE_CAMERA, "interface-name", cam.address.c_str(), "serial-number",
+                   serial.c_str(), "genicam-filename", xml_path.c_str(), "gvsp-lost-ratio",
+                   options.lost_packets_permil / 1000.0, nullptr));
   if (gv == nullptr || !arv_gv_fake_camera_is_running(gv)) {
     if (gv != nullptr) g_object_unref(gv);
     throw std::runtime_error("camera " + cam.id + ": no network interface has the address " +
@@ -506,6 +602,11 @@ ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
                                                   : ARV_PIXEL_FORMAT_MONO_8},
       // Free-running at the rig rate: AcquisitionFrameRate is this period register.
       {ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, 0},
+      // Its own trigger source stays Software: the fake camera fires on its trigger register,
+      // which the simulator sets for a pulse of the line (fire_pulse) or a TriggerSoftware
+      // (software_trigger). What a client sets is the simulator's register.
+      {ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOURCE, 1},
+      {kSimTriggerSourceRegister, 0},
       {ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US, static_cast<guint32>(period / 1000)},
       {ARV_FAKE_CAMERA_REGISTER_EXPOSURE_TIME_US,
        static_cast<guint32>(std::llround(cam.exposure_us))},
@@ -539,7 +640,7 @@ void Simulator::Impl::destroy_camera(int c) {
 void Simulator::Impl::emit_truth(int64_t k, bool* sink_ok) {
   TruthSample s;
   s.seq = k;
-  s.trigger_ns = origin + k * period;
+  s.trigger_ns = trigger_of(k);
   s.mid_exposure_ns = s.trigger_ns + exposure / 2;
   const double t_s = static_cast<double>(s.mid_exposure_ns - origin) * 1e-9;
   s.ground_from_body = options.trajectory.ground_from_body(t_s);
@@ -600,11 +701,11 @@ void Simulator::Impl::run_control() {
     const int64_t now = realtime_ns();
     // Truth: every instant that has triggered, in order, exactly once (a late wake-up catches
     // up rather than skips).
-    while ((limit < 0 || next_k < limit) && origin + next_k * period <= now)
+    while ((limit < 0 || next_k < limit) && trigger_of(next_k) <= now)
       emit_truth(next_k++, &sink_ok);
     if (limit >= 0 && next_k >= limit) finished.store(true);
 
-    int64_t wake = limit < 0 || next_k < limit ? origin + next_k * period : now + kRestartRetryNs;
+    int64_t wake = limit < 0 || next_k < limit ? trigger_of(next_k) : now + kRestartRetryNs;
     for (Pause& p : pauses) {
       CameraSlot& slot = *slots[static_cast<size_t>(p.camera)];
       if (!p.down && !p.done && now >= p.down_ns) {
@@ -688,12 +789,16 @@ void Simulator::Impl::run_waker() {
   for (const Camera& cam : rig.cameras) targets.push_back(gvcp_address(cam.address));
   // GVCP READREG_CMD (key 0x42, ack wanted, command 0x0080, 4 bytes, request id 1), register 0.
   const uint8_t read_version[12] = {0x42, 0x01, 0x00, 0x80, 0x00, 0x04, 0x00, 0x01, 0, 0, 0, 0};
-  const int64_t delay = std::min(kWakeDelayNs, period / 10);
+  // On trigger lines this thread is the pulse generator too: it wakes at each pulse, fires
+  // it, and the read that follows wakes the cameras at once.
+  const int64_t delay = on_lines ? 0 : std::min(kWakeDelayNs, period / 10);
   int64_t k = floor_div(realtime_ns() - origin, period) + 1;
   while (!waker_stop.load()) {
-    const int64_t t = origin + k * period + delay;
+    const int64_t t = trigger_of(k) + delay;
     const timespec at{static_cast<time_t>(t / 1'000'000'000), static_cast<long>(t % 1'000'000'000)};
     clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &at, nullptr);
+    if (waker_stop.load()) break;
+    if (on_lines) fire_pulse(k);
     for (size_t c = 0; c < targets.size(); ++c)
       if (!slots[c]->paused.load())
         sendto(fd, read_version, sizeof read_version, 0,
@@ -701,10 +806,70 @@ void Simulator::Impl::run_waker() {
     uint8_t ack[64];
     while (recv(fd, ack, sizeof ack, 0) > 0) {
     }
-    // After a late wake, go on from the next instant to come rather than catch up.
-    k = std::max(k + 1, floor_div(realtime_ns() - origin, period) + 1);
+    if (on_lines) {
+      // A generator fires every pulse: after a late wake the next ones go at once (a camera
+      // that is still busy takes the latest).
+      ++k;
+    } else {
+      // After a late wake, go on from the next instant to come rather than catch up.
+      k = std::max(k + 1, floor_div(realtime_ns() - origin, period) + 1);
+    }
   }
   close(fd);
+}
+
+void Simulator::Impl::fire_pulse(int64_t k) {
+  for (size_t c = 0; c < slots.size(); ++c) {
+    CameraSlot& slot = *slots[c];
+    const int line = trigger_line(rig.cameras[c].trigger);
+    std::lock_guard<std::mutex> lock(slot.fake_mu);
+    ArvFakeCamera* fake = slot.fake.load(std::memory_order_acquire);
+    if (fake == nullptr || line < 0) continue;  // unplugged, or wired to no line
+    guint32 mode = 0, source = kSimTriggerSourceSoftware;
+    arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, &mode);
+    arv_fake_camera_read_register(fake, kSimTriggerSourceRegister, &source);
+    // A camera exposes on pulses only while set to the line and acquiring (a real camera
+    // waits for a frame trigger only after AcquisitionStart): none kept for later.
+    const bool acquiring = arv_fake_camera_get_acquisition_status(fake) != 0;
+    if (mode == 0 || source != static_cast<guint32>(line) || !acquiring) {
+      std::lock_guard<std::mutex> pl(slot.pulse_mu);
+      slot.pulse_count = 0;
+      continue;
+    }
+    if (trigger_dropped(options.seed, static_cast<int>(c), k, drop_permil[c])) {
+      slot.pulses_dropped.fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
+    {
+      std::lock_guard<std::mutex> pl(slot.pulse_mu);
+      if (slot.pulse_count == CameraSlot::kPulseQueue) {
+        // Its thread is a whole queue behind: the oldest pulse goes unexposed (counted).
+        slot.pulse_head = (slot.pulse_head + 1) % CameraSlot::kPulseQueue;
+        --slot.pulse_count;
+        slot.pulses_overrun.fetch_add(1, std::memory_order_relaxed);
+      }
+      slot.pulse_queue[static_cast<size_t>((slot.pulse_head + slot.pulse_count) %
+                                           CameraSlot::kPulseQueue)] = k;
+      ++slot.pulse_count;
+    }
+    // The camera's firmware, as for a latch: into its register memory directly.
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOFTWARE, 1);
+    slot.pulses.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+void Simulator::Impl::software_trigger(size_t c) {
+  CameraSlot& slot = *slots[c];
+  std::lock_guard<std::mutex> lock(slot.fake_mu);
+  ArvFakeCamera* fake = slot.fake.load(std::memory_order_acquire);
+  if (fake == nullptr) return;
+  guint32 mode = 0, source = 0;
+  arv_fake_camera_read_register(fake, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, &mode);
+  arv_fake_camera_read_register(fake, kSimTriggerSourceRegister, &source);
+  if (mode != 0 && source == kSimTriggerSourceSoftware)
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOFTWARE, 1);
+  else
+    slot.software_ignored.fetch_add(1, std::memory_order_relaxed);
 }
 
 namespace {
@@ -752,20 +917,27 @@ uint32_t be32(const uint8_t* p) {
   return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | p[3];
 }
 
-// An IPv4 datagram of the packet socket (n >= 28 bytes) that writes the latch bit of a camera's
-// timestamp control register (GVCP WRITEREG_CMD 0x0082: (address, value) pairs after the 8-byte
-// header); `dst` is the camera's address, network order.
-bool is_latch_command(const uint8_t* packet, size_t n, uint32_t* dst) {
+// What a GVCP register write does that the simulator answers itself.
+struct WatchedWrite {
+  bool latch = false;     // the latch bit of the timestamp control register
+  bool software = false;  // TriggerSoftware (the simulator's register, sim_genicam_xml)
+};
+
+// An IPv4 datagram of the packet socket (n >= 28 bytes): a GVCP WRITEREG_CMD 0x0082, (address,
+// value) pairs after the 8-byte header; `dst` is the camera's address, network order.
+WatchedWrite watched_write(const uint8_t* packet, size_t n, uint32_t* dst) {
   const size_t ihl = static_cast<size_t>(packet[0] & 0x0f) * 4;
   std::memcpy(dst, packet + 16, sizeof *dst);
   const uint8_t* gvcp = packet + ihl + 8;
   const size_t gvcp_len = n - std::min(n, ihl + 8);
-  if (gvcp_len < 16 || gvcp[0] != 0x42 || gvcp[2] != 0x00 || gvcp[3] != 0x82) return false;
-  bool latch = false;
-  for (size_t at = 8; at + 8 <= gvcp_len; at += 8)
-    latch |=
-        be32(gvcp + at) == gev_timestamp::kControl && (be32(gvcp + at + 4) & gev_timestamp::kLatch);
-  return latch;
+  WatchedWrite w;
+  if (gvcp_len < 16 || gvcp[0] != 0x42 || gvcp[2] != 0x00 || gvcp[3] != 0x82) return w;
+  for (size_t at = 8; at + 8 <= gvcp_len; at += 8) {
+    const uint32_t address = be32(gvcp + at), value = be32(gvcp + at + 4);
+    w.latch |= address == gev_timestamp::kControl && (value & gev_timestamp::kLatch);
+    w.software |= address == kSimTriggerSoftwareRegister && value != 0;
+  }
+  return w;
 }
 
 }  // namespace
@@ -816,9 +988,11 @@ void Simulator::Impl::run_latcher() {
             arrived = static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
           }
         uint32_t dst = 0;
-        if (!is_latch_command(packet, static_cast<size_t>(n), &dst)) continue;
+        const WatchedWrite w = watched_write(packet, static_cast<size_t>(n), &dst);
         for (size_t c = 0; c < addresses.size(); ++c) {
           if (addresses[c] != dst) continue;
+          if (w.software) software_trigger(c);
+          if (!w.latch) continue;
           // Latched as it arrives (a latch still unanswered is overtaken: its client gave up).
           PendingLatch& p = pending[c];
           {
@@ -873,6 +1047,12 @@ Simulator::Simulator(const Rig& rig, const RenderOptions& render, SimOptions opt
   m.exposure = std::llround(m.rig.cameras.front().exposure_us * 1e3);
   m.freeze_ns = windows_ns(m.options.freezes, m.rig.cameras.size());
   m.hold_ns = windows_ns(m.options.holds, m.rig.cameras.size());
+  m.on_lines = trigger_line(m.rig.cameras.front().trigger) >= 0;  // all or none (check())
+  m.pulses = m.options.trigger.value_or(
+      TriggerPulses{.drift_ppm = default_trigger_drift_ppm(m.options.seed), .jitter_us = 0.0});
+  m.drop_permil.assign(m.rig.cameras.size(), 0.0);
+  for (const auto& [camera, permil] : m.options.drop_triggers)
+    m.drop_permil[static_cast<size_t>(camera)] = permil;
   for (size_t c = 0; c < m.rig.cameras.size(); ++c) {
     auto slot = std::make_unique<CameraSlot>();
     slot->sim = impl_.get();
@@ -912,6 +1092,7 @@ void Simulator::start(TruthSink sink) {
   const int64_t now = realtime_ns();
   m.origin = (floor_div(now, m.period) + (now % m.period != 0 ? 1 : 0)) * m.period;
   for (auto& slot : m.slots) slot->clock_start = now;
+  write_genicam_xml(&m.xml_dir, &m.xml_path);
   m.latch_fd = open_gvcp_watch();
   try {
     for (size_t c = 0; c < m.slots.size(); ++c)
@@ -949,6 +1130,7 @@ void Simulator::stop() {
   if (m.latch_fd >= 0) close(m.latch_fd);
   m.latch_fd = -1;
   for (size_t c = 0; c < m.slots.size(); ++c) m.destroy_camera(static_cast<int>(c));
+  remove_genicam_xml(&m.xml_dir, &m.xml_path);
 }
 
 void Simulator::pause(int camera, double length_s) {
@@ -987,6 +1169,9 @@ int64_t Simulator::exposure_ns() const {
 bool Simulator::finished() const {
   return impl_->finished.load();
 }
+const TriggerPulses* Simulator::trigger_pulses() const {
+  return impl_->on_lines ? &impl_->pulses : nullptr;
+}
 int64_t Simulator::truth_count() const {
   return impl_->truth_count.load();
 }
@@ -1017,6 +1202,10 @@ std::vector<SimCameraStats> Simulator::stats() const {
     st.restarts = s->restarts.load();
     st.priority = s->priority.load();
     st.latches = s->latches.load();
+    st.pulses = s->pulses.load();
+    st.pulses_dropped = s->pulses_dropped.load();
+    st.pulses_overrun = s->pulses_overrun.load();
+    st.software_ignored = s->software_ignored.load();
     {
       std::lock_guard<std::mutex> lock(s->fake_mu);
       st.clock = s->clock;

@@ -1060,6 +1060,92 @@ TEST(AcquireLive, ASoftwareTriggeredCameraIsTriggeredAtTheRate) {
   EXPECT_TRUE(sink.events().empty());
 }
 
+// Both cameras on the trigger line of the simulated pulse generator (drift, jitter), one of
+// them missing a twentieth of the pulses: each delivers a frame per pulse that reached it, at
+// that pulse's instant (its own clock mapped by latches), and the source counts exactly the
+// pulses the other missed as its missed triggers (a gap in time without one in its counter).
+TEST(AcquireLive, CamerasOnATriggerLineExposeOnThePulsesAndMissedOnesAreCounted) {
+  REQUIRE_NETNS();
+  const Config config = load_config(kConfig);
+  ASSERT_EQ(config.rig.cameras.size(), 2u);
+  Rig rig = config.rig;
+  for (Camera& c : rig.cameras) c.trigger = TriggerMode::kLine0;
+  SimOptions so;
+  so.seed = 5;
+  so.trigger = TriggerPulses{.drift_ppm = -6.0, .jitter_us = 30.0};
+  constexpr double kDropPermil = 50.0;
+  so.drop_triggers = {{1, kDropPermil}};
+  Simulator sim(rig, config.simulation.render_options(), so);
+  sim.start();
+  const int64_t origin = sim.origin_ns(), period = sim.period_ns();
+  LogLines log;
+  TestSink sink(TestSink::Options{});
+  AravisSource source(by_address(rig), test_options(), log.fn());
+  source.start(&sink);
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  source.stop();
+  std::vector<CameraHealth> health;
+  source.health(&health);  // after stop(): every frame is in
+  sink.finish();
+  const std::vector<SimCameraStats> sim_stats = sim.stats();
+  sim.stop();
+  print_health(health);
+  EXPECT_EQ(source.applied(0).trigger_mode, "On");
+  EXPECT_EQ(source.applied(1).trigger_mode, "On");
+
+  // Each frame (taken or refused by the sink) at its pulse: within the clock mapping's error.
+  std::vector<std::set<int64_t>> pulses(2);
+  int64_t worst_ns = 0;
+  auto take = [&](int camera, int64_t t_ns) {
+    const int64_t k = (t_ns - origin + period / 2) / period;
+    const int64_t e = t_ns - so.trigger->at(origin, period, k, so.seed);
+    worst_ns = std::max(worst_ns, std::abs(e));
+    EXPECT_LT(std::abs(e), 1'000'000) << "camera " << camera << " frame off its pulse " << k;
+    EXPECT_TRUE(pulses[static_cast<size_t>(camera)].insert(k).second)
+        << "pulse " << k << " delivered twice by camera " << camera;
+  };
+  for (const Received& f : sink.frames()) take(f.camera, f.timestamp_ns);
+  for (const auto& [camera, t_ns] : sink.refused_frames()) take(camera, t_ns);
+  ASSERT_GE(pulses[0].size(), static_cast<size_t>(1'000'000'000 / period));
+  ASSERT_GE(pulses[1].size(), static_cast<size_t>(1'000'000'000 / period));
+
+  // Between camera 2's first and last frame: the pulses kept from it are exactly those without
+  // its frame, bar frames lost on the way (which the stream counts); its missed triggers are
+  // exactly the kept ones, however many frames were lost.
+  int64_t dropped = 0, lost = 0;
+  const std::set<int64_t>& got = pulses[1];
+  for (int64_t k = *got.begin(); k <= *got.rbegin(); ++k) {
+    const bool drop = trigger_dropped(so.seed, 1, k, kDropPermil);
+    dropped += drop;
+    if (drop) {
+      EXPECT_EQ(got.count(k), 0u) << "pulse " << k << " was dropped, yet exposed";
+    }
+    if (!drop && got.count(k) == 0) {
+      ++lost;
+      std::printf("cam2: pulse %lld (%+.3f s) not dropped, no frame\n", static_cast<long long>(k),
+                  static_cast<double>(k * period) / 1e9);
+    }
+  }
+  for (int64_t k = *pulses[0].begin(); k <= *pulses[0].rbegin(); ++k)
+    if (pulses[0].count(k) == 0)
+      std::printf("cam1: pulse %lld (%+.3f s): no frame\n", static_cast<long long>(k),
+                  static_cast<double>(k * period) / 1e9);
+  std::printf(
+      "trigger line: cam1 %zu pulses, cam2 %zu pulses, %lld dropped between its first and last "
+      "frame (%lld by the generator in all), %lld lost on the way; missed triggers cam1 %lld "
+      "cam2 %lld; worst |frame - pulse| %.1f us\n",
+      pulses[0].size(), pulses[1].size(), static_cast<long long>(dropped),
+      static_cast<long long>(sim_stats[1].pulses_dropped), static_cast<long long>(lost),
+      static_cast<long long>(health[0].missed_triggers),
+      static_cast<long long>(health[1].missed_triggers), static_cast<double>(worst_ns) / 1e3);
+  EXPECT_GT(dropped, 0);
+  EXPECT_EQ(health[1].missed_triggers, dropped);
+  EXPECT_EQ(health[0].missed_triggers, 0);
+  EXPECT_LE(lost, health[1].incomplete + health[1].timeouts + health[1].other_failures +
+                      health[1].underruns);
+  for (const CameraHealth& h : health) EXPECT_EQ(h.reconnects, 0) << h.id;
+}
+
 TEST(AcquireLive, ALine0CameraWithoutTriggersIsLostAndReopenedWithBackoff) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);

@@ -78,6 +78,22 @@ TEST(AravisSource, ConstructorRejectsBadOptionsAndCamerasWithoutIdentity) {
   EXPECT_THROW(s.start(nullptr), std::invalid_argument);
 }
 
+// Pulses a camera on a trigger line missed: a gap in time without one in its frame counter.
+TEST(PulsesMissed, AGapInTimeWithoutOneInTheCounter) {
+  constexpr int64_t kP = 10'000'000;
+  EXPECT_EQ(pulses_missed(kP, kP, 7, 8), 0);               // the next pulse
+  EXPECT_EQ(pulses_missed(3 * kP + 40'000, kP, 7, 8), 2);  // two pulses never reached it
+  EXPECT_EQ(pulses_missed(3 * kP, kP, 7, 10), 0);          // two frames lost on the way
+  EXPECT_EQ(pulses_missed(3 * kP, kP, 7, 9), 1);           // one of each
+  EXPECT_EQ(pulses_missed(2 * kP, kP, 65535, 1), 1);       // the 16-bit counter wraps past 0
+  EXPECT_EQ(pulses_missed(kP, kP, 65535, 1), 0);
+  EXPECT_EQ(pulses_missed(kP - 300'000, kP, 7, 8), 0);    // jitter: still one period
+  EXPECT_EQ(pulses_missed(4 * kP, kP, 70000, 70002), 2);  // extended ids do not wrap
+  EXPECT_EQ(pulses_missed(4 * kP, kP, 70002, 70000), 0);
+  EXPECT_EQ(pulses_missed(-kP, kP, 7, 8), 0);         // time that goes backwards
+  EXPECT_EQ(pulses_missed(40000 * kP, kP, 7, 8), 0);  // beyond what the counter tells apart
+}
+
 TEST(StreamSocket, AutoTakesUdpSocketsWhereTheBufferHoldsTwoFramesElseThePacketSocket) {
   constexpr int64_t kFrame = 1'310'720;  // 1280 x 1024 Mono8
   // rmem_max 4 MiB holds two frames of the 16 MiB asked for: UDP sockets, no 5 ms block timer.

@@ -594,7 +594,7 @@ const BadCase kBadCases[] = {
     {"bad_pixel_format", "pixel_format: Mono8", "pixel_format: Mono12", "cameras[0].pixel_format",
      "Mono12", "expected one of Mono8, Mono16, found 'Mono12'"},
     {"bad_trigger", "trigger: line0", "trigger: Line1", "cameras[1].trigger", "Line1",
-     "expected one of free-run, line0, software"},
+     "expected one of free-run, line0, line1, line2, line3, software"},
     {"negative_fx", "      fx: 960\n", "      fx: -960\n", "cameras[0].intrinsics.fx", "fx: -960",
      "expected a number > 0, found -960"},
     {"exposure_longer_than_frame", "exposure_us: 2000", "exposure_us: 25000",

@@ -1,7 +1,7 @@
 # The whole chain as on a test stand (issue 5): sim -> run -> listen in a private network
 # namespace. Its own main() enters the namespace while single-threaded; RUN_SERIAL because the
 # three processes take most of the 2-core machine.
-planepose_live_test(test_live SOURCES test_live.cpp DEPS planepose_lcmtypes PkgConfig::LCM)
+planepose_live_test(test_live SOURCES test_live.cpp DEPS planepose::simcam planepose_lcmtypes PkgConfig::LCM)
 
 # scripts/soak for 2 minutes (issue 19): the chain with faults, its summary's checks, exit 0.
 # RUN_SERIAL as above; about 2.5 minutes (2 of measurement, start-up, the replay), so TIMEOUT

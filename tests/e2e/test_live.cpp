@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -25,6 +26,7 @@
 
 #include "planepose/health_t.hpp"
 #include "planepose/pose_t.hpp"
+#include "planepose/simcam.hpp"
 #include "support/child_process.hpp"
 #include "support/json.hpp"
 #include "support/live_test.hpp"
@@ -59,6 +61,7 @@ class Subscriber {
     int state;
     std::vector<bool> connected;
     int64_t incomplete = 0, frames = 0, drops = 0, stage_drops = 0;
+    std::vector<int64_t> missed_triggers;
     std::string message;
     bool final_report = false;
   };
@@ -89,12 +92,14 @@ class Subscriber {
     poses_.push_back({m->utime, m->seq, realtime_ns(), m->status, m->reason});
   }
   void on_health(const lcm::ReceiveBuffer*, const std::string&, const health_t* m) {
-    Health h{m->utime, realtime_ns(), m->state, {}, 0, 0, 0, 0, m->message, m->final_report != 0};
+    Health h{m->utime,   realtime_ns(),       m->state, {}, 0, 0, 0, 0, {},
+             m->message, m->final_report != 0};
     for (int c = 0; c < m->num_cameras; ++c) {
       h.connected.push_back(m->connected[c]);
       h.incomplete += m->incomplete[c];
       h.drops += m->drops[c];
       h.frames += m->frames[c];
+      h.missed_triggers.push_back(m->missed_triggers[c]);
     }
     for (int s = 0; s < m->num_stages; ++s) h.stage_drops += m->stage_drops[s];
     std::lock_guard<std::mutex> l(mu_);
@@ -108,6 +113,35 @@ class Subscriber {
   std::vector<Health> health_;
 };
 
+// The whole chain's largest errors on the simulated rig (listen's errors.max): every angle
+// within 0.05 deg, x and y within 1.5 mm, z (along the walls' normal) within 4 mm.
+void expect_within_the_chains_bounds(const testing::Json& mx) {
+  EXPECT_LE(mx.at("alpha_deg").get<double>(), 0.05);
+  EXPECT_LE(mx.at("beta_deg").get<double>(), 0.05);
+  EXPECT_LE(mx.at("gamma_deg").get<double>(), 0.05);
+  EXPECT_LE(mx.at("x_mm").get<double>(), 1.5);
+  EXPECT_LE(mx.at("y_mm").get<double>(), 1.5);
+  EXPECT_LE(mx.at("z_mm").get<double>(), 4.0);
+}
+
+// `listen --truth --json` for `seconds` of measurement: from once the daemon has started every
+// camera (and their first frames, ~0.1 s after AcquisitionStart, have come), not its start-up;
+// then the daemon's end and the simulator's (SIGTERM), each expected to exit 0.
+Child listen_while_measuring(Child& sim, Child& run, const std::string& cfg, int seconds) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+  while (slurp(run.err).find("run: measuring") == std::string::npos &&
+         std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  Child listen = spawn("listen", {"listen", "--config", cfg, "--truth", "--json", "--duration",
+                                  std::to_string(seconds)});
+  EXPECT_EQ(listen.wait_exit(30), 0) << slurp(listen.err);
+  EXPECT_EQ(run.wait_exit(30), 0) << slurp(run.err);
+  kill(sim.pid, SIGTERM);
+  EXPECT_EQ(sim.wait_exit(30), 0) << slurp(sim.err);
+  return listen;
+}
+
 TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   REQUIRE_NETNS();
   const std::string cfg = testing::live_rig_config("e2e");
@@ -120,19 +154,7 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
                             "--camera-clock", "cam2:offset_s=100,drift_ppm=-50,tick_hz=125000000"});
   ASSERT_GT(sim_origin(sim, 10), 0) << slurp(sim.err);
   Child run = spawn("run", {"run", "--config", cfg, "--duration", "13"});
-  // Listen for 10 s of measurement: from once the daemon has started every camera (and their
-  // first frames, ~0.1 s after AcquisitionStart, have come), not its start-up.
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(15);
-  while (slurp(run.err).find("run: measuring") == std::string::npos &&
-         std::chrono::steady_clock::now() < until)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  Child listen =
-      spawn("listen", {"listen", "--config", cfg, "--truth", "--json", "--duration", "10"});
-  ASSERT_EQ(listen.wait_exit(30), 0) << slurp(listen.err);
-  EXPECT_EQ(run.wait_exit(30), 0) << slurp(run.err);
-  kill(sim.pid, SIGTERM);
-  EXPECT_EQ(sim.wait_exit(30), 0) << slurp(sim.err);
+  Child listen = listen_while_measuring(sim, run, cfg, 10);
   const testing::Json j = testing::parse_json(slurp(listen.out));
   // The instants of the window the listener saw: what came, and what its seq says is missing.
   const double instants = j.at("poses").get<double>() + j.at("missing").get<double>();
@@ -177,12 +199,7 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
   if (!kSanitized) {
     EXPECT_LE(before_truth, 1);
   }
-  EXPECT_LE(mx.at("alpha_deg").get<double>(), 0.05);
-  EXPECT_LE(mx.at("beta_deg").get<double>(), 0.05);
-  EXPECT_LE(mx.at("gamma_deg").get<double>(), 0.05);
-  EXPECT_LE(mx.at("x_mm").get<double>(), 1.5);
-  EXPECT_LE(mx.at("y_mm").get<double>(), 1.5);
-  EXPECT_LE(mx.at("z_mm").get<double>(), 4.0);
+  expect_within_the_chains_bounds(mx);
   EXPECT_GE(j.at("health_messages").get<double>(), 9);
   // The rates (issue 17) against the simulator's analytic ones, over the same OK poses: every
   // OK pose carries them (the filter started before the listener did), within the RMS and bias
@@ -242,6 +259,102 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
        at = log.find("clock synchronised", at + 1))
     ++synced;
   EXPECT_EQ(synced, 2u) << log.substr(0, 3000);
+}
+
+// The hall's mode of operation: both cameras on one trigger line, fired by the simulator's
+// pulse generator on its own clock (a few ppm off the host's, with jitter), each camera on a
+// clock of its own; one camera's connector loses a hundredth of the pulses. Every pulse that
+// reached both gives an OK pose at its mid-exposure; every pulse lost on cam2 gives a
+// CAMERA_MISSING one (the pulses lost are a function of the seed, trigger_dropped), never a pose
+// from frames of different pulses; the daemon's health counts cam2's missed triggers.
+TEST(Live, HardwareTriggeredRigWithALooseConnectorOnOneCamera) {
+  REQUIRE_NETNS();
+  std::ifstream in(testing::live_rig_config("e2e"));
+  std::ostringstream text;
+  text << in.rdbuf();
+  std::string yaml = text.str();
+  const std::string free_run = "trigger: free-run";
+  int lined = 0;
+  for (size_t at = yaml.find(free_run); at != std::string::npos; at = yaml.find(free_run, at)) {
+    yaml.replace(at, free_run.size(), "trigger: line0");
+    ++lined;
+  }
+  ASSERT_EQ(lined, 2);
+  const std::string cfg = testing::scratch_path("paper-rig-line0.yaml");
+  std::ofstream(cfg) << yaml;
+  constexpr double kDropPermil = 10.0;
+  constexpr uint64_t kSeed = 1;
+  Subscriber sub;
+  ASSERT_TRUE(sub.good());
+  Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "120", "--seed", "1",
+                            "--trigger-jitter-us", "10", "--drop-trigger", "cam2:10"});
+  const int64_t origin = sim_origin(sim, 10);
+  ASSERT_GT(origin, 0) << slurp(sim.err);
+  Child run = spawn("run", {"run", "--config", cfg, "--duration", "9"});
+  Child listen = listen_while_measuring(sim, run, cfg, 5);
+  const std::string sim_log = slurp(sim.err);
+  EXPECT_NE(sim_log.find("trigger generator"), std::string::npos) << sim_log;
+
+  // Each pose against its pulse: k from its utime (mid-exposure; the generator's few ppm over
+  // seconds are far below half a period).
+  const int64_t period = 1'000'000'000 / kRateHz, exposure = 5'000'000;
+  const std::vector<Subscriber::Pose> poses = sub.poses();
+  size_t first_ok = poses.size(), last_ok = 0;
+  for (size_t i = 0; i < poses.size(); ++i)
+    if (poses[i].status == pose_t::OK) {
+      first_ok = std::min(first_ok, i);
+      last_ok = i;
+    }
+  ASSERT_LT(first_ok, poses.size());
+  int dropped = 0, ok = 0, other = 0;
+  for (size_t i = first_ok; i <= last_ok; ++i) {
+    const Subscriber::Pose& p = poses[i];
+    const int64_t rel = p.utime * 1000 - exposure / 2 - origin;
+    const int64_t k = (rel + period / 2) / period;
+    if (trigger_dropped(kSeed, 1, k, kDropPermil)) {
+      ++dropped;
+      EXPECT_EQ(p.status, pose_t::INVALID) << "pulse " << k << " never reached cam2";
+      EXPECT_EQ(p.reason, pose_t::CAMERA_MISSING) << "pulse " << k;
+    } else if (p.status == pose_t::OK) {
+      ++ok;
+    } else {
+      ++other;
+    }
+  }
+  const auto health = sub.health();
+  ASSERT_FALSE(health.empty());
+  const Subscriber::Health& last = health.back();
+  ASSERT_EQ(last.missed_triggers.size(), 2u);
+  const int64_t held = sim_late_or_skipped(sim_log);
+  std::printf(
+      "[e2e line0] %zu poses from the first OK to the last: %d OK, %d on pulses cam2 missed "
+      "(all CAMERA_MISSING), %d other; health: cam1 %lld, cam2 %lld missed triggers; frames "
+      "held by the machine %lld\n",
+      last_ok - first_ok + 1, ok, dropped, other, static_cast<long long>(last.missed_triggers[0]),
+      static_cast<long long>(last.missed_triggers[1]), static_cast<long long>(held));
+  EXPECT_GT(dropped, 0);
+  // Counted in health as cam2's missed triggers: those between its frames, and any lost while
+  // the daemon started (before the first pose); none of cam1's.
+  EXPECT_GE(last.missed_triggers[1], dropped);
+  EXPECT_EQ(last.missed_triggers[0], 0);
+  if (!kSanitized) {
+    // Every other instant OK, bar frames a loaded machine held (as in the free-run test).
+    EXPECT_LE(other, std::max<int64_t>(held, static_cast<int64_t>(0.005 * (ok + other))));
+  }
+  const testing::Json j = testing::parse_json(slurp(listen.out));
+  const testing::Json& mx = j.at("errors").at("max");
+  std::printf(
+      "[e2e line0] listen: poses %.0f, OK %.0f, invalid %.0f; time error p50 %.0f p99 %.0f max "
+      "%.0f us; max |error| alpha %.4f beta %.4f gamma %.4f deg, x %.3f y %.3f z %.3f mm\n",
+      j.at("poses").get<double>(), j.at("ok").get<double>(), j.at("invalid").get<double>(),
+      j.at("time_error_us").at("p50").get<double>(), j.at("time_error_us").at("p99").get<double>(),
+      j.at("time_error_us").at("max").get<double>(), mx.at("alpha_deg").get<double>(),
+      mx.at("beta_deg").get<double>(), mx.at("gamma_deg").get<double>(),
+      mx.at("x_mm").get<double>(), mx.at("y_mm").get<double>(), mx.at("z_mm").get<double>());
+  // The pulses' own instants, mapped from each camera's clock (the truth is the pulse's).
+  EXPECT_LE(j.at("time_error_us").at("p99").get<double>(), 100.0);
+  // No pose from frames of different pulses: the errors within the free-run run's bounds.
+  expect_within_the_chains_bounds(mx);
 }
 
 TEST(Live, UnpluggedCameraIsReportedAtOnceAndComesBack) {

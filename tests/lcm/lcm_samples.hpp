@@ -93,6 +93,7 @@ inline health_t make_health() {
     m.missing_packets[i] = 3000LL + i;
     m.resend_requests[i] = 4000LL + i;
     m.underruns[i] = 50LL + i;
+    m.missed_triggers[i] = 55LL + i;
     m.reconnects[i] = 2 + i;
     m.connected[i] = static_cast<int8_t>(i % 2 == 0);
   }

@@ -153,6 +153,7 @@ inline HealthSnapshot make_health(int cameras, int stages, int64_t t_ns) {
     ch.other_failures = 3;
     ch.underruns = 4;
     ch.queue_drops = 5 + c;
+    ch.missed_triggers = 8 + c;
     ch.missing_packets = 60 + c;
     ch.resend_requests = 70 + c;
     ch.reconnects = c;

@@ -325,12 +325,13 @@ TEST(HealthToLcm, Fields) {
     EXPECT_EQ(m.camera_id[c], ch.id);
     EXPECT_EQ(m.frames[c], ch.frames);
     EXPECT_EQ(m.drops[c], ch.drops());
-    EXPECT_EQ(m.drops[c], 1 + 2 + 3 + 4 + 5 + c);
+    EXPECT_EQ(m.drops[c], 1 + 2 + 3 + 4 + 5 + c + 8 + c);
     EXPECT_EQ(m.incomplete[c], 1);
     EXPECT_EQ(m.timeout[c], 2);
     EXPECT_EQ(m.missing_packets[c], 60 + c);
     EXPECT_EQ(m.resend_requests[c], 70 + c);
     EXPECT_EQ(m.underruns[c], 4);
+    EXPECT_EQ(m.missed_triggers[c], 8 + c);
     EXPECT_EQ(m.reconnects[c], c);
     EXPECT_EQ(m.connected[c], c % 2 == 0);
   }

@@ -28,7 +28,12 @@ planepose_cli_exit2_cases(app_sim_exit2 COMMAND ${PP} sim --config ${CFG} CASES
     "lost_packets|--lost-packets 1001|--lost-packets"
     "lost_packets_word|--lost-packets many|--lost-packets"
     "duration|--duration 0|--duration"
-    "seed|--seed -3|--seed")
+    "seed|--seed -3|--seed"
+    "drop_trigger_free_run|--drop-trigger cam2:10|only a camera on a trigger line"
+    "drop_trigger_syntax|--drop-trigger cam2|--drop-trigger cam2: expected CAMERA:PERMIL"
+    "drop_trigger_permil|--drop-trigger cam2:2000|PERMIL must be pulses missed per thousand"
+    "trigger_jitter_free_run|--trigger-jitter-us 5|no camera of the rig is on a trigger line")
 planepose_cli_test(app_sim_exit2_no_config EXIT 2 MATCH "--config" COMMAND ${PP} sim)
 planepose_cli_test(app_sim_help MATCH "--pause CAMERA:START:LENGTH" COMMAND ${PP} sim --help)
 planepose_cli_test(app_sim_help_lose MATCH "--lose CAMERA:START:LENGTH:PERMIL" COMMAND ${PP} sim --help)
+planepose_cli_test(app_sim_help_trigger MATCH "--drop-trigger CAMERA:PERMIL" COMMAND ${PP} sim --help)

@@ -138,6 +138,14 @@ void latch_loop(ArvDevice* device, const std::vector<int64_t>& at_ns, const std:
 
 }  // namespace
 
+static void apply_step(ArvCamera* camera, const GrabOptions::Step& s, GError** error) {
+  if (s.value.empty())
+    arv_camera_execute_command(camera, s.name.c_str(), error);
+  else
+    arv_device_set_features_from_string(arv_camera_get_device(camera),
+                                        (s.name + "=" + s.value).c_str(), error);
+}
+
 GrabResult grab(const GrabOptions& o, std::atomic<bool>* started,
                 const std::atomic<int64_t>* stop_at_ns) {
   // The thread that takes the frames (and digests them) runs as the daemon's stage threads do
@@ -172,6 +180,14 @@ GrabResult grab(const GrabOptions& o, std::atomic<bool>* started,
       r.error = take_error(&error, "set acquisition mode");
       break;
     }
+    for (const GrabOptions::Step& s : o.before) {
+      apply_step(camera, s, &error);
+      if (error != nullptr) break;
+    }
+    if (error != nullptr) {
+      r.error = take_error(&error, "a setting before the start");
+      break;
+    }
     stream = arv_camera_create_stream(camera, &stream_thread_priority, nullptr, &error);
     if (stream == nullptr) {
       r.error = take_error(&error, "arv_camera_create_stream");
@@ -203,7 +219,14 @@ GrabResult grab(const GrabOptions& o, std::atomic<bool>* started,
       latcher = std::thread(latch_loop, arv_camera_get_device(camera), std::cref(o.latch_at_ns),
                             &latch_stop, &r.latches);
     bool counted_sockets = false;
+    size_t next_step = 0;
     while (realtime_ns() < stop_at_ns->load()) {
+      while (next_step < o.steps.size() && realtime_ns() >= o.steps[next_step].at_ns) {
+        apply_step(camera, o.steps[next_step++], &error);
+        r.steps_done_ns.push_back(realtime_ns());
+        if (error != nullptr && r.error.empty()) r.error = take_error(&error, "a step");
+        g_clear_error(&error);
+      }
       ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream, 50'000);
       if (buffer == nullptr) continue;
       if (arv_buffer_get_status(buffer) == ARV_BUFFER_STATUS_SUCCESS) {

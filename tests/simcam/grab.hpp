@@ -36,6 +36,14 @@ struct GrabOptions {
   // (as the daemon's time_source latch does; one that comes while the previous latch is still
   // going on is sent right after it) and records each latch (GrabResult::latches).
   std::vector<int64_t> latch_at_ns;
+  // GenICam settings, in order: NAME=VALUE sets a feature from its string (an enumeration
+  // entry, a number), NAME alone executes the command. `before` before AcquisitionStart; each
+  // of `steps` once CLOCK_REALTIME passes its time (between two frames of the grab loop).
+  struct Step {
+    int64_t at_ns = 0;
+    std::string name, value;
+  };
+  std::vector<Step> before, steps;
 };
 
 // One latch of the camera's timestamp counter: the host time around the write of the latch bit
@@ -54,6 +62,7 @@ struct GrabResult {
   uint64_t completed = 0, failures = 0, underruns = 0;  // arv_stream_get_statistics
   uint64_t resent = 0, missing_packets = 0;             // arv_gv_stream_get_statistics
   std::vector<GrabLatch> latches;                       // GrabOptions::latch_at_ns
+  std::vector<int64_t> steps_done_ns;                   // when each step was applied
   // AF_PACKET sockets of this netns while streaming, beyond those open before the grab
   int packet_sockets_seen = -1;
 };

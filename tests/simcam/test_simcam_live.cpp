@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <arv.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -849,6 +850,124 @@ TEST(SimClock, FramesCarryTheCamerasOwnCounterAtItsRateAndTickFrequency) {
   }
   std::printf("camera clock 500.5 s, +40 ppm, 125 MHz: %d frame intervals on its rate\n", checked);
   EXPECT_EQ(sim.stats()[0].clock.tick_hz, 125'000'000u);
+}
+
+// A camera on a trigger line (the simulated pulse generator, SimOptions::trigger): set to
+// another line it sends nothing; set to its line it exposes on every pulse that reaches it,
+// stamped with that pulse's instant (the generator's clock: drift and jitter), and misses
+// exactly the pulses --drop-trigger keeps from it, its frame counter not advancing for them;
+// a TriggerSoftware is ignored while it listens to a line, and fires it once it listens to
+// Software. Its GenICam description lists the lines a real camera has.
+TEST(SimTrigger, ACameraExposesOnThePulsesOfItsLineOnlyAndMissesTheDroppedOnes) {
+  REQUIRE_NETNS();
+  const Config config = load_config(kConfig);
+  Rig rig = testing::first_camera_only(config.rig);
+  rig.cameras[0].trigger = TriggerMode::kLine0;
+  SimOptions o;
+  o.clocks = host_clocks(rig);  // frames stamped in host ns: the pulses' instants themselves
+  o.trigger = TriggerPulses{.drift_ppm = 8.0, .jitter_us = 20.0};
+  constexpr double kDropPermil = 100.0;
+  o.drop_triggers = {{0, kDropPermil}};
+  Simulator sim(rig, config.simulation.render_options(), o);
+  sim.start();
+  const int64_t origin = sim.origin_ns(), period = sim.period_ns();
+
+  GError* error = nullptr;
+  ArvCamera* probe = arv_camera_new(rig.cameras[0].address.c_str(), &error);
+  ASSERT_NE(probe, nullptr) << (error != nullptr ? error->message : "");
+  guint n = 0;
+  const char** sources =
+      arv_camera_dup_available_enumerations_as_strings(probe, "TriggerSource", &n, &error);
+  ASSERT_EQ(error, nullptr) << error->message;
+  std::vector<std::string> listed(sources, sources + n);
+  g_free(sources);
+  g_object_unref(probe);
+  EXPECT_THAT(listed, ::testing::ElementsAre("Line0", "Line1", "Line2", "Line3", "Software"));
+
+  // Set to Line1 (wired to nothing), then its own Line0, three software triggers there, then
+  // Software and two software triggers.
+  const int64_t t0 = realtime_ns();
+  auto at = [&](double s) { return t0 + std::llround(s * 1e9); };
+  GrabOptions g;
+  g.address = rig.cameras[0].address;
+  g.digests = false;
+  // As the daemon chooses here (packet_socket auto, rmem_max below two frames): plain UDP
+  // sockets lose the first frames while the fresh buffers fault in.
+  g.packet_socket = true;
+  g.before = {{0, "TriggerSelector", "FrameStart"},
+              {0, "TriggerMode", "On"},
+              {0, "TriggerSource", "Line1"}};
+  g.steps = {{at(1.0), "TriggerSource", "Line0"},    {at(2.0), "TriggerSoftware", ""},
+             {at(2.05), "TriggerSoftware", ""},      {at(2.1), "TriggerSoftware", ""},
+             {at(2.6), "TriggerSource", "Software"}, {at(2.8), "TriggerSoftware", ""},
+             {at(2.9), "TriggerSoftware", ""}};
+  std::atomic<int64_t> stop_at{at(3.2)};
+  const GrabResult r = testing::grab(g, nullptr, &stop_at);
+  const std::vector<SimCameraStats> st = sim.stats();
+  sim.stop();
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  ASSERT_EQ(r.steps_done_ns.size(), g.steps.size());
+  const int64_t on_line = r.steps_done_ns[0], on_software = r.steps_done_ns[4];
+
+  // Every frame: a pulse's instant (exactly: the stamp is the pulse, on a host clock) while on
+  // Line0, a grid instant once on Software.
+  const TriggerPulses pulses = *o.trigger;
+  std::vector<int64_t> line_k;
+  std::vector<uint64_t> line_ids;
+  int software_frames = 0;
+  for (const GrabbedFrame& f : r.frames) {
+    ASSERT_GE(f.timestamp_ns, on_line - period) << "a frame while set to the unwired Line1";
+    const int64_t k = (f.timestamp_ns - origin + period / 2) / period;
+    if (f.timestamp_ns == pulses.at(origin, period, k, o.seed)) {
+      ASSERT_LT(f.timestamp_ns, on_software + period) << "a pulse reached it on Software";
+      line_k.push_back(k);
+      line_ids.push_back(f.frame_id);
+    } else {
+      EXPECT_EQ(f.timestamp_ns, origin + k * period) << "neither a pulse nor a grid instant";
+      EXPECT_GE(f.timestamp_ns, on_software - period);
+      ++software_frames;
+    }
+  }
+  ASSERT_GE(line_k.size(), frames_in(1.0));
+  // Between its first and last frame on the line: a frame for every pulse not dropped, none for
+  // a dropped one; its counter steps by one per frame exposed (a frame lost on the way, which
+  // the stream counts as failed, would advance it too).
+  int dropped = 0, lost = 0;
+  size_t i = 0;
+  for (int64_t k = line_k.front(); k <= line_k.back(); ++k) {
+    const bool drop = trigger_dropped(o.seed, 0, k, kDropPermil);
+    const bool got = i < line_k.size() && line_k[i] == k;
+    if (drop) {
+      ++dropped;
+      EXPECT_FALSE(got) << "pulse " << k << " was dropped, yet exposed";
+    } else if (!got) {
+      ++lost;
+      std::printf("pulse %lld (%+.3f s after the switch to Line0): no frame\n",
+                  static_cast<long long>(k),
+                  static_cast<double>(pulses.at(origin, period, k, o.seed) - on_line) / 1e9);
+    }
+    if (got) ++i;
+  }
+  EXPECT_LE(static_cast<uint64_t>(lost), r.failures + r.underruns)
+      << "pulses not dropped without their frame";
+  for (size_t j = 1; j < line_ids.size(); ++j) {
+    uint64_t exposed = 0;  // pulses that reached it after the previous frame, up to this one
+    for (int64_t k = line_k[j - 1] + 1; k <= line_k[j]; ++k)
+      exposed += trigger_dropped(o.seed, 0, k, kDropPermil) ? 0 : 1;
+    EXPECT_EQ(line_ids[j] - line_ids[j - 1], exposed)
+        << "frame counter between pulses " << line_k[j - 1] << " and " << line_k[j];
+  }
+  EXPECT_GT(dropped, 0);
+  EXPECT_EQ(st[0].software_ignored, 3);
+  EXPECT_GE(st[0].pulses_dropped, dropped);
+  EXPECT_EQ(software_frames, 2);
+  std::printf(
+      "trigger line: %zu frames on pulses %lld..%lld, %d dropped, %d lost (stream failures "
+      "%llu); %d software frames; "
+      "%lld TriggerSoftware ignored on the line; generator %+.1f ppm, jitter %.0f us\n",
+      line_k.size(), static_cast<long long>(line_k.front()), static_cast<long long>(line_k.back()),
+      dropped, lost, static_cast<unsigned long long>(r.failures), software_frames,
+      static_cast<long long>(st[0].software_ignored), pulses.drift_ppm, pulses.jitter_us);
 }
 
 // A latch command that reaches the camera while its thread is busy (here held for 0.2 s, as a

@@ -2,9 +2,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <climits>
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "planepose/config.hpp"
 #include "planepose/simcam.hpp"
@@ -13,6 +16,7 @@ namespace planepose {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 using ::testing::StartsWith;
 
 const Rig& paper_rig() {
@@ -225,6 +229,125 @@ TEST(SimOptionsCheck, RejectsWhatTheFakeCameraCannotServe) {
   o = SimOptions{};
   o.lost_packets_permil = 2000;
   EXPECT_THAT(o.check(paper_rig()), StartsWith("--lost-packets"));
+}
+
+Rig on_line0(Rig rig) {
+  for (Camera& c : rig.cameras) c.trigger = TriggerMode::kLine0;
+  return rig;
+}
+
+// Pulse k: the nominal grid stretched by the generator's drift, plus its own jitter, the same
+// for whoever asks (the truth and the generator), in order, and cut at 4 sigma.
+TEST(TriggerPulses, DriftStretchesTheGridAndJitterIsKeyedByPulse) {
+  constexpr int64_t kOrigin = 1'700'000'000'000'000'000, kPeriod = 10'000'000;
+  const TriggerPulses exact{.drift_ppm = 0.0, .jitter_us = 0.0};
+  EXPECT_EQ(exact.at(kOrigin, kPeriod, 7, 1), kOrigin + 7 * kPeriod);
+  const TriggerPulses drifting{.drift_ppm = 10.0, .jitter_us = 0.0};
+  // 100 s of pulses, 10 ppm slow: 1 ms later.
+  EXPECT_EQ(drifting.at(kOrigin, kPeriod, 10000, 1), kOrigin + 10000 * kPeriod + 1'000'000);
+  const TriggerPulses jittery{.drift_ppm = 0.0, .jitter_us = 50.0};
+  double sum = 0, sum2 = 0, worst = 0;
+  int64_t previous = INT64_MIN;
+  constexpr int kN = 20000;
+  for (int k = 0; k < kN; ++k) {
+    const int64_t t = jittery.at(kOrigin, kPeriod, k, 3);
+    EXPECT_EQ(t, jittery.at(kOrigin, kPeriod, k, 3));
+    EXPECT_GT(t, previous);
+    previous = t;
+    const double e = static_cast<double>(t - kOrigin - k * kPeriod);
+    sum += e;
+    sum2 += e * e;
+    worst = std::max(worst, std::abs(e));
+  }
+  const double mean = sum / kN, sigma = std::sqrt(sum2 / kN - mean * mean);
+  EXPECT_NEAR(mean, 0.0, 2'000.0);  // ns: 50 us / sqrt(20000) is 354 ns
+  EXPECT_NEAR(sigma, 50'000.0, 2'000.0);
+  EXPECT_LE(worst, 200'000.0);
+  EXPECT_NE(jittery.at(kOrigin, kPeriod, 5, 3), jittery.at(kOrigin, kPeriod, 5, 4));
+  const double d = default_trigger_drift_ppm(1);
+  EXPECT_GE(std::abs(d), 1.0);
+  EXPECT_LE(std::abs(d), 10.0);
+  EXPECT_EQ(d, default_trigger_drift_ppm(1));
+}
+
+TEST(TriggerPulses, DroppedAtTheirRatePerCameraAndPulse) {
+  int dropped[2] = {0, 0}, both = 0;
+  constexpr int kN = 100000;
+  for (int k = 0; k < kN; ++k) {
+    const bool a = trigger_dropped(1, 0, k, 10.0), b = trigger_dropped(1, 1, k, 10.0);
+    dropped[0] += a;
+    dropped[1] += b;
+    both += a && b;
+    EXPECT_EQ(a, trigger_dropped(1, 0, k, 10.0));
+    EXPECT_FALSE(trigger_dropped(1, 0, k, 0.0));
+  }
+  // 1 % each, independently: 1000 +- 3 sigma (95), and 10 +- 10 together.
+  EXPECT_NEAR(dropped[0], 1000, 95);
+  EXPECT_NEAR(dropped[1], 1000, 95);
+  EXPECT_LE(both, 25);
+}
+
+TEST(DropTrigger, ParsesCameraAndPermilAndRejectsTheRestNamingTheFlag) {
+  const Rig rig = paper_rig();
+  EXPECT_EQ(parse_drop_trigger("cam2:10", rig), (std::pair<int, double>{1, 10.0}));
+  EXPECT_EQ(parse_drop_trigger("0:0.5", rig), (std::pair<int, double>{0, 0.5}));
+  auto error = [&](const std::string& v) {
+    try {
+      parse_drop_trigger(v, rig);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_THAT(error("cam2"), StartsWith("--drop-trigger cam2: expected CAMERA:PERMIL"));
+  EXPECT_THAT(error("cam9:10"), StartsWith("--drop-trigger cam9:10: "));
+  EXPECT_THAT(error("cam9:10"), HasSubstr("cam9"));
+  EXPECT_THAT(error("cam2:1001"), HasSubstr("PERMIL must be pulses missed per thousand"));
+  EXPECT_THAT(error("cam2:x"), HasSubstr("got 'x'"));
+}
+
+TEST(SimOptionsCheck, TriggerOptionsNeedARigOnTriggerLinesAllOfIt) {
+  const Rig free_run = paper_rig();
+  const Rig lined = on_line0(free_run);
+  SimOptions o;
+  o.drop_triggers = {{1, 10.0}};
+  EXPECT_THAT(o.check(free_run), HasSubstr("only a camera on a trigger line"));
+  EXPECT_EQ(o.check(lined), "");
+  o.drop_triggers.clear();
+  o.trigger = TriggerPulses{.drift_ppm = 5.0, .jitter_us = 10.0};
+  EXPECT_THAT(o.check(free_run), StartsWith("--trigger-jitter-us/--trigger-drift-ppm"));
+  EXPECT_EQ(o.check(lined), "");
+  o.trigger->jitter_us = 1000.0;  // 4 sigma beyond a quarter period
+  EXPECT_THAT(o.check(lined), StartsWith("--trigger-jitter-us"));
+  o.trigger = TriggerPulses{.drift_ppm = 2000.0, .jitter_us = 0.0};
+  EXPECT_THAT(o.check(lined), StartsWith("--trigger-drift-ppm"));
+  Rig mixed = lined;
+  mixed.cameras[1].trigger = TriggerMode::kFreeRun;
+  EXPECT_THAT(SimOptions{}.check(mixed), HasSubstr("all on trigger lines"));
+}
+
+// The served description: Aravis' own with TriggerSource's lines and Software on the
+// simulator's register, TriggerSoftware on another; one that lacks those nodes is refused.
+TEST(SimGenicam, RewritesTriggerSourceAndTriggerSoftwareAndRefusesAnotherDescription) {
+  const std::string stock =
+      "<RegisterDescription>\n"
+      "\t<Enumeration Name=\"TriggerSource\" NameSpace=\"Standard\">\n"
+      "\t\t<EnumEntry Name=\"Line0\"><Value>0</Value></EnumEntry>\n"
+      "\t\t<pValue>TriggerSourceRegister</pValue>\n\t</Enumeration>\n"
+      "\t<IntReg Name=\"TriggerSoftwareCommandRegister\" NameSpace=\"Custom\">\n"
+      "\t\t<Address>0x30c</Address>\n\t</IntReg>\n"
+      "</RegisterDescription>\n";
+  const std::string xml = sim_genicam_xml(stock);
+  for (const char* entry : {"Line0", "Line1", "Line2", "Line3", "Software"})
+    EXPECT_THAT(xml, HasSubstr(std::string("<EnumEntry Name=\"") + entry + "\""));
+  EXPECT_THAT(xml, HasSubstr("<Value>4</Value>"));
+  EXPECT_THAT(xml, HasSubstr("<pValue>PlaneposeTriggerSourceRegister</pValue>"));
+  EXPECT_THAT(xml, HasSubstr("<Address>0x4000</Address>"));
+  EXPECT_THAT(xml, HasSubstr("<Address>0x4040</Address>"));
+  EXPECT_THAT(xml, Not(HasSubstr("0x30c")));
+  EXPECT_THAT(xml, Not(HasSubstr("<pValue>TriggerSourceRegister</pValue>")));
+  EXPECT_THAT(xml, StartsWith("<RegisterDescription>"));
+  EXPECT_THROW(sim_genicam_xml("<RegisterDescription/>"), std::runtime_error);
 }
 
 // Simulator::pause() refuses what --pause would, and a call before start() (no network needed:
