@@ -1796,6 +1796,7 @@ namespace {
 constexpr int64_t kLatchTimeoutNs = 50'000'000;
 constexpr int kSyncLatches = 8, kSyncMinAccepted = 3;
 constexpr int kLatchesPerRound = 3;
+constexpr int kLatchPhases = 4;  // of the frame period, run_clock
 constexpr int64_t kLatchRoundNs = 250'000'000;
 
 }  // namespace
@@ -1920,10 +1921,15 @@ void AravisSource::Impl::run_clock(CameraState* cp) {
     }
     if (v == LatchVerdict::kReset) log_clock(c, "jumped (re-synchronised)");
   };
-  // Each latch halfway between two instants of the epoch grid: a camera is then not busy
-  // sending a frame (a GVCP transaction it answers late would hold up the next software
-  // trigger behind it in Aravis' control channel), and a burst's latches are a period apart.
+  // Each latch between two instants of the epoch grid, never at one (a GVCP transaction a
+  // camera answers late would hold up the next software trigger behind it in Aravis' control
+  // channel), at phases that go round 1/8, 3/8, 5/8 and 7/8 of the period: a camera that
+  // answers GVCP late during part of each period (while it reads out or sends a frame, as the
+  // simulated ones while they expose; on a trigger line that part drifts against the host's
+  // grid) still gets latches outside that part, which the fit keeps (the slow ones it
+  // rejects), whatever the part's phase.
   const int64_t period = c.period_ns;
+  int64_t phase = 0;
   int64_t next_round = realtime_ns() + kLatchRoundNs;
   int64_t next_log = mono_ns() + 60'000'000'000;
   std::unique_lock<std::mutex> wait_lock(trigger_mu);
@@ -1936,7 +1942,8 @@ void AravisSource::Impl::run_clock(CameraState* cp) {
     next_round += kLatchRoundNs;
     bool stop = false;
     for (int i = 0; i < kLatchesPerRound && !stop; ++i) {
-      stop = sleep_until_realtime((realtime_ns() / period + 1) * period + period / 2);
+      const int64_t eighths = 2 * (phase++ % kLatchPhases) + 1;
+      stop = sleep_until_realtime((realtime_ns() / period + 1) * period + period * eighths / 8);
       if (stop) break;
       wait_lock.unlock();
       latch();

@@ -328,19 +328,21 @@ TEST(Live, HardwareTriggeredRigWithALooseConnectorOnOneCamera) {
   const int64_t held = sim_late_or_skipped(sim_log);
   std::printf(
       "[e2e line0] %zu poses from the first OK to the last: %d OK, %d on pulses cam2 missed "
-      "(all CAMERA_MISSING), %d other; health: cam1 %lld, cam2 %lld missed triggers; frames "
-      "held by the machine %lld\n",
+      "(all CAMERA_MISSING), %d other; health: cam1 %lld, cam2 %lld missed triggers, %lld "
+      "drops in all, %lld by the stages; frames held by the machine %lld\n",
       last_ok - first_ok + 1, ok, dropped, other, static_cast<long long>(last.missed_triggers[0]),
-      static_cast<long long>(last.missed_triggers[1]), static_cast<long long>(held));
+      static_cast<long long>(last.missed_triggers[1]), static_cast<long long>(last.drops),
+      static_cast<long long>(last.stage_drops), static_cast<long long>(held));
   EXPECT_GT(dropped, 0);
   // Counted in health as cam2's missed triggers: those between its frames, and any lost while
   // the daemon started (before the first pose); none of cam1's.
   EXPECT_GE(last.missed_triggers[1], dropped);
   EXPECT_EQ(last.missed_triggers[0], 0);
-  if (!kSanitized) {
-    // Every other instant OK, bar frames a loaded machine held (as in the free-run test).
-    EXPECT_LE(other, std::max<int64_t>(held, static_cast<int64_t>(0.005 * (ok + other))));
-  }
+  // Every other instant OK, bar frames the machine held (as in the free-run test) and frames
+  // the daemon counted as lost (a stream's failed frame, a stage that fell behind).
+  const int64_t lost = last.drops - last.missed_triggers[0] - last.missed_triggers[1];
+  EXPECT_LE(other, held + lost + last.stage_drops)
+      << "instants neither OK nor explained by a missed pulse or a counted loss";
   const testing::Json j = testing::parse_json(slurp(listen.out));
   const testing::Json& mx = j.at("errors").at("max");
   std::printf(
