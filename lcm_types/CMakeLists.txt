@@ -55,6 +55,24 @@ add_dependencies(planepose_lcmtypes planepose_lcmtypes_cpp)
 add_library(planepose::lcmtypes ALIAS planepose_lcmtypes)
 set_target_properties(planepose_lcmtypes PROPERTIES EXPORT_NAME cpp)
 
+# ---- Legacy layouts (C++ only, for the recording reader; never installed) ----------------------
+# frame_v1_t: frame_t of recordings made before frames carried their time's quality.
+set(_legacy_root ${PROJECT_BINARY_DIR}/lcm_gen/legacy)
+set(_legacy_header ${_legacy_root}/${PLANEPOSE_LCM_PACKAGE}/frame_v1_t.hpp)
+add_custom_command(
+  OUTPUT ${_legacy_header}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${_legacy_root}
+  COMMAND ${LCM_GEN_EXECUTABLE} -x --cpp-std c++11 --cpp-hpath ${_legacy_root}
+          ${CMAKE_CURRENT_SOURCE_DIR}/legacy/frame_v1_t.lcm
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/legacy/frame_v1_t.lcm
+  COMMENT "lcm-gen: C++ header of the legacy frame_v1_t"
+  VERBATIM)
+add_custom_target(planepose_lcmtypes_legacy_cpp DEPENDS ${_legacy_header})
+add_library(planepose_lcmtypes_legacy INTERFACE)
+target_include_directories(planepose_lcmtypes_legacy SYSTEM INTERFACE ${_legacy_root})
+target_link_libraries(planepose_lcmtypes_legacy INTERFACE planepose_lcmtypes)
+add_dependencies(planepose_lcmtypes_legacy planepose_lcmtypes_legacy_cpp)
+
 # ---- C (for consumers written in C: libplanepose_lcmtypes_c, installed) ------------------------
 set(_c_root ${PROJECT_BINARY_DIR}/lcm_gen/c)
 set(_c_sources "")

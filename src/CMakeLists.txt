@@ -68,6 +68,8 @@ planepose_library(acquire SOURCES acquire/aravis_source.cpp
 planepose_library(record SOURCES record/reader.cpp record/writer.cpp record/replay.cpp
                   DEPS planepose::pipeline planepose::lcmio planepose::imageio planepose::study
                        planepose_lcmtypes PkgConfig::LCM PkgConfig::XXHASH Threads::Threads)
+# The reader also decodes frames of recordings made before frame_t carried the time's quality.
+target_link_libraries(planepose_record PRIVATE planepose_lcmtypes_legacy)
 # The YAML loader: composes every module's options into one Config (config.hpp).
 planepose_library(config SOURCES config/config.cpp
                   DEPS planepose::solver planepose::render planepose::associate

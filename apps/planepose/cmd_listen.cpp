@@ -143,6 +143,15 @@ void print_json(const ListenSummary& s, bool truth, const std::string& channel, 
     o["time_error_us"]["p50"] = s.time_error_p50_us;
     o["time_error_us"]["p99"] = s.time_error_p99_us;
     o["time_error_us"]["max"] = s.time_error_max_us;
+    // The poses' stated uncertainty against it: null when no pose states one.
+    Json& u = o["time_error_us"]["stated_sigma"];
+    if (s.time_sigma_samples > 0) {
+      u["samples"] = s.time_sigma_samples;
+      u["p50"] = s.time_sigma_p50_us;
+      u["within_3_sigma"] = s.time_within_3_sigma;
+    } else {
+      u = Json();
+    }
   } else {
     o["time_error_us"] = Json();
   }
@@ -346,6 +355,11 @@ void print_summary(const ListenSummary& s, bool truth, const std::string& channe
       static_cast<long long>(s.truths), static_cast<long long>(s.truth_matched),
       static_cast<long long>(s.truth_unmatched), static_cast<long long>(s.errors.samples),
       s.time_error_p50_us, s.time_error_p99_us, s.time_error_max_us);
+  if (s.time_sigma_samples > 0)
+    std::printf(
+        "  time: the poses state +-%.0f us (median, 1-sigma); %.1f %% of the errors within 3 "
+        "sigma\n",
+        s.time_sigma_p50_us, 100.0 * s.time_within_3_sigma);
   if (s.errors.samples == 0) return;
   std::printf("  errors (estimate - truth):\n  %-6s", "");
   for (const char* k : kErrorKeyNames) std::printf(" %11s", k);

@@ -31,6 +31,18 @@ namespace planepose::app {
 namespace {
 
 // Passes poses and health on to LCM, counts poses for --frames, and logs health once a period.
+// A live camera's clock for the health line: state and 1-sigma (nothing for exact/recorded).
+std::string clock_text(const CameraHealth& c) {
+  if (c.clock == ClockState::kExact || c.clock == ClockState::kRecorded) return "";
+  char text[96];
+  if (c.clock == ClockState::kUnsynced)
+    std::snprintf(text, sizeof text, " clock unsynced");
+  else
+    std::snprintf(text, sizeof text, " clock %s +-%.1f us", to_string(c.clock),
+                  c.clock_uncertainty_us);
+  return text;
+}
+
 class DaemonSink final : public PoseSink {
  public:
   DaemonSink(PoseSink* next, int64_t max_poses) : next_(next), max_poses_(max_poses) {}
@@ -51,7 +63,8 @@ class DaemonSink final : public PoseSink {
     for (const CameraHealth& c : h.cameras)
       s << "; " << c.id << (c.connected ? "" : " LOST") << " frames " << c.frames << " drops "
         << c.drops() << " reconnects " << c.reconnects
-        << (c.missed_triggers > 0 ? " missed-triggers " + std::to_string(c.missed_triggers) : "");
+        << (c.missed_triggers > 0 ? " missed-triggers " + std::to_string(c.missed_triggers) : "")
+        << clock_text(c);
     for (const StageHealth& st : h.stages)
       if (st.drops > 0) s << "; stage " << st.name << " dropped " << st.drops;
     if (h.instants_without_frames > 0)

@@ -216,6 +216,11 @@ struct ListenSummary {
   int64_t truth_matched = 0;  // poses paired with the truth nearest in utime (any status)
   // |pose utime - truth utime| of the pairs, us.
   double time_error_p50_us = 0, time_error_p99_us = 0, time_error_max_us = 0;
+  // Whether the poses' own time_uncertainty_us covers that error: over the pairs whose pose
+  // states one (> 0), the median stated, and the share with |error| <= 3 sigma + 1 us (the
+  // microsecond steps of both utimes); 0 samples when none states one.
+  int64_t time_sigma_samples = 0;
+  double time_sigma_p50_us = 0, time_within_3_sigma = 0;
   int64_t truth_unmatched = 0;  // poses dropped without a truth within the window
   // Poses of instants before the first truth heard (all poses while none came): their truth
   // went out before the listener subscribed, so they cannot be matched.
@@ -277,6 +282,7 @@ class ListenStats {
     bool has_rates = false;
     std::array<double, 3> angular_velocity{}, velocity_mm_s{};
     std::array<double, 36> rates_covariance{};  // a pose's
+    float time_uncertainty_us = 0;              // a pose's
   };
   struct RateSums {
     int64_t n = 0;
@@ -308,6 +314,8 @@ class ListenStats {
   ListenSummary s_;
   LatencyHistogram latency_;
   LatencyHistogram time_error_;
+  LatencyHistogram time_sigma_;  // of the pairs whose pose states its time's uncertainty
+  int64_t time_within_3_sigma_ = 0;
   ErrorAccumulator errors_;
   RateSums rate_sums_;
   // Median of the recent utime steps: a small ring of the last positive steps.

@@ -24,6 +24,15 @@ namespace planepose {
 
 // --- frames ---
 
+// How a frame's timestamp was put on the host's clock (pose_t's TIME_* codes, docs/frames.md).
+enum class FrameTime : int8_t {
+  kUnknown = 0,    // a replayed frame of a recording made before frames carried it
+  kLatch = 1,      // the camera's clock, mapped by latching it (time_source latch)
+  kHost = 2,       // its arrival on the host, less its transfer and exposure (time_source host)
+  kSimulated = 3,  // an in-process simulation's: exact
+};
+const char* to_string(FrameTime t);  // "unknown", "latch", "host", "simulated"
+
 struct FrameInfo {
   int camera = -1;               // index into Rig::cameras
   int64_t timestamp_ns = 0;      // camera timestamp: the trigger instant (exposure start)
@@ -37,6 +46,8 @@ struct FrameInfo {
   // a replay that is not real-time then detects the full frame (deterministic).
   int64_t replay_windows_instant_ns = -1;
   int32_t replay_instant_cameras = -1;
+  FrameTime time = FrameTime::kUnknown;
+  double time_sigma_ns = 0.0;  // 1-sigma of timestamp_ns on the host clock (0: exact, unknown)
 };
 
 // A frame lent by a source. The pixels stay valid until release() (or destruction), which gives
@@ -82,6 +93,18 @@ class FrameHandle {
   void* token_ = nullptr;
 };
 
+// A camera's clock as health reports it (health_t's CLOCK_* codes).
+enum class ClockState : int8_t {
+  kHost = 0,      // time_source host: no camera clock, frames timed by their arrival
+  kUnsynced = 1,  // no mapping of its clock (yet): its frames are left out
+  kSynced = 2,
+  kInDoubt = 3,   // its newest latches disagree with the mapping (its clock jumped?)
+  kExact = 4,     // a simulation's camera: exact times
+  kRecorded = 5,  // a replay: the times the recording holds
+};
+// "host", "unsynced", "synced", "in doubt", "exact", "recorded"
+const char* to_string(ClockState s);
+
 // Per-camera acquisition figures, for health (cumulative since start).
 struct CameraHealth {
   std::string id;
@@ -99,6 +122,13 @@ struct CameraHealth {
   int64_t resend_requests = 0;
   int32_t reconnects = 0;
   int64_t last_frame_ns = 0;  // host time of the last complete frame
+  // Its clock on the host's (docs/frames.md, "Camera clocks"): the mapping now, as a frame
+  // stamped now would get it.
+  ClockState clock = ClockState::kHost;
+  double clock_offset_s = 0.0;        // host - camera at the mapping's reference
+  double clock_drift_ppm = 0.0;       // the camera clock's rate error
+  double clock_uncertainty_us = 0.0;  // 1-sigma of a frame's time mapped now
+  int64_t clock_sync_ns = 0;          // host time of the newest latch in the mapping (0: none)
   int64_t drops() const {
     return incomplete + timeouts + other_failures + underruns + queue_drops + missed_triggers;
   }
@@ -200,6 +230,8 @@ enum class PoseReason : int8_t {
   kNotVerified = 9,    // no assignment of the spots verified (tracking lost, re-acquiring)
   kInconsistent = 10,  // DEGRADED: the verified spots fail ML's chi-square test even after a
                        // re-acquisition (a spot or the noise model is wrong): PM's pose, PM
+  kClockInDoubt = 11,  // DEGRADED: the instant's time uncertainty is above
+                       // PipelineOptions::max_time_uncertainty_us (a clock lost or disputed)
 };
 const char* to_string(PoseReason r);
 PoseReason pose_reason(SolveReason r);
@@ -216,6 +248,9 @@ struct PoseOutput {
   int spots_expected = 0;
   SolverMethod solver = SolverMethod::kPm;
   AssociationStatus association = AssociationStatus::kLost;
+  // How t_ns was known: the worst of the instant's frames (FrameInfo::time, time_sigma_ns).
+  FrameTime time = FrameTime::kUnknown;
+  double time_sigma_ns = 0.0;
   int64_t host_received_ns = 0;      // the last frame of the instant complete on the host
   int64_t solved_ns = 0;             // CLOCK_REALTIME when the pose was ready for the sinks
   std::vector<CameraSpots> cameras;  // per camera of the rig
@@ -266,7 +301,11 @@ struct PipelineOptions {
       500;  // frames of one instant differ by less than this (pairing.tolerance_us)
   // How long after a frame completes the pairing waits for the other cameras' frames of its
   // instant before it solves without them, in frame periods.
-  double max_wait_periods = 2.5;         // a late partner (a scheduling hiccup) still pairs
+  double max_wait_periods = 2.5;  // a late partner (a scheduling hiccup) still pairs
+  // An instant whose time is less certain than this (1-sigma, its frames' worst) gives a
+  // DEGRADED pose (kClockInDoubt): a camera's clock mapping has lost its latches or disputes
+  // them. 0 switches the check off.
+  double max_time_uncertainty_us = 100.0;
   int64_t frame_period_ns = 10'000'000;  // from the cameras' rate (not a config key)
   bool tracking = true;                  // tracking-window detection around the predicted spots
   double health_period_s = 1.0;

@@ -180,6 +180,8 @@ class RecordingReader {
   int checksum_kind_ = -1;  // the file's, from its format event; -1: not told (yet)
   record_format_t format_;
   frame_t frame_;
+  struct LegacyFrame;  // frame_t of older recordings (reader.cpp)
+  std::unique_ptr<LegacyFrame> legacy_;
   record_config_t config_;
   record_gap_t gap_;
   std::vector<ReplayProblem> problems_;

@@ -266,7 +266,10 @@ class RenderSource final : public FrameSource {
 
   // Frames k of `camera` in [first, last) are not delivered (a camera that missed triggers).
   void skip(int camera, int first, int last);  // before start()
-  void set_realtime(bool on);                  // before start()
+  // Frames first..last-1 of `camera` state their time uncertain by sigma_ns (1-sigma), as a
+  // live camera's do while its clock mapping is in doubt; the others exact. Before start().
+  void state_time_sigma(int camera, int first, int last, double sigma_ns);
+  void set_realtime(bool on);  // before start()
   // Renders every frame now (one thread per camera) and keeps them, so that delivering costs
   // no rendering: what a real-time run then measures is the pipeline, not the renderer. Needs
   // frames x cameras x image size of memory. Before start(); every start() delivers them.

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <deque>
 #include <string>
+#include <vector>
 
 namespace planepose {
 
@@ -49,9 +50,13 @@ struct ClockMapOptions {
   int window = 100;  // accepted latches the fit keeps (the newest): 25 s at 4 a second
   // Latches slower than this are rejected: their instant is known only to half of it.
   int64_t max_round_trip_ns = 2'000'000;
-  // ... and so are latches slower than this many times the fastest of the window (a latch that
-  // waited in a queue), once the window holds min_samples.
+  // ... and so are latches slower than this many times the median of the last slow_window
+  // attempts, accepted or not (a latch that waited in a queue), once the window holds
+  // min_samples. The median of the recent attempts, not the fastest of the window: a camera
+  // that answered fast while idle and slower once it streams must not see all its later
+  // latches rejected (and the fit left to extrapolate from its first burst).
   double slow_factor = 3.0;
+  int slow_window = 16;
   int min_samples = 4;
   // A latch this far from the fit's prediction is not a noisy latch but a clock that jumped (a
   // camera power-cycled, its counter reset); jumps_to_reset in a row restart the fit from them.
@@ -108,6 +113,12 @@ class ClockMap {
 
   LatchVerdict add(const LatchSample& s);
   const ClockFit& fit() const { return fit_; }
+  // Latches the fit disputes: the newest ones off it by more than jump_ns, not yet enough to
+  // restart it (the camera's clock jumped, or they are wrong); the mapping is in doubt.
+  bool in_doubt() const { return !jumped_.empty(); }
+  // 1-sigma uncertainty of fit().to_host_ns(camera_ns), ns: the fit's, and while in doubt at
+  // least the largest disagreement of the disputed latches (either side may be the right one).
+  double uncertainty_ns(int64_t camera_ns) const;
   void reset();  // forgets every latch (a reconnected camera may have restarted its clock)
 
   struct Counts {
@@ -120,7 +131,9 @@ class ClockMap {
 
   ClockMapOptions opt_;
   std::deque<LatchSample> window_;
-  std::deque<LatchSample> jumped_;  // consecutive jumped latches, newest last
+  std::deque<LatchSample> jumped_;   // consecutive jumped latches, newest last
+  std::deque<int64_t> recent_rtt_;   // round trips of the last slow_window attempts
+  std::vector<int64_t> sorted_rtt_;  // scratch for their median
   ClockFit fit_;
   Counts counts_;
 };

@@ -76,6 +76,10 @@ constexpr int64_t kSecondLookNs = 2'000'000;
 constexpr int kStreamSettleMs = 30;
 constexpr int kStreamAttempts = 5;
 constexpr int64_t kPageBytes = 4096;
+// time_source host: a frame's arrival, less its exposure, is late by its readout and the way of
+// its leader packet to the host, which no register tells; stated as 1 ms (1-sigma), the order
+// by which such times of two cameras differ.
+constexpr double kHostTimeSigmaNs = 1e6;
 
 int64_t mono_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -1541,10 +1545,14 @@ void AravisSource::Impl::run_stream(CameraState* cp, ArvStream* stream, StreamCo
           if (c.cfg.time_source == TimeSource::kHost) {
             fi.timestamp_ns =
                 static_cast<int64_t>(arv_buffer_get_system_timestamp(buffer)) - c.exposure_ns;
+            fi.time = FrameTime::kHost;
+            fi.time_sigma_ns = kHostTimeSigmaNs;
           } else {
             std::lock_guard<std::mutex> lock(c.clock_mu);
-            fi.timestamp_ns =
-                c.clock_map.fit().valid ? c.clock_map.fit().to_host_ns(camera_ns) : INT64_MIN;
+            const bool mapped = c.clock_map.fit().valid;
+            fi.timestamp_ns = mapped ? c.clock_map.fit().to_host_ns(camera_ns) : INT64_MIN;
+            fi.time = FrameTime::kLatch;
+            fi.time_sigma_ns = mapped ? c.clock_map.uncertainty_ns(camera_ns) : 0.0;
           }
           fi.exposure_ns = c.exposure_ns;
           fi.host_complete_ns = realtime_ns();
@@ -1798,6 +1806,11 @@ constexpr int kSyncLatches = 8, kSyncMinAccepted = 3;
 constexpr int kLatchesPerRound = 3;
 constexpr int kLatchPhases = 4;  // of the frame period, run_clock
 constexpr int64_t kLatchRoundNs = 250'000'000;
+// A fresh mapping (a start, a reconnection, a jump) knows its rate only from the prior, so the
+// uncertainty of a frame grows fast with its distance from the burst's latches: for its first
+// second the rounds come this often, so that no frame is far from a latch while the rate is
+// being measured.
+constexpr int64_t kFreshRoundNs = 50'000'000, kFreshNs = 1'000'000'000;
 
 }  // namespace
 
@@ -1930,7 +1943,10 @@ void AravisSource::Impl::run_clock(CameraState* cp) {
   // rejects), whatever the part's phase.
   const int64_t period = c.period_ns;
   int64_t phase = 0;
-  int64_t next_round = realtime_ns() + kLatchRoundNs;
+  int64_t next_round = realtime_ns();  // the first round at once
+  // When the mapping was last fresh (no more latches than a (re)connection's burst or a
+  // jump's restart give it).
+  int64_t fresh_since = realtime_ns();
   int64_t next_log = mono_ns() + 60'000'000'000;
   std::unique_lock<std::mutex> wait_lock(trigger_mu);
   // Sleeps until realtime `at` or stop (true).
@@ -1939,7 +1955,11 @@ void AravisSource::Impl::run_clock(CameraState* cp) {
     return trigger_cv.wait_until(wait_lock, steady_at(mono_at), [this] { return stopping.load(); });
   };
   while (!sleep_until_realtime(next_round)) {
-    next_round += kLatchRoundNs;
+    {
+      std::lock_guard<std::mutex> lock(c.clock_mu);
+      if (c.clock_map.fit().samples <= kSyncLatches) fresh_since = realtime_ns();
+    }
+    next_round += realtime_ns() - fresh_since < kFreshNs ? kFreshRoundNs : kLatchRoundNs;
     bool stop = false;
     for (int i = 0; i < kLatchesPerRound && !stop; ++i) {
       const int64_t eighths = 2 * (phase++ % kLatchPhases) + 1;
@@ -2189,6 +2209,25 @@ void AravisSource::health(std::vector<CameraHealth>* out) const {
     h.resend_requests = c.resend_requests.load();
     h.reconnects = c.reconnects.load();
     h.last_frame_ns = c.last_frame_ns.load();
+    if (c.cfg.time_source == TimeSource::kHost) {
+      h.clock = ClockState::kHost;
+      h.clock_uncertainty_us = kHostTimeSigmaNs * 1e-3;
+      continue;
+    }
+    std::lock_guard<std::mutex> lock(c.clock_mu);
+    const ClockFit& f = c.clock_map.fit();
+    h.clock = !f.valid                 ? ClockState::kUnsynced
+              : c.clock_map.in_doubt() ? ClockState::kInDoubt
+                                       : ClockState::kSynced;
+    if (!f.valid) continue;
+    // As a frame stamped now would be mapped (the rate's part grows with the distance).
+    const int64_t camera_now =
+        f.camera_ref_ns + static_cast<int64_t>(std::llround(
+                              static_cast<double>(realtime_ns() - f.host_ref_ns) / f.rate));
+    h.clock_offset_s = f.offset_s();
+    h.clock_drift_ppm = f.drift_ppm();
+    h.clock_uncertainty_us = c.clock_map.uncertainty_ns(camera_now) * 1e-3;
+    h.clock_sync_ns = f.last_latch_host_ns;
   }
 }
 

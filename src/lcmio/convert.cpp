@@ -12,6 +12,19 @@
 
 namespace planepose {
 
+// The pipeline's codes are the messages' own, value for value (converted by a cast).
+static_assert(static_cast<int8_t>(FrameTime::kUnknown) == pose_t::TIME_UNKNOWN);
+static_assert(static_cast<int8_t>(FrameTime::kLatch) == pose_t::TIME_LATCH);
+static_assert(static_cast<int8_t>(FrameTime::kHost) == pose_t::TIME_HOST);
+static_assert(static_cast<int8_t>(FrameTime::kSimulated) == pose_t::TIME_SIMULATED);
+static_assert(static_cast<int8_t>(PoseReason::kClockInDoubt) == pose_t::CLOCK_IN_DOUBT);
+static_assert(static_cast<int8_t>(ClockState::kHost) == health_t::CLOCK_HOST);
+static_assert(static_cast<int8_t>(ClockState::kUnsynced) == health_t::CLOCK_UNSYNCED);
+static_assert(static_cast<int8_t>(ClockState::kSynced) == health_t::CLOCK_SYNCED);
+static_assert(static_cast<int8_t>(ClockState::kInDoubt) == health_t::CLOCK_IN_DOUBT);
+static_assert(static_cast<int8_t>(ClockState::kExact) == health_t::CLOCK_EXACT);
+static_assert(static_cast<int8_t>(ClockState::kRecorded) == health_t::CLOCK_RECORDED);
+
 namespace {
 
 int64_t ns_to_us(int64_t ns) {
@@ -195,6 +208,8 @@ void to_lcm(const PoseOutput& pose, const Rig& rig, int64_t published_ns, pose_t
   out->latency_us = saturate<int32_t>(out->published_utime - out->utime);
   out->host_received_utime = ns_to_us(pose.host_received_ns);
   out->solver = pose.solver == SolverMethod::kMl ? pose_t::ML : pose_t::PM;
+  out->time_source = static_cast<int8_t>(pose.time);  // FrameTime is pose_t's TIME_* codes
+  out->time_uncertainty_us = static_cast<float>(pose.time_sigma_ns * 1e-3);
 }
 
 void to_lcm(const CameraSpots& spots, int64_t seq, int64_t t_ns, const std::string& camera_id,
@@ -255,6 +270,11 @@ void to_lcm(const HealthSnapshot& h, health_t* out) {
       out->missed_triggers[i] = c.missed_triggers;
       out->reconnects[i] = c.reconnects;
       out->connected[i] = c.connected;
+      out->clock_state[i] = static_cast<int8_t>(c.clock);  // ClockState is health_t's CLOCK_*
+      out->clock_offset_s[i] = c.clock_offset_s;
+      out->clock_drift_ppm[i] = static_cast<float>(c.clock_drift_ppm);
+      out->clock_uncertainty_us[i] = static_cast<float>(c.clock_uncertainty_us);
+      out->clock_sync_utime[i] = ns_to_us(c.clock_sync_ns);
     } else {
       out->camera_id[i].clear();
       out->frames[i] = out->drops[i] = out->incomplete[i] = out->timeout[i] = 0;
@@ -262,6 +282,10 @@ void to_lcm(const HealthSnapshot& h, health_t* out) {
       out->missed_triggers[i] = 0;
       out->reconnects[i] = 0;
       out->connected[i] = false;
+      out->clock_state[i] = health_t::CLOCK_HOST;
+      out->clock_offset_s[i] = 0.0;
+      out->clock_drift_ppm[i] = out->clock_uncertainty_us[i] = 0.0f;
+      out->clock_sync_utime[i] = 0;
     }
   }
   const size_t ns = std::min<size_t>(h.stages.size(), static_cast<size_t>(health_t::MAX_STAGES));
@@ -334,6 +358,10 @@ void from_lcm(const pose_t& m, PoseOutput* out) {
   out->spots_used = m.spots_used;
   out->spots_expected = m.spots_expected;
   out->solver = m.solver == pose_t::ML ? SolverMethod::kMl : SolverMethod::kPm;
+  out->time = m.time_source >= pose_t::TIME_UNKNOWN && m.time_source <= pose_t::TIME_SIMULATED
+                  ? static_cast<FrameTime>(m.time_source)
+                  : FrameTime::kUnknown;
+  out->time_sigma_ns = static_cast<double>(m.time_uncertainty_us) * 1e3;
   out->host_received_ns = m.host_received_utime * 1000;
   out->solved_ns = m.published_utime * 1000;
   out->cameras.clear();

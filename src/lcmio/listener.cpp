@@ -229,6 +229,7 @@ void ListenStats::add_pose(const pose_t& m) {
     p.velocity_mm_s = arr3(m.velocity_mm_s);
     std::copy(std::begin(m.rates_covariance), std::end(m.rates_covariance),
               p.rates_covariance.begin());
+    p.time_uncertainty_us = m.time_uncertainty_us;
     Sample t;
     int64_t dt = 0;
     if (take_nearest(&pending_truths_, m.utime, &t, &dt))
@@ -292,6 +293,10 @@ bool ListenStats::take_nearest(std::map<int64_t, Sample>* pending, int64_t utime
 void ListenStats::match(const Sample& pose, const Sample& truth, int64_t time_error_us) {
   ++s_.truth_matched;
   time_error_.add(std::llabs(time_error_us));
+  if (const double sigma = pose.time_uncertainty_us; std::isfinite(sigma) && sigma > 0) {
+    time_sigma_.add(std::llround(sigma));
+    time_within_3_sigma_ += static_cast<double>(std::llabs(time_error_us)) <= 3.0 * sigma + 1.0;
+  }
   if (pose.status != pose_t::OK) return;
   errors_.add(error_of(pose.euler_deg, pose.position_mm, truth.euler_deg, truth.position_mm));
   add_pose_nees(pose, truth);
@@ -402,6 +407,11 @@ ListenSummary ListenStats::summary() const {
   s.time_error_p50_us = time_error_.percentile_us(0.5);
   s.time_error_p99_us = time_error_.percentile_us(0.99);
   s.time_error_max_us = static_cast<double>(time_error_.max_us());
+  s.time_sigma_samples = time_sigma_.count();
+  s.time_sigma_p50_us = time_sigma_.percentile_us(0.5);
+  s.time_within_3_sigma = s.time_sigma_samples > 0 ? static_cast<double>(time_within_3_sigma_) /
+                                                         static_cast<double>(s.time_sigma_samples)
+                                                   : 0.0;
   const int64_t span = s.last_utime - s.first_utime;
   s.rate_hz = s.poses > 1 && span > 0
                   ? static_cast<double>(s.poses - 1) * 1e6 / static_cast<double>(span)

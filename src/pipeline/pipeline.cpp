@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <mutex>
@@ -49,6 +50,40 @@ const char* to_string(PoseReason r) {
       return "not-verified";
     case PoseReason::kInconsistent:
       return "inconsistent";
+    case PoseReason::kClockInDoubt:
+      return "clock-in-doubt";
+  }
+  return "?";
+}
+
+const char* to_string(FrameTime t) {
+  switch (t) {
+    case FrameTime::kUnknown:
+      return "unknown";
+    case FrameTime::kLatch:
+      return "latch";
+    case FrameTime::kHost:
+      return "host";
+    case FrameTime::kSimulated:
+      return "simulated";
+  }
+  return "?";
+}
+
+const char* to_string(ClockState s) {
+  switch (s) {
+    case ClockState::kHost:
+      return "host";
+    case ClockState::kUnsynced:
+      return "unsynced";
+    case ClockState::kSynced:
+      return "synced";
+    case ClockState::kInDoubt:
+      return "in doubt";
+    case ClockState::kExact:
+      return "exact";
+    case ClockState::kRecorded:
+      return "recorded";
   }
   return "?";
 }
@@ -78,7 +113,11 @@ const OptionSection<PipelineOptions>& pairing_options_section() {
       "pairing",
       {option<O>("tolerance_us", &O::tolerance_us, positive(),
                  "frames of different cameras further apart than this never pair; must be less "
-                 "than half the frame period of the fastest camera")}};
+                 "than half the frame period of the fastest camera"),
+       option<O>("max_time_uncertainty_us", &O::max_time_uncertainty_us, at_least(0.0),
+                 "an instant whose time is less certain than this (1-sigma, microseconds; its "
+                 "cameras' clock mappings) gives a DEGRADED pose, reason CLOCK_IN_DOUBT; 0: no "
+                 "limit")}};
   return section;
 }
 
@@ -209,7 +248,7 @@ struct Pipeline::Impl final : FrameSink, OutputStage::HealthParts {
       FrameHandle discarded = std::move(frame);  // after the stop's instant: not part of the run
       return true;
     }
-    note_first_frame(ch, frame.info().timestamp_ns);
+    note_first_frame(ch, frame.info());
     FrameHandle* slot = ch.frames.claim();
     if (!slot) {
       ch.queue_drops.fetch_add(1, std::memory_order_relaxed);
@@ -226,7 +265,7 @@ struct Pipeline::Impl final : FrameSink, OutputStage::HealthParts {
     if (c < 0 || c >= static_cast<int>(channels.size())) return false;
     CameraChannel& ch = *channels[c];
     if (after_stop(info.timestamp_ns)) return true;
-    note_first_frame(ch, info.timestamp_ns);
+    note_first_frame(ch, info);
     DetectedFrame* d = ch.detected.claim();  // the source stands in for the detect stage
     if (!d) return false;
     d->info = info;
@@ -238,11 +277,17 @@ struct Pipeline::Impl final : FrameSink, OutputStage::HealthParts {
     return true;
   }
 
-  // A camera streams from its first frame on. On the source's thread of the camera (one
-  // producer).
-  static void note_first_frame(CameraChannel& ch, int64_t timestamp_ns) {
-    if (ch.first_timestamp_ns.load(std::memory_order_relaxed) == INT64_MIN)
-      ch.first_timestamp_ns.store(timestamp_ns, std::memory_order_release);
+  // A camera streams from its first frame on whose time is known well enough: a live start
+  // publishes no pose before every camera's clock mapping has settled (a fresh mapping knows
+  // the camera's rate only roughly), rather than DEGRADED ones. On the source's thread of the
+  // camera (one producer).
+  void note_first_frame(CameraChannel& ch, const FrameInfo& info) const {
+    if (ch.first_timestamp_ns.load(std::memory_order_relaxed) != INT64_MIN) return;
+    if (opt.max_time_uncertainty_us > 0 && info.time_sigma_ns > opt.max_time_uncertainty_us * 1e3) {
+      ch.clock_settling.store(true, std::memory_order_relaxed);
+      return;
+    }
+    ch.first_timestamp_ns.store(info.timestamp_ns, std::memory_order_release);
   }
 
   // A frame of the stop's instant or later (stop() below): the pipeline no longer takes it.
@@ -294,7 +339,11 @@ struct Pipeline::Impl final : FrameSink, OutputStage::HealthParts {
       std::string waiting;
       for (size_t c = 0; c < channels.size(); ++c)
         if (channels[c]->first_timestamp_ns.load(std::memory_order_acquire) == INT64_MIN)
-          waiting += (waiting.empty() ? "" : ", ") + rig.cameras[c].id;
+          waiting += (waiting.empty() ? "" : ", ") + rig.cameras[c].id +
+                     (channels[c]->clock_settling.load(std::memory_order_relaxed)
+                          ? " (streaming, its clock mapping not yet within "
+                            "pairing.max_time_uncertainty_us)"
+                          : "");
       if (!waiting.empty()) {
         h->state = HealthState::kStarting;
         h->message = "starting: no pose until every camera streams; not streaming yet: " + waiting;
@@ -309,6 +358,25 @@ struct Pipeline::Impl final : FrameSink, OutputStage::HealthParts {
         if (h->state != HealthState::kStarting) h->state = HealthState::kDegraded;
         h->message += (h->message.empty() ? "" : "; ") + ("camera " + c.id + " lost");
       }
+    // A camera whose time is not to be trusted (its frames are left out, or its latches dispute
+    // the mapping), or no longer good enough for the poses' limit.
+    const double limit_us = opt.max_time_uncertainty_us;
+    for (const CameraHealth& c : h->cameras) {
+      std::string why;
+      if (!c.connected) continue;
+      if (c.clock == ClockState::kUnsynced)
+        why = "no mapping of its clock (its frames are left out)";
+      else if (c.clock == ClockState::kInDoubt)
+        why = "its clock's newest latches dispute the mapping (a jump?)";
+      else if (c.clock == ClockState::kSynced && limit_us > 0 && c.clock_uncertainty_us > limit_us)
+        why = "its clock mapping's uncertainty exceeds pairing.max_time_uncertainty_us";
+      if (why.empty()) continue;
+      if (h->state != HealthState::kStarting) h->state = HealthState::kDegraded;
+      char figure[64];
+      std::snprintf(figure, sizeof figure, " (+-%.0f us)", c.clock_uncertainty_us);
+      h->message += (h->message.empty() ? "" : "; ") + ("camera " + c.id + ": " + why) +
+                    (c.clock == ClockState::kUnsynced ? "" : figure);
+    }
   }
 
   // --- life cycle ---

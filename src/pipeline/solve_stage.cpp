@@ -8,6 +8,25 @@
 
 namespace planepose::stages {
 
+namespace {
+
+// How much a frame's time is to be trusted, least first: exact, mapped, arrival, not known.
+int time_rank(FrameTime t) {
+  switch (t) {
+    case FrameTime::kSimulated:
+      return 0;
+    case FrameTime::kLatch:
+      return 1;
+    case FrameTime::kHost:
+      return 2;
+    case FrameTime::kUnknown:
+      return 3;
+  }
+  return 3;
+}
+
+}  // namespace
+
 SolveStage::SolveStage(const Rig& rig, const SolverOptions& solver,
                        const AssociationOptions& association, const PipelineOptions& options,
                        std::vector<CameraChannel*> cameras, SpscRing<PoseOutput>& poses)
@@ -210,6 +229,17 @@ void SolveStage::solve_instant(RunState& run, int64_t t_trigger, uint32_t camera
   }
   out->seq = seq;
   out->t_ns = t_mid;
+  // The instant's time is as good as its worst frame's (the pairing takes the earliest frame's
+  // timestamp; any of them could be that one).
+  out->time = FrameTime::kSimulated;
+  out->time_sigma_ns = 0.0;
+  for (int c = 0; c < n; ++c)
+    if (take_[c]) {
+      if (time_rank(infos_[c].time) > time_rank(out->time)) out->time = infos_[c].time;
+      out->time_sigma_ns = std::max(out->time_sigma_ns, infos_[c].time_sigma_ns);
+    }
+  const bool time_in_doubt =
+      opt_.max_time_uncertainty_us > 0.0 && out->time_sigma_ns > opt_.max_time_uncertainty_us * 1e3;
   out->host_received_ns = host_last;
   out->solver = ml_sol ? SolverMethod::kMl : SolverMethod::kPm;
   out->association = st;
@@ -235,6 +265,10 @@ void SolveStage::solve_instant(RunState& run, int64_t t_trigger, uint32_t camera
       // Not silently OK: the spots that gave this pose do not fit one rigid pose.
       out->status = PoseStatus::kDegraded;
       out->reason = PoseReason::kInconsistent;
+    } else if (time_in_doubt && out->status == PoseStatus::kOk) {
+      // Right where, but not when: the consumer must not take the time at its word.
+      out->status = PoseStatus::kDegraded;
+      out->reason = PoseReason::kClockInDoubt;
     }
     out->spots_expected = static_cast<int>(predicted_.size());
   } else {

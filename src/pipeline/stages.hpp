@@ -90,8 +90,11 @@ struct CameraChannel {
   // The timestamp of the frame the detect stage holds (taken from `frames`, not yet published
   // to `detected`), or kIdle.
   std::atomic<int64_t> detecting_ns{kIdle};
-  // The start gate: the timestamp of its first frame since start (INT64_MIN: none yet).
+  // The start gate: the timestamp of its first frame since start (INT64_MIN: none yet) whose
+  // time is known well enough (PipelineOptions::max_time_uncertainty_us); frames before it
+  // came, their clock mapping not yet settled (clock_settling).
   std::atomic<int64_t> first_timestamp_ns{INT64_MIN};
+  std::atomic<bool> clock_settling{false};
   std::atomic<bool> lost{false};
   std::atomic<int64_t> queue_drops{0};   // `frames` was full
   std::atomic<int64_t> detect_drops{0};  // `detected` was full

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "planepose/frame_v1_t.hpp"
 #include "planepose/record.hpp"
 
 namespace planepose {
@@ -285,7 +286,39 @@ RecordingReader::RecordingReader(const uint8_t* data, size_t size, std::string n
       mem_size_(size),
       total_bytes_(static_cast<int64_t>(size)) {}
 
+struct RecordingReader::LegacyFrame {
+  frame_v1_t msg;
+};
+
 RecordingReader::~RecordingReader() = default;
+
+namespace {
+
+// A frame of a recording made before frames carried their time's quality, as frame_t (its data
+// swapped over, both keep their capacity): the quality unknown.
+void from_legacy(frame_v1_t& old, frame_t* f) {
+  f->utime = old.utime;
+  f->camera = old.camera;
+  f->camera_id.swap(old.camera_id);
+  f->timestamp_ns = old.timestamp_ns;
+  f->exposure_ns = old.exposure_ns;
+  f->host_complete_ns = old.host_complete_ns;
+  f->frame_id = old.frame_id;
+  f->buffer_status = old.buffer_status;
+  f->pixel_format = old.pixel_format;
+  f->width = old.width;
+  f->height = old.height;
+  f->stride = old.stride;
+  f->windows_instant_ns = old.windows_instant_ns;
+  f->instant_cameras = old.instant_cameras;
+  f->time_source = 0;  // pose_t::TIME_UNKNOWN
+  f->time_sigma_us = 0.0f;
+  f->data_size = old.data_size;
+  f->data.swap(old.data);
+  f->checksum = old.checksum;
+}
+
+}  // namespace
 
 bool RecordingReader::open_next() {
   if (log_) {
@@ -359,7 +392,13 @@ RecordingReader::Item RecordingReader::next() {
       continue;
     }
     if (event_.channel == kFrameChannel) {
-      if (decode_checked(ok(false), event_.data, event_.size, &frame_)) return Item::kFrame;
+      const bool sum_ok = ok(false);
+      if (decode_checked(sum_ok, event_.data, event_.size, &frame_)) return Item::kFrame;
+      if (!legacy_) legacy_ = std::make_unique<LegacyFrame>();
+      if (decode_checked(sum_ok, event_.data, event_.size, &legacy_->msg)) {
+        from_legacy(legacy_->msg, &frame_);
+        return Item::kFrame;
+      }
       bad(ReplayProblem::Kind::kCorrupted,
           "a frame event (" + std::to_string(event_.size) +
               " bytes) that does not decode as frame_t or fails its checksum; skipped");

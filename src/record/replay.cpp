@@ -237,6 +237,13 @@ struct ReplaySource::Impl {
       info.exposure_ns = f.exposure_ns;
       info.host_complete_ns = realtime_ns();  // latency figures of the replay itself
       info.frame_id = static_cast<uint64_t>(f.frame_id);
+      // The time's quality as the live source stated it (unknown in older recordings).
+      info.time = f.time_source >= 0 && f.time_source <= static_cast<int8_t>(FrameTime::kSimulated)
+                      ? static_cast<FrameTime>(f.time_source)
+                      : FrameTime::kUnknown;
+      info.time_sigma_ns = std::isfinite(f.time_sigma_us) && f.time_sigma_us > 0.0f
+                               ? static_cast<double>(f.time_sigma_us) * 1e3
+                               : 0.0;
       if (keep_decisions && f.instant_cameras != frame_t::UNDECIDED) {
         info.replay_windows_instant_ns = f.windows_instant_ns;
         info.replay_instant_cameras = f.instant_cameras;
@@ -496,6 +503,7 @@ void ReplaySource::health(std::vector<CameraHealth>* out) const {
     CameraHealth& h = (*out)[c];
     h.id = m.rig.cameras[c].id;
     h.connected = true;
+    h.clock = ClockState::kRecorded;
     h.frames = m.cams[c].frames.load(std::memory_order_relaxed);
   }
 }

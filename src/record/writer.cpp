@@ -563,6 +563,8 @@ void RecordWriter::on_frame(const FrameHandle& frame, int64_t windows_instant_ns
   f.stride = static_cast<int32_t>(row);
   f.windows_instant_ns = windows_instant_ns;
   f.instant_cameras = frame_t::UNDECIDED;
+  f.time_source = static_cast<int8_t>(info.time);
+  f.time_sigma_us = static_cast<float>(info.time_sigma_ns * 1e-3);
   f.data_size = static_cast<int32_t>(size);
   f.data.resize(size);  // within capacity: no allocation
   for (int y = 0; y < im.height; ++y) std::memcpy(f.data.data() + row * y, im.row(y), row);

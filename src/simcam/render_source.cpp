@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <map>
 #include <mutex>
 #include <set>
 #include <stdexcept>
@@ -58,6 +59,7 @@ struct RenderSource::Impl {
   bool prerendered = false;
   std::vector<std::unique_ptr<Pool>> pools;
   std::set<std::pair<int, int>> skipped;
+  std::map<std::pair<int, int>, double> time_sigma_ns;  // (camera, frame) -> stated sigma
   FrameSink* sink = nullptr;
   int64_t origin = 0;
   std::thread thread;
@@ -144,6 +146,9 @@ struct RenderSource::Impl {
         Pool& pool = *pools[static_cast<size_t>(c)];
         FrameHandle frame;
         FrameInfo info{c, trigger, exposure_ns, 0, static_cast<uint64_t>(k)};
+        info.time = FrameTime::kSimulated;  // the renderer's own instants: exact
+        if (const auto it = time_sigma_ns.find({c, k}); it != time_sigma_ns.end())
+          info.time_sigma_ns = it->second;
         if (prerendered) {
           // Every frame has its own buffer: nothing to give back.
           info.host_complete_ns = realtime_ns();
@@ -178,6 +183,10 @@ RenderSource::RenderSource(const Rig& rig, const RenderOptions& render, Trajecto
 
 RenderSource::~RenderSource() {
   stop();
+}
+
+void RenderSource::state_time_sigma(int camera, int first, int last, double sigma_ns) {
+  for (int k = first; k < last; ++k) impl_->time_sigma_ns[{camera, k}] = sigma_ns;
 }
 
 void RenderSource::skip(int camera, int first, int last) {
@@ -250,6 +259,7 @@ void RenderSource::health(std::vector<CameraHealth>* out) const {
   for (size_t c = 0; c < m.rig.cameras.size(); ++c) {
     (*out)[c].id = m.rig.cameras[c].id;
     (*out)[c].connected = !m.disconnected[c].load();
+    (*out)[c].clock = ClockState::kExact;
     (*out)[c].frames = m.delivered[c].load();
   }
 }

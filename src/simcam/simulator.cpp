@@ -411,7 +411,14 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   };
   int64_t k = k_now;
   bool behind = false;
-  if (on_line) {
+  bool pulse_pending = false;
+  {
+    std::lock_guard<std::mutex> lock(slot.pulse_mu);
+    pulse_pending = slot.pulse_count > 0;
+  }
+  // A pulse that reached it while on its line is exposed at the pulse, whatever its source is
+  // by the time the frame is filled (a switch to Software the thread applied in between).
+  if (on_line || (trigger_mode != 0 && pulse_pending)) {
     // Fired by a pulse of its line (fire_pulse): the oldest it has not exposed. More waiting
     // (it was late): fire again at once, as the free-running camera catches up.
     bool more = false;
@@ -921,6 +928,7 @@ uint32_t be32(const uint8_t* p) {
 struct WatchedWrite {
   bool latch = false;     // the latch bit of the timestamp control register
   bool software = false;  // TriggerSoftware (the simulator's register, sim_genicam_xml)
+  uint16_t req_id = 0;    // the command's GVCP request id (a retransmission repeats it)
 };
 
 // An IPv4 datagram of the packet socket (n >= 28 bytes): a GVCP WRITEREG_CMD 0x0082, (address,
@@ -932,6 +940,7 @@ WatchedWrite watched_write(const uint8_t* packet, size_t n, uint32_t* dst) {
   const size_t gvcp_len = n - std::min(n, ihl + 8);
   WatchedWrite w;
   if (gvcp_len < 16 || gvcp[0] != 0x42 || gvcp[2] != 0x00 || gvcp[3] != 0x82) return w;
+  w.req_id = static_cast<uint16_t>(gvcp[6] << 8 | gvcp[7]);
   for (size_t at = 8; at + 8 <= gvcp_len; at += 8) {
     const uint32_t address = be32(gvcp + at), value = be32(gvcp + at + 4);
     w.latch |= address == gev_timestamp::kControl && (value & gev_timestamp::kLatch);
@@ -954,6 +963,9 @@ void Simulator::Impl::run_latcher() {
   // Each camera answers its own latch on its own time: one waiting for its client's write to
   // land (see answer_latch) holds up no other camera's.
   std::vector<PendingLatch> pending(addresses.size());
+  // A client that waited too long for an acknowledgement sends the command again with the same
+  // request id; a camera executes it once (GigE Vision), so one latch or trigger, not two.
+  std::vector<int> last_req_id(addresses.size(), -1);
   std::mt19937_64 rng(options.seed * 977u + 5u);
   uint8_t packet[2048];
   alignas(cmsghdr) char control[256];
@@ -990,7 +1002,9 @@ void Simulator::Impl::run_latcher() {
         uint32_t dst = 0;
         const WatchedWrite w = watched_write(packet, static_cast<size_t>(n), &dst);
         for (size_t c = 0; c < addresses.size(); ++c) {
-          if (addresses[c] != dst) continue;
+          if (addresses[c] != dst || (!w.software && !w.latch)) continue;
+          if (w.req_id == last_req_id[c]) continue;  // a retransmission
+          last_req_id[c] = w.req_id;
           if (w.software) software_trigger(c);
           if (!w.latch) continue;
           // Latched as it arrives (a latch still unanswered is overtaken: its client gave up).

@@ -18,6 +18,7 @@ std::string ClockMapOptions::check() const {
   if (window < 2) return "window: expected at least 2 latches";
   if (max_round_trip_ns <= 0) return "max_round_trip_ns: expected > 0";
   if (!(slow_factor >= 1.0)) return "slow_factor: expected >= 1";
+  if (slow_window < 1) return "slow_window: expected at least 1 latch";
   if (min_samples < 1 || min_samples > window) return "min_samples: expected 1..window";
   if (jump_ns <= 0) return "jump_ns: expected > 0";
   if (jumps_to_reset < 1) return "jumps_to_reset: expected >= 1";
@@ -69,18 +70,38 @@ ClockMap::ClockMap(const ClockMapOptions& options) : opt_(options) {
   if (!why.empty()) throw std::invalid_argument("clock map: " + why);
 }
 
+double ClockMap::uncertainty_ns(int64_t camera_ns) const {
+  double sigma = fit_.sigma_ns(camera_ns);
+  if (fit_.valid)
+    for (const LatchSample& s : jumped_)
+      sigma = std::max(
+          sigma, std::abs(static_cast<double>(s.host_mid_ns() - fit_.to_host_ns(s.camera_ns))));
+  return sigma;
+}
+
 void ClockMap::reset() {
   window_.clear();
   jumped_.clear();
+  recent_rtt_.clear();
   fit_ = ClockFit{};
 }
 
 LatchVerdict ClockMap::add(const LatchSample& s) {
   const int64_t rtt = s.round_trip_ns();
   const bool settled = static_cast<int>(window_.size()) >= opt_.min_samples;
+  int64_t typical = rtt;  // the median of the recent attempts
+  if (!recent_rtt_.empty()) {
+    sorted_rtt_.assign(recent_rtt_.begin(), recent_rtt_.end());
+    const auto mid = sorted_rtt_.begin() + static_cast<std::ptrdiff_t>(sorted_rtt_.size() / 2);
+    std::nth_element(sorted_rtt_.begin(), mid, sorted_rtt_.end());
+    typical = *mid;
+  }
+  if (rtt >= 0) {
+    recent_rtt_.push_back(rtt);
+    while (static_cast<int>(recent_rtt_.size()) > opt_.slow_window) recent_rtt_.pop_front();
+  }
   if (rtt < 0 || rtt > opt_.max_round_trip_ns ||
-      (settled && static_cast<double>(rtt) >
-                      opt_.slow_factor * static_cast<double>(fit_.fastest_round_trip_ns))) {
+      (settled && static_cast<double>(rtt) > opt_.slow_factor * static_cast<double>(typical))) {
     ++counts_.slow;
     return LatchVerdict::kSlow;
   }

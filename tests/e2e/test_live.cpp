@@ -55,6 +55,8 @@ class Subscriber {
   struct Pose {
     int64_t utime, seq, arrived_ns;
     int status, reason;
+    int time_source;
+    float time_uncertainty_us;
   };
   struct Health {
     int64_t utime, arrived_ns;
@@ -62,6 +64,7 @@ class Subscriber {
     std::vector<bool> connected;
     int64_t incomplete = 0, frames = 0, drops = 0, stage_drops = 0;
     std::vector<int64_t> missed_triggers;
+    std::vector<int> clock_state;
     std::string message;
     bool final_report = false;
   };
@@ -89,10 +92,11 @@ class Subscriber {
  private:
   void on_pose(const lcm::ReceiveBuffer*, const std::string&, const pose_t* m) {
     std::lock_guard<std::mutex> l(mu_);
-    poses_.push_back({m->utime, m->seq, realtime_ns(), m->status, m->reason});
+    poses_.push_back({m->utime, m->seq, realtime_ns(), m->status, m->reason, m->time_source,
+                      m->time_uncertainty_us});
   }
   void on_health(const lcm::ReceiveBuffer*, const std::string&, const health_t* m) {
-    Health h{m->utime,   realtime_ns(),       m->state, {}, 0, 0, 0, 0, {},
+    Health h{m->utime,   realtime_ns(),       m->state, {}, 0, 0, 0, 0, {}, {},
              m->message, m->final_report != 0};
     for (int c = 0; c < m->num_cameras; ++c) {
       h.connected.push_back(m->connected[c]);
@@ -100,6 +104,7 @@ class Subscriber {
       h.drops += m->drops[c];
       h.frames += m->frames[c];
       h.missed_triggers.push_back(m->missed_triggers[c]);
+      h.clock_state.push_back(m->clock_state[c]);
     }
     for (int s = 0; s < m->num_stages; ++s) h.stage_drops += m->stage_drops[s];
     std::lock_guard<std::mutex> l(mu_);
@@ -294,6 +299,12 @@ TEST(Live, HardwareTriggeredRigWithALooseConnectorOnOneCamera) {
   Child listen = listen_while_measuring(sim, run, cfg, 5);
   const std::string sim_log = slurp(sim.err);
   EXPECT_NE(sim_log.find("trigger generator"), std::string::npos) << sim_log;
+  // How the daemon mapped the cameras' clocks (offset, drift, uncertainty, fastest latch).
+  {
+    std::istringstream lines(slurp(run.err));
+    for (std::string line; std::getline(lines, line);)
+      if (line.find(": clock ") != std::string::npos) std::printf("[e2e line0] %s\n", line.c_str());
+  }
 
   // Each pose against its pulse: k from its utime (mid-exposure; the generator's few ppm over
   // seconds are far below half a period).
@@ -306,7 +317,7 @@ TEST(Live, HardwareTriggeredRigWithALooseConnectorOnOneCamera) {
       last_ok = i;
     }
   ASSERT_LT(first_ok, poses.size());
-  int dropped = 0, ok = 0, other = 0;
+  int dropped = 0, ok = 0, other = 0, inconsistent = 0;
   for (size_t i = first_ok; i <= last_ok; ++i) {
     const Subscriber::Pose& p = poses[i];
     const int64_t rel = p.utime * 1000 - exposure / 2 - origin;
@@ -317,8 +328,12 @@ TEST(Live, HardwareTriggeredRigWithALooseConnectorOnOneCamera) {
       EXPECT_EQ(p.reason, pose_t::CAMERA_MISSING) << "pulse " << k;
     } else if (p.status == pose_t::OK) {
       ++ok;
+    } else if (p.status == pose_t::DEGRADED && p.reason == pose_t::INCONSISTENT) {
+      ++inconsistent;
     } else {
       ++other;
+      std::printf("[e2e line0] pulse %lld: status %d reason %d, time +-%.1f us\n",
+                  static_cast<long long>(k), p.status, p.reason, p.time_uncertainty_us);
     }
   }
   const auto health = sub.health();
@@ -328,9 +343,10 @@ TEST(Live, HardwareTriggeredRigWithALooseConnectorOnOneCamera) {
   const int64_t held = sim_late_or_skipped(sim_log);
   std::printf(
       "[e2e line0] %zu poses from the first OK to the last: %d OK, %d on pulses cam2 missed "
-      "(all CAMERA_MISSING), %d other; health: cam1 %lld, cam2 %lld missed triggers, %lld "
-      "drops in all, %lld by the stages; frames held by the machine %lld\n",
-      last_ok - first_ok + 1, ok, dropped, other, static_cast<long long>(last.missed_triggers[0]),
+      "(all CAMERA_MISSING), %d DEGRADED INCONSISTENT, %d other; health: cam1 %lld, cam2 %lld "
+      "missed triggers, %lld drops in all, %lld by the stages; frames held by the machine %lld\n",
+      last_ok - first_ok + 1, ok, dropped, inconsistent, other,
+      static_cast<long long>(last.missed_triggers[0]),
       static_cast<long long>(last.missed_triggers[1]), static_cast<long long>(last.drops),
       static_cast<long long>(last.stage_drops), static_cast<long long>(held));
   EXPECT_GT(dropped, 0);
@@ -343,6 +359,10 @@ TEST(Live, HardwareTriggeredRigWithALooseConnectorOnOneCamera) {
   const int64_t lost = last.drops - last.missed_triggers[0] - last.missed_triggers[1];
   EXPECT_LE(other, held + lost + last.stage_drops)
       << "instants neither OK nor explained by a missed pulse or a counted loss";
+  // The ML consistency test's own false alarms (solver.ml_consistency_p, 1e-4 per pose: the
+  // spots of a right pose fail it now and then), as the free-run test allows non-OK instants.
+  EXPECT_LE(inconsistent, 0.005 * static_cast<double>(last_ok - first_ok + 1))
+      << "DEGRADED INCONSISTENT poses";
   const testing::Json j = testing::parse_json(slurp(listen.out));
   const testing::Json& mx = j.at("errors").at("max");
   std::printf(
@@ -355,6 +375,17 @@ TEST(Live, HardwareTriggeredRigWithALooseConnectorOnOneCamera) {
       mx.at("x_mm").get<double>(), mx.at("y_mm").get<double>(), mx.at("z_mm").get<double>());
   // The pulses' own instants, mapped from each camera's clock (the truth is the pulse's).
   EXPECT_LE(j.at("time_error_us").at("p99").get<double>(), 100.0);
+  // ... each pose stating how well: latched clocks, an uncertainty that covers the error.
+  const testing::Json& stated = j.at("time_error_us").at("stated_sigma");
+  ASSERT_FALSE(stated.is_null()) << "no pose stated its time's uncertainty";
+  std::printf("[e2e line0] the poses state +-%.1f us (median), %.2f %% within 3 sigma\n",
+              stated.at("p50").get<double>(), 100.0 * stated.at("within_3_sigma").get<double>());
+  EXPECT_GE(stated.at("within_3_sigma").get<double>(), 0.99);
+  for (size_t i = first_ok; i <= last_ok; ++i) {
+    EXPECT_EQ(poses[i].time_source, pose_t::TIME_LATCH) << i;
+    EXPECT_GT(poses[i].time_uncertainty_us, 0.0f) << i;
+  }
+  for (const int state : last.clock_state) EXPECT_EQ(state, health_t::CLOCK_SYNCED);
   // No pose from frames of different pulses: the errors within the free-run run's bounds.
   expect_within_the_chains_bounds(mx);
 }

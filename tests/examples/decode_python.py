@@ -51,6 +51,8 @@ def main():
         "orientation": [0.5, -0.5, 0.5, -0.5],
         "spots_used": 15,
         "solver": package.pose_t.ML,
+        "time_source": package.pose_t.TIME_LATCH,
+        "time_uncertainty_us": 12.5,
     }
     for field, want in expected.items():
         got = getattr(pose, field)
@@ -62,6 +64,8 @@ def main():
     want = [i % 2 == 0 for i in range(8)]  # lcm_samples.hpp make_health
     if health.connected[0] is not True or list(health.connected) != want:
         fail("health_t.connected is %r, expected %r" % (health.connected, want))
+    if list(health.clock_state) != [i % 6 for i in range(8)] or health.clock_offset_s[1] != 1234.75:
+        fail("health_t clock fields are %r, %r" % (health.clock_state, health.clock_offset_s))
     print("decode_python: all %d types decode; pose_t and health_t fields as encoded"
           % (len(sys.argv) - 2))
 

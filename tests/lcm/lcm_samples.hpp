@@ -54,6 +54,8 @@ inline pose_t make_pose() {
   m.host_received_utime = kUtime + 1200;
   m.published_utime = kUtime + 1850;
   m.solver = pose_t::ML;
+  m.time_source = pose_t::TIME_LATCH;
+  m.time_uncertainty_us = 12.5f;
   return m;
 }
 
@@ -96,6 +98,11 @@ inline health_t make_health() {
     m.missed_triggers[i] = 55LL + i;
     m.reconnects[i] = 2 + i;
     m.connected[i] = static_cast<int8_t>(i % 2 == 0);
+    m.clock_state[i] = static_cast<int8_t>(i % 6);
+    m.clock_offset_s[i] = 1234.5 + 0.25 * i;
+    m.clock_drift_ppm[i] = -42.5f + static_cast<float>(i);
+    m.clock_uncertainty_us[i] = 7.25f + static_cast<float>(i);
+    m.clock_sync_utime[i] = kUtime - 100000LL * i;
   }
   m.num_stages = health_t::MAX_STAGES;
   for (int i = 0; i < health_t::MAX_STAGES; ++i) {
@@ -185,6 +192,8 @@ inline frame_t make_frame() {
   m.stride = 8;
   m.windows_instant_ns = m.timestamp_ns - 10'000'000;
   m.instant_cameras = 3;
+  m.time_source = 1;  // pose_t::TIME_LATCH
+  m.time_sigma_us = 8.5f;
   m.data_size = m.stride * m.height;
   for (int i = 0; i < m.data_size; ++i) m.data.push_back(static_cast<uint8_t>(i * 7));
   m.checksum = 0x0123456789abcdef;

@@ -25,6 +25,8 @@ struct Record {
   int present;
   int labelled;
   double latency_ms;
+  FrameTime time;
+  double time_sigma_ns;
 };
 
 class CollectSink final : public PoseSink {
@@ -38,7 +40,9 @@ class CollectSink final : public PoseSink {
              p.spots_used,
              0,
              0,
-             (RenderSource::clock_ns() - p.host_received_ns) * 1e-6};
+             (RenderSource::clock_ns() - p.host_received_ns) * 1e-6,
+             p.time,
+             p.time_sigma_ns};
     for (const CameraSpots& c : p.cameras) {
       r.present += c.present;
       for (const SpotLabel& l : c.labels) r.labelled += l.disk >= 0;
@@ -72,7 +76,10 @@ struct RigSetup {
     return r;
   }
   // Runs `source` through a pipeline of this rig to its end: every frame in, every pose out.
-  void run_to_end(FrameSource* source, PoseSink* sink) const;
+  void run_to_end(FrameSource* source, PoseSink* sink) const {
+    run_to_end(source, sink, options());
+  }
+  void run_to_end(FrameSource* source, PoseSink* sink, const PipelineOptions& o) const;
 };
 
 // A guard only (the wait ends as soon as everything is out): the sanitized builds render and
@@ -85,8 +92,8 @@ void wait_drained(const Pipeline& p, double timeout_s) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
 }
 
-void RigSetup::run_to_end(FrameSource* source, PoseSink* sink) const {
-  Pipeline pipeline(cfg.rig, cfg.detector, cfg.solver, cfg.association, options(), sink);
+void RigSetup::run_to_end(FrameSource* source, PoseSink* sink, const PipelineOptions& o) const {
+  Pipeline pipeline(cfg.rig, cfg.detector, cfg.solver, cfg.association, o, sink);
   pipeline.start(source);
   wait_drained(pipeline, kDrainTimeoutS);
   pipeline.stop();
@@ -180,6 +187,51 @@ TEST(Pipeline, InstantsWithoutAnyFrameAreCountedInHealth) {
   for (const StageHealth& st : last.stages)
     if (st.name == "output") output_drops = st.drops;
   EXPECT_EQ(last.poses + output_drops + last.instants_without_frames, frames);
+}
+
+// A pose is as well timed as its worst frame: an instant whose frames state a time less certain
+// than pairing.max_time_uncertainty_us (a camera's clock mapping in doubt) gives a DEGRADED pose
+// that says so, with that uncertainty; one within the limit stays OK and carries its own.
+TEST(Pipeline, AnInstantTimedWorseThanTheLimitGivesADegradedPoseThatSaysWhy) {
+  RigSetup s;
+  CollectSink sink;
+  const int frames = 60;
+  RenderSource source(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), frames,
+                      10'000'000, 10);
+  ASSERT_EQ(s.options().max_time_uncertainty_us, 100.0);  // the default
+  source.state_time_sigma(1, 20, 30, 250e3);              // camera 2: 250 us
+  source.state_time_sigma(0, 40, 45, 80e3);               // camera 1: 80 us, within
+  source.state_time_sigma(1, 42, 43, 30e3);               // both: the worse counts
+  s.run_to_end(&source, &sink);
+  ASSERT_EQ(static_cast<int>(sink.poses.size()), frames);
+  int degraded = 0;
+  for (const Record& r : sink.poses) {
+    EXPECT_EQ(r.time, FrameTime::kSimulated) << r.seq;
+    const bool doubt = r.seq >= 20 && r.seq < 30, stated = r.seq >= 40 && r.seq < 45;
+    EXPECT_DOUBLE_EQ(r.time_sigma_ns, doubt ? 250e3 : stated ? 80e3 : 0.0) << r.seq;
+    if (r.seq < 5) continue;  // the start may re-acquire
+    if (doubt) {
+      degraded += r.status == PoseStatus::kDegraded;
+      EXPECT_EQ(r.reason, PoseReason::kClockInDoubt) << r.seq;
+    } else {
+      EXPECT_EQ(r.status, PoseStatus::kOk) << r.seq;
+    }
+  }
+  EXPECT_EQ(degraded, 10);
+
+  // The limit switched off: every pose OK, its uncertainty still stated.
+  CollectSink unlimited;
+  RenderSource again(s.cfg.rig, s.render(), Trajectory(TrajectoryKind::kPaper52), 30, 10'000'000,
+                     10);
+  again.state_time_sigma(1, 10, 20, 250e3);
+  PipelineOptions o = s.options();
+  o.max_time_uncertainty_us = 0;
+  s.run_to_end(&again, &unlimited, o);
+  ASSERT_EQ(unlimited.poses.size(), 30u);
+  for (const Record& r : unlimited.poses) {
+    EXPECT_EQ(r.status, PoseStatus::kOk) << r.seq;
+    EXPECT_DOUBLE_EQ(r.time_sigma_ns, r.seq >= 10 && r.seq < 20 ? 250e3 : 0.0) << r.seq;
+  }
 }
 
 TEST(Pipeline, CameraLossReportsDegradedHealthAtOnce) {

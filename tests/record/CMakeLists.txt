@@ -2,7 +2,7 @@
 # --record -> run --replay, lcm-logplayer -> listen) in a private network namespace.
 planepose_test(test_record SOURCES test_record.cpp
                DEPS planepose::record planepose::simcam planepose::config planepose::trajectory
-                    PkgConfig::XXHASH
+                    PkgConfig::XXHASH planepose_lcmtypes_legacy
                ONE_PROCESS_SUITES RecordedRun)
 
 # Live tests (the name starts with Live).

@@ -29,6 +29,8 @@
 #include <tuple>
 
 #include "planepose/config.hpp"
+#include "planepose/frame_v1_t.hpp"
+#include "planepose/pose_t.hpp"
 #include "planepose/record.hpp"
 #include "planepose/simcam.hpp"
 #include "support/scratch.hpp"
@@ -601,6 +603,65 @@ TEST(RecordedRun, LegacyRecordingsStillRead) {
 
 TEST(RecordedRun, BitFlipsInALegacyRecordingLoseOnlyTheEventTheyHit) {
   expect_bit_flips_lose_only_their_event(legacy().bytes, live().cfg.lcm, 7);
+}
+
+// Frames carry their time's quality (a rendered run: simulated, exact); a recording made before
+// they did (frame_t without time_source and time_sigma_us, the layout frame_v1_t keeps) still
+// reads, its frames' time unknown, and replays to the same poses.
+TEST(RecordedRun, FramesCarryTheirTimesQualityAndOlderFramesWithoutItStillRead) {
+  const LiveRun& run = live();
+  {
+    RecordingReader reader(run.bytes.data(), run.bytes.size(), "mem", {});
+    int frames = 0;
+    for (RecordingReader::Item item; (item = reader.next()) != RecordingReader::Item::kEnd;)
+      if (item == RecordingReader::Item::kFrame) {
+        EXPECT_EQ(reader.frame().time_source, pose_t::TIME_SIMULATED);
+        EXPECT_EQ(reader.frame().time_sigma_us, 0.0f);
+        ++frames;
+      }
+    EXPECT_GT(frames, 0);
+  }
+  const std::string dir = rewritten_copy(
+      run.file, "frame-v1", [](const std::string& channel, std::vector<uint8_t>* data) {
+        if (channel != kFrameChannel) return true;
+        frame_t f;
+        EXPECT_EQ(f.decode(data->data(), 0, static_cast<int>(data->size())),
+                  static_cast<int>(data->size()));
+        frame_v1_t old;
+        old.utime = f.utime;
+        old.camera = f.camera;
+        old.camera_id = f.camera_id;
+        old.timestamp_ns = f.timestamp_ns;
+        old.exposure_ns = f.exposure_ns;
+        old.host_complete_ns = f.host_complete_ns;
+        old.frame_id = f.frame_id;
+        old.buffer_status = f.buffer_status;
+        old.pixel_format = f.pixel_format;
+        old.width = f.width;
+        old.height = f.height;
+        old.stride = f.stride;
+        old.windows_instant_ns = f.windows_instant_ns;
+        old.instant_cameras = f.instant_cameras;
+        old.data_size = f.data_size;
+        old.data = f.data;
+        data->resize(static_cast<size_t>(old.getEncodedSize()));
+        old.encode(data->data(), 0, static_cast<int>(data->size()));
+        put_checksum(data, XXH3_64bits(data->data(), data->size() - 8));
+        return true;
+      });
+  RecordingReader reader(dir, recorded_channels(run.cfg.lcm));
+  int frames = 0;
+  for (RecordingReader::Item item; (item = reader.next()) != RecordingReader::Item::kEnd;)
+    if (item == RecordingReader::Item::kFrame) {
+      EXPECT_EQ(reader.frame().time_source, pose_t::TIME_UNKNOWN);
+      EXPECT_GT(reader.frame().data_size, 0);
+      ++frames;
+    }
+  for (const ReplayProblem& p : reader.problems()) ADD_FAILURE() << p.message();
+  EXPECT_EQ(frames, static_cast<int>(run.stats.frames[0] + run.stats.frames[1]));
+  const ReplayResult replayed = replay(dir, run.cfg);
+  EXPECT_TRUE(replayed.problems.empty());
+  EXPECT_EQ(replayed.rows, run.rows);
 }
 
 // A damaged format event costs only itself: the file's events are then taken in either kind.

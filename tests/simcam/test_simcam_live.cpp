@@ -915,6 +915,7 @@ TEST(SimTrigger, ACameraExposesOnThePulsesOfItsLineOnlyAndMissesTheDroppedOnes) 
   std::vector<int64_t> line_k;
   std::vector<uint64_t> line_ids;
   int software_frames = 0;
+  std::string software_seen;  // when each came, after the switch and the triggers' writes
   for (const GrabbedFrame& f : r.frames) {
     ASSERT_GE(f.timestamp_ns, on_line - period) << "a frame while set to the unwired Line1";
     const int64_t k = (f.timestamp_ns - origin + period / 2) / period;
@@ -926,6 +927,8 @@ TEST(SimTrigger, ACameraExposesOnThePulsesOfItsLineOnlyAndMissesTheDroppedOnes) 
       EXPECT_EQ(f.timestamp_ns, origin + k * period) << "neither a pulse nor a grid instant";
       EXPECT_GE(f.timestamp_ns, on_software - period);
       ++software_frames;
+      software_seen += " frame " + std::to_string(f.frame_id) + " at " +
+                       std::to_string((f.timestamp_ns - on_software) / 1000) + " us";
     }
   }
   ASSERT_GE(line_k.size(), frames_in(1.0));
@@ -960,14 +963,19 @@ TEST(SimTrigger, ACameraExposesOnThePulsesOfItsLineOnlyAndMissesTheDroppedOnes) 
   EXPECT_GT(dropped, 0);
   EXPECT_EQ(st[0].software_ignored, 3);
   EXPECT_GE(st[0].pulses_dropped, dropped);
-  EXPECT_EQ(software_frames, 2);
+  EXPECT_EQ(software_frames, 2) << "after the switch to Software:" << software_seen
+                                << "; its triggers written at "
+                                << (r.steps_done_ns[5] - on_software) / 1000 << " and "
+                                << (r.steps_done_ns[6] - on_software) / 1000 << " us";
   std::printf(
       "trigger line: %zu frames on pulses %lld..%lld, %d dropped, %d lost (stream failures "
       "%llu); %d software frames; "
-      "%lld TriggerSoftware ignored on the line; generator %+.1f ppm, jitter %.0f us\n",
+      "%lld TriggerSoftware ignored on the line; %lld pulses overrun; generator %+.1f ppm, "
+      "jitter %.0f us\n",
       line_k.size(), static_cast<long long>(line_k.front()), static_cast<long long>(line_k.back()),
       dropped, lost, static_cast<unsigned long long>(r.failures), software_frames,
-      static_cast<long long>(st[0].software_ignored), pulses.drift_ppm, pulses.jitter_us);
+      static_cast<long long>(st[0].software_ignored), static_cast<long long>(st[0].pulses_overrun),
+      pulses.drift_ppm, pulses.jitter_us);
 }
 
 // A latch command that reaches the camera while its thread is busy (here held for 0.2 s, as a

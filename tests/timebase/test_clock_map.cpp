@@ -179,6 +179,25 @@ TEST(ClockMap, SlowAnswersAreLeftOutAndDoNotBiasTheFit) {
   EXPECT_EQ(map.add({t, t - 1, cam}), LatchVerdict::kSlow);
 }
 
+// A camera answers its first latches fast (idle, before it streams) and every later one three
+// to eight times slower (streaming): the slow threshold follows the recent latches, so the fit
+// keeps taking them and follows the clock's drift, instead of extrapolating from the first
+// burst for ever.
+TEST(ClockMap, LatchesSlowerThanTheFirstBurstsAreStillTakenOnceTheyAreTheRule) {
+  TrueClock clock;
+  clock.offset_ns = 123'000'000'000;
+  clock.drift_ppm = 45;
+  ClockMap map;
+  std::mt19937 rng(21);
+  int64_t t = clock.host0_ns;
+  for (int i = 0; i < 8; ++i, t += 1'000'000) map.add(latch(clock, t, 40'000, rng));
+  const MappedRun run = run_clock(clock, t, 30.0, 2.0, map, 23, Network{120'000, 320'000});
+  EXPECT_GT(map.counts().accepted, 8 + 30 * 12 / 2);  // most of the 3 x 4 a second
+  EXPECT_LT(run.max_error_us, 100.0);
+  EXPECT_EQ(run.covered, run.frames);
+  EXPECT_NEAR(map.fit().drift_ppm(), 45.0, 8.0);  // 3 sigma of 100 latches over 8 s
+}
+
 TEST(ClockMap, AnOutlierIsLeftOutAndTheFitKept) {
   TrueClock clock;
   clock.offset_ns = 5'000'000'000;
@@ -207,10 +226,21 @@ TEST(ClockMap, APowerCycledCameraIsFollowedAfterThreeLatches) {
   after.offset_ns = 0;
   std::mt19937 rng(13);
   const int64_t t = after.host0_ns + 400'000'000;
+  const int64_t cam_t = clock.camera_at(t);
+  EXPECT_FALSE(map.in_doubt());
+  EXPECT_DOUBLE_EQ(map.uncertainty_ns(cam_t), map.fit().sigma_ns(cam_t));
+  EXPECT_LT(map.uncertainty_ns(cam_t), 100e3);
   EXPECT_EQ(map.add(latch(after, t, 150'000, rng)), LatchVerdict::kJump);
+  // Disputed: the mapping is in doubt by as much as the latch disagrees (20 s and more here),
+  // until the jump is confirmed.
+  EXPECT_TRUE(map.in_doubt());
+  EXPECT_GT(map.uncertainty_ns(cam_t), 1e9);
   EXPECT_EQ(map.add(latch(after, t + 2'000'000, 150'000, rng)), LatchVerdict::kJump);
+  EXPECT_TRUE(map.in_doubt());
   EXPECT_EQ(map.add(latch(after, t + 4'000'000, 150'000, rng)), LatchVerdict::kReset);
   EXPECT_EQ(map.counts().resets, 1);
+  EXPECT_FALSE(map.in_doubt());
+  EXPECT_LT(map.uncertainty_ns(after.camera_at(t + 4'000'000)), 100e3);
   // Mapped anew: within the first second's uncertainty at once, and within 60 us (the loaded
   // network's bound) over the minute after.
   const int64_t soon = after.camera_at(t + 100'000'000);

@@ -146,6 +146,7 @@ association:
   lost_frames_before_reacquire: 1
 pairing:
   tolerance_us: 500
+  max_time_uncertainty_us: 100
 pipeline:
   queue_capacity: 16
   max_wait_periods: 2.5
