@@ -81,8 +81,10 @@ struct ClockFit {
   double rate = 1.0;           // host ns per camera ns
   double offset_sigma_ns = 0;  // of host_ref (statistical, scaled by the residuals)
   double rate_sigma = 0;       // of rate
-  double systematic_ns = 0;    // where inside its round trip a latch fell: unknown, not averaged
-  int samples = 0;             // latches in the fit
+  // Where inside their round trips the latches fell: unknown, and not averaged away (a camera
+  // may latch early in every one): the weighted mean half round trip over sqrt(3).
+  double systematic_ns = 0;
+  int samples = 0;  // latches in the fit
   int64_t fastest_round_trip_ns = 0;
   double residual_rms_ns = 0;
   int64_t last_latch_host_ns = 0;  // host_mid of the newest accepted latch

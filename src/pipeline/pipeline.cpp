@@ -277,13 +277,16 @@ struct Pipeline::Impl final : FrameSink, OutputStage::HealthParts {
     return true;
   }
 
-  // A camera streams from its first frame on whose time is known well enough: a live start
-  // publishes no pose before every camera's clock mapping has settled (a fresh mapping knows
-  // the camera's rate only roughly), rather than DEGRADED ones. On the source's thread of the
-  // camera (one producer).
+  // A camera streams from its first frame on whose time is known well enough (within half of
+  // max_time_uncertainty_us): a live start publishes no pose before every camera's clock
+  // mapping has settled (a fresh mapping knows the camera's rate only roughly), rather than
+  // DEGRADED ones. On the source's thread of the camera (one producer).
   void note_first_frame(CameraChannel& ch, const FrameInfo& info) const {
     if (ch.first_timestamp_ns.load(std::memory_order_relaxed) != INT64_MIN) return;
-    if (opt.max_time_uncertainty_us > 0 && info.time_sigma_ns > opt.max_time_uncertainty_us * 1e3) {
+    // Within half the limit: until its rate is measured a mapping's uncertainty still grows
+    // between latches (by the rate prior times the gap), which the other half leaves room for.
+    if (opt.max_time_uncertainty_us > 0 &&
+        info.time_sigma_ns > 0.5 * opt.max_time_uncertainty_us * 1e3) {
       ch.clock_settling.store(true, std::memory_order_relaxed);
       return;
     }

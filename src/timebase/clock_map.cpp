@@ -143,10 +143,11 @@ void ClockMap::refit() {
   // to it is the rate's deviation, and its prior is 0 +- rate_prior_ppm.
   const int64_t cam0 = window_.front().camera_ns;
   const int64_t host0 = window_.front().host_mid_ns();
-  double sw = 0, swx = 0, swy = 0;
+  double sw = 0, swx = 0, swy = 0, swh = 0;
   f.fastest_round_trip_ns = window_.front().round_trip_ns();
   for (const LatchSample& s : window_) {
     const double w = 1.0 / latch_variance(s);
+    swh += w * 0.5 * static_cast<double>(s.round_trip_ns());
     const double x = static_cast<double>(s.camera_ns - cam0);
     const double y = static_cast<double>(s.host_mid_ns() - host0) - x;
     sw += w;
@@ -180,7 +181,10 @@ void ClockMap::refit() {
   f.rate = 1.0 + d;
   f.rate_sigma = std::sqrt(scale / (sxx + prior));
   f.offset_sigma_ns = std::sqrt(scale / sw);
-  f.systematic_ns = 0.5 * static_cast<double>(f.fastest_round_trip_ns) / std::sqrt(3.0);
+  // Where inside their round trips the latches fell is not averaged away: a camera may latch
+  // early (or late) in every one alike. The fit's offset is off by up to the weighted mean of
+  // the half round trips, uniformly as far as we know.
+  f.systematic_ns = swh / sw / std::sqrt(3.0);
   f.residual_rms_ns = std::sqrt(sr2 / n);
   // The reference on whole nanoseconds, the line moved onto it.
   const int64_t xr = std::llround(xm);
