@@ -2209,6 +2209,8 @@ void AravisSource::health(std::vector<CameraHealth>* out) const {
     h.resend_requests = c.resend_requests.load();
     h.reconnects = c.reconnects.load();
     h.last_frame_ns = c.last_frame_ns.load();
+    h.clock_offset_s = h.clock_drift_ppm = h.clock_uncertainty_us = 0.0;  // *out is reused
+    h.clock_sync_ns = 0;
     if (c.cfg.time_source == TimeSource::kHost) {
       h.clock = ClockState::kHost;
       h.clock_uncertainty_us = kHostTimeSigmaNs * 1e-3;
