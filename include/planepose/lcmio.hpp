@@ -72,6 +72,8 @@ void to_lcm(const HealthSnapshot& health, health_t* out);
 // ground_from_body (from the normalised quaternion), covariance, residual, spot counts, solver,
 // host_received_ns and solved_ns (published_utime * 1000). cameras stays empty.
 void from_lcm(const pose_t& msg, PoseOutput* out);
+// pose_t's (and frame_t's) TIME_* code as the pipeline's FrameTime; an unknown code: kUnknown.
+FrameTime frame_time_from_lcm(int8_t time_source);
 // The truth's ground_from_body (normalised quaternion).
 Rigid3 ground_from_body(const truth_t& msg);
 // The truth message of frame instant `seq` at mid-exposure (what `planepose sim` publishes):

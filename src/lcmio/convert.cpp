@@ -334,6 +334,12 @@ Rigid3 rigid_from(const double (&position_mm)[3], const double (&orientation)[4]
 
 }  // namespace
 
+FrameTime frame_time_from_lcm(int8_t time_source) {
+  return time_source >= pose_t::TIME_UNKNOWN && time_source <= pose_t::TIME_SIMULATED
+             ? static_cast<FrameTime>(time_source)
+             : FrameTime::kUnknown;
+}
+
 void from_lcm(const pose_t& m, PoseOutput* out) {
   out->seq = m.seq;
   out->t_ns = m.utime * 1000;
@@ -358,9 +364,7 @@ void from_lcm(const pose_t& m, PoseOutput* out) {
   out->spots_used = m.spots_used;
   out->spots_expected = m.spots_expected;
   out->solver = m.solver == pose_t::ML ? SolverMethod::kMl : SolverMethod::kPm;
-  out->time = m.time_source >= pose_t::TIME_UNKNOWN && m.time_source <= pose_t::TIME_SIMULATED
-                  ? static_cast<FrameTime>(m.time_source)
-                  : FrameTime::kUnknown;
+  out->time = frame_time_from_lcm(m.time_source);
   out->time_sigma_ns = static_cast<double>(m.time_uncertainty_us) * 1e3;
   out->host_received_ns = m.host_received_utime * 1000;
   out->solved_ns = m.published_utime * 1000;

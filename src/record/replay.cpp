@@ -238,9 +238,7 @@ struct ReplaySource::Impl {
       info.host_complete_ns = realtime_ns();  // latency figures of the replay itself
       info.frame_id = static_cast<uint64_t>(f.frame_id);
       // The time's quality as the live source stated it (unknown in older recordings).
-      info.time = f.time_source >= 0 && f.time_source <= static_cast<int8_t>(FrameTime::kSimulated)
-                      ? static_cast<FrameTime>(f.time_source)
-                      : FrameTime::kUnknown;
+      info.time = frame_time_from_lcm(f.time_source);
       info.time_sigma_ns = std::isfinite(f.time_sigma_us) && f.time_sigma_us > 0.0f
                                ? static_cast<double>(f.time_sigma_us) * 1e3
                                : 0.0;
