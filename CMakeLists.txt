@@ -38,9 +38,10 @@ if(PLANEPOSE_SANITIZE)
   add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -fno-sanitize-recover=all -O1
                       ${PLANEPOSE_SANITIZE_DEBUG})
   add_link_options(-fsanitize=${_san})
-  if("undefined" IN_LIST PLANEPOSE_SANITIZE)
+  if("undefined" IN_LIST PLANEPOSE_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     # GCC 12 miscompiles calls through pointers to member functions under -fsanitize=vptr
     # (this == nullptr), which is how lcm::LCM::subscribe dispatches to a handler object.
+    # (The asan preset builds with clang, which checks vptr too.)
     add_compile_options(-fno-sanitize=vptr)
     add_link_options(-fno-sanitize=vptr)
   endif()

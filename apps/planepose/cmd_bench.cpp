@@ -297,9 +297,9 @@ class Workloads {
       if (bench == "render_frame") {
         auto renderer = std::make_shared<Renderer>(rig_, render_options, 1);
         auto frame = std::make_shared<Image>(cam.model.width, cam.model.height, cam.pixel_format);
-        const int64_t origin = 1'700'000'000'000'000'000LL;
+        constexpr int64_t origin = 1'700'000'000'000'000'000LL;  // a constant: not captured
         const int64_t period = frame_period_ns(cam.rate_hz);
-        return [renderer, frame, traj, origin, period, k = int64_t{0}]() mutable {
+        return [renderer, frame, traj, period, k = int64_t{0}]() mutable {
           benchmark::DoNotOptimize(
               render_frames(*renderer, traj, 0, origin, origin + k * period, 1, frame->view()));
           ++k;

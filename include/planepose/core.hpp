@@ -10,6 +10,29 @@
 #include <cstdint>
 #include <string>
 
+// The sanitizer a translation unit is built with, 1 or 0: GCC says so with __SANITIZE_ADDRESS__
+// and __SANITIZE_THREAD__, clang (the ASan+UBSan build's compiler) only through __has_feature.
+#if defined(__SANITIZE_ADDRESS__)
+#define PLANEPOSE_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define PLANEPOSE_ASAN 1
+#endif
+#endif
+#ifndef PLANEPOSE_ASAN
+#define PLANEPOSE_ASAN 0
+#endif
+#if defined(__SANITIZE_THREAD__)
+#define PLANEPOSE_TSAN 1
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define PLANEPOSE_TSAN 1
+#endif
+#endif
+#ifndef PLANEPOSE_TSAN
+#define PLANEPOSE_TSAN 0
+#endif
+
 namespace planepose {
 
 // A host clock in int64 ns (CLOCK_REALTIME for frame and pose times, docs/frames.md; the monotonic
@@ -28,7 +51,7 @@ inline int64_t realtime_ns() {
 // accesses, which it cannot order against ours (the library hands memory over through futexes
 // TSan does not see). It still sees the thread's synchronisation; our own threads stay fully
 // checked. No-ops in other builds.
-#if defined(__SANITIZE_THREAD__)
+#if PLANEPOSE_TSAN
 extern "C" void __tsan_ignore_thread_begin();
 extern "C" void __tsan_ignore_thread_end();
 inline void tsan_ignore_this_thread() {

@@ -7,13 +7,13 @@
 #include <cmath>
 #include <sstream>
 
-#if defined(__SANITIZE_THREAD__)
+#if PLANEPOSE_TSAN
 #include <sanitizer/common_interface_defs.h>
 #endif
 
 namespace planepose {
 
-#if defined(__SANITIZE_THREAD__)
+#if PLANEPOSE_TSAN
 namespace {
 // ThreadSanitizer builds only. TSan symbolises every report, the suppressed ones too (races
 // inside the uninstrumented GLib, GIO and Aravis, tests/tsan.supp), on the thread that made the

@@ -200,7 +200,7 @@ namespace {
 // its 2.6 M accesses per frame made one render cost ~55 ms, too slow for the simulated cameras
 // of the live tests. GCC inlines only between functions of the same sanitizer attributes, so
 // the whole call chain of the pass carries it.
-#if defined(__SANITIZE_THREAD__)
+#if PLANEPOSE_TSAN
 #define PLANEPOSE_PIXEL_KERNEL __attribute__((no_sanitize("thread")))
 #else
 #define PLANEPOSE_PIXEL_KERNEL
@@ -245,7 +245,7 @@ inline void store(const ImageView& out, int x, int y, int32_t v) {
 // The flat-field pass is most of a frame's cost. Integer arithmetic gives the same bytes on any
 // instruction set, so an AVX2 clone (chosen at load time) is safe for determinism. Not under
 // ThreadSanitizer: the clone's ifunc resolver runs before the TSan runtime starts and crashes.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !PLANEPOSE_TSAN
 #define PLANEPOSE_FLAT_CLONES __attribute__((target_clones("avx2", "default")))
 #else
 #define PLANEPOSE_FLAT_CLONES

@@ -19,7 +19,7 @@ namespace planepose::testing {
 namespace {
 
 constexpr double kNoisePx = 0.02;
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#if PLANEPOSE_ASAN || PLANEPOSE_TSAN
 constexpr int kPoses = 100;  // sanitized builds run several times slower
 #else
 constexpr int kPoses = 300;

@@ -17,7 +17,7 @@
 namespace planepose {
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#if PLANEPOSE_ASAN || PLANEPOSE_TSAN
 // Sanitized detector, renderer and solver cost several times a release build: one shorter run
 // keeps every code path covered within the suite's time.
 constexpr bool kSanitized = true;

@@ -89,7 +89,7 @@ class TeeSink final : public PoseSink {
 // Sanitized builds do not keep the rig's 100 Hz in real time on 2 cores (ASan's live run lost
 // frames from instant 17 on in a clean-clone run; TSan's detection alone costs several periods):
 // they run the same scenarios on a 20 Hz grid, as the live tests do.
-#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__)
+#if PLANEPOSE_TSAN || PLANEPOSE_ASAN
 constexpr int kRateHz = 20;
 #else
 constexpr int kRateHz = 100;

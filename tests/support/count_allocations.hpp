@@ -10,6 +10,8 @@
 #include <cstdlib>
 #include <new>
 
+#include "planepose/core.hpp"  // PLANEPOSE_ASAN, PLANEPOSE_TSAN
+
 namespace planepose::testing {
 
 inline std::atomic<long> g_allocations{0};
@@ -30,7 +32,7 @@ inline void count_one() {
 
 }  // namespace planepose::testing
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#if PLANEPOSE_ASAN || PLANEPOSE_TSAN
 #define PLANEPOSE_COUNT_MALLOC 0
 #else
 #define PLANEPOSE_COUNT_MALLOC 1

@@ -10,6 +10,8 @@
 #include <sstream>
 #include <string>
 
+#include "planepose/core.hpp"  // PLANEPOSE_ASAN, PLANEPOSE_TSAN
+
 #include "support/netns.hpp"
 #include "support/scratch.hpp"
 
@@ -24,7 +26,7 @@
 
 namespace planepose::testing {
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#if PLANEPOSE_ASAN || PLANEPOSE_TSAN
 // Sanitized binaries cost several times the CPU: at the rig's 100 Hz the 2-core machine, not the
 // code, would be measured. They run the same scenarios at kSanitizedRateHz and leave out the
 // real-time completeness figures.
