@@ -40,6 +40,8 @@ cameras:
     gain_db: 0
     trigger: line0                  # hardware trigger on Line0 from the common trigger box:
                                     # both walls expose at the same instant
+    # time_source: ptp              # HALL: where the cameras and the host are on one PTP
+                                    # master (linuxptp; docs/hall-setup.md); default latch
     link_speed_mbps: 5000           # 5GigE NIC and cable
     packet_size: 9000               # jumbo frames; the NIC and switch need MTU >= 9000
     buffers: 64                     # Aravis buffer pool; 50-100 rides out scheduling hiccups
@@ -113,6 +115,10 @@ solver:
 
 pairing:
   tolerance_us: 200                 # a common hardware trigger puts frames within microseconds
+
+# acquisition:                      # HALL, with time_source: ptp: the master's timescale
+#   ptp_timescale: tai              # tai (GNSS grandmaster), utc or arbitrary
+#   tai_minus_utc_s: 37
 
 lcm:
   # ttl=1: the poses reach the star/sun-sensor simulator on the hall network.

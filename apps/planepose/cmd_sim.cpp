@@ -59,6 +59,8 @@ void print_status(double t_s, const std::vector<SimCameraStats>& now,
                    static_cast<long long>(a.software_ignored - b.software_ignored));
     if (a.bad_geometry > 0)
       std::fprintf(stderr, " wrong-size %lld", static_cast<long long>(a.bad_geometry));
+    if (a.ptp_status != SimPtpStatus::kDisabled)
+      std::fprintf(stderr, " PTP %s", to_string(a.ptp_status));
     std::fprintf(stderr, " |");
   }
   std::fprintf(stderr, " truth %.0f/s", static_cast<double>(truth_now - truth_before) / dt_s);
@@ -80,7 +82,7 @@ int cmd_sim(int argc, char** argv) {
       "[--truth-csv FILE] [--lost-packets PERMIL] [--pause CAMERA:START:LENGTH]... "
       "[--freeze CAMERA:START:LENGTH]... [--hold CAMERA:START:LENGTH]... "
       "[--lose CAMERA:START:LENGTH:PERMIL]... "
-      "[--camera-clock CAMERA:SPEC]... [--trigger-jitter-us US] [--trigger-drift-ppm P] "
+      "[--camera-clock CAMERA:SPEC]... [--ptp] [--trigger-jitter-us US] [--trigger-drift-ppm P] "
       "[--drop-trigger CAMERA:PERMIL]...",
       "Serves the rig's cameras as simulated GigE Vision cameras (one Aravis fake camera per\n"
       "camera, on its configured address, with its resolution, pixel format, rate and packet\n"
@@ -88,7 +90,10 @@ int cmd_sim(int argc, char** argv) {
       "free-run on a common grid (whole multiples of the period since the Unix epoch). Each\n"
       "stamps its frames with its own clock, as real cameras do: a tick counter from its\n"
       "power-up at its quartz's rate (default: 100-1000 s since power-up, 20-50 ppm fast or\n"
-      "slow, 1 GHz; --camera-clock), whose latches it answers. Ground truth (truth_t, the\n"
+      "slow, 1 GHz; --camera-clock), whose latches it answers. With --ptp a PTP grandmaster\n"
+      "is on the network: a camera whose PTP a client enables (PtpEnable, or GevIEEE1588 on\n"
+      "every second camera) listens 1.5-2.5 s, then runs the master's TAI (UTC + 37 s) within\n"
+      "1-5 us, and reports Slave once its servo has settled. Ground truth (truth_t, the\n"
       "pose at mid-exposure) goes out on the config's lcm.truth_channel for every instant.\n"
       "Prints one line on stdout once serving:\n"
       "  sim origin_ns=T0 period_ns=P exposure_ns=E seed=S trajectory=NAME\n"
@@ -127,8 +132,12 @@ int cmd_sim(int argc, char** argv) {
                   "PERMIL/1000 from START for LENGTH seconds");
   args.repeatable("camera-clock", "CAMERA:SPEC",
                   "camera CAMERA's clock: `host` (host time in ns, as Aravis' fake camera), or "
-                  "offset_s=S,drift_ppm=P,tick_hz=F,jitter_ns=J (any of them; the others 0 s, "
-                  "0 ppm, 1 GHz, 0 ns)");
+                  "offset_s=S,drift_ppm=P,tick_hz=F,jitter_ns=J,ptp=0|1,ptp_error_ns=E,"
+                  "ptp_listen_s=L,ptp_step_error_ns=S (any of them; the others 0 s, 0 ppm, "
+                  "1 GHz, 0 ns, no PTP; with ptp=1: 0 ns, 2 s, 100000 ns)");
+  args.flag("ptp",
+            "a PTP grandmaster on the network: each camera not given by --camera-clock runs PTP "
+            "once enabled (its own error, 1-5 us, from --seed)");
   args.option("trigger-jitter-us", "US",
               "1-sigma jitter of each trigger pulse, us (rigs on trigger lines)");
   args.option("trigger-drift-ppm", "P",
@@ -161,6 +170,7 @@ int cmd_sim(int argc, char** argv) {
       o.holds.push_back(parse_fault_window("hold", v, config.rig));
     for (const std::string& v : args.get_all("lose"))
       o.losses.push_back(parse_loss_window(v, config.rig));
+    o.ptp = args.has("ptp");
     for (const std::string& v : args.get_all("camera-clock"))
       o.clocks.push_back(parse_camera_clock(v, config.rig));
     for (const std::string& v : args.get_all("drop-trigger"))
@@ -237,6 +247,16 @@ int cmd_sim(int argc, char** argv) {
                    "stamp jitter %.0f ns\n",
                    st.id.c_str(), st.clock.offset_s, st.clock.drift_ppm,
                    static_cast<unsigned long long>(st.clock.tick_hz), st.clock.jitter_ns);
+    const char* names = st.legacy_ptp_names ? "GevIEEE1588*" : "Ptp*";
+    if (st.clock.ptp)
+      std::fprintf(stderr,
+                   "planepose sim: %s PTP (%s): master TAI, error %+.0f ns, listening %.2f s, "
+                   "step error %+.0f ns\n",
+                   st.id.c_str(), names, st.clock.ptp_error_ns, st.clock.ptp_listen_s,
+                   st.clock.ptp_step_error_ns);
+    else
+      std::fprintf(stderr, "planepose sim: %s PTP (%s): no master (listens once enabled)\n",
+                   st.id.c_str(), names);
   }
 
   if (const TriggerPulses* p = sim.trigger_pulses())

@@ -35,6 +35,12 @@ namespace planepose {
 
 enum class PacketSocket { kAuto, kOn, kOff };
 
+// The timescale of the PTP master (time_source ptp): TAI (a grandmaster with a GNSS or other
+// TAI reference; the host's CLOCK_REALTIME is UTC, tai_minus_utc_s behind), UTC, or arbitrary
+// (no reference: the cameras agree with each other, and each is mapped to the host by latches
+// of its PTP clock, as time_source latch maps a counter).
+enum class PtpTimescale { kTai, kUtc, kArbitrary };
+
 // Which receive path a camera's stream takes, and why (for the log).
 struct StreamSocketChoice {
   bool packet_socket = false;
@@ -107,6 +113,14 @@ struct AcquisitionOptions {
   PacketSocket packet_socket = PacketSocket::kOn;
   // Sensor ROI = the configured resolution, centred on the sensor (else at offset 0, 0).
   bool center_roi = true;
+  // Cameras on time_source ptp: the master's timescale, TAI - UTC (37 s since 2017; no leap
+  // second is scheduled), the largest |offset from master| of a synchronised camera, and the
+  // 1-sigma a frame's time is stated with beyond that offset (path asymmetry and timestamping,
+  // which no offset from master shows: cameras on one master agree within ~2-10 us).
+  PtpTimescale ptp_timescale = PtpTimescale::kTai;
+  int tai_minus_utc_s = 37;
+  double ptp_max_offset_us = 1.0;
+  double ptp_uncertainty_us = 5.0;
 
   // Empty when fine, else what is wrong, naming the field.
   std::string check() const;
@@ -161,6 +175,8 @@ class AravisSource : public FrameSource {
     std::string stream_socket;   // ... and why, for the log
     // The `features` entries as read back, in order: NAME=VALUE, or NAME for a command.
     std::vector<std::string> features;
+    // time_source ptp: the feature that enabled PTP ("PtpEnable", or the older "GevIEEE1588").
+    std::string ptp_enable_feature;
     // CLOCK_REALTIME when the camera acknowledged AcquisitionStart (the latest connection's):
     // its first_frame_timeout_s counts from here.
     int64_t acquisition_start_ns = 0;

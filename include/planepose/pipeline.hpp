@@ -30,8 +30,9 @@ enum class FrameTime : int8_t {
   kLatch = 1,      // the camera's clock, mapped by latching it (time_source latch)
   kHost = 2,       // its arrival on the host, less its transfer and exposure (time_source host)
   kSimulated = 3,  // an in-process simulation's: exact
+  kPtp = 4,        // the camera's PTP time, in the master's timescale (time_source ptp)
 };
-const char* to_string(FrameTime t);  // "unknown", "latch", "host", "simulated"
+const char* to_string(FrameTime t);  // "unknown", "latch", "host", "simulated", "ptp"
 
 struct FrameInfo {
   int camera = -1;               // index into Rig::cameras

@@ -34,10 +34,12 @@ const char* to_string(TriggerMode t);
 int trigger_line(TriggerMode t);
 
 // How a camera's frame timestamps become host time (CLOCK_REALTIME): `latch` maps the camera's
-// own clock by latching its counter (timebase.hpp); `host` takes the frame's arrival on the host
-// minus its exposure, a last resort that is off by the readout and transfer.
-enum class TimeSource { kLatch, kHost };
-const char* to_string(TimeSource t);  // "latch", "host": the config's names
+// own clock by latching its counter (timebase.hpp); `ptp` takes the camera's PTP time (IEEE
+// 1588, the host on the same master through linuxptp), converted from the master's timescale
+// (AcquisitionOptions::ptp_timescale); `host` takes the frame's arrival on the host minus its
+// exposure, a last resort that is off by the readout and transfer.
+enum class TimeSource { kLatch, kHost, kPtp };
+const char* to_string(TimeSource t);  // "latch", "host", "ptp": the config's names
 
 struct Camera {
   std::string id;

@@ -77,6 +77,25 @@ LossWindow parse_loss_window(const std::string& value, const Rig& rig);
 // the instant the latch command reached it, after a variable delay of 0.2-4 ms before the latch
 // bit clears, as real cameras take up to a few ms. A camera back from a pause was powered up
 // afresh: its counter starts again from 0 (a host clock goes on).
+// PTP port states as the simulated cameras report them (PtpStatus, GevIEEE1588Status): the
+// values of their enumeration entries, in SFNC's order.
+enum class SimPtpStatus : uint32_t {
+  kInitializing = 0,
+  kFaulty = 1,
+  kDisabled = 2,
+  kListening = 3,
+  kPreMaster = 4,
+  kMaster = 5,
+  kPassive = 6,
+  kUncalibrated = 7,
+  kSlave = 8,
+};
+const char* to_string(SimPtpStatus s);  // the enumeration entry's name: "Slave", ...
+
+// TAI - UTC of the simulated PTP grandmaster (and of the host: the simulator's host clock is
+// the master's UTC), seconds.
+constexpr int64_t kSimTaiMinusUtcS = 37;
+
 struct CameraClock {
   bool host = false;     // stamp host time (CLOCK_REALTIME) in ns, as Aravis' fake camera does
   double offset_s = 0;   // the counter at the simulator's start, seconds
@@ -84,18 +103,40 @@ struct CameraClock {
   uint64_t tick_hz = 1'000'000'000;
   double jitter_ns = 0;  // 1-sigma noise of each frame's stamp
 
-  // The counter, in ticks, at host time `host_ns`; `start_ns` is the simulator's start.
-  uint64_t ticks_at(int64_t host_ns, int64_t start_ns) const;
-};
+  // PTP (IEEE 1588) with a grandmaster on the network (--ptp, or ptp=1): from the moment a
+  // client enables PTP on the camera (PtpEnable, GevIEEE1588) it is Listening for ptp_listen_s,
+  // then steps its clock to the master's time (TAI, kSimTaiMinusUtcS ahead of the host's UTC)
+  // but for ptp_step_error_ns, which its servo then removes with time constant kSimPtpServoTauS
+  // (Uncalibrated), and it is a Slave once the servo error is under kSimPtpSlaveNs. Its time
+  // stays ptp_error_ns off the master's: the path's asymmetry and timestamping, which its offset
+  // from master (the servo's error as the camera measures it) never shows. Without a master
+  // (ptp false) a camera whose PTP is enabled listens forever and keeps its own counter. PTP
+  // disabled again: the counter of its own (the daemon never disables it).
+  bool ptp = false;
+  double ptp_error_ns = 0;
+  double ptp_listen_s = 2.0;
+  double ptp_step_error_ns = 100'000;
 
-// Parses CAMERA:host or CAMERA:offset_s=X,drift_ppm=Y,tick_hz=F,jitter_ns=J (any of the four;
-// those not given: offset 0, 0 ppm, 1 GHz, no jitter), CAMERA an id or 0-based index. Throws
-// std::invalid_argument whose message starts with "--camera-clock VALUE:".
+  // The counter, in ticks, at host time `host_ns`; `start_ns` is the simulator's start (or the
+  // camera's latest power-up), `ptp_enabled_ns` when its PTP was enabled (0: it is not).
+  uint64_t ticks_at(int64_t host_ns, int64_t start_ns, int64_t ptp_enabled_ns = 0) const;
+  // Its PTP port state, and the servo's error in ns (0 before the step), at `host_ns`.
+  SimPtpStatus ptp_status(int64_t host_ns, int64_t ptp_enabled_ns, double* servo_error_ns) const;
+};
+constexpr double kSimPtpServoTauS = 0.25;
+constexpr double kSimPtpSlaveNs = 1000.0;
+
+// Parses CAMERA:host or CAMERA:offset_s=X,drift_ppm=Y,tick_hz=F,jitter_ns=J,ptp=0|1,
+// ptp_error_ns=E,ptp_listen_s=L,ptp_step_error_ns=S (any of them; those not given: offset 0,
+// 0 ppm, 1 GHz, no jitter, no PTP, and with ptp=1 an error of 0, 2 s listening, a 100 us step
+// error), CAMERA an id or 0-based index. Throws std::invalid_argument whose message starts with
+// "--camera-clock VALUE:".
 std::pair<int, CameraClock> parse_camera_clock(const std::string& value, const Rig& rig);
 
 // The default clock of camera `index`: an offset of 100-1000 s since its power-up and a drift of
-// 20-50 ppm either way, from `seed`, at 1 GHz.
-CameraClock default_camera_clock(uint64_t seed, int index);
+// 20-50 ppm either way, from `seed`, at 1 GHz; with `ptp`, PTP with a master: an error of 1-5 us
+// either way, 1.5-2.5 s listening, a step error of 50-200 us either way.
+CameraClock default_camera_clock(uint64_t seed, int index, bool ptp = false);
 
 // The simulated trigger generator. A rig whose cameras are set to a trigger line
 // (`trigger: line0`..`line3`) is wired to one pulse generator that fires every camera at once
@@ -128,10 +169,22 @@ std::pair<int, double> parse_drop_trigger(const std::string& value, const Rig& r
 // trigger registers are) and TriggerSoftware on a register of the simulator's, so that a
 // software trigger fires only a camera whose source is Software (the simulator passes it on).
 // Throws std::runtime_error when `stock` lacks a node it rewrites (another Aravis version).
-std::string sim_genicam_xml(const std::string& stock);
+// PTP: `legacy_ptp` serves the older GigE Vision names (GevIEEE1588, GevIEEE1588Status,
+// GevIEEE1588OffsetFromMaster, read live), else SFNC's (PtpEnable, PtpStatus,
+// PtpOffsetFromMaster, valid after a PtpDataSetLatch), on the same registers.
+std::string sim_genicam_xml(const std::string& stock, bool legacy_ptp = false);
 constexpr uint32_t kSimTriggerSourceRegister = 0x4000;    // + 0x20 per TriggerSelector entry
 constexpr uint32_t kSimTriggerSoftwareRegister = 0x4040;  // TriggerSoftware writes 1 here
 constexpr uint32_t kSimTriggerSourceSoftware = 4;         // its value for Software; LineN is N
+constexpr uint32_t kSimPtpEnableRegister = 0x4100;        // 1: PTP enabled
+constexpr uint32_t kSimPtpStatusRegister = 0x4104;        // SimPtpStatus
+constexpr uint32_t kSimPtpOffsetRegister = 0x4108;  // offset from master, ns, signed 64-bit BE
+constexpr uint32_t kSimPtpLatchRegister = 0x4110;   // PtpDataSetLatch writes 1 here
+// Which cameras serve the older PTP names: every second one (index 1, 3, ...), so that a rig of
+// two exercises both schemes.
+inline bool sim_legacy_ptp_names(int camera_index) {
+  return camera_index % 2 == 1;
+}
 
 struct SimOptions {
   Trajectory trajectory{TrajectoryKind::kPaper52};
@@ -147,8 +200,10 @@ struct SimOptions {
   // stopped: it then sends the frames it owes, late, each for its own instant (SimCameraStats).
   std::vector<FaultWindow> holds;
   std::vector<LossWindow> losses;  // packet-loss bursts at their own rate
-  // --camera-clock: (camera, clock); the cameras not listed get default_camera_clock().
+  // --camera-clock: (camera, clock); the cameras not listed get default_camera_clock(), with PTP
+  // where `ptp` (--ptp).
   std::vector<std::pair<int, CameraClock>> clocks;
+  bool ptp = false;
   // The trigger generator of a rig on trigger lines (--trigger-jitter-us, --trigger-drift-ppm;
   // none given: default_trigger_drift_ppm(seed), no jitter).
   std::optional<TriggerPulses> trigger;
@@ -201,6 +256,8 @@ struct SimCameraStats {
   int64_t pulses_overrun = 0;
   int64_t software_ignored = 0;  // TriggerSoftware commands while its source was not Software
   CameraClock clock;
+  SimPtpStatus ptp_status = SimPtpStatus::kDisabled;  // now
+  bool legacy_ptp_names = false;                      // GevIEEE1588*, else SFNC's Ptp*
 };
 
 class Simulator {

@@ -76,6 +76,26 @@ constexpr int64_t kSecondLookNs = 2'000'000;
 constexpr int kStreamSettleMs = 30;
 constexpr int kStreamAttempts = 5;
 constexpr int64_t kPageBytes = 4096;
+// The PTP features a camera has: SFNC's (PtpEnable, PtpStatus, PtpOffsetFromMaster, valid after
+// PtpDataSetLatch) or the older GigE Vision ones (GevIEEE1588, GevIEEE1588Status,
+// GevIEEE1588OffsetFromMaster, read live; some cameras have no offset).
+struct PtpNames {
+  const char* enable = nullptr;  // null: the camera has no PTP
+  const char* status = nullptr;
+  const char* offset = nullptr;  // null: the camera does not report it
+  const char* latch = nullptr;   // null: its data set is read live
+};
+
+// time_source ptp: how often the PTP data set is read; a read older than kPtpStaleNs no longer
+// vouches for the camera; while not synchronised (or stale) a camera that was is in holdover,
+// its time stated less certain by kPtpHoldoverPpm of the time since (a camera oscillator's
+// worst), and a frame whose PTP time is more than kPtpArrivalBeforeNs before its arrival, or
+// after it, is not on the master's timescale (a counter that restarted at a power cycle).
+constexpr int64_t kPtpReadNs = 100'000'000;
+constexpr int64_t kPtpStaleNs = 1'000'000'000;
+constexpr double kPtpHoldoverPpm = 100.0;
+constexpr int64_t kPtpArrivalBeforeNs = 1'000'000'000;
+
 // time_source host: a frame's arrival, less its exposure, is late by its readout and the way of
 // its leader packet to the host, which no register tells; stated as 1 ms (1-sigma), the order
 // by which such times of two cameras differ.
@@ -505,6 +525,11 @@ std::string excluded(ArvCamera* camera, const char* name, const FeatureValue& v,
   return {};
 }
 
+constexpr OptionChoice kPtpTimescaleChoices[] = {
+    {"tai", static_cast<int>(PtpTimescale::kTai)},
+    {"utc", static_cast<int>(PtpTimescale::kUtc)},
+    {"arbitrary", static_cast<int>(PtpTimescale::kArbitrary)}};
+
 constexpr OptionChoice kPacketSocketChoices[] = {{"auto", static_cast<int>(PacketSocket::kAuto)},
                                                  {"true", static_cast<int>(PacketSocket::kOn)},
                                                  {"false", static_cast<int>(PacketSocket::kOff)}};
@@ -722,6 +747,21 @@ const OptionSection<AcquisitionOptions>& acquisition_options_section() {
           option<O>("center_roi", &O::center_roi, any_value(),
                     "centre the sensor ROI (the configured resolution) on the sensor, else at "
                     "offset 0, 0"),
+          choice_option("ptp_timescale", &O::ptp_timescale, kPtpTimescaleChoices,
+                        "cameras on `time_source: ptp`: the PTP master's timescale: `tai` (a "
+                        "grandmaster with a TAI reference; frame time = camera time - "
+                        "`tai_minus_utc_s`), `utc`, or `arbitrary` (no reference: each camera's "
+                        "PTP clock is mapped to the host by latches, as `time_source: latch` "
+                        "does)"),
+          option<O>("tai_minus_utc_s", &O::tai_minus_utc_s, in_range(0, 100),
+                    "TAI - UTC in seconds (37 since 2017), for `ptp_timescale: tai`"),
+          option<O>("ptp_max_offset_us", &O::ptp_max_offset_us, positive(),
+                    "a PTP camera is synchronised while it is a Slave whose |offset from master| "
+                    "is below this; no pose before every PTP camera is, and its poses are "
+                    "DEGRADED (CLOCK_IN_DOUBT) while it is not"),
+          option<O>("ptp_uncertainty_us", &O::ptp_uncertainty_us, at_least(0),
+                    "1-sigma of a synchronised PTP camera's time beyond its offset from master "
+                    "(path asymmetry and timestamping, which the offset does not show)"),
       },
       [](const O& o) -> OptionError {
         if (!(o.reconnect_max_s >= o.reconnect_initial_s))
@@ -804,6 +844,20 @@ struct CameraState {
   ClockMap clock_map;  // clock_mu
   std::thread clock_thread;
   std::atomic<int64_t> latch_failures{0}, unsynced_frames{0};
+
+  // PTP (time_source ptp): the names the camera gives it (found at each connection), and its
+  // data set as the PTP thread last read it (every kPtpReadNs).
+  PtpNames ptp_names;  // ptp_names_mu: set at each connection, read by the PTP thread
+  std::thread ptp_thread;
+  std::atomic<bool> ptp_synced{false};     // the latest read: Slave within ptp_max_offset_us
+  std::atomic<int64_t> ptp_read_ns{0};     // host time of the latest read (0: none yet)
+  std::atomic<int64_t> ptp_synced_ns{0};   // ... of the latest synchronised one (0: none yet)
+  std::atomic<double> ptp_offset_ns{0.0};  // offset from master, the latest read
+  std::atomic<int64_t> ptp_failures{0};    // reads that failed
+  // Frames whose PTP time was far from their arrival (a camera whose clock is not, or no longer,
+  // on the master's timescale; a host whose clock is not on it): left out, as unsynced ones.
+  std::atomic<int64_t> ptp_wrong_time{0};
+  std::mutex ptp_names_mu;
 
   // Priority of Aravis' receive thread, from the INIT callback: 0 unknown, 1 raised, 2 not.
   std::atomic<int> arv_thread_priority{0};
@@ -900,6 +954,24 @@ struct AravisSource::Impl {
   // initial burst of a (re)connection (throws std::runtime_error when the camera answers too
   // few); the clock thread's latches four times a second.
   bool latch_once(CameraState& c, ArvCamera* camera, LatchSample* out, std::string* why);
+  // Whether the camera's clock is mapped by latches: time_source latch, or ptp on an arbitrary
+  // timescale.
+  bool latches_clock(const CameraState& c) const {
+    return c.cfg.time_source == TimeSource::kLatch ||
+           (c.cfg.time_source == TimeSource::kPtp &&
+            options.ptp_timescale == PtpTimescale::kArbitrary);
+  }
+  // time_source ptp: at each (re)connection, finds the camera's PTP names and enables PTP
+  // (throws std::runtime_error naming the camera when it has none or refuses); the PTP thread
+  // reads its data set; a frame's time and 1-sigma from its PTP stamp (false: not on the
+  // master's timescale, or never synchronised since the connection).
+  void setup_ptp(CameraState& c, ArvCamera* camera);
+  bool read_ptp(CameraState& c, ArvCamera* camera, std::string* status, double* offset_ns,
+                std::string* why);
+  void run_ptp(CameraState* c);
+  bool ptp_frame_time(CameraState& c, int64_t camera_ns, int64_t arrival_ns, int64_t* host_ns,
+                      double* sigma_ns) const;
+  double ptp_sigma_ns(const CameraState& c, int64_t at_ns) const;
   void sync_clock(CameraState& c, ArvCamera* camera);
   void run_clock(CameraState* c);
   void log_clock(CameraState& c, const char* what);
@@ -1464,6 +1536,7 @@ bool AravisSource::Impl::reconnect_once(CameraState& c, std::string* why) {
   }
   try {
     configure(c, conn.camera);
+    setup_ptp(c, conn.camera);   // a camera back from a power cycle has PTP off
     sync_clock(c, conn.camera);  // a camera back from a power cycle counts from 0 again
     open_stream(c, &conn);
     start_acquisition(c, &conn);
@@ -1547,11 +1620,19 @@ void AravisSource::Impl::run_stream(CameraState* cp, ArvStream* stream, StreamCo
                 static_cast<int64_t>(arv_buffer_get_system_timestamp(buffer)) - c.exposure_ns;
             fi.time = FrameTime::kHost;
             fi.time_sigma_ns = kHostTimeSigmaNs;
+          } else if (c.cfg.time_source == TimeSource::kPtp && !latches_clock(c)) {
+            fi.time = FrameTime::kPtp;
+            if (!ptp_frame_time(c, camera_ns,
+                                static_cast<int64_t>(arv_buffer_get_system_timestamp(buffer)),
+                                &fi.timestamp_ns, &fi.time_sigma_ns))
+              fi.timestamp_ns = INT64_MIN;
           } else {
             std::lock_guard<std::mutex> lock(c.clock_mu);
-            const bool mapped = c.clock_map.fit().valid;
+            // A PTP camera on an arbitrary timescale: its latches map it, once its PTP settled.
+            const bool mapped = c.clock_map.fit().valid && (c.cfg.time_source != TimeSource::kPtp ||
+                                                            c.ptp_synced_ns.load() != 0);
             fi.timestamp_ns = mapped ? c.clock_map.fit().to_host_ns(camera_ns) : INT64_MIN;
-            fi.time = FrameTime::kLatch;
+            fi.time = c.cfg.time_source == TimeSource::kPtp ? FrameTime::kPtp : FrameTime::kLatch;
             fi.time_sigma_ns = mapped ? c.clock_map.uncertainty_ns(camera_ns) : 0.0;
           }
           fi.exposure_ns = c.exposure_ns;
@@ -1855,15 +1936,15 @@ bool AravisSource::Impl::latch_once(CameraState& c, ArvCamera* camera, LatchSamp
 }
 
 void AravisSource::Impl::sync_clock(CameraState& c, ArvCamera* camera) {
-  if (c.cfg.time_source != TimeSource::kLatch) return;
+  if (!latches_clock(c)) return;
   GError* error = nullptr;
   const uint64_t tick_hz = arv_gv_device_get_timestamp_tick_frequency(
       ARV_GV_DEVICE(arv_camera_get_device(camera)), &error);
   c.tick_hz.store(tick_hz);
   if (error != nullptr || tick_hz == 0)
     throw std::runtime_error(
-        c.label +
-        ": time_source latch needs the camera's timestamp tick frequency (GigE Vision "
+        c.label + ": time_source " + to_string(c.cfg.time_source) +
+        " needs the camera's timestamp tick frequency (GigE Vision "
         "bootstrap register 0x093c), " +
         (error != nullptr ? "unreadable: " + take_error(&error) : std::string("which reads 0")));
   // A fresh fit (the camera may have restarted its counter), made aside and then swapped in, so
@@ -1976,6 +2057,195 @@ void AravisSource::Impl::run_clock(CameraState* cp) {
       wait_lock.lock();
     }
   }
+}
+
+namespace {
+
+bool device_has(ArvDevice* device, const char* name) {
+  GError* error = nullptr;
+  const bool has = arv_device_is_feature_available(device, name, &error) != FALSE;
+  g_clear_error(&error);
+  return has;
+}
+
+// A feature's value as text (an enumeration's entry name), or empty with *why.
+std::string feature_text(ArvDevice* device, const char* name, std::string* why) {
+  ArvGcNode* node = arv_device_get_feature(device, name);
+  if (node == nullptr || !ARV_IS_GC_FEATURE_NODE(node)) {
+    *why = std::string("no ") + name;
+    return {};
+  }
+  GError* error = nullptr;
+  const char* v = arv_gc_feature_node_get_value_as_string(ARV_GC_FEATURE_NODE(node), &error);
+  if (std::string e = take_error(&error); !e.empty() || v == nullptr) {
+    *why = std::string(name) + " unreadable" + (e.empty() ? "" : ": " + e);
+    return {};
+  }
+  return v;
+}
+
+}  // namespace
+
+void AravisSource::Impl::setup_ptp(CameraState& c, ArvCamera* camera) {
+  if (c.cfg.time_source != TimeSource::kPtp) return;
+  ArvDevice* device = arv_camera_get_device(camera);
+  PtpNames n;
+  if (device_has(device, "PtpEnable")) {
+    n = {"PtpEnable", "PtpStatus", "PtpOffsetFromMaster", "PtpDataSetLatch"};
+  } else if (device_has(device, "GevIEEE1588")) {
+    n = {"GevIEEE1588", "GevIEEE1588Status", "GevIEEE1588OffsetFromMaster", nullptr};
+  } else {
+    throw std::runtime_error(c.label +
+                             ": time_source ptp, but the camera has no PTP (neither PtpEnable "
+                             "nor GevIEEE1588); use time_source latch");
+  }
+  if (!device_has(device, n.status))
+    throw std::runtime_error(c.label + ": time_source ptp: the camera has " + n.enable +
+                             " but no " + n.status);
+  if (!device_has(device, n.offset)) n.offset = nullptr;
+  if (n.latch != nullptr && !device_has(device, n.latch)) n.latch = nullptr;
+  GError* error = nullptr;
+  arv_device_set_boolean_feature_value(device, n.enable, TRUE, &error);
+  if (std::string e = take_error(&error); !e.empty())
+    throw std::runtime_error(c.label + ": time_source ptp: " + n.enable + "=true refused: " + e);
+  const bool on = arv_device_get_boolean_feature_value(device, n.enable, &error) != FALSE;
+  if (std::string e = take_error(&error); !e.empty() || !on)
+    throw std::runtime_error(c.label + ": time_source ptp: " + n.enable +
+                             (e.empty() ? " reads back false" : " unreadable: " + e));
+  // A fresh connection vouches for nothing yet: a camera back from a power cycle counts from 0
+  // until its PTP has settled again.
+  {
+    std::lock_guard<std::mutex> lock(c.ptp_names_mu);
+    c.ptp_names = n;
+  }
+  c.ptp_synced.store(false);
+  c.ptp_synced_ns.store(0);
+  c.ptp_read_ns.store(0);
+  {
+    std::lock_guard<std::mutex> lock(c.applied_mu);
+    c.applied.ptp_enable_feature = n.enable;
+  }
+  log(kLogInfo, c.label + ": PTP enabled (" + n.enable + "; status " + n.status +
+                    (n.offset != nullptr ? std::string(", offset ") + n.offset : ", no offset") +
+                    (n.latch != nullptr ? std::string(", read after ") + n.latch : ", read live") +
+                    "); its frames count once it is a Slave within " +
+                    fmt("%g", options.ptp_max_offset_us) + " us of its master");
+}
+
+bool AravisSource::Impl::read_ptp(CameraState& c, ArvCamera* camera, std::string* status,
+                                  double* offset_ns, std::string* why) {
+  ArvDevice* device = arv_camera_get_device(camera);
+  PtpNames n;
+  {
+    std::lock_guard<std::mutex> lock(c.ptp_names_mu);
+    n = c.ptp_names;
+  }
+  GError* error = nullptr;
+  if (n.latch != nullptr) {
+    arv_device_execute_command(device, n.latch, &error);
+    if (std::string e = take_error(&error); !e.empty()) {
+      *why = std::string(n.latch) + " refused: " + e;
+      return false;
+    }
+  }
+  *status = feature_text(device, n.status, why);
+  if (status->empty()) return false;
+  *offset_ns = 0;
+  if (n.offset != nullptr) {
+    *offset_ns =
+        static_cast<double>(arv_device_get_integer_feature_value(device, n.offset, &error));
+    if (std::string e = take_error(&error); !e.empty()) {
+      *why = std::string(n.offset) + " unreadable: " + e;
+      return false;
+    }
+  }
+  return true;
+}
+
+void AravisSource::Impl::run_ptp(CameraState* cp) {
+  CameraState& c = *cp;
+  const double max_offset_ns = options.ptp_max_offset_us * 1e3;
+  std::string last_status;
+  int64_t last_log_mono = 0, since_mono = mono_ns();
+  int64_t wrong_logged = 0;
+  std::unique_lock<std::mutex> wait_lock(trigger_mu);
+  for (int64_t next = mono_ns(); !stopping.load(); next += kPtpReadNs) {
+    if (trigger_cv.wait_until(wait_lock, steady_at(next), [this] { return stopping.load(); }))
+      break;
+    wait_lock.unlock();
+    ArvCamera* camera = nullptr;
+    {
+      std::lock_guard<std::mutex> cl(c.control_mu);
+      if (c.conn.camera != nullptr) camera = ARV_CAMERA(g_object_ref(c.conn.camera));
+    }
+    std::string status, why;
+    double offset_ns = 0;
+    const bool ok = camera != nullptr && read_ptp(c, camera, &status, &offset_ns, &why);
+    if (camera != nullptr) g_object_unref(camera);
+    const int64_t now = realtime_ns();
+    if (ok) {
+      // A camera that became the master itself (no other on the network) is the timescale,
+      // an arbitrary one: synchronised there, never on a TAI or UTC one.
+      const bool synced = (status == "Slave" && std::abs(offset_ns) <= max_offset_ns) ||
+                          (status == "Master" && options.ptp_timescale == PtpTimescale::kArbitrary);
+      c.ptp_offset_ns.store(offset_ns);
+      c.ptp_read_ns.store(now);
+      if (synced) c.ptp_synced_ns.store(now);
+      c.ptp_synced.store(synced);
+      // Each change of state, and while not synchronised once every 10 s, with how long.
+      const int64_t mono = mono_ns();
+      if (status != last_status || (!synced && mono - last_log_mono >= 10'000'000'000)) {
+        if (status != last_status) since_mono = mono;
+        log(synced || last_status.empty() ? kLogInfo : kLogWarning,
+            c.label + ": PTP " + (last_status.empty() ? "" : last_status + " -> ") + status +
+                ", offset from master " + fmt("%+.0f", offset_ns) + " ns" +
+                (synced ? std::string(" (synchronised)")
+                        : " (not synchronised for " +
+                              fmt("%.1f", static_cast<double>(mono - since_mono) * 1e-9) + " s)"));
+        last_status = status;
+        last_log_mono = mono;
+      }
+    } else if (camera != nullptr) {
+      c.ptp_failures.fetch_add(1, std::memory_order_relaxed);
+      c.ptp_synced.store(false);
+    }
+    if (const int64_t wrong = c.ptp_wrong_time.load();
+        wrong > wrong_logged && mono_ns() - last_log_mono >= 10'000'000'000) {
+      log(kLogWarning, c.label + ": " + std::to_string(wrong - wrong_logged) +
+                           " frame(s) with a PTP time more than 1 s before or after their "
+                           "arrival left out (is the host's clock on the PTP master, phc2sys? "
+                           "acquisition.ptp_timescale and tai_minus_utc_s right?)");
+      wrong_logged = wrong;
+      last_log_mono = mono_ns();
+    }
+    wait_lock.lock();
+  }
+}
+
+double AravisSource::Impl::ptp_sigma_ns(const CameraState& c, int64_t at_ns) const {
+  const double u = options.ptp_uncertainty_us * 1e3, offset = c.ptp_offset_ns.load();
+  double sigma = std::sqrt(u * u + offset * offset);
+  const bool vouched = c.ptp_synced.load() && at_ns - c.ptp_read_ns.load() < kPtpStaleNs;
+  if (!vouched)  // holdover since the latest synchronised read
+    sigma += kPtpHoldoverPpm * 1e-6 *
+             static_cast<double>(std::max<int64_t>(0, at_ns - c.ptp_synced_ns.load()));
+  return sigma;
+}
+
+bool AravisSource::Impl::ptp_frame_time(CameraState& c, int64_t camera_ns, int64_t arrival_ns,
+                                        int64_t* host_ns, double* sigma_ns) const {
+  if (c.ptp_synced_ns.load() == 0) return false;  // not synchronised since the connection
+  const int64_t t = camera_ns - (options.ptp_timescale == PtpTimescale::kTai
+                                     ? static_cast<int64_t>(options.tai_minus_utc_s) * 1'000'000'000
+                                     : 0);
+  // Exposed before it arrived, and not long before: else not on the master's timescale.
+  if (t > arrival_ns || t < arrival_ns - kPtpArrivalBeforeNs) {
+    c.ptp_wrong_time.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  *host_ns = t;
+  *sigma_ns = ptp_sigma_ns(c, t);
+  return true;
 }
 
 void AravisSource::Impl::run_trigger(CameraState* cp) {
@@ -2102,6 +2372,7 @@ void AravisSource::start(FrameSink* sink) {
       conns[i].camera =
           m.open_at_start(c, t0 + static_cast<int64_t>(m.options.open_timeout_s * 1e9));
       m.configure(c, conns[i].camera);
+      m.setup_ptp(c, conns[i].camera);
       m.sync_clock(c, conns[i].camera);
       m.open_stream(c, &conns[i]);
       const Applied a = applied(static_cast<int>(i));
@@ -2147,8 +2418,8 @@ void AravisSource::start(FrameSink* sink) {
     c.keeper = std::thread(&Impl::run_keeper, &m, &c);
     if (c.cfg.trigger == TriggerMode::kSoftware)
       c.trigger_thread = std::thread(&Impl::run_trigger, &m, &c);
-    if (c.cfg.time_source == TimeSource::kLatch)
-      c.clock_thread = std::thread(&Impl::run_clock, &m, &c);
+    if (m.latches_clock(c)) c.clock_thread = std::thread(&Impl::run_clock, &m, &c);
+    if (c.cfg.time_source == TimeSource::kPtp) c.ptp_thread = std::thread(&Impl::run_ptp, &m, &c);
   }
   m.watchdog = std::thread(&Impl::run_watchdog, &m);
 }
@@ -2166,6 +2437,7 @@ void AravisSource::stop() {
   for (auto& cp : m.cams) {
     if (cp->trigger_thread.joinable()) cp->trigger_thread.join();
     if (cp->clock_thread.joinable()) cp->clock_thread.join();
+    if (cp->ptp_thread.joinable()) cp->ptp_thread.join();
   }
   for (auto& cp : m.cams) {
     { std::lock_guard<std::mutex> lock(cp->keeper_mu); }
@@ -2216,11 +2488,35 @@ void AravisSource::health(std::vector<CameraHealth>* out) const {
       h.clock_uncertainty_us = kHostTimeSigmaNs * 1e-3;
       continue;
     }
+    if (c.cfg.time_source == TimeSource::kPtp) {
+      // Synchronised, in holdover (it was, and is not now), or never since the connection; on
+      // an arbitrary timescale the latch mapping decides as well.
+      const int64_t now = realtime_ns();
+      const bool synced_now = c.ptp_synced.load() && now - c.ptp_read_ns.load() < kPtpStaleNs;
+      h.clock_sync_ns = c.ptp_synced_ns.load();
+      if (h.clock_sync_ns == 0) {
+        h.clock = ClockState::kUnsynced;
+        continue;
+      }
+      if (!impl_->latches_clock(c)) {
+        h.clock = synced_now ? ClockState::kSynced : ClockState::kInDoubt;
+        h.clock_offset_s = impl_->options.ptp_timescale == PtpTimescale::kTai
+                               ? -static_cast<double>(impl_->options.tai_minus_utc_s)
+                               : 0.0;
+        h.clock_uncertainty_us = impl_->ptp_sigma_ns(c, now) * 1e-3;
+        continue;
+      }
+    }
+    // A PTP camera on an arbitrary timescale not synchronised now is in doubt, however its
+    // latches fit.
+    const bool ptp_doubt =
+        c.cfg.time_source == TimeSource::kPtp &&
+        !(c.ptp_synced.load() && realtime_ns() - c.ptp_read_ns.load() < kPtpStaleNs);
     std::lock_guard<std::mutex> lock(c.clock_mu);
     const ClockFit& f = c.clock_map.fit();
-    h.clock = !f.valid                 ? ClockState::kUnsynced
-              : c.clock_map.in_doubt() ? ClockState::kInDoubt
-                                       : ClockState::kSynced;
+    h.clock = !f.valid                              ? ClockState::kUnsynced
+              : c.clock_map.in_doubt() || ptp_doubt ? ClockState::kInDoubt
+                                                    : ClockState::kSynced;
     if (!f.valid) continue;
     // As a frame stamped now would be mapped (the rate's part grows with the distance).
     const int64_t camera_now =

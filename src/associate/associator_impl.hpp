@@ -34,13 +34,13 @@ struct Pass {
 
 // Re-acquisition: a detection back on its wall, a candidate beam line between two walls, and
 // a hypothesised fan (coplanar lines through one centre).
-struct WallPoint {
+struct DetectionOnWall {
   Vec3 point = Vec3::Zero();
   int wall = -1;
   int flat = -1;
 };
 struct BeamLine {
-  int a = -1, b = -1;  // WallPoint indices; the line runs from a to b
+  int a = -1, b = -1;  // DetectionOnWall indices; the line runs from a to b
   Vec3 direction = Vec3::Zero();
   double length = 0.0;
 };
@@ -48,7 +48,7 @@ struct Fan {
   Vec3 center = Vec3::Zero();
   Vec3 normal = Vec3::UnitZ();
   std::vector<int> lines;    // BeamLine indices, no two sharing a point
-  std::vector<int> singles;  // WallPoint indices of spots in the plane seen at one end only
+  std::vector<int> singles;  // DetectionOnWall indices of spots in the plane seen at one end only
   double error_mm = 0.0;     // worst distance of a line from the centre or a point off the plane
 };
 // One fan's beams named after a model disk's: a rotation in the plane and a reflection.
@@ -118,7 +118,7 @@ struct Associator::Impl {
   Pass first, second;
 
   // Re-acquisition scratch.
-  std::vector<WallPoint> points;
+  std::vector<DetectionOnWall> points;
   std::vector<double> point_snr;
   std::vector<int> order;
   std::vector<BeamLine> lines;

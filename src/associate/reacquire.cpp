@@ -322,8 +322,8 @@ void Associator::Impl::label_fan(int f, int d) {
         if (k < 0) continue;
         const BeamLine& bl = lines[static_cast<size_t>(fan.lines[i])];
         const int end_b = world_dir(k).dot(bl.direction) > 0 ? +1 : -1;
-        const WallPoint& pa = points[static_cast<size_t>(bl.a)];
-        const WallPoint& pb = points[static_cast<size_t>(bl.b)];
+        const DetectionOnWall& pa = points[static_cast<size_t>(bl.a)];
+        const DetectionOnWall& pb = points[static_cast<size_t>(bl.b)];
         l.spots.push_back({{d, k, -end_b}, pa.wall, pa.point});
         l.spots.push_back({{d, k, end_b}, pb.wall, pb.point});
         ++l.matched_lines;
@@ -331,7 +331,7 @@ void Associator::Impl::label_fan(int f, int d) {
       for (size_t j = 0; j < psi.size(); ++j) {
         const int k = single_beam[j];
         if (k < 0) continue;
-        const WallPoint& p = points[static_cast<size_t>(fan.singles[j])];
+        const DetectionOnWall& p = points[static_cast<size_t>(fan.singles[j])];
         const int end = world_dir(k).dot(p.point - fan.center) > 0 ? +1 : -1;
         l.spots.push_back({{d, k, end}, p.wall, p.point});
       }

@@ -17,6 +17,7 @@ static_assert(static_cast<int8_t>(FrameTime::kUnknown) == pose_t::TIME_UNKNOWN);
 static_assert(static_cast<int8_t>(FrameTime::kLatch) == pose_t::TIME_LATCH);
 static_assert(static_cast<int8_t>(FrameTime::kHost) == pose_t::TIME_HOST);
 static_assert(static_cast<int8_t>(FrameTime::kSimulated) == pose_t::TIME_SIMULATED);
+static_assert(static_cast<int8_t>(FrameTime::kPtp) == pose_t::TIME_PTP);
 static_assert(static_cast<int8_t>(PoseReason::kClockInDoubt) == pose_t::CLOCK_IN_DOUBT);
 static_assert(static_cast<int8_t>(ClockState::kHost) == health_t::CLOCK_HOST);
 static_assert(static_cast<int8_t>(ClockState::kUnsynced) == health_t::CLOCK_UNSYNCED);
@@ -335,7 +336,7 @@ Rigid3 rigid_from(const double (&position_mm)[3], const double (&orientation)[4]
 }  // namespace
 
 FrameTime frame_time_from_lcm(int8_t time_source) {
-  return time_source >= pose_t::TIME_UNKNOWN && time_source <= pose_t::TIME_SIMULATED
+  return time_source >= pose_t::TIME_UNKNOWN && time_source <= pose_t::TIME_PTP
              ? static_cast<FrameTime>(time_source)
              : FrameTime::kUnknown;
 }

@@ -66,6 +66,8 @@ const char* to_string(FrameTime t) {
       return "host";
     case FrameTime::kSimulated:
       return "simulated";
+    case FrameTime::kPtp:
+      return "ptp";
   }
   return "?";
 }

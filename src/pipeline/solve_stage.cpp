@@ -10,19 +10,21 @@ namespace planepose::stages {
 
 namespace {
 
-// How much a frame's time is to be trusted, least first: exact, mapped, arrival, not known.
+// How much a frame's time is to be trusted, least first: exact, PTP, mapped, arrival, not known.
 int time_rank(FrameTime t) {
   switch (t) {
     case FrameTime::kSimulated:
       return 0;
-    case FrameTime::kLatch:
+    case FrameTime::kPtp:
       return 1;
-    case FrameTime::kHost:
+    case FrameTime::kLatch:
       return 2;
-    case FrameTime::kUnknown:
+    case FrameTime::kHost:
       return 3;
+    case FrameTime::kUnknown:
+      return 4;
   }
-  return 3;
+  return 4;
 }
 
 }  // namespace

@@ -19,6 +19,8 @@ const char* to_string(TimeSource t) {
       return "latch";
     case TimeSource::kHost:
       return "host";
+    case TimeSource::kPtp:
+      return "ptp";
   }
   return "?";
 }
@@ -69,6 +71,7 @@ constexpr OptionChoice kTriggerChoices[] = {{"free-run", static_cast<int>(Trigge
                                             {"line3", static_cast<int>(TriggerMode::kLine3)},
                                             {"software", static_cast<int>(TriggerMode::kSoftware)}};
 constexpr OptionChoice kTimeSourceChoices[] = {{"latch", static_cast<int>(TimeSource::kLatch)},
+                                               {"ptp", static_cast<int>(TimeSource::kPtp)},
                                                {"host", static_cast<int>(TimeSource::kHost)}};
 
 // The GenICam features that planepose sets, or relies on, from its own keys: a `features` entry
@@ -117,6 +120,9 @@ constexpr OwnedFeature kOwnedFeatures[] = {
     {"TimestampLatch", "time_source"},
     {"TimestampLatchValue", "time_source"},
     {"TimestampReset", "time_source"},
+    {"PtpEnable", "time_source: ptp"},
+    {"PtpDataSetLatch", "time_source: ptp"},
+    {"GevIEEE1588", "time_source: ptp"},
 };
 
 bool genicam_name(const std::string& s) {
@@ -184,8 +190,12 @@ const OptionSection<Camera>& camera_options_section() {
           choice_option("time_source", &C::time_source, kTimeSourceChoices,
                         "how frame timestamps become host time: `latch` latches the camera's "
                         "counter (GigE Vision timestamp control) four times a second and fits "
-                        "offset and drift over the last 25 s; `host` takes each frame's arrival "
-                        "minus its exposure (last resort: off by readout and transfer)"),
+                        "offset and drift over the last 25 s; `ptp` enables the camera's PTP "
+                        "(PtpEnable or GevIEEE1588, whichever it has) and takes its time in the "
+                        "master's timescale (`acquisition.ptp_timescale`), once it is a Slave "
+                        "within `acquisition.ptp_max_offset_us` of its master; `host` takes "
+                        "each frame's arrival minus its exposure (last resort: off by readout "
+                        "and transfer)"),
           required(option<C>("link_speed_mbps", &C::link_speed_mbps, positive(),
                              "speed of the camera's link, Mb/s (1000, 2500, 5000, 10000)")),
           option<C>("packet_size", &C::packet_size, in_range(576, 16384),

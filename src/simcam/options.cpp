@@ -220,6 +220,10 @@ std::string SimOptions::check(const Rig& rig) const {
     loss_windows.push_back(l.window);
   }
   if (std::string e = check_windows("lose", loss_windows, rig); !e.empty()) return e;
+  for (const auto& [camera, clock] : clocks)
+    if (clock.ptp && (clock.host || clock.tick_hz != 1'000'000'000))
+      return "--camera-clock " + rig.cameras[static_cast<size_t>(camera)].id +
+             ": a PTP camera counts nanoseconds (tick_hz 1e9, not host)";
   // One pulse generator drives the rig's trigger lines, and the truth follows its pulses: a
   // camera of the same rig on another clock (free-run, software) would never pair with them.
   int lined = 0;
@@ -330,7 +334,47 @@ std::string hex(uint32_t v) {
 
 }  // namespace
 
-std::string sim_genicam_xml(const std::string& stock) {
+// The PTP nodes: SFNC's names, or the older GigE Vision ones (no data-set latch; read live).
+static std::string ptp_nodes(bool legacy) {
+  const std::string enable = legacy ? "GevIEEE1588" : "PtpEnable";
+  const std::string status = legacy ? "GevIEEE1588Status" : "PtpStatus";
+  const std::string offset = legacy ? "GevIEEE1588OffsetFromMaster" : "PtpOffsetFromMaster";
+  auto int_reg = [](const std::string& name, uint32_t address, int length, const char* access,
+                    const char* sign) {
+    return "\t<IntReg Name=\"" + name + "\" NameSpace=\"Custom\">\n\t\t<Address>" + hex(address) +
+           "</Address>\n\t\t<Length>" + std::to_string(length) + "</Length>\n\t\t<AccessMode>" +
+           access + "</AccessMode>\n\t\t<pPort>Device</pPort>\n\t\t<Sign>" + sign +
+           "</Sign>\n\t\t<Endianess>BigEndian</Endianess>\n\t</IntReg>\n\n";
+  };
+  std::string entries;
+  for (uint32_t v = 0; v <= static_cast<uint32_t>(SimPtpStatus::kSlave); ++v)
+    entries += "\t\t<EnumEntry Name=\"" + std::string(to_string(static_cast<SimPtpStatus>(v))) +
+               "\" NameSpace=\"Standard\">\n\t\t\t<Value>" + std::to_string(v) +
+               "</Value>\n\t\t</EnumEntry>\n";
+  std::string xml =
+      "\t<!-- PTP (IEEE 1588), served by planepose sim -->\n\n"
+      "\t<Boolean Name=\"" +
+      enable +
+      "\" NameSpace=\"Standard\">\n\t\t<pValue>PlaneposePtpEnableRegister</pValue>\n"
+      "\t\t<OnValue>1</OnValue>\n\t\t<OffValue>0</OffValue>\n\t</Boolean>\n\n" +
+      int_reg("PlaneposePtpEnableRegister", kSimPtpEnableRegister, 4, "RW", "Unsigned") +
+      "\t<Enumeration Name=\"" + status + "\" NameSpace=\"Standard\">\n" + entries +
+      "\t\t<pValue>PlaneposePtpStatusRegister</pValue>\n\t</Enumeration>\n\n" +
+      int_reg("PlaneposePtpStatusRegister", kSimPtpStatusRegister, 4, "RO", "Unsigned") +
+      "\t<Integer Name=\"" + offset +
+      "\" NameSpace=\"Standard\">\n\t\t<pValue>PlaneposePtpOffsetRegister</pValue>\n"
+      "\t</Integer>\n\n" +
+      int_reg("PlaneposePtpOffsetRegister", kSimPtpOffsetRegister, 8, "RO", "Signed");
+  if (!legacy)
+    xml +=
+        "\t<Command Name=\"PtpDataSetLatch\" NameSpace=\"Standard\">\n"
+        "\t\t<pValue>PlaneposePtpLatchRegister</pValue>\n\t\t<CommandValue>1</CommandValue>\n"
+        "\t</Command>\n\n" +
+        int_reg("PlaneposePtpLatchRegister", kSimPtpLatchRegister, 4, "WO", "Unsigned");
+  return xml;
+}
+
+std::string sim_genicam_xml(const std::string& stock, bool legacy_ptp) {
   std::string entries;
   for (int line = 0; line < 4; ++line)
     entries += "\t\t<EnumEntry Name=\"Line" + std::to_string(line) +
@@ -361,6 +405,11 @@ std::string sim_genicam_xml(const std::string& stock) {
                             "\t\t<Length>4</Length>\n\t\t<AccessMode>WO</AccessMode>\n"
                             "\t\t<pPort>Device</pPort>\n\t\t<Sign>Unsigned</Sign>\n"
                             "\t\t<Endianess>BigEndian</Endianess>\n\t</IntReg>");
+  const std::string end = "</RegisterDescription>";
+  const size_t at = xml.rfind(end);
+  if (at == std::string::npos)
+    throw std::runtime_error("the fake camera's GenICam description has no '" + end + "'");
+  xml.insert(at, ptp_nodes(legacy_ptp));
   return xml;
 }
 
@@ -368,8 +417,50 @@ std::string sim_genicam_xml(const std::string& stock) {
 
 namespace planepose {
 
-uint64_t CameraClock::ticks_at(int64_t host_ns, int64_t start_ns) const {
+const char* to_string(SimPtpStatus s) {
+  switch (s) {
+    case SimPtpStatus::kInitializing:
+      return "Initializing";
+    case SimPtpStatus::kFaulty:
+      return "Faulty";
+    case SimPtpStatus::kDisabled:
+      return "Disabled";
+    case SimPtpStatus::kListening:
+      return "Listening";
+    case SimPtpStatus::kPreMaster:
+      return "PreMaster";
+    case SimPtpStatus::kMaster:
+      return "Master";
+    case SimPtpStatus::kPassive:
+      return "Passive";
+    case SimPtpStatus::kUncalibrated:
+      return "Uncalibrated";
+    case SimPtpStatus::kSlave:
+      return "Slave";
+  }
+  return "Faulty";
+}
+
+SimPtpStatus CameraClock::ptp_status(int64_t host_ns, int64_t ptp_enabled_ns,
+                                     double* servo_error_ns) const {
+  *servo_error_ns = 0;
+  if (ptp_enabled_ns == 0) return SimPtpStatus::kDisabled;
+  const int64_t step_ns = ptp_enabled_ns + std::llround(ptp_listen_s * 1e9);
+  if (!ptp || host_ns < step_ns) return SimPtpStatus::kListening;
+  *servo_error_ns = ptp_step_error_ns *
+                    std::exp(-static_cast<double>(host_ns - step_ns) * 1e-9 / kSimPtpServoTauS);
+  return std::abs(*servo_error_ns) < kSimPtpSlaveNs ? SimPtpStatus::kSlave
+                                                    : SimPtpStatus::kUncalibrated;
+}
+
+uint64_t CameraClock::ticks_at(int64_t host_ns, int64_t start_ns, int64_t ptp_enabled_ns) const {
   if (host) return static_cast<uint64_t>(host_ns);
+  double servo_ns = 0;
+  const SimPtpStatus status = ptp_status(host_ns, ptp_enabled_ns, &servo_ns);
+  if (status == SimPtpStatus::kUncalibrated || status == SimPtpStatus::kSlave)
+    // The master's TAI in ns (a PTP camera counts ns: its tick frequency is 1 GHz, check()).
+    return static_cast<uint64_t>(host_ns + kSimTaiMinusUtcS * 1'000'000'000 +
+                                 std::llround(ptp_error_ns + servo_ns));
   // In long double: 1e18 ns keep 19 digits, a tick of 1 ns among them.
   const long double camera_s =
       static_cast<long double>(offset_s) + static_cast<long double>(host_ns - start_ns) * 1e-9L *
@@ -377,12 +468,20 @@ uint64_t CameraClock::ticks_at(int64_t host_ns, int64_t start_ns) const {
   return camera_s <= 0 ? 0 : static_cast<uint64_t>(camera_s * static_cast<long double>(tick_hz));
 }
 
-CameraClock default_camera_clock(uint64_t seed, int index) {
+CameraClock default_camera_clock(uint64_t seed, int index, bool ptp) {
   std::mt19937_64 rng(seed * 7919u + static_cast<uint64_t>(index) * 104729u + 17u);
   std::uniform_real_distribution<double> offset(100.0, 1000.0), drift(20.0, 50.0);
+  auto sign = [&rng] { return (rng() & 1u) != 0 ? 1.0 : -1.0; };
   CameraClock c;
   c.offset_s = offset(rng);
-  c.drift_ppm = drift(rng) * ((rng() & 1u) != 0 ? 1.0 : -1.0);
+  c.drift_ppm = drift(rng) * sign();
+  if (ptp) {
+    // Drawn after the counter's, so that --ptp leaves each camera's counter as it was.
+    c.ptp = true;
+    c.ptp_error_ns = std::uniform_real_distribution<double>(1000.0, 5000.0)(rng) * sign();
+    c.ptp_listen_s = std::uniform_real_distribution<double>(1.5, 2.5)(rng);
+    c.ptp_step_error_ns = std::uniform_real_distribution<double>(50e3, 200e3)(rng) * sign();
+  }
   return c;
 }
 
@@ -410,8 +509,9 @@ std::pair<int, CameraClock> parse_camera_clock(const std::string& value, const R
     double v = 0;
     if (eq == std::string::npos || !parse_number(text, &v))
       throw std::invalid_argument(head + "'" + item +
-                                  "': expected KEY=NUMBER with KEY offset_s, drift_ppm, tick_hz "
-                                  "or jitter_ns");
+                                  "': expected KEY=NUMBER with KEY offset_s, drift_ppm, tick_hz, "
+                                  "jitter_ns, ptp, ptp_error_ns, ptp_listen_s or "
+                                  "ptp_step_error_ns");
     if (key == "offset_s" && v >= 0 && v < 1e9) {
       clock.offset_s = v;
     } else if (key == "drift_ppm" && std::abs(v) <= 1000) {
@@ -420,11 +520,20 @@ std::pair<int, CameraClock> parse_camera_clock(const std::string& value, const R
       clock.tick_hz = static_cast<uint64_t>(v);
     } else if (key == "jitter_ns" && v >= 0 && v <= 1e7) {
       clock.jitter_ns = v;
+    } else if (key == "ptp" && (v == 0 || v == 1)) {
+      clock.ptp = v == 1;
+    } else if (key == "ptp_error_ns" && std::abs(v) <= 1e9) {
+      clock.ptp_error_ns = v;
+    } else if (key == "ptp_listen_s" && v >= 0 && v <= 3600) {
+      clock.ptp_listen_s = v;
+    } else if (key == "ptp_step_error_ns" && std::abs(v) <= 1e9) {
+      clock.ptp_step_error_ns = v;
     } else {
       throw std::invalid_argument(
           head + "'" + item +
           "': expected offset_s in [0, 1e9), drift_ppm in [-1000, 1000], tick_hz a whole number "
-          "in [1e3, 1e10] or jitter_ns in [0, 1e7]");
+          "in [1e3, 1e10], jitter_ns in [0, 1e7], ptp 0 or 1, ptp_error_ns and "
+          "ptp_step_error_ns in [-1e9, 1e9] or ptp_listen_s in [0, 3600]");
     }
     at = comma + 1;
   }

@@ -202,17 +202,35 @@ std::string write_registers_over_gvcp(const std::string& address,
 
 }  // namespace
 
-// The cameras' GenICam description (sim_genicam_xml), in a folder of its own under $TMPDIR:
-// the fake camera reads it from a file, at every creation (a pause's camera too).
-static void write_genicam_xml(std::string* dir, std::string* path) {
+static void write_file(const std::string& path, const std::string& text) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  const bool ok = f != nullptr && std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  if (f != nullptr && std::fclose(f) != 0) f = nullptr;
+  if (!ok || f == nullptr) {
+    const std::string why = std::strerror(errno);
+    std::remove(path.c_str());
+    throw std::runtime_error("cannot write " + path + ": " + why);
+  }
+}
+
+// The cameras' GenICam descriptions (sim_genicam_xml), in a folder of its own under $TMPDIR
+// (made by the first call, with *dir empty; the second writes the description with the older
+// PTP names beside it): the fake camera reads it from a file, at every creation (a pause's
+// camera too).
+static void write_genicam_xml(std::string* dir, std::string* path, bool legacy_ptp) {
   ArvFakeCamera* stock = arv_fake_camera_new("planepose");
   size_t size = 0;
   const char* text = arv_fake_camera_get_genicam_xml(stock, &size);
   const std::string xml =
-      text == nullptr ? std::string() : sim_genicam_xml(std::string(text, size));
+      text == nullptr ? std::string() : sim_genicam_xml(std::string(text, size), legacy_ptp);
   g_object_unref(stock);
   if (xml.empty())
     throw std::runtime_error("the fake camera has no GenICam description to start from");
+  if (!dir->empty()) {  // the folder of the other description
+    *path = *dir + "/planepose-sim-camera-gev1588.xml";
+    write_file(*path, xml);
+    return;
+  }
   const char* tmp = std::getenv("TMPDIR");
   std::string templ =
       std::string(tmp != nullptr && *tmp != '\0' ? tmp : "/tmp") + "/planepose-sim-XXXXXX";
@@ -221,22 +239,21 @@ static void write_genicam_xml(std::string* dir, std::string* path) {
                              templ.substr(0, templ.rfind('/')) + ": " + std::strerror(errno));
   *dir = templ;
   *path = templ + "/planepose-sim-camera.xml";
-  std::FILE* f = std::fopen(path->c_str(), "wb");
-  const bool ok = f != nullptr && std::fwrite(xml.data(), 1, xml.size(), f) == xml.size();
-  if (f != nullptr && std::fclose(f) != 0) f = nullptr;
-  if (!ok || f == nullptr) {
-    const std::string why = std::strerror(errno);
-    std::remove(path->c_str());
+  try {
+    write_file(*path, xml);
+  } catch (...) {
     rmdir(dir->c_str());
-    throw std::runtime_error("cannot write " + *path + ": " + why);
+    throw;
   }
 }
 
-static void remove_genicam_xml(std::string* dir, std::string* path) {
-  if (!path->empty()) std::remove(path->c_str());
+static void remove_genicam_xml(std::string* dir, std::string* path, std::string* legacy_path) {
+  for (std::string* p : {path, legacy_path}) {
+    if (!p->empty()) std::remove(p->c_str());
+    p->clear();
+  }
   if (!dir->empty()) rmdir(dir->c_str());
   dir->clear();
-  path->clear();
 }
 
 struct CameraSlot {
@@ -269,6 +286,10 @@ struct CameraSlot {
   int64_t clock_start = 0;
   std::mt19937_64 stamp_noise{1};   // the camera's Aravis thread only (clock.jitter_ns)
   std::atomic<int64_t> latches{0};  // latches answered (the latch thread)
+  // When a client enabled its PTP (the latch thread sees the register; 0: disabled), and which
+  // names its GenICam description gives PTP (sim_legacy_ptp_names).
+  std::atomic<int64_t> ptp_enabled_ns{0};
+  bool legacy_ptp = false;
   // The trigger line: the pulses that reached the camera and it has not exposed yet, oldest
   // first (the waker thread, as pulse generator, adds; the camera's thread takes one per frame).
   // A real camera exposes on each pulse as it comes; the fake camera's one thread may still be
@@ -293,7 +314,8 @@ struct Simulator::Impl {
   bool on_lines = false;
   TriggerPulses pulses;
   std::vector<double> drop_permil;  // per camera
-  std::string xml_dir, xml_path;    // the GenICam description the cameras serve (start..stop)
+  // The GenICam descriptions the cameras serve (start..stop): SFNC's PTP names, the older ones.
+  std::string xml_dir, xml_path, xml_path_legacy;
   PoseFunction world_from_body_at;  // absolute ns -> world_from_body, time 0 at the origin
   std::vector<std::unique_ptr<CameraSlot>> slots;
   // Fault windows in ns from the origin, per camera: [begin, end). `hold_ns` in start order.
@@ -348,6 +370,14 @@ struct Simulator::Impl {
   };
   // Answers it, or looks again later (false).
   bool answer_latch(CameraSlot& slot, PendingLatch* p);
+  // The latch thread, every pass: camera c's PTP enable register read, and its data set (status,
+  // offset from master) written: live for the older names, on a PtpDataSetLatch for SFNC's.
+  void update_ptp(size_t c, bool latched, int64_t now, std::mt19937_64& rng);
+  bool any_ptp_enabled() const {
+    for (const auto& slot : slots)
+      if (slot->ptp_enabled_ns.load(std::memory_order_relaxed) != 0) return true;
+    return false;
+  }
   void emit_truth(int64_t k, bool* sink_ok);
   // Instant k's exposure start: its pulse on a rig on trigger lines, else its grid instant.
   int64_t trigger_of(int64_t k) const {
@@ -554,7 +584,9 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   if (slot.clock.jitter_ns > 0)
     stamp_at +=
         std::llround(std::normal_distribution<double>(0.0, slot.clock.jitter_ns)(slot.stamp_noise));
-  arv_buffer_set_timestamp(buffer, slot.clock.ticks_at(stamp_at, slot.clock_start));
+  arv_buffer_set_timestamp(
+      buffer, slot.clock.ticks_at(stamp_at, slot.clock_start,
+                                  slot.ptp_enabled_ns.load(std::memory_order_acquire)));
   // On a line the counter counts the frames exposed: a pulse that never reached the camera
   // leaves no gap in it (elsewhere the instant, which a real camera's counter is not).
   arv_buffer_set_frame_id(buffer, frame_id_of(on_line ? slot.line_frames++ : k));
@@ -582,8 +614,9 @@ ArvGvFakeCamera* Simulator::Impl::create_camera(int c) {
   // construct property, so it is in place before the camera's thread starts reading it.
   auto* gv = ARV_GV_FAKE_CAMERA(
       g_object_new(ARV_TYPE_GV_FAKE_CAMERA, "interface-name", cam.address.c_str(), "serial-number",
-                   serial.c_str(), "genicam-filename", xml_path.c_str(), "gvsp-lost-ratio",
-                   options.lost_packets_permil / 1000.0, nullptr));
+                   serial.c_str(), "genicam-filename",
+                   (slots[static_cast<size_t>(c)]->legacy_ptp ? xml_path_legacy : xml_path).c_str(),
+                   "gvsp-lost-ratio", options.lost_packets_permil / 1000.0, nullptr));
   if (gv == nullptr || !arv_gv_fake_camera_is_running(gv)) {
     if (gv != nullptr) g_object_unref(gv);
     throw std::runtime_error("camera " + cam.id + ": no network interface has the address " +
@@ -731,6 +764,7 @@ void Simulator::Impl::run_control() {
             std::lock_guard<std::mutex> lock(slot.fake_mu);
             slot.clock_start = now;
             if (!slot.clock.host) slot.clock.offset_s = 0;
+            slot.ptp_enabled_ns.store(0, std::memory_order_release);  // its registers are fresh
           }
           slot.gv = create_camera(p.camera);
           applied[static_cast<size_t>(p.camera)] = options.lost_packets_permil;
@@ -926,9 +960,10 @@ uint32_t be32(const uint8_t* p) {
 
 // What a GVCP register write does that the simulator answers itself.
 struct WatchedWrite {
-  bool latch = false;     // the latch bit of the timestamp control register
-  bool software = false;  // TriggerSoftware (the simulator's register, sim_genicam_xml)
-  uint16_t req_id = 0;    // the command's GVCP request id (a retransmission repeats it)
+  bool latch = false;      // the latch bit of the timestamp control register
+  bool software = false;   // TriggerSoftware (the simulator's register, sim_genicam_xml)
+  bool ptp_latch = false;  // PtpDataSetLatch (the simulator's register)
+  uint16_t req_id = 0;     // the command's GVCP request id (a retransmission repeats it)
 };
 
 // An IPv4 datagram of the packet socket (n >= 28 bytes): a GVCP WRITEREG_CMD 0x0082, (address,
@@ -945,6 +980,7 @@ WatchedWrite watched_write(const uint8_t* packet, size_t n, uint32_t* dst) {
     const uint32_t address = be32(gvcp + at), value = be32(gvcp + at + 4);
     w.latch |= address == gev_timestamp::kControl && (value & gev_timestamp::kLatch);
     w.software |= address == kSimTriggerSoftwareRegister && value != 0;
+    w.ptp_latch |= address == kSimPtpLatchRegister && value != 0;
   }
   return w;
 }
@@ -969,9 +1005,11 @@ void Simulator::Impl::run_latcher() {
   std::mt19937_64 rng(options.seed * 977u + 5u);
   uint8_t packet[2048];
   alignas(cmsghdr) char control[256];
+  std::vector<char> ptp_latched(addresses.size(), 0);
   while (!waker_stop.load()) {
-    // Until the next answer is due; at most 100 ms, to look at waker_stop.
-    int64_t wait_ns = 100'000'000;
+    // Until the next answer is due; at most 100 ms, to look at waker_stop, and 10 ms while a
+    // camera's PTP is enabled (its live data set, sim_legacy_ptp_names).
+    int64_t wait_ns = any_ptp_enabled() ? 10'000'000 : 100'000'000;
     const int64_t now = realtime_ns();
     for (const PendingLatch& p : pending)
       if (p.active) wait_ns = std::min(wait_ns, std::max<int64_t>(p.answer_at_ns - now, 0));
@@ -1002,16 +1040,19 @@ void Simulator::Impl::run_latcher() {
         uint32_t dst = 0;
         const WatchedWrite w = watched_write(packet, static_cast<size_t>(n), &dst);
         for (size_t c = 0; c < addresses.size(); ++c) {
-          if (addresses[c] != dst || (!w.software && !w.latch)) continue;
+          if (addresses[c] != dst || (!w.software && !w.latch && !w.ptp_latch)) continue;
           if (w.req_id == last_req_id[c]) continue;  // a retransmission
           last_req_id[c] = w.req_id;
           if (w.software) software_trigger(c);
+          if (w.ptp_latch) ptp_latched[c] = 1;
           if (!w.latch) continue;
           // Latched as it arrives (a latch still unanswered is overtaken: its client gave up).
           PendingLatch& p = pending[c];
           {
             std::lock_guard<std::mutex> lock(slots[c]->fake_mu);
-            p.ticks = slots[c]->clock.ticks_at(arrived, slots[c]->clock_start);
+            p.ticks =
+                slots[c]->clock.ticks_at(arrived, slots[c]->clock_start,
+                                         slots[c]->ptp_enabled_ns.load(std::memory_order_acquire));
           }
           p.active = true;
           p.arrived_ns = arrived;
@@ -1021,10 +1062,39 @@ void Simulator::Impl::run_latcher() {
       }
     }
     const int64_t t = realtime_ns();
+    for (size_t c = 0; c < slots.size(); ++c) {
+      update_ptp(c, ptp_latched[c] != 0, t, rng);
+      ptp_latched[c] = 0;
+    }
     for (size_t c = 0; c < pending.size(); ++c)
       if (pending[c].active && t >= pending[c].answer_at_ns)
         pending[c].active = !answer_latch(*slots[c], &pending[c]);
   }
+}
+
+void Simulator::Impl::update_ptp(size_t c, bool latched, int64_t now, std::mt19937_64& rng) {
+  CameraSlot& slot = *slots[c];
+  std::lock_guard<std::mutex> lock(slot.fake_mu);
+  ArvFakeCamera* fake = slot.fake.load(std::memory_order_acquire);
+  if (fake == nullptr) return;  // unplugged
+  guint32 enable = 0;
+  arv_fake_camera_read_register(fake, kSimPtpEnableRegister, &enable);
+  int64_t enabled = slot.ptp_enabled_ns.load(std::memory_order_relaxed);
+  if ((enable != 0) != (enabled != 0)) {
+    enabled = enable != 0 ? now : 0;
+    slot.ptp_enabled_ns.store(enabled, std::memory_order_release);
+  }
+  if (!slot.legacy_ptp && !latched && enabled != 0) return;  // SFNC: the data set as latched
+  double servo_ns = 0;
+  const SimPtpStatus status = slot.clock.ptp_status(now, enabled, &servo_ns);
+  // The servo's own measurement of its error: a few tens of ns of timestamping noise on it.
+  const double measured_ns = status == SimPtpStatus::kUncalibrated || status == SimPtpStatus::kSlave
+                                 ? servo_ns + std::normal_distribution<double>(0.0, 20.0)(rng)
+                                 : 0.0;
+  const auto offset = static_cast<uint64_t>(static_cast<int64_t>(std::llround(measured_ns)));
+  arv_fake_camera_write_register(fake, kSimPtpStatusRegister, static_cast<guint32>(status));
+  arv_fake_camera_write_register(fake, kSimPtpOffsetRegister, static_cast<guint32>(offset >> 32));
+  arv_fake_camera_write_register(fake, kSimPtpOffsetRegister + 4, static_cast<guint32>(offset));
 }
 
 bool Simulator::Impl::answer_latch(CameraSlot& slot, PendingLatch* p) {
@@ -1071,7 +1141,8 @@ Simulator::Simulator(const Rig& rig, const RenderOptions& render, SimOptions opt
     auto slot = std::make_unique<CameraSlot>();
     slot->sim = impl_.get();
     slot->index = static_cast<int>(c);
-    slot->clock = default_camera_clock(m.options.seed, static_cast<int>(c));
+    slot->legacy_ptp = sim_legacy_ptp_names(static_cast<int>(c));
+    slot->clock = default_camera_clock(m.options.seed, static_cast<int>(c), m.options.ptp);
     for (const auto& [camera, clock] : m.options.clocks)
       if (camera == static_cast<int>(c)) slot->clock = clock;
     slot->stamp_noise.seed(m.options.seed * 31u + c);
@@ -1106,7 +1177,13 @@ void Simulator::start(TruthSink sink) {
   const int64_t now = realtime_ns();
   m.origin = (floor_div(now, m.period) + (now % m.period != 0 ? 1 : 0)) * m.period;
   for (auto& slot : m.slots) slot->clock_start = now;
-  write_genicam_xml(&m.xml_dir, &m.xml_path);
+  write_genicam_xml(&m.xml_dir, &m.xml_path, false);
+  try {
+    write_genicam_xml(&m.xml_dir, &m.xml_path_legacy, true);
+  } catch (...) {
+    remove_genicam_xml(&m.xml_dir, &m.xml_path, &m.xml_path_legacy);
+    throw;
+  }
   m.latch_fd = open_gvcp_watch();
   try {
     for (size_t c = 0; c < m.slots.size(); ++c)
@@ -1144,7 +1221,7 @@ void Simulator::stop() {
   if (m.latch_fd >= 0) close(m.latch_fd);
   m.latch_fd = -1;
   for (size_t c = 0; c < m.slots.size(); ++c) m.destroy_camera(static_cast<int>(c));
-  remove_genicam_xml(&m.xml_dir, &m.xml_path);
+  remove_genicam_xml(&m.xml_dir, &m.xml_path, &m.xml_path_legacy);
 }
 
 void Simulator::pause(int camera, double length_s) {
@@ -1224,6 +1301,9 @@ std::vector<SimCameraStats> Simulator::stats() const {
       std::lock_guard<std::mutex> lock(s->fake_mu);
       st.clock = s->clock;
     }
+    double servo_ns = 0;
+    st.ptp_status = st.clock.ptp_status(realtime_ns(), s->ptp_enabled_ns.load(), &servo_ns);
+    st.legacy_ptp_names = s->legacy_ptp;
     out.push_back(st);
   }
   return out;

@@ -1146,6 +1146,78 @@ TEST(AcquireLive, CamerasOnATriggerLineExposeOnThePulsesAndMissedOnesAreCounted)
   for (const CameraHealth& h : health) EXPECT_EQ(h.reconnects, 0) << h.id;
 }
 
+// time_source ptp: the source finds each camera's PTP names (SFNC's on cam1, the older
+// GevIEEE1588 on cam2), enables PTP, and takes a camera's frames only once it is a Slave within
+// ptp_max_offset_us of its master, at its PTP time less TAI - UTC. cam2 has no master: it
+// listens for ever, and none of its frames is taken.
+TEST(AcquireLive, PtpIsEnabledUnderEitherNameAndFramesCountOnceTheCameraIsASlave) {
+  REQUIRE_NETNS();
+  const Config config = load_config(kConfig);
+  ASSERT_EQ(config.rig.cameras.size(), 2u);
+  Rig rig = config.rig;
+  for (Camera& c : rig.cameras) c.time_source = TimeSource::kPtp;
+  SimOptions so;
+  so.seed = 7;
+  so.clocks = {parse_camera_clock("cam1:offset_s=400,drift_ppm=30,ptp=1,ptp_error_ns=2000,"
+                                  "ptp_listen_s=0.5,ptp_step_error_ns=50000",
+                                  rig),
+               parse_camera_clock("cam2:offset_s=200,drift_ppm=-20", rig)};
+  Simulator sim(rig, config.simulation.render_options(), so);
+  sim.start();
+  const int64_t origin = sim.origin_ns(), period = sim.period_ns();
+  LogLines log;
+  TestSink sink(TestSink::Options{});
+  AravisSource source(by_address(rig), test_options(), log.fn());
+  const int64_t started = realtime_ns();
+  source.start(&sink);
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
+  std::vector<CameraHealth> health;
+  source.health(&health);  // while running: the clocks as they are now
+  source.stop();
+  sink.finish();
+  const std::vector<SimCameraStats> sim_stats = sim.stats();
+  sim.stop();
+  print_health(health);
+  EXPECT_EQ(source.applied(0).ptp_enable_feature, "PtpEnable");
+  EXPECT_EQ(source.applied(1).ptp_enable_feature, "GevIEEE1588");
+  EXPECT_EQ(sim_stats[0].ptp_status, SimPtpStatus::kSlave);
+  EXPECT_EQ(sim_stats[1].ptp_status, SimPtpStatus::kListening);
+  EXPECT_TRUE(
+      log.has("PTP enabled (PtpEnable; status PtpStatus, offset "
+              "PtpOffsetFromMaster, read after PtpDataSetLatch)"));
+  EXPECT_TRUE(
+      log.has("PTP enabled (GevIEEE1588; status GevIEEE1588Status, offset "
+              "GevIEEE1588OffsetFromMaster, read live)"));
+  EXPECT_TRUE(log.has("127.0.0.1): PTP Uncalibrated -> Slave")) << "the status changes are logged";
+  EXPECT_TRUE(log.has("127.0.0.2): PTP Listening"));
+  EXPECT_EQ(health[0].clock, ClockState::kSynced);
+  EXPECT_EQ(health[1].clock, ClockState::kUnsynced);
+  EXPECT_DOUBLE_EQ(health[0].clock_offset_s, -37.0);
+  // sqrt(5 us^2 + offset^2): the offset from master is well under 1 us once a Slave.
+  EXPECT_NEAR(health[0].clock_uncertainty_us, 5.0, 0.1);
+
+  // cam1's frames: none before it could be a Slave (0.5 s listening, ~1 s of servo), each on
+  // its grid instant but for its PTP error; none of cam2's.
+  int64_t cam1 = 0, worst_ns = 0, first_ns = INT64_MAX;
+  for (const Received& f : sink.frames()) {
+    EXPECT_EQ(f.camera, 0) << "a frame of cam2, whose PTP never settled";
+    if (f.camera != 0) continue;
+    ++cam1;
+    const int64_t k = (f.timestamp_ns - origin + period / 2) / period;
+    const int64_t e = f.timestamp_ns - (origin + k * period);
+    worst_ns = std::max(worst_ns, std::abs(e - 2000));
+    first_ns = std::min(first_ns, f.host_ns);
+  }
+  std::printf(
+      "ptp: cam1 %lld frames, the first %.2f s after start(), worst |time - instant - "
+      "2 us| %.2f us\n",
+      static_cast<long long>(cam1), static_cast<double>(first_ns - started) * 1e-9,
+      static_cast<double>(worst_ns) * 1e-3);
+  EXPECT_GT(cam1, frames_in(0.5));
+  EXPECT_LT(worst_ns, 1500) << "within about the servo's 1 us of the camera's PTP error";
+  EXPECT_GT(first_ns - started, 1'000'000'000);
+}
+
 TEST(AcquireLive, ALine0CameraWithoutTriggersIsLostAndReopenedWithBackoff) {
   REQUIRE_NETNS();
   const Config config = load_config(kConfig);

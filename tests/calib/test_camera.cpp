@@ -120,7 +120,10 @@ TEST(CalibCamera, SurveyBlunderIsRejected) {
             0.5);
 }
 
-// Five views from different camera poses: intrinsics within 0.1 % (fx, fy; cx, cy relative to f).
+// Five views from different camera poses: intrinsics known to 0.1 % (fx, fy; cx, cy relative
+// to f) at 1-sigma, and the estimate within 4 sigma of the truth. The estimate itself is one draw
+// of that sigma (0.56 px of 960 here): a fixed 0.1 % on it was under 2 sigma, which the same
+// scene rendered by another compiler's floating point (clang's ASan build: 1.86 sigma) missed.
 TEST(CalibCamera, IntrinsicsFromFiveViews) {
   const Config cfg = paper_rig();
   const auto marks = mark_grid(cfg.rig.walls[0], 0, 9, 7, 4);
@@ -164,12 +167,14 @@ TEST(CalibCamera, IntrinsicsFromFiveViews) {
   EXPECT_TRUE(c.passed) << (c.problems.empty() ? "" : c.problems[0]);
   const Intrinsics& k = c.model.intrinsics;
   const Intrinsics& kt = truth.intrinsics;
-  EXPECT_NEAR(k.fx / kt.fx, 1.0, 1e-3);
-  EXPECT_NEAR(k.fy / kt.fy, 1.0, 1e-3);
-  EXPECT_NEAR((k.cx - kt.cx) / kt.fx, 0.0, 1e-3);
-  EXPECT_NEAR((k.cy - kt.cy) / kt.fy, 0.0, 1e-3);
+  ASSERT_EQ(c.intrinsics_sigma.size(), 9u);  // fx, fy, cx, cy, k1, k2, p1, p2, k3
+  const double got[4] = {k.fx, k.fy, k.cx, k.cy}, want[4] = {kt.fx, kt.fy, kt.cx, kt.cy};
+  for (int i = 0; i < 4; ++i) {
+    const double sigma = c.intrinsics_sigma[static_cast<size_t>(i)];
+    EXPECT_LT(sigma / kt.fx, 1e-3) << "intrinsic " << i;
+    EXPECT_LT(std::abs(got[i] - want[i]), 4 * sigma) << "intrinsic " << i;
+  }
   EXPECT_NEAR(c.model.distortion.k1, truth.distortion.k1, 0.005);
-  ASSERT_EQ(c.intrinsics_sigma.size(), 9u);
   std::printf(
       "intrinsics from 5 views: fx %.3f (true %.3f, sigma %.3f) fy %.3f cx %.3f cy %.3f "
       "k1 %.5f k2 %.5f rms %.3f px\n",

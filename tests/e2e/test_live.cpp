@@ -401,6 +401,102 @@ TEST(Live, HardwareTriggeredRigWithALooseConnectorOnOneCamera) {
   expect_within_the_chains_bounds(mx);
 }
 
+// The rig on a trigger line with both cameras on PTP (IEEE 1588) under a TAI grandmaster, as
+// a hall with linuxptp runs it: the daemon enables PTP on each camera (SFNC's PtpEnable on cam1,
+// the older GevIEEE1588 on cam2), waits until each is a Slave within 1 us of its master, and
+// takes the frames' PTP times less TAI - UTC. The cameras' own errors (1-5 us, which no offset
+// from master shows) are all that is left of the time error.
+TEST(Live, PtpCamerasOnATriggerLineAreTimedToTheirMastersTai) {
+  REQUIRE_NETNS();
+  std::ifstream in(testing::live_rig_config("e2e"));
+  std::ostringstream text;
+  text << in.rdbuf();
+  std::string yaml = text.str();
+  const std::string free_run = "trigger: free-run";
+  int lined = 0;
+  for (size_t at = yaml.find(free_run); at != std::string::npos; at = yaml.find(free_run, at)) {
+    const size_t line = yaml.rfind('\n', at) + 1;
+    const std::string indent = yaml.substr(line, at - line);
+    const std::string with = "trigger: line0\n" + indent + "time_source: ptp";
+    yaml.replace(at, free_run.size(), with);
+    at += with.size();
+    ++lined;
+  }
+  ASSERT_EQ(lined, 2);
+  const std::string cfg = testing::scratch_path("paper-rig-ptp.yaml");
+  std::ofstream(cfg) << yaml;
+  Subscriber sub;
+  ASSERT_TRUE(sub.good());
+  Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "120", "--seed", "1", "--ptp",
+                            "--trigger-jitter-us", "10"});
+  const int64_t origin = sim_origin(sim, 10);
+  ASSERT_GT(origin, 0) << slurp(sim.err);
+  const int64_t run_started = realtime_ns();
+  Child run = spawn("run", {"run", "--config", cfg, "--duration", "13"});
+  Child listen = listen_while_measuring(sim, run, cfg, 5);
+  const std::string run_log = slurp(run.err), sim_log = slurp(sim.err);
+  {
+    std::istringstream lines(run_log);
+    for (std::string l; std::getline(lines, l);)
+      if (l.find("PTP") != std::string::npos) std::printf("[e2e ptp] %s\n", l.c_str());
+  }
+  // Both naming schemes, each found and enabled.
+  EXPECT_NE(run_log.find("127.0.0.1): PTP enabled (PtpEnable"), std::string::npos) << run_log;
+  EXPECT_NE(run_log.find("127.0.0.2): PTP enabled (GevIEEE1588"), std::string::npos) << run_log;
+  EXPECT_NE(sim_log.find("cam1 PTP (Ptp*): master TAI"), std::string::npos) << sim_log;
+
+  const std::vector<Subscriber::Pose> poses = sub.poses();
+  size_t first_ok = poses.size(), last_ok = 0;
+  for (size_t i = 0; i < poses.size(); ++i)
+    if (poses[i].status == pose_t::OK) {
+      first_ok = std::min(first_ok, i);
+      last_ok = i;
+    }
+  ASSERT_LT(first_ok, poses.size());
+  // From the daemon's start to its first pose: the cameras' PTP settles in 2.5-4.5 s.
+  const double ready_s = static_cast<double>(poses[first_ok].arrived_ns - run_started) * 1e-9;
+  int ok = 0, inconsistent = 0, other = 0;
+  for (size_t i = first_ok; i <= last_ok; ++i) {
+    const Subscriber::Pose& p = poses[i];
+    if (p.status == pose_t::OK) {
+      ++ok;
+      EXPECT_EQ(p.time_source, pose_t::TIME_PTP) << i;
+      EXPECT_GT(p.time_uncertainty_us, 0.0f) << i;
+    } else if (p.status == pose_t::DEGRADED && p.reason == pose_t::INCONSISTENT) {
+      ++inconsistent;
+    } else {
+      ++other;
+      std::printf("[e2e ptp] pose %zu: status %d reason %d, time +-%.1f us\n", i, p.status,
+                  p.reason, p.time_uncertainty_us);
+    }
+  }
+  const auto health = sub.health();
+  ASSERT_FALSE(health.empty());
+  const Subscriber::Health& last = health.back();
+  const int64_t held = sim_late_or_skipped(sim_log);
+  const testing::Json j = testing::parse_json(slurp(listen.out));
+  const testing::Json& stated = j.at("time_error_us").at("stated_sigma");
+  ASSERT_FALSE(stated.is_null());
+  std::printf(
+      "[e2e ptp] first OK pose %.2f s after the daemon's start; %zu poses from it to the last "
+      "OK: %d OK, %d DEGRADED INCONSISTENT, %d other; time error p50 %.1f p99 %.1f max %.1f us, "
+      "stated +-%.1f us (median), %.2f %% within 3 sigma\n",
+      ready_s, last_ok - first_ok + 1, ok, inconsistent, other,
+      j.at("time_error_us").at("p50").get<double>(), j.at("time_error_us").at("p99").get<double>(),
+      j.at("time_error_us").at("max").get<double>(), stated.at("p50").get<double>(),
+      100.0 * stated.at("within_3_sigma").get<double>());
+  EXPECT_LE(ready_s, 10.0);
+  // The stamps are the cameras' own (exact at the pulse), so no build's speed enters the error.
+  EXPECT_LE(j.at("time_error_us").at("p99").get<double>(), 20.0);
+  EXPECT_GE(stated.at("within_3_sigma").get<double>(), 0.99);
+  const int64_t lost = last.drops;
+  EXPECT_LE(other, held + lost + last.stage_drops)
+      << "instants neither OK nor explained by a counted loss";
+  EXPECT_LE(inconsistent, std::max(1.0, 0.005 * static_cast<double>(last_ok - first_ok + 1)));
+  for (const int state : last.clock_state) EXPECT_EQ(state, health_t::CLOCK_SYNCED);
+  expect_within_the_chains_bounds(j.at("errors").at("max"));
+}
+
 TEST(Live, UnpluggedCameraIsReportedAtOnceAndComesBack) {
   REQUIRE_NETNS();
   const std::string cfg = testing::live_rig_config("e2e");

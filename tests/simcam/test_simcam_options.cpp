@@ -175,6 +175,73 @@ TEST(CameraClock, RejectsMalformedValuesNamingTheFlag) {
     EXPECT_THAT(error(bad), StartsWith(std::string("--camera-clock ") + bad + ": ")) << bad;
 }
 
+// PTP: Listening for ptp_listen_s from the enable, then the master's TAI but for the servo's
+// error (Uncalibrated), which decays with kSimPtpServoTauS; Slave once under kSimPtpSlaveNs.
+// The counter of its own before, and without a master forever.
+TEST(CameraClock, PtpListensThenStepsToTheMastersTaiAndSettlesToSlave) {
+  const auto [cam, c] = parse_camera_clock(
+      "cam2:offset_s=500,drift_ppm=30,ptp=1,ptp_error_ns=-2500,ptp_listen_s=2,"
+      "ptp_step_error_ns=80000",
+      paper_rig());
+  EXPECT_EQ(cam, 1);
+  ASSERT_TRUE(c.ptp);
+  const int64_t start = 1'760'000'000'000'000'000, enabled = start + 3'000'000'000;
+  double servo = 0;
+  EXPECT_EQ(c.ptp_status(start + 5'000'000'000, 0, &servo), SimPtpStatus::kDisabled);
+  // Disabled or listening: its own counter, as without PTP.
+  CameraClock own = c;
+  own.ptp = false;
+  for (const int64_t t : {start + 1'000'000'000, enabled + 1'999'000'000}) {
+    EXPECT_EQ(c.ticks_at(t, start, 0), own.ticks_at(t, start)) << t;
+    EXPECT_EQ(c.ticks_at(t, start, enabled), own.ticks_at(t, start)) << t;
+  }
+  EXPECT_EQ(c.ptp_status(enabled + 1'999'000'000, enabled, &servo), SimPtpStatus::kListening);
+  EXPECT_EQ(servo, 0.0);
+  // The step: TAI = UTC + 37 s, off by the step error and the path's error.
+  const int64_t step = enabled + 2'000'000'000;
+  EXPECT_EQ(c.ptp_status(step, enabled, &servo), SimPtpStatus::kUncalibrated);
+  EXPECT_DOUBLE_EQ(servo, 80000.0);
+  EXPECT_EQ(static_cast<int64_t>(c.ticks_at(step, start, enabled)),
+            step + kSimTaiMinusUtcS * 1'000'000'000 + 80000 - 2500);
+  // Slave once the servo is under 1 us: 0.25 s x ln(80) = 1.096 s after the step.
+  EXPECT_EQ(c.ptp_status(step + 1'090'000'000, enabled, &servo), SimPtpStatus::kUncalibrated);
+  EXPECT_EQ(c.ptp_status(step + 1'100'000'000, enabled, &servo), SimPtpStatus::kSlave);
+  EXPECT_LT(std::abs(servo), kSimPtpSlaveNs);
+  const int64_t later = step + 10'000'000'000;
+  EXPECT_NEAR(static_cast<double>(static_cast<int64_t>(c.ticks_at(later, start, enabled)) -
+                                  (later + kSimTaiMinusUtcS * 1'000'000'000)),
+              -2500.0, 1.0);
+  // No master: listens forever on its own counter.
+  EXPECT_EQ(own.ptp_status(later, enabled, &servo), SimPtpStatus::kListening);
+  EXPECT_EQ(own.ticks_at(later, start, enabled), own.ticks_at(later, start));
+}
+
+TEST(CameraClock, PtpDefaultsPerCameraAndSeedLeaveTheCounterAsItWas) {
+  for (int i = 0; i < 2; ++i) {
+    const CameraClock p = default_camera_clock(3, i, true), q = default_camera_clock(3, i);
+    EXPECT_TRUE(p.ptp);
+    EXPECT_FALSE(q.ptp);
+    EXPECT_EQ(p.offset_s, q.offset_s);
+    EXPECT_EQ(p.drift_ppm, q.drift_ppm);
+    EXPECT_GE(std::abs(p.ptp_error_ns), 1000);
+    EXPECT_LE(std::abs(p.ptp_error_ns), 5000);
+    EXPECT_GE(p.ptp_listen_s, 1.5);
+    EXPECT_LE(p.ptp_listen_s, 2.5);
+    EXPECT_GE(std::abs(p.ptp_step_error_ns), 50e3);
+    EXPECT_LE(std::abs(p.ptp_step_error_ns), 200e3);
+  }
+  EXPECT_NE(default_camera_clock(3, 0, true).ptp_error_ns,
+            default_camera_clock(3, 1, true).ptp_error_ns);
+}
+
+TEST(SimOptionsCheck, APtpCameraCountsNanoseconds) {
+  SimOptions o;
+  o.clocks.push_back(parse_camera_clock("cam1:ptp=1,tick_hz=125000000", paper_rig()));
+  EXPECT_THAT(o.check(paper_rig()), HasSubstr("a PTP camera counts nanoseconds"));
+  o.clocks = {parse_camera_clock("cam1:ptp=1", paper_rig())};
+  EXPECT_EQ(o.check(paper_rig()), "");
+}
+
 TEST(SimOptionsCheck, AcceptsThePaperRigWithFaults) {
   SimOptions o;
   o.pauses = {{0, 1, 2}, {0, 3, 1}, {1, 0, 1}};
@@ -348,6 +415,24 @@ TEST(SimGenicam, RewritesTriggerSourceAndTriggerSoftwareAndRefusesAnotherDescrip
   EXPECT_THAT(xml, Not(HasSubstr("<pValue>TriggerSourceRegister</pValue>")));
   EXPECT_THAT(xml, StartsWith("<RegisterDescription>"));
   EXPECT_THROW(sim_genicam_xml("<RegisterDescription/>"), std::runtime_error);
+  // PTP: SFNC's names with their data-set latch, or the older ones without it, on one set of
+  // registers; the status entries in SFNC's order.
+  for (const char* node : {"<Boolean Name=\"PtpEnable\"", "<Enumeration Name=\"PtpStatus\"",
+                           "<Integer Name=\"PtpOffsetFromMaster\"",
+                           "<Command Name=\"PtpDataSetLatch\"", "<Address>0x4110</Address>"})
+    EXPECT_THAT(xml, HasSubstr(node));
+  EXPECT_THAT(xml, HasSubstr("<EnumEntry Name=\"Slave\" NameSpace=\"Standard\">\n\t\t\t<Value>8"));
+  EXPECT_THAT(xml, Not(HasSubstr("GevIEEE1588")));
+  const std::string legacy = sim_genicam_xml(stock, true);
+  for (const char* node :
+       {"<Boolean Name=\"GevIEEE1588\"", "<Enumeration Name=\"GevIEEE1588Status\"",
+        "<Integer Name=\"GevIEEE1588OffsetFromMaster\"", "<Address>0x4100</Address>",
+        "<Address>0x4108</Address>"})
+    EXPECT_THAT(legacy, HasSubstr(node));
+  EXPECT_THAT(legacy, Not(HasSubstr("\"PtpEnable\"")));
+  EXPECT_THAT(legacy, Not(HasSubstr("PtpDataSetLatch")));
+  EXPECT_TRUE(sim_legacy_ptp_names(1));
+  EXPECT_FALSE(sim_legacy_ptp_names(0));
 }
 
 // Simulator::pause() refuses what --pause would, and a call before start() (no network needed:

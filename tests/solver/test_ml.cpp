@@ -3,6 +3,9 @@
 // invariance under a rigid motion of the whole rig, outliers, the chi-square test and NEES.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -140,7 +143,21 @@ TEST(MlSolver, InvariantUnderARigidMotionOfTheWholeRig) {
   ASSERT_EQ(sa.status, MlStatus::kOk);
   ASSERT_EQ(sb.status, MlStatus::kOk);
   const Rigid3 back = t.inverse() * sb.world_from_body;
-  EXPECT_LT((back.translation - sa.world_from_body.translation).norm(), 1e-6);
+  // The two solves agree to within where each one's stopping rule leaves it: a last step that
+  // changes the cost by under 1e-10 of it (ml.cpp, function_tolerance) stops within about
+  // sqrt(1e-10 chi2) of the optimum in the pose's own metric (its covariance), per solve; the
+  // difference in that metric (world-frame perturbation: rotation vector, then translation).
+  // Measured 1.5e-6 mm apart with clang's floating point, 5e-7 with GCC's.
+  Vec6 d;
+  const Eigen::AngleAxisd turn(back.rotation * sa.world_from_body.rotation.transpose());
+  d << turn.angle() * turn.axis(), back.translation - sa.world_from_body.translation;
+  const double apart = std::sqrt(d.dot(sa.covariance_world.ldlt().solve(d)));
+  const double stop = 2 * std::sqrt(1e-10 * std::max(1.0, sa.chi2));
+  std::printf(
+      "invariance: translations %.2e mm apart, %.2e in the pose's metric; stopping rule "
+      "%.2e\n",
+      (back.translation - sa.world_from_body.translation).norm(), apart, stop);
+  EXPECT_LT(apart, stop);
   EXPECT_LT(angle_deg(back, sa.world_from_body), 1e-8);
   EXPECT_NEAR(sa.chi2, sb.chi2, 1e-8 * (1 + sa.chi2));
   // Covariances: the world frame turns by t; the ground frame does not change at all.

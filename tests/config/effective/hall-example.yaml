@@ -178,6 +178,10 @@ acquisition:
   thread_priority: 10
   packet_socket: true
   center_roi: true
+  ptp_timescale: tai
+  tai_minus_utc_s: 37
+  ptp_max_offset_us: 1
+  ptp_uncertainty_us: 5
 lcm:
   url: "udpm://239.255.76.67:7667?ttl=1"
   pose_channel: "PLANEPOSE_POSE"
