@@ -132,6 +132,30 @@ void expect_within_the_chains_bounds(const testing::Json& mx) {
 // `listen --truth --json` for `seconds` of measurement: from once the daemon has started every
 // camera (and their first frames, ~0.1 s after AcquisitionStart, have come), not its start-up;
 // then the daemon's end and the simulator's (SIGTERM), each expected to exit 0.
+// The live rig's config with both cameras on trigger line0 (and `key`, e.g. "time_source: ptp",
+// under each camera's trigger), written to scratch file `name`: its path, or empty when the rig
+// has not two free-running cameras.
+std::string line0_rig_config(const std::string& name, const std::string& key) {
+  std::ifstream in(testing::live_rig_config("e2e"));
+  std::ostringstream text;
+  text << in.rdbuf();
+  std::string yaml = text.str();
+  const std::string free_run = "trigger: free-run";
+  int lined = 0;
+  for (size_t at = yaml.find(free_run); at != std::string::npos; at = yaml.find(free_run, at)) {
+    const size_t line = yaml.rfind('\n', at) + 1;
+    const std::string with =
+        "trigger: line0" + (key.empty() ? "" : "\n" + yaml.substr(line, at - line) + key);
+    yaml.replace(at, free_run.size(), with);
+    at += with.size();
+    ++lined;
+  }
+  if (lined != 2) return {};
+  const std::string cfg = testing::scratch_path(name);
+  std::ofstream(cfg) << yaml;
+  return cfg;
+}
+
 Child listen_while_measuring(Child& sim, Child& run, const std::string& cfg, int seconds) {
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(15);
   while (slurp(run.err).find("run: measuring") == std::string::npos &&
@@ -275,19 +299,8 @@ TEST(Live, TenSecondsOfPaper52ThroughTheWholeChain) {
 // missed triggers.
 TEST(Live, HardwareTriggeredRigWithALooseConnectorOnOneCamera) {
   REQUIRE_NETNS();
-  std::ifstream in(testing::live_rig_config("e2e"));
-  std::ostringstream text;
-  text << in.rdbuf();
-  std::string yaml = text.str();
-  const std::string free_run = "trigger: free-run";
-  int lined = 0;
-  for (size_t at = yaml.find(free_run); at != std::string::npos; at = yaml.find(free_run, at)) {
-    yaml.replace(at, free_run.size(), "trigger: line0");
-    ++lined;
-  }
-  ASSERT_EQ(lined, 2);
-  const std::string cfg = testing::scratch_path("paper-rig-line0.yaml");
-  std::ofstream(cfg) << yaml;
+  const std::string cfg = line0_rig_config("paper-rig-line0.yaml", "");
+  ASSERT_FALSE(cfg.empty());
   // A hundredth of the pulses at 100 Hz; as many a second at the sanitized builds' lower rate,
   // so that the ~8 s between the first OK pose and the last hold several (at 20 Hz a 1 %
   // loss left none there in one run of five).
@@ -408,23 +421,8 @@ TEST(Live, HardwareTriggeredRigWithALooseConnectorOnOneCamera) {
 // from master shows) are all that is left of the time error.
 TEST(Live, PtpCamerasOnATriggerLineAreTimedToTheirMastersTai) {
   REQUIRE_NETNS();
-  std::ifstream in(testing::live_rig_config("e2e"));
-  std::ostringstream text;
-  text << in.rdbuf();
-  std::string yaml = text.str();
-  const std::string free_run = "trigger: free-run";
-  int lined = 0;
-  for (size_t at = yaml.find(free_run); at != std::string::npos; at = yaml.find(free_run, at)) {
-    const size_t line = yaml.rfind('\n', at) + 1;
-    const std::string indent = yaml.substr(line, at - line);
-    const std::string with = "trigger: line0\n" + indent + "time_source: ptp";
-    yaml.replace(at, free_run.size(), with);
-    at += with.size();
-    ++lined;
-  }
-  ASSERT_EQ(lined, 2);
-  const std::string cfg = testing::scratch_path("paper-rig-ptp.yaml");
-  std::ofstream(cfg) << yaml;
+  const std::string cfg = line0_rig_config("paper-rig-ptp.yaml", "time_source: ptp");
+  ASSERT_FALSE(cfg.empty());
   Subscriber sub;
   ASSERT_TRUE(sub.good());
   Child sim = spawn("sim", {"sim", "--config", cfg, "--duration", "120", "--seed", "1", "--ptp",
