@@ -39,7 +39,10 @@ function(planepose_test name)
     list(APPEND filter "${suite}.*")
     add_test(NAME ${suite} COMMAND ${name} --gtest_filter=${suite}.*)
     # A skip fails it, and so does a filter that selects nothing (gtest then exits 0).
-    set_tests_properties(${suite} PROPERTIES TIMEOUT 900 FAIL_REGULAR_EXPRESSION
+    # COST: started before the cheap tests (ctest runs the costliest first when it has no
+    # timings, as on a fresh clone): declared last, RecordedRun (100 s under TSan) otherwise
+    # started among the serial live tests at the end, with one core idle beside it.
+    set_tests_properties(${suite} PROPERTIES TIMEOUT 900 COST 1000 FAIL_REGULAR_EXPRESSION
                                   "\\[  SKIPPED \\];\\] 0 tests from 0 test suites ran")
     if(ARG_LABELS)
       set_tests_properties(${suite} PROPERTIES LABELS "${ARG_LABELS}")
