@@ -442,6 +442,9 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
   int64_t k = k_now;
   bool behind = false;
   bool pulse_pending = false;
+  // Whether this frame exposes a pulse of its line (stamped at the pulse, counted by its line's
+  // frame counter), whatever its source register says by now.
+  bool pulse_frame = false;
   {
     std::lock_guard<std::mutex> lock(slot.pulse_mu);
     pulse_pending = slot.pulse_count > 0;
@@ -466,6 +469,7 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
         k = slot.pulse_queue[static_cast<size_t>(slot.pulse_head)];
         slot.pulse_head = (slot.pulse_head + 1) % CameraSlot::kPulseQueue;
         more = --slot.pulse_count > 0;
+        pulse_frame = true;
       } else {
         k = std::max(k_now, slot.last_k + 1);  // a software trigger as it switched to the line
       }
@@ -513,7 +517,9 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
     }
   }
   if (behind) slot.late.fetch_add(1, std::memory_order_relaxed);
-  const int64_t trigger = on_line ? trigger_of(k) : origin + k * period;
+  // (A pulse taken after a switch to Software is still the pulse's: stamping it on the grid, as
+  // the source register would say, gave a clean-clone run a third software frame.)
+  const int64_t trigger = pulse_frame ? trigger_of(k) : origin + k * period;
   atomic_max(slot.late_max_ns, realtime_ns() - trigger);
   slot.last_k = k;
 
@@ -589,7 +595,7 @@ void Simulator::Impl::fill(CameraSlot& slot, ArvBuffer* buffer, guint32 exposure
                                   slot.ptp_enabled_ns.load(std::memory_order_acquire)));
   // On a line the counter counts the frames exposed: a pulse that never reached the camera
   // leaves no gap in it (elsewhere the instant, which a real camera's counter is not).
-  arv_buffer_set_frame_id(buffer, frame_id_of(on_line ? slot.line_frames++ : k));
+  arv_buffer_set_frame_id(buffer, frame_id_of(pulse_frame ? slot.line_frames++ : k));
 
   const int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                          std::chrono::steady_clock::now() - t_begin)
