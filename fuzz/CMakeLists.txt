@@ -34,7 +34,8 @@ target_link_libraries(fuzz_config PRIVATE planepose::solver planepose::render pl
 
 # The listener's statistics and the message conversions, instrumented, over LCM's own decoders.
 add_executable(fuzz_lcm_messages fuzz_lcm_messages.cpp ${PROJECT_SOURCE_DIR}/src/lcmio/listener.cpp
-                                 ${PROJECT_SOURCE_DIR}/src/lcmio/convert.cpp)
+                                 ${PROJECT_SOURCE_DIR}/src/lcmio/convert.cpp
+                                 ${PROJECT_SOURCE_DIR}/src/lcmio/publisher.cpp)
 target_include_directories(fuzz_lcm_messages PRIVATE ${PROJECT_SOURCE_DIR}/include
                                                      ${PROJECT_SOURCE_DIR}/src/lcmio)
 target_link_libraries(fuzz_lcm_messages PRIVATE planepose::core planepose::rig planepose::study

@@ -1,10 +1,10 @@
 // libFuzzer target: what `planepose listen` and the client library take from the network.
 // Each input is a sequence of datagrams as they would reach the listener: one byte (which of
 // pose_t, truth_t, health_t, rig_t the channel carries, low two bits), two bytes of length,
-// then that many bytes of message. Each is decoded as LCM decodes it (a message that does not
-// decode is counted, as on the listener's channels) and given to ListenStats, from_lcm,
-// ground_from_body and pose_error, as the listener's thread does. Any message must be taken:
-// never a crash, hang, out-of-bounds read or undefined behaviour (AddressSanitizer, UBSan),
+// then that many bytes of message. Each is decoded as the listener decodes it (decode_lcm; a
+// message that does not decode is counted, as on the listener's channels) and given to ListenStats,
+// from_lcm, ground_from_body and pose_error, as the listener's thread does. Any message must be
+// taken: never a crash, hang, out-of-bounds read or undefined behaviour (AddressSanitizer, UBSan),
 // and the summary's counts must add up.
 #include <cstdint>
 #include <cstdlib>
@@ -32,7 +32,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     switch (kind) {
       case 0: {
         pose_t p;
-        if (p.decode(msg, 0, len) < 0) {
+        if (decode_lcm(&p, msg, len) < 0) {
           stats.add_decode_error();
           ++decode_errors;
           break;
@@ -47,7 +47,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       }
       case 1: {
         truth_t t;
-        if (t.decode(msg, 0, len) < 0) {
+        if (decode_lcm(&t, msg, len) < 0) {
           stats.add_decode_error();
           ++decode_errors;
           break;
@@ -59,7 +59,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       }
       case 2: {
         health_t h;
-        if (h.decode(msg, 0, len) < 0) {
+        if (decode_lcm(&h, msg, len) < 0) {
           stats.add_decode_error();
           ++decode_errors;
           break;
@@ -69,7 +69,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       }
       default: {
         rig_t r;
-        if (r.decode(msg, 0, len) < 0) {
+        if (decode_lcm(&r, msg, len) < 0) {
           stats.add_decode_error();
           ++decode_errors;
           break;

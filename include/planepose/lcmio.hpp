@@ -74,6 +74,19 @@ void to_lcm(const HealthSnapshot& health, health_t* out);
 void from_lcm(const pose_t& msg, PoseOutput* out);
 // pose_t's (and frame_t's) TIME_* code as the pipeline's FrameTime; an unknown code: kUnknown.
 FrameTime frame_time_from_lcm(int8_t time_source);
+
+// Decodes `size` bytes into *msg as Msg::decode does, returning the bytes taken or -1, and never
+// throwing: LCM 1.3.1's generated decoders throw std::length_error for a string whose length
+// field is 0 or negative (found by fuzz_lcm_messages), which from inside LCM's C dispatch would
+// end the process on one malformed datagram.
+template <class Msg>
+int decode_lcm(Msg* msg, const void* data, int size) noexcept {
+  try {
+    return msg->decode(data, 0, size);
+  } catch (...) {
+    return -1;
+  }
+}
 // The truth's ground_from_body (normalised quaternion).
 Rigid3 ground_from_body(const truth_t& msg);
 // The truth message of frame instant `seq` at mid-exposure (what `planepose sim` publishes):

@@ -500,7 +500,7 @@ struct PoseListener::Impl {
     if constexpr (std::is_same_v<Msg, truth_t>) msg = &self->truth_msg;
     if constexpr (std::is_same_v<Msg, health_t>) msg = &self->health_msg;
     if constexpr (std::is_same_v<Msg, rig_t>) msg = &self->rig_msg;
-    const int n = msg->decode(rbuf->data, 0, static_cast<int>(rbuf->data_size));
+    const int n = decode_lcm(msg, rbuf->data, static_cast<int>(rbuf->data_size));
     std::lock_guard<std::mutex> lock(self->mu);
     if (n < 0) {
       self->stats.add_decode_error();
