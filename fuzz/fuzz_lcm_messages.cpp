@@ -29,14 +29,18 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const uint8_t* msg = data + at + 3;
     at += 3 + n;
     const int len = static_cast<int>(n);
+    // Decodes one message of type Msg, counting a failure as the listener does; true when it
+    // decoded.
+    auto decoded = [&](auto* m) {
+      if (decode_lcm(m, msg, len) >= 0) return true;
+      stats.add_decode_error();
+      ++decode_errors;
+      return false;
+    };
     switch (kind) {
       case 0: {
         pose_t p;
-        if (decode_lcm(&p, msg, len) < 0) {
-          stats.add_decode_error();
-          ++decode_errors;
-          break;
-        }
+        if (!decoded(&p)) break;
         stats.add_pose(p);
         ++poses;
         PoseOutput out;
@@ -47,11 +51,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       }
       case 1: {
         truth_t t;
-        if (decode_lcm(&t, msg, len) < 0) {
-          stats.add_decode_error();
-          ++decode_errors;
-          break;
-        }
+        if (!decoded(&t)) break;
         stats.add_truth(t);
         (void)ground_from_body(t);
         if (have_pose) (void)pose_error(last_pose, t);
@@ -59,22 +59,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       }
       case 2: {
         health_t h;
-        if (decode_lcm(&h, msg, len) < 0) {
-          stats.add_decode_error();
-          ++decode_errors;
-          break;
-        }
-        stats.add_health(h);
+        if (decoded(&h)) stats.add_health(h);
         break;
       }
       default: {
         rig_t r;
-        if (decode_lcm(&r, msg, len) < 0) {
-          stats.add_decode_error();
-          ++decode_errors;
-          break;
-        }
-        stats.add_rig(r);
+        if (decoded(&r)) stats.add_rig(r);
         break;
       }
     }

@@ -2061,13 +2061,6 @@ void AravisSource::Impl::run_clock(CameraState* cp) {
 
 namespace {
 
-bool device_has(ArvDevice* device, const char* name) {
-  GError* error = nullptr;
-  const bool has = arv_device_is_feature_available(device, name, &error) != FALSE;
-  g_clear_error(&error);
-  return has;
-}
-
 // A feature's value as text (an enumeration's entry name), or empty with *why.
 std::string feature_text(ArvDevice* device, const char* name, std::string* why) {
   ArvGcNode* node = arv_device_get_feature(device, name);
@@ -2090,20 +2083,20 @@ void AravisSource::Impl::setup_ptp(CameraState& c, ArvCamera* camera) {
   if (c.cfg.time_source != TimeSource::kPtp) return;
   ArvDevice* device = arv_camera_get_device(camera);
   PtpNames n;
-  if (device_has(device, "PtpEnable")) {
+  if (camera_has(camera, "PtpEnable")) {
     n = {"PtpEnable", "PtpStatus", "PtpOffsetFromMaster", "PtpDataSetLatch"};
-  } else if (device_has(device, "GevIEEE1588")) {
+  } else if (camera_has(camera, "GevIEEE1588")) {
     n = {"GevIEEE1588", "GevIEEE1588Status", "GevIEEE1588OffsetFromMaster", nullptr};
   } else {
     throw std::runtime_error(c.label +
                              ": time_source ptp, but the camera has no PTP (neither PtpEnable "
                              "nor GevIEEE1588); use time_source latch");
   }
-  if (!device_has(device, n.status))
+  if (!camera_has(camera, n.status))
     throw std::runtime_error(c.label + ": time_source ptp: the camera has " + n.enable +
                              " but no " + n.status);
-  if (!device_has(device, n.offset)) n.offset = nullptr;
-  if (n.latch != nullptr && !device_has(device, n.latch)) n.latch = nullptr;
+  if (!camera_has(camera, n.offset)) n.offset = nullptr;
+  if (n.latch != nullptr && !camera_has(camera, n.latch)) n.latch = nullptr;
   GError* error = nullptr;
   arv_device_set_boolean_feature_value(device, n.enable, TRUE, &error);
   if (std::string e = take_error(&error); !e.empty())
